@@ -1,0 +1,68 @@
+"""Pluggable algorithm backends.
+
+The protocol every backend follows (no base class; see ``docs/design.md``)::
+
+    backend = Backend(spec, env_factory)      # spec: TrainSpec with one or more seeds
+    for event in backend.run():               # drives all seeds together, silently
+        event.records    # list of per-episode dicts (one per finished episode, any seed)
+        event.finished   # list of SeedResult for seeds whose run just ended
+        event.env_steps  # {seed: counted interactions so far}
+        event.fraction   # overall progress in [0, 1]
+
+A backend never prints, never writes files and never touches global random state: the runner
+(:mod:`acvsdps.runner`) owns logging, progress bars and Parquet files.  Adding an algorithm means
+adding one module with such a class and one line in :data:`BACKENDS`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from ..env import BatchedEnv, make_env
+
+#: name -> "module:Class".  Imported lazily so that analysis code never imports torch.
+BACKENDS: dict[str, str] = {
+    "ddpg": "acvsdps.backends.ddpg:DDPG",
+    "cmaes": "acvsdps.backends.cmaes:CMAES",
+}
+
+EnvFactory = Callable[[int], BatchedEnv]
+
+
+@dataclass
+class SeedResult:
+    """The end of one seed's run."""
+
+    seed: int
+    env_steps: int
+    """Counted interactions spent."""
+    final_params: np.ndarray
+    """Final controller as a flat vector (nn.Linear layout; CMA-ES: the distribution mean)."""
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Backend-specific summary (e.g. updates, generations, best_params)."""
+
+
+@dataclass
+class Event:
+    records: list[dict[str, Any]] = field(default_factory=list)
+    finished: list[SeedResult] = field(default_factory=list)
+    env_steps: dict[int, int] = field(default_factory=dict)
+    fraction: float = 0.0
+
+
+def get_backend(name: str):
+    """The backend class registered under ``name``."""
+    try:
+        target = BACKENDS[name]
+    except KeyError:
+        raise ValueError(f"unknown algorithm {name!r}: choose one of {', '.join(BACKENDS)}") from None
+    mod, cls = target.split(":")
+    return getattr(importlib.import_module(mod), cls)
+
+
+def default_env_factory(env_name: str) -> EnvFactory:
+    return lambda n: make_env(env_name, n)

@@ -1,0 +1,169 @@
+"""CMA-ES (spec §4) through pycma's ask/tell, all candidates of all seeds rolled out together.
+
+Per seed and generation:
+
+    X   = es.ask()                                   (lambda candidates, pycma's N(0,1) from the seed's stream)
+    f_k = -sum_t gamma^t r_t  (paper)  |  100 - sum_t r_t  (original)     one noise-free episode each
+    es.tell(X, f)                                    (minimised)
+    evaluate the distribution mean once (logged as phase=eval, NOT counted)
+
+The ``lambda x seeds`` episodes of a generation run as one batched rollout; interactions are counted
+as if the candidates had run one after another, in the order pycma returned them.  A seed stops after
+``generations`` generations, or at the first generation boundary at or after the interaction budget.
+pycma's own termination criteria are not applied (the paper runs a fixed number of generations).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from typing import Iterator
+
+import cma
+import numpy as np
+
+from .. import rng as rngs
+from ..config import CMAESSettings, TrainSpec
+from ..nets import Controller
+from ..rollout import rollout
+from . import EnvFactory, Event, SeedResult, default_env_factory
+
+
+def default_popsize(n: int) -> int:
+    """pycma's default population size floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
+    return int(4 + 3 * math.log(n))
+
+
+def make_es(x0: np.ndarray, sigma0: float, popsize: int, rng: np.random.Generator) -> cma.CMAEvolutionStrategy:
+    """A silent pycma instance whose randomness comes from ``rng`` alone (no clock, no global numpy RNG)."""
+    opts = {
+        "popsize": popsize,
+        "randn": lambda *shape: rng.standard_normal(shape),
+        "seed": float("nan"),  # nan: pycma does not seed (or touch) numpy's global generator
+        "verbose": -9,
+        "verb_log": 0,
+        "verb_disp": 0,
+        "maxiter": float("inf"),
+    }
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return cma.CMAEvolutionStrategy(x0, sigma0, opts)
+
+
+class CMAES:
+    """Independent pycma optimisers, one per seed, evaluated in one batched rollout per generation."""
+
+    def __init__(self, spec: TrainSpec, env_factory: EnvFactory | None = None):
+        assert isinstance(spec.settings, CMAESSettings), "CMA-ES needs CMAESSettings"
+        self.spec = spec
+        self.s: CMAESSettings = spec.settings
+        self.seeds = list(spec.seeds)
+        self.env_factory = env_factory or default_env_factory(spec.env)
+        self.controller = Controller(spec.hidden, self.s.activation, self.s.actor_output)
+        self.popsize = self.s.popsize or default_popsize(self.controller.n_params)
+        self.es = []
+        for seed in self.seeds:
+            # initial mean: a freshly initialised controller (spec §4), not zeros
+            x0 = self.controller.init_vector(rngs.torch_generator(seed, "init")).double().numpy()
+            self.es.append(make_es(x0, self.s.sigma0, self.popsize, rngs.generator(seed, "cmaes")))
+        self.env_gens = [rngs.generator(x, "env") for x in self.seeds]
+        self.eval_gens = [rngs.generator(x, "eval_env") for x in self.seeds]
+
+    def fitness(self, ev: dict[str, np.ndarray]) -> np.ndarray:
+        if self.s.fitness == "discounted":
+            return -ev["discounted_return"]  # paper: -sum_t gamma^t r_t
+        return 100.0 - ev["episode_return"]  # original code: 100 - sum_t r_t
+
+    def _rollout(self, vecs: np.ndarray, gens: list[np.random.Generator], per_gen: int) -> dict[str, np.ndarray]:
+        env = self.env_factory(len(vecs))
+        pos = np.concatenate([env.start_positions(g, per_gen) for g in gens])
+        return rollout(self.controller, self.controller.from_vectors(vecs), env, pos, self.s.gamma)
+
+    def run(self) -> Iterator[Event]:
+        s, lam = self.s, self.popsize
+        budget = self.spec.budget
+        t0 = time.perf_counter()
+        n_seeds = len(self.seeds)
+        env_steps = np.zeros(n_seeds, dtype=np.int64)
+        best = [(math.inf, None) for _ in self.seeds]
+        first_goal: list[int | None] = [None] * n_seeds
+        active = list(range(n_seeds))
+        gen = 0
+        while active:
+            X = {b: self.es[b].ask() for b in active}
+            vecs = np.concatenate([np.asarray(X[b]) for b in active])
+            ev = self._rollout(vecs, [self.env_gens[b] for b in active], lam)
+            fit = self.fitness(ev)
+            records = []
+            now = time.perf_counter() - t0
+            for i, b in enumerate(active):
+                sl = slice(i * lam, (i + 1) * lam)
+                counted = env_steps[b] + np.cumsum(ev["length"][sl])  # as if run one after another
+                for k in range(lam):
+                    j = i * lam + k
+                    if ev["reached_goal"][j] and first_goal[b] is None:
+                        first_goal[b] = int(counted[k])
+                    records.append(self._record(b, gen * lam + k, "train", int(counted[k]), ev, j, gen, k, now, fit[j]))
+                env_steps[b] = counted[-1]
+                k_best = int(np.argmin(fit[sl]))
+                if fit[sl][k_best] < best[b][0]:
+                    best[b] = (float(fit[sl][k_best]), np.asarray(X[b][k_best]).copy())
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    self.es[b].tell(X[b], fit[sl].tolist())
+            # the distribution mean after the update: one noise-free episode each, logged, NOT counted
+            means = np.stack([self.es[b].mean for b in active])
+            ev_m = self._rollout(means, [self.eval_gens[b] for b in active], 1)
+            fit_m = self.fitness(ev_m)
+            for i, b in enumerate(active):
+                records.append(self._record(b, gen, "eval", int(env_steps[b]), ev_m, i, gen, -1, now, fit_m[i]))
+            gen += 1
+            finished = []
+            for b in list(active):
+                if gen >= s.generations or (budget is not None and env_steps[b] >= budget):
+                    active.remove(b)
+                    finished.append(
+                        SeedResult(
+                            seed=self.seeds[b],
+                            env_steps=int(env_steps[b]),
+                            final_params=np.asarray(self.es[b].mean, dtype=np.float64).copy(),
+                            extra={
+                                "generations": gen,
+                                "popsize": lam,
+                                "sigma": float(self.es[b].sigma),
+                                "best_fitness": best[b][0],
+                                "best_params": None if best[b][1] is None else best[b][1].tolist(),
+                                "first_goal_env_steps": first_goal[b],
+                            },
+                        )
+                    )
+            frac = gen / s.generations
+            if budget is not None:
+                frac = max(frac, float(np.mean(np.minimum(env_steps / budget, 1.0))))
+            yield Event(
+                records=records,
+                finished=finished,
+                env_steps={self.seeds[b]: int(env_steps[b]) for b in active},
+                fraction=1.0 if not active else min(frac, 1.0),
+            )
+
+    def _record(self, b, episode, phase, steps, ev, j, gen, cand, now, fitness) -> dict:
+        return {
+            "seed": self.seeds[b],
+            "episode": int(episode),
+            "phase": phase,
+            "env_steps": steps,
+            "length": int(ev["length"][j]),
+            "episode_return": float(ev["episode_return"][j]),
+            "discounted_return": float(ev["discounted_return"][j]),
+            "reached_goal": bool(ev["reached_goal"][j]),
+            "generation": int(gen),
+            "candidate": int(cand),
+            "updates": int(gen + 1) if phase == "eval" else int(gen),
+            "wall_time_s": now,
+            "fitness": float(fitness),
+            "sigma": float(self.es[b].sigma),
+            "action_abs_mean": float(ev["action_abs_mean"][j]),
+            "saturated_frac": float(ev["saturated_frac"][j]),
+        }

@@ -1,0 +1,111 @@
+"""The ``acvsdps`` command line: parse, validate, delegate.  Each command builds a spec and calls one function."""
+
+from __future__ import annotations
+
+import sys
+from typing import Optional
+
+import typer
+
+from .config import DEFAULT_CMAES_GENERATIONS, DEFAULT_DDPG_BUDGET, ConfigError, make_spec
+
+app = typer.Typer(
+    name="acvsdps",
+    help="Sample-complexity benchmark: DDPG vs CMA-ES on continuous mountain car (de Froissard de Broissia & Sigaud, 2016).",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+@app.callback()
+def _root() -> None:
+    """acvsdps: how many interactions with the environment does a learner need?"""
+
+
+TRAIN_EPILOG = """\b
+Examples:
+  acvsdps train --algo ddpg --minibatches 4 --size 5x5 --seeds 0-9 --budget 200000 --out runs/
+  acvsdps train --algo cmaes --size 20x10 --seed 3 --out runs/
+  acvsdps train --algo ddpg --protocol original --env gymnasium --seeds 0-3 --budget 50000
+"""
+
+
+@app.command(epilog=TRAIN_EPILOG)
+def train(
+    algo: str = typer.Option("ddpg", "--algo", "-a", help="Algorithm backend: ddpg or cmaes."),
+    size: str = typer.Option("5x5", "--size", help="Controller hidden sizes: 5x5 (51 parameters), 20x10 (281) or any AxB."),
+    minibatches: Optional[int] = typer.Option(None, "--minibatches", "-m", help="DDPG only: full updates per environment step (the paper: 1 or 4). [default: 1]"),
+    seeds: str = typer.Option("0", "--seeds", "--seed", "-s", help="Seeds run together as independent learners: N, A-B, or a list such as 0-3,7."),
+    budget: Optional[int] = typer.Option(
+        None,
+        "--budget",
+        "-b",
+        help=f"Counted interactions per seed; a run ends at the first episode (DDPG) or generation (CMA-ES) boundary at or after it. [default: DDPG {DEFAULT_DDPG_BUDGET}; CMA-ES none, {DEFAULT_CMAES_GENERATIONS} generations]",
+    ),
+    generations: Optional[int] = typer.Option(None, "--generations", help=f"CMA-ES only: number of generations. [default: {DEFAULT_CMAES_GENERATIONS}]"),
+    popsize: Optional[int] = typer.Option(None, "--popsize", help="CMA-ES only: population size. [default: pycma's floor(4 + 3 ln n)]"),
+    protocol: str = typer.Option("paper", "--protocol", help="paper: the paper's text (default); original: the 2016 code's settings (see docs/deviations.md)."),
+    env: str = typer.Option("mountaincar", "--env", help="mountaincar: the paper's task (default); gymnasium: Gymnasium's MountainCarContinuous-v0 dynamics."),
+    eval_every: Optional[int] = typer.Option(None, "--eval-every", help="DDPG only: a noise-free evaluation episode every N interactions (logged, not counted). [default: 0 = off]"),
+    terminal_mask: Optional[bool] = typer.Option(None, "--terminal-mask/--no-terminal-mask", help="DDPG only: stop bootstrapping at the goal (the paper and original code do not). [default: off]"),
+    out: str = typer.Option("runs", "--out", "-o", help="Output folder (Hive-partitioned Parquet logs, one folder per run)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Re-run seeds whose run is already complete in --out (default: skip them)."),
+    threads: int = typer.Option(1, "--threads", help="Torch intra-op threads (1 is fastest for these small networks)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary table."),
+) -> None:
+    """Train one configuration on one or more seeds; write one per-episode Parquet log per seed."""
+    spec = make_spec(
+        algo,
+        size=size,
+        protocol=protocol,
+        env=env,
+        seeds=seeds,
+        budget=budget,
+        minibatches=minibatches,
+        generations=generations,
+        eval_every=eval_every,
+        terminal_mask=terminal_mask,
+        popsize=popsize,
+    )
+    if threads < 1:
+        raise ConfigError(f"--threads must be at least 1, got {threads}")
+    from .runner import train as run_train
+
+    run_train(spec, out=out, quiet=quiet, threads=threads, overwrite=overwrite)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: every user error is one line on stderr and a non-zero exit."""
+    cmd = typer.main.get_command(app)
+    try:
+        rc = cmd.main(args=argv, prog_name="acvsdps", standalone_mode=False)
+    except ConfigError as e:
+        print(f"acvsdps: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("acvsdps: interrupted; complete runs are kept, unfinished ones are marked interrupted and will be re-run", file=sys.stderr)
+        return 130
+    except Exception as e:  # click's exceptions (typer vendors click, so match them by shape)
+        name = type(e).__name__
+        if name == "Exit":
+            return int(getattr(e, "exit_code", 0) or 0)
+        if name == "Abort":
+            print("acvsdps: aborted", file=sys.stderr)
+            return 130
+        if hasattr(e, "format_message") and hasattr(e, "exit_code"):
+            if name == "NoArgsIsHelpError":
+                print(e.format_message(), file=sys.stderr)
+                return 2
+            print(f"acvsdps: error: {' '.join(e.format_message().split())}", file=sys.stderr)
+            return int(e.exit_code or 2)
+        raise
+    return rc if isinstance(rc, int) else 0
+
+
+def entry() -> None:
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    entry()

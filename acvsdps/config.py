@@ -1,0 +1,312 @@
+"""Typed, frozen configuration: size presets, protocols and the resolved spec of one training job.
+
+Every constant of ``shared/spec.md`` lives here (or in :mod:`acvsdps.env` for the dynamics), each
+with a comment pointing at its row of the spec.  A *protocol* is a named bundle of settings; every
+difference between the paper text (``paper``) and the original 2016 code (``original``) is one
+named field of :class:`DDPGSettings` or :class:`CMAESSettings`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+#: Network-size presets (spec §2).  Any ``AxB`` string is accepted as well.
+SIZE_PRESETS: dict[str, tuple[int, int]] = {"5x5": (5, 5), "20x10": (20, 10)}
+
+ALGOS = ("ddpg", "cmaes")
+PROTOCOLS = ("paper", "original")
+ENVS = ("mountaincar", "gymnasium")
+
+#: Default budgets that cover the paper's curves.
+DEFAULT_DDPG_BUDGET = 200_000  # interactions
+DEFAULT_CMAES_GENERATIONS = 200  # spec §4: "stop: 200 generations"
+
+_SIZE_RE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
+
+
+class ConfigError(ValueError):
+    """An invalid or inconsistent setting; its message is a one-line explanation for the user."""
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """Parse ``"5x5"`` / ``"20x10"`` / any ``"AxB"`` into hidden sizes ``(h1, h2)``."""
+    if text in SIZE_PRESETS:
+        return SIZE_PRESETS[text]
+    m = _SIZE_RE.match(str(text))
+    if not m:
+        raise ConfigError(f"malformed size {text!r}: expected AxB with positive integers, e.g. 5x5 or 20x10")
+    h1, h2 = int(m.group(1)), int(m.group(2))
+    if h1 <= 0 or h2 <= 0:
+        raise ConfigError(f"malformed size {text!r}: hidden layer sizes must be positive")
+    return h1, h2
+
+
+def size_name(hidden: tuple[int, int]) -> str:
+    return f"{hidden[0]}x{hidden[1]}"
+
+
+def n_params(hidden: tuple[int, int], n_in: int = 2, n_out: int = 1) -> int:
+    """Weights plus biases of the 2-h1-h2-1 controller (spec §2): 5x5 -> 51, 20x10 -> 281."""
+    h1, h2 = hidden
+    return (n_in + 1) * h1 + (h1 + 1) * h2 + (h2 + 1) * n_out
+
+
+def parse_seeds(text: str | int) -> list[int]:
+    """Parse ``"0"``, ``"0-9"``, ``"0,2,5"`` or ``"0-3,7"`` into a sorted list of distinct seeds."""
+    s = str(text).strip()
+    if not s:
+        raise ConfigError("malformed seeds '': expected N, A-B or a comma list such as 0-3,7")
+    out: set[int] = set()
+    for part in s.split(","):
+        part = part.strip()
+        m = re.fullmatch(r"(\d+)(?:-(\d+))?", part)
+        if not m:
+            raise ConfigError(f"malformed seeds {s!r}: expected N, A-B or a comma list such as 0-3,7")
+        a = int(m.group(1))
+        b = int(m.group(2)) if m.group(2) is not None else a
+        if b < a:
+            raise ConfigError(f"malformed seeds {s!r}: range {part} is empty (end before start)")
+        out.update(range(a, b + 1))
+    return sorted(out)
+
+
+def format_seeds(seeds: list[int]) -> str:
+    """Inverse of :func:`parse_seeds` (compact ranges)."""
+    seeds = sorted(seeds)
+    parts: list[str] = []
+    i = 0
+    while i < len(seeds):
+        j = i
+        while j + 1 < len(seeds) and seeds[j + 1] == seeds[j] + 1:
+            j += 1
+        parts.append(str(seeds[i]) if i == j else f"{seeds[i]}-{seeds[j]}")
+        i = j + 1
+    return ",".join(parts)
+
+
+@dataclass(frozen=True)
+class DDPGSettings:
+    """DDPG as spec §3.  Defaults are the paper column; :func:`ddpg_settings` builds each protocol."""
+
+    activation: str = "relu"
+    """Hidden-layer-1 activation of actor and critic (paper: relu; original: softplus).  Layer 2 is tanh."""
+    actor_output: str = "tanh"
+    """Actor output: ``tanh`` (paper, action in [-1, 1]) or ``linear`` (original, unbounded)."""
+    inverting_gradients: bool = False
+    """Hausknecht & Stone's inverting gradients in the actor update (original: on, bounds ±1.2)."""
+    invert_bounds: tuple[float, float] = (-1.2, 1.2)
+    """Action bounds used by inverting gradients (spec §3, original code)."""
+    critic_lr: float = 0.005
+    """Critic Adam learning rate (paper 0.005; original 0.01)."""
+    actor_lr: float = 0.01
+    """Actor Adam learning rate (paper 0.01; original 0.005)."""
+    adam_betas: tuple[float, float] = (0.9, 0.999)
+    adam_eps: float = 1e-8
+    gamma: float = 0.99
+    """Discount factor, also used by the paper's CMA-ES fitness."""
+    tau: float = 0.001
+    """Soft target update factor for both targets: theta' <- (1 - tau) theta' + tau theta."""
+    batch_size: int = 64
+    """Minibatch size N, drawn uniformly with replacement."""
+    buffer_size: int = 100_000
+    """Replay capacity M."""
+    buffer_keep: int = 20_000
+    """First F samples that are never replaced (de Bruin et al. 2015)."""
+    learning_starts: int = 100
+    """Updates start once the buffer holds MORE than this many samples."""
+    minibatches: int = 1
+    """Full updates per environment step (1 or 4 in the paper)."""
+    terminal_mask: bool = False
+    """Mask the bootstrap at goal terminations; the paper and original code do not (they bootstrap)."""
+    critic_hidden: tuple[int, int] = (20, 10)
+    """Critic hidden sizes; the action joins after the first hidden layer."""
+    critic_l2: float = 0.0064
+    """Coefficient of ||W2||^2 + ||b2||^2 (critic layer-2 weights from hidden 1, and its biases)."""
+    noise_theta: float = 0.4
+    """AR(1) exploration noise: n <- noise_theta * n + noise_scale * sigma_e * eps."""
+    noise_scale: float = 0.4
+    eval_every: int = 0
+    """Noise-free evaluation episode every this many interactions (0 = none).  Logged, not counted."""
+
+
+@dataclass(frozen=True)
+class CMAESSettings:
+    """CMA-ES as spec §4."""
+
+    sigma0: float = 0.5
+    """Initial step size."""
+    popsize: int | None = None
+    """Population size; ``None`` means pycma's default floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
+    fitness: str = "discounted"
+    """``discounted``: -sum_t gamma^t r_t (paper); ``undiscounted``: 100 - sum_t r_t (original code)."""
+    gamma: float = 0.99
+    generations: int = DEFAULT_CMAES_GENERATIONS
+    """Stop after this many generations (or at the interaction budget, whichever comes first)."""
+    activation: str = "relu"
+    """Controller hidden-layer-1 activation (paper relu, original softplus)."""
+    actor_output: str = "tanh"
+    """Controller output (paper tanh, original linear)."""
+
+
+def ddpg_settings(protocol: str, **overrides: Any) -> DDPGSettings:
+    """The DDPG settings of a protocol (spec §3), with optional overrides (unknown names raise)."""
+    if protocol == "paper":
+        base = DDPGSettings()
+    elif protocol == "original":
+        base = DDPGSettings(
+            activation="softplus",
+            actor_output="linear",
+            inverting_gradients=True,
+            critic_lr=0.01,
+            actor_lr=0.005,
+        )
+    else:
+        raise ConfigError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
+    return _replace(base, overrides)
+
+
+def cmaes_settings(protocol: str, **overrides: Any) -> CMAESSettings:
+    """The CMA-ES settings of a protocol (spec §4)."""
+    if protocol == "paper":
+        base = CMAESSettings()
+    elif protocol == "original":
+        base = CMAESSettings(fitness="undiscounted", activation="softplus", actor_output="linear")
+    else:
+        raise ConfigError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
+    return _replace(base, overrides)
+
+
+def _replace(base: Any, overrides: dict[str, Any]) -> Any:
+    names = {f.name for f in dataclasses.fields(base)}
+    unknown = set(overrides) - names
+    if unknown:
+        raise ConfigError(f"unknown setting(s) for {type(base).__name__}: {', '.join(sorted(unknown))}")
+    return dataclasses.replace(base, **overrides)
+
+
+@dataclass(frozen=True)
+class TrainSpec:
+    """One training job: one configuration, one or more seeds run together as independent learners."""
+
+    algo: str
+    """Backend name (``ddpg`` or ``cmaes``; see :mod:`acvsdps.backends`)."""
+    hidden: tuple[int, int] = (5, 5)
+    """Controller hidden sizes (h1, h2)."""
+    protocol: str = "paper"
+    env: str = "mountaincar"
+    seeds: tuple[int, ...] = (0,)
+    budget: int | None = None
+    """Counted interactions; the run ends at the first episode (DDPG) or generation (CMA-ES) boundary
+    at or after it.  ``None``: DDPG 200k; CMA-ES no interaction limit (generations only)."""
+    settings: DDPGSettings | CMAESSettings = field(default_factory=DDPGSettings)
+
+    @property
+    def size(self) -> str:
+        return size_name(self.hidden)
+
+    @property
+    def n_params(self) -> int:
+        return n_params(self.hidden)
+
+    @property
+    def minibatches(self) -> int:
+        """Updates per step for DDPG; 0 means 'not applicable' (CMA-ES), as in the log partitions."""
+        return self.settings.minibatches if isinstance(self.settings, DDPGSettings) else 0
+
+    def config_dict(self) -> dict[str, Any]:
+        """The resolved configuration without the seeds (what identifies a configuration)."""
+        return {
+            "algo": self.algo,
+            "size": self.size,
+            "hidden": list(self.hidden),
+            "n_params": self.n_params,
+            "protocol": self.protocol,
+            "env": self.env,
+            "minibatches": self.minibatches,
+            "budget": self.budget,
+            "settings": _jsonable(dataclasses.asdict(self.settings)),
+        }
+
+    def config_id(self) -> str:
+        """Short stable hash of :meth:`config_dict`: runs that differ in any setting never share a folder."""
+        blob = json.dumps(self.config_dict(), sort_keys=True).encode()
+        return hashlib.sha1(blob).hexdigest()[:10]
+
+    def with_seeds(self, seeds: list[int] | tuple[int, ...]) -> "TrainSpec":
+        return dataclasses.replace(self, seeds=tuple(seeds))
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    return x
+
+
+def make_spec(
+    algo: str,
+    size: str = "5x5",
+    protocol: str = "paper",
+    env: str = "mountaincar",
+    seeds: str | list[int] = "0",
+    budget: int | None = None,
+    minibatches: int | None = None,
+    generations: int | None = None,
+    eval_every: int | None = None,
+    terminal_mask: bool | None = None,
+    popsize: int | None = None,
+) -> TrainSpec:
+    """Validate user-level options and build a :class:`TrainSpec`.  Raises :class:`ConfigError`."""
+    if algo not in ALGOS:
+        raise ConfigError(f"unknown algorithm {algo!r}: choose one of {', '.join(ALGOS)}")
+    if protocol not in PROTOCOLS:
+        raise ConfigError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
+    if env not in ENVS:
+        raise ConfigError(f"unknown environment {env!r}: choose one of {', '.join(ENVS)}")
+    hidden = parse_size(size)
+    seed_list = parse_seeds(seeds) if not isinstance(seeds, list) else sorted(set(seeds))
+    if budget is not None and budget <= 0:
+        raise ConfigError(f"budget must be a positive number of interactions, got {budget}")
+    if algo == "ddpg":
+        if generations is not None:
+            raise ConfigError("--generations applies to CMA-ES only")
+        if popsize is not None:
+            raise ConfigError("--popsize applies to CMA-ES only")
+        mb = 1 if minibatches is None else minibatches
+        if mb <= 0:
+            raise ConfigError(f"--minibatches must be a positive integer, got {mb}")
+        ov: dict[str, Any] = {"minibatches": mb}
+        if eval_every is not None:
+            if eval_every < 0:
+                raise ConfigError(f"--eval-every must be >= 0, got {eval_every}")
+            ov["eval_every"] = eval_every
+        if terminal_mask is not None:
+            ov["terminal_mask"] = terminal_mask
+        settings: DDPGSettings | CMAESSettings = ddpg_settings(protocol, **ov)
+        budget = DEFAULT_DDPG_BUDGET if budget is None else budget
+    else:
+        if minibatches is not None:
+            raise ConfigError("--minibatches applies to DDPG only (CMA-ES has no minibatches)")
+        if eval_every is not None:
+            raise ConfigError("--eval-every applies to DDPG only (CMA-ES evaluates its mean every generation)")
+        if terminal_mask is not None:
+            raise ConfigError("--terminal-mask applies to DDPG only")
+        ov = {}
+        if generations is not None:
+            if generations <= 0:
+                raise ConfigError(f"--generations must be positive, got {generations}")
+            ov["generations"] = generations
+        if popsize is not None:
+            if popsize < 2:
+                raise ConfigError(f"--popsize must be at least 2, got {popsize}")
+            ov["popsize"] = popsize
+        settings = cmaes_settings(protocol, **ov)
+    return TrainSpec(
+        algo=algo, hidden=hidden, protocol=protocol, env=env, seeds=tuple(seed_list), budget=budget, settings=settings
+    )

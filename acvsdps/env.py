@@ -1,0 +1,172 @@
+"""Batched continuous mountain car: many independent episodes held as numpy arrays, reset by mask.
+
+Two dynamics, both with the same interface (:class:`BatchedEnv`):
+
+``mountaincar`` (spec §1, the paper's task and the default)
+    ========================  ===========================================================
+    state                     position p, velocity v; start always (-0.5, 0.0)
+    force                     f = clip(a, -1, 1) (for the dynamics only)
+    velocity                  v' = clip(v + 0.0015 f - 0.0025 cos(3 p), -0.07, 0.07)
+    position                  p' = p + v' (new velocity)
+    left wall                 p' <= -1.4: p' = -1.4, v' = 0 (inelastic); no right bound
+    goal                      p' >= 0.45 (no velocity condition): terminates
+    reward                    100 [goal] - 0.1 a^2, ``a`` as sent (noise included, unclipped)
+    time limit                999 transitions, then truncated (not a goal)
+    observation               (p + 0.5, v * 100 / 7)
+    ========================  ===========================================================
+
+``gymnasium`` (spec §1b, Gymnasium's ``MountainCarContinuous-v0``)
+    start p ~ U(-0.6, -0.4), v = 0; position clipped to [-1.2, 0.6], v zeroed at the left bound only
+    when negative; goal p >= 0.45 and v >= 0; state rounded to float32 after every step; raw
+    observation.  Step-for-step equal to the ``gymnasium`` package when actions are float64 (tested).
+
+No automatic reset: a row that terminated or was truncated stays as it is until the caller calls
+:meth:`BatchedEnv.reset` on it (Gymnasium's autoreset semantics are what broke users' counters).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# spec §1 constants (original code's mountain car; NOT Gymnasium's)
+POWER = 0.0015
+GRAVITY = 0.0025
+MAX_SPEED = 0.07
+MAX_STEPS = 999
+GOAL_POSITION = 0.45
+GOAL_REWARD = 100.0
+ACTION_COST = 0.1
+PAPER_START = (-0.5, 0.0)
+PAPER_LEFT_WALL = -1.4
+PAPER_OBS_SHIFT = 0.5
+PAPER_OBS_VSCALE = 100.0 / 7.0
+# spec §1b (Gymnasium)
+GYM_MIN_POSITION = -1.2
+GYM_MAX_POSITION = 0.6
+GYM_START_LOW, GYM_START_HIGH = -0.6, -0.4
+GYM_GOAL_VELOCITY = 0.0
+
+
+class BatchedEnv:
+    """``n`` independent mountain-car episodes.  Arrays are float64 of shape ``[n]``.
+
+    Use: ``env.reset(rows, rng)`` for rows to (re)start, then repeatedly
+    ``obs, r, terminated, truncated = env.step(actions)``; the caller resets finished rows.
+    ``env.t`` holds each row's transitions so far in its current episode.
+    """
+
+    name = "base"
+    random_start = False
+
+    def __init__(self, n: int, max_steps: int = MAX_STEPS):
+        self.n = int(n)
+        self.max_steps = int(max_steps)
+        self.p = np.zeros(self.n)
+        self.v = np.zeros(self.n)
+        self.t = np.zeros(self.n, dtype=np.int64)
+
+    # -- interface -------------------------------------------------------------------------------
+    def start_positions(self, rng: np.random.Generator | None, k: int) -> np.ndarray:
+        """``k`` start positions drawn from ``rng`` (deterministic envs ignore it)."""
+        raise NotImplementedError
+
+    def reset(self, rows: np.ndarray | slice | None = None, positions: np.ndarray | float | None = None) -> None:
+        """Start a new episode in ``rows`` (bool mask, index array, or ``None`` for all)."""
+        rows = slice(None) if rows is None else rows
+        if positions is None:
+            if self.random_start:
+                raise ValueError(f"{self.name}: reset needs start positions (use start_positions(rng, k))")
+            positions = PAPER_START[0]
+        self.p[rows] = positions
+        self.v[rows] = 0.0
+        self.t[rows] = 0
+
+    def observe(self) -> np.ndarray:
+        """Observations ``[n, 2]`` float64."""
+        raise NotImplementedError
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Advance every row by one transition.  Returns ``obs [n,2], reward [n], terminated [n], truncated [n]``."""
+        a = np.asarray(action, dtype=np.float64).reshape(self.n)
+        goal = self._dynamics(a)
+        reward = GOAL_REWARD * goal - ACTION_COST * (a * a)  # raw action, noise included
+        self.t += 1
+        truncated = (self.t >= self.max_steps) & ~goal
+        return self.observe(), reward, goal, truncated
+
+    def _dynamics(self, a: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+
+class MountainCar(BatchedEnv):
+    """The paper's mountain car (spec §1): deterministic start, left wall at -1.4, scaled observation."""
+
+    name = "mountaincar"
+
+    def start_positions(self, rng, k):
+        return np.full(k, PAPER_START[0])
+
+    def observe(self):
+        return np.stack([self.p + PAPER_OBS_SHIFT, self.v * PAPER_OBS_VSCALE], axis=1)
+
+    def _dynamics(self, a):
+        f = np.clip(a, -1.0, 1.0)  # clipping for the dynamics only
+        v = np.clip(self.v + POWER * f - GRAVITY * np.cos(3.0 * self.p), -MAX_SPEED, MAX_SPEED)
+        p = self.p + v  # uses the new velocity
+        wall = p <= PAPER_LEFT_WALL  # inelastic whatever the sign of v
+        p = np.where(wall, PAPER_LEFT_WALL, p)
+        v = np.where(wall, 0.0, v)
+        self.p, self.v = p, v
+        return p >= GOAL_POSITION
+
+
+class GymMountainCar(BatchedEnv):
+    """Gymnasium's ``MountainCarContinuous-v0`` dynamics (spec §1b), batched.
+
+    Gymnasium computes in float64 when given float64 actions, but stores its state as float32 after each
+    step, and ``3 * position`` is then a float32 product.  Right after ``reset`` its state is still
+    float64.  Both details are reproduced so that trajectories match bit for bit.
+    """
+
+    name = "gymnasium"
+    random_start = True
+
+    def __init__(self, n, max_steps=MAX_STEPS):
+        super().__init__(n, max_steps)
+        self.fresh = np.ones(self.n, dtype=bool)
+
+    def start_positions(self, rng, k):
+        return rng.uniform(low=GYM_START_LOW, high=GYM_START_HIGH, size=k)
+
+    def reset(self, rows=None, positions=None):
+        super().reset(rows, positions)
+        self.fresh[slice(None) if rows is None else rows] = True
+
+    def observe(self):
+        return np.stack([self.p, self.v], axis=1).astype(np.float32).astype(np.float64)
+
+    def _dynamics(self, a):
+        f = np.clip(a, -1.0, 1.0)
+        arg = 3.0 * self.p
+        arg = np.where(self.fresh, arg, arg.astype(np.float32).astype(np.float64))
+        v = self.v + (f * POWER - GRAVITY * np.cos(arg))
+        v = np.clip(v, -MAX_SPEED, MAX_SPEED)
+        p = np.clip(self.p + v, GYM_MIN_POSITION, GYM_MAX_POSITION)
+        v = np.where((p == GYM_MIN_POSITION) & (v < 0), 0.0, v)
+        goal = (p >= GOAL_POSITION) & (v >= GYM_GOAL_VELOCITY)  # checked before the float32 rounding
+        self.p = p.astype(np.float32).astype(np.float64)
+        self.v = v.astype(np.float32).astype(np.float64)
+        self.fresh[:] = False
+        return goal
+
+
+ENV_CLASSES: dict[str, type[BatchedEnv]] = {"mountaincar": MountainCar, "gymnasium": GymMountainCar}
+
+
+def make_env(name: str, n: int, max_steps: int = MAX_STEPS) -> BatchedEnv:
+    """A batched environment of ``n`` rows by name (``mountaincar`` or ``gymnasium``)."""
+    try:
+        cls = ENV_CLASSES[name]
+    except KeyError:
+        raise ValueError(f"unknown environment {name!r}: choose one of {', '.join(ENV_CLASSES)}") from None
+    return cls(n, max_steps)

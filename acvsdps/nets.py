@@ -1,0 +1,156 @@
+"""Batched networks: a leading dimension of independent parameter sets, one forward pass for all.
+
+Shapes: ``L`` independent learners (seeds, or CMA-ES candidates), ``N`` inputs each.
+
+* controller (actor): ``2 -> h1 -> h2 -> 1`` (spec §2); hidden activations ``act1`` then tanh;
+  output tanh (paper) or linear (original code).
+* critic: ``state -> act1(20) -> [hidden, action] -> tanh(10) -> linear`` (spec §3); the action joins
+  after the first hidden layer.
+
+Weights are held as ``[L, fan_in, fan_out]`` so that ``baddbmm`` does a layer for all learners at once.
+The *flat parameter vector* (CMA-ES, saved final policies) uses ``torch.nn.Linear``'s layout,
+``W1 [h1, 2], b1, W2 [h2, h1], b2, W3 [1, h2], b3`` flattened in that order (spec §2), so that
+``torch.nn.utils.parameters_to_vector`` of the equivalent ``nn.Sequential`` gives the same vector.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+ACTIVATIONS = {"relu": torch.relu, "softplus": F.softplus, "tanh": torch.tanh, "linear": lambda x: x}
+
+OUTPUT_INIT = 3e-4  # spec §2: the output layer is uniform in ±3e-4
+
+
+def _uniform(gen: torch.Generator, shape: tuple[int, ...], bound: float) -> torch.Tensor:
+    return (torch.rand(shape, generator=gen, dtype=torch.float64) * 2.0 - 1.0).mul_(bound).float()
+
+
+def views(theta: torch.Tensor, shapes: list[tuple[int, int]]) -> list[torch.Tensor]:
+    """Views ``[L, *shape]`` into a flat ``[L, P]`` parameter tensor, laid out one after another."""
+    out, k = [], 0
+    L = theta.shape[0]
+    for shp in shapes:
+        n = shp[0] * shp[1]
+        out.append(theta[:, k : k + n].view(L, *shp))
+        k += n
+    assert k == theta.shape[1], (k, theta.shape)
+    return out
+
+
+def flatten(params: list[torch.Tensor]) -> torch.Tensor:
+    """Inverse of :func:`views`: ``[L, P]`` from a list of ``[L, a, b]`` tensors."""
+    L = params[0].shape[0]
+    return torch.cat([p.detach().reshape(L, -1) for p in params], dim=1).contiguous()
+
+
+class Controller:
+    """The 2-h1-h2-1 policy network, batched over ``L`` parameter sets.
+
+    ``params`` is a list ``[W1, b1, W2, b2, W3, b3]`` with ``W* [L, fan_in, fan_out]``, ``b* [L, 1, fan_out]``.
+    """
+
+    def __init__(self, hidden: tuple[int, int], activation: str = "relu", output: str = "tanh", n_in: int = 2):
+        self.hidden = tuple(hidden)
+        self.n_in = n_in
+        self.act1 = ACTIVATIONS[activation]
+        self.out = ACTIVATIONS[output]
+        h1, h2 = self.hidden
+        self.layer_shapes = [(n_in, h1), (h1, h2), (h2, 1)]
+        self.n_params = sum((i + 1) * o for i, o in self.layer_shapes)
+        #: internal (batched) shapes of W1, b1, W2, b2, W3, b3 for :func:`views`
+        self.shapes = [s for i, o in self.layer_shapes for s in ((i, o), (1, o))]
+
+    def init(self, gens: list[torch.Generator]) -> list[torch.Tensor]:
+        """Fresh parameters for each generator: each layer U(±1/sqrt(fan_in)), the output layer U(±3e-4)."""
+        vecs = [self.init_vector(g) for g in gens]
+        return self.from_vectors(torch.stack(vecs))
+
+    def init_vector(self, gen: torch.Generator) -> torch.Tensor:
+        """One freshly initialised flat vector, drawn in order W1, b1, W2, b2, W3, b3."""
+        parts = []
+        for k, (i, o) in enumerate(self.layer_shapes):
+            bound = OUTPUT_INIT if k == len(self.layer_shapes) - 1 else 1.0 / math.sqrt(i)
+            parts.append(_uniform(gen, (o, i), bound).reshape(-1))
+            parts.append(_uniform(gen, (o,), bound))
+        return torch.cat(parts)
+
+    def forward(self, params: list[torch.Tensor], x: torch.Tensor) -> torch.Tensor:
+        """``x [L, N, 2] -> action [L, N, 1]``."""
+        W1, b1, W2, b2, W3, b3 = params
+        h = self.act1(torch.baddbmm(b1, x, W1))
+        h = torch.tanh(torch.baddbmm(b2, h, W2))
+        return self.out(torch.baddbmm(b3, h, W3))
+
+    __call__ = forward
+
+    # -- flat vectors (nn.Linear layout) ---------------------------------------------------------
+    def from_vectors(self, vecs: torch.Tensor | np.ndarray) -> list[torch.Tensor]:
+        """``[L, n_params]`` flat vectors -> batched parameter list (float32)."""
+        v = torch.as_tensor(vecs, dtype=torch.float32)
+        if v.ndim == 1:
+            v = v[None]
+        L = v.shape[0]
+        out, k = [], 0
+        for i, o in self.layer_shapes:
+            W = v[:, k : k + i * o].reshape(L, o, i).transpose(1, 2).contiguous()
+            k += i * o
+            b = v[:, k : k + o].reshape(L, 1, o).contiguous()
+            k += o
+            out += [W, b]
+        assert k == self.n_params, (k, self.n_params)
+        return out
+
+    def to_vectors(self, params: list[torch.Tensor]) -> torch.Tensor:
+        """Batched parameter list -> ``[L, n_params]`` flat vectors."""
+        L = params[0].shape[0]
+        parts = []
+        for W, b in zip(params[0::2], params[1::2]):
+            parts.append(W.detach().transpose(1, 2).reshape(L, -1))
+            parts.append(b.detach().reshape(L, -1))
+        return torch.cat(parts, dim=1)
+
+
+class Critic:
+    """Q(s, a): ``s -> act1(c1) -> tanh(W2 h1 + Wa a + b2) (c2) -> linear``, batched over ``L`` learners.
+
+    ``params = [W1, b1, W2, Wa, b2, W3, b3]``.  ``W2``/``b2`` are the weights the spec's L2 term penalises.
+    """
+
+    def __init__(self, hidden: tuple[int, int] = (20, 10), activation: str = "relu", n_state: int = 2, n_action: int = 1):
+        self.hidden = tuple(hidden)
+        self.act1 = ACTIVATIONS[activation]
+        self.n_state, self.n_action = n_state, n_action
+        c1, c2 = self.hidden
+        #: internal shapes of W1, b1, W2, Wa, b2, W3, b3 for :func:`views`
+        self.shapes = [(n_state, c1), (1, c1), (c1, c2), (n_action, c2), (1, c2), (c2, 1), (1, 1)]
+
+    def init(self, gens: list[torch.Generator]) -> list[torch.Tensor]:
+        """U(±1/sqrt(fan_in)) per layer, the action joining layer 2 (fan_in = c1 + action); output U(±3e-4)."""
+        c1, c2 = self.hidden
+        per = []
+        for g in gens:
+            b_in = 1.0 / math.sqrt(self.n_state)
+            b_mid = 1.0 / math.sqrt(c1 + self.n_action)
+            W1 = _uniform(g, (c1, self.n_state), b_in)
+            b1 = _uniform(g, (c1,), b_in)
+            W2 = _uniform(g, (c2, c1), b_mid)
+            Wa = _uniform(g, (c2, self.n_action), b_mid)
+            b2 = _uniform(g, (c2,), b_mid)
+            W3 = _uniform(g, (1, c2), OUTPUT_INIT)
+            b3 = _uniform(g, (1,), OUTPUT_INIT)
+            per.append([W1.T, b1[None], W2.T, Wa.T, b2[None], W3.T, b3[None]])
+        return [torch.stack([p[k] for p in per]).contiguous() for k in range(7)]
+
+    def forward(self, params: list[torch.Tensor], s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """``s [L, N, 2], a [L, N, 1] -> Q [L, N, 1]``."""
+        W1, b1, W2, Wa, b2, W3, b3 = params
+        h = self.act1(torch.baddbmm(b1, s, W1))
+        h = torch.tanh(torch.baddbmm(b2, h, W2) + a * Wa)  # a [L,N,1] * Wa [L,1,c2]: a 1-wide matmul
+        return torch.baddbmm(b3, h, W3)
+
+    __call__ = forward

@@ -1,0 +1,90 @@
+"""Episode statistics and a batched noise-free rollout, shared by both backends."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from .env import BatchedEnv
+from .nets import Controller
+
+#: |policy output| at or above this counts as a saturated action (tanh pinned at ±1).
+SATURATION = 0.99
+
+
+class EpisodeStats:
+    """Per-row accumulators of the current episode: return, discounted return, action statistics."""
+
+    def __init__(self, n: int, gamma: float):
+        self.gamma = gamma
+        self.ret = np.zeros(n)
+        self.disc = np.zeros(n)
+        self.discount = np.ones(n)  # gamma^t for the next reward
+        self.abs_action = np.zeros(n)
+        self.saturated = np.zeros(n, dtype=np.int64)
+
+    def add(self, reward: np.ndarray, policy_out: np.ndarray, rows: np.ndarray | None = None) -> None:
+        """Add one transition for every row (or only ``rows``, a bool mask)."""
+        if rows is None:
+            self.ret += reward
+            self.disc += self.discount * reward  # sum_t gamma^t r_t, t from 0
+            self.discount *= self.gamma
+            self.abs_action += np.abs(policy_out)
+            self.saturated += np.abs(policy_out) >= SATURATION
+        else:
+            self.ret += np.where(rows, reward, 0.0)
+            self.disc += np.where(rows, self.discount * reward, 0.0)
+            self.discount = np.where(rows, self.discount * self.gamma, self.discount)
+            self.abs_action += np.where(rows, np.abs(policy_out), 0.0)
+            self.saturated += rows & (np.abs(policy_out) >= SATURATION)
+
+    def clear(self, rows) -> None:
+        self.ret[rows] = 0.0
+        self.disc[rows] = 0.0
+        self.discount[rows] = 1.0
+        self.abs_action[rows] = 0.0
+        self.saturated[rows] = 0
+
+
+def policy_actions(controller: Controller, params: list[torch.Tensor], obs: np.ndarray) -> np.ndarray:
+    """Noise-free actions ``[n]`` (float64) of ``n`` parameter sets for observations ``[n, 2]``."""
+    with torch.no_grad():
+        x = torch.from_numpy(obs).to(torch.float32).unsqueeze(1)
+        return controller(params, x)[:, 0, 0].to(torch.float64).numpy()
+
+
+def rollout(
+    controller: Controller,
+    params: list[torch.Tensor],
+    env: BatchedEnv,
+    positions: np.ndarray | None,
+    gamma: float,
+) -> dict[str, np.ndarray]:
+    """Run one noise-free episode per row (``env.n`` rows, one parameter set each) to its end.
+
+    Returns arrays ``[n]``: ``length, episode_return, discounted_return, reached_goal,
+    action_abs_mean, saturated_frac``.
+    """
+    n = env.n
+    env.reset(None, positions)
+    stats = EpisodeStats(n, gamma)
+    alive = np.ones(n, dtype=bool)
+    length = np.zeros(n, dtype=np.int64)
+    goal = np.zeros(n, dtype=bool)
+    obs = env.observe()
+    while alive.any():
+        mu = policy_actions(controller, params, obs)
+        obs, r, term, trunc = env.step(mu)
+        stats.add(r, mu, alive)
+        done = (term | trunc) & alive
+        length[done] = env.t[done]
+        goal[done] = term[done]
+        alive &= ~done
+    return {
+        "length": length,
+        "episode_return": stats.ret.copy(),
+        "discounted_return": stats.disc.copy(),
+        "reached_goal": goal,
+        "action_abs_mean": stats.abs_action / np.maximum(length, 1),
+        "saturated_frac": stats.saturated / np.maximum(length, 1),
+    }
