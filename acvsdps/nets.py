@@ -19,15 +19,41 @@ import math
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
-ACTIVATIONS = {"relu": torch.relu, "softplus": F.softplus, "tanh": torch.tanh, "linear": lambda x: x}
+def softplus(x: torch.Tensor) -> torch.Tensor:
+    """log(1 + e^x) (linear above 20, as torch's softplus).  Written with exp/log1p because torch's
+    fused softplus rounds a tensor's scalar tail differently from its vectorised part, which would
+    make a learner's numbers depend on how many learners share the tensor."""
+    return torch.where(x > 20.0, x, torch.log1p(torch.exp(x.clamp(max=20.0))))
+
+
+def sigmoid(x: torch.Tensor) -> torch.Tensor:
+    """1 / (1 + e^-x), the derivative of :func:`softplus` (same reason as there for not using torch's)."""
+    return 1.0 / (1.0 + torch.exp(-x))
+
+
+ACTIVATIONS = {"relu": torch.relu, "softplus": softplus, "tanh": torch.tanh, "linear": lambda x: x}
 
 OUTPUT_INIT = 3e-4  # spec §2: the output layer is uniform in ±3e-4
 
 
 def _uniform(gen: torch.Generator, shape: tuple[int, ...], bound: float) -> torch.Tensor:
     return (torch.rand(shape, generator=gen, dtype=torch.float64) * 2.0 - 1.0).mul_(bound).float()
+
+
+def affine(x: torch.Tensor, W: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``x [L, N, i] @ W [L, i, o] + b [L, 1, o]`` for every learner.
+
+    BLAS picks a different kernel for a one-row or one-column product depending on how many
+    matrices the batch holds, so a learner's result would change (by an ulp) with the number of
+    learners beside it.  Those two shapes are computed as broadcast products and sums instead, whose
+    result for one learner does not depend on the others: batching never changes what a seed does.
+    """
+    if W.shape[-1] == 1:  # one output column: sum over the inner dimension
+        return (x * W.transpose(1, 2)).sum(-1, keepdim=True) + b
+    if x.shape[1] == 1:  # one input row (acting): sum over the fan-in
+        return (x.transpose(1, 2) * W).sum(1, keepdim=True) + b
+    return torch.baddbmm(b, x, W)
 
 
 def views(theta: torch.Tensor, shapes: list[tuple[int, int]]) -> list[torch.Tensor]:
@@ -82,9 +108,9 @@ class Controller:
     def forward(self, params: list[torch.Tensor], x: torch.Tensor) -> torch.Tensor:
         """``x [L, N, 2] -> action [L, N, 1]``."""
         W1, b1, W2, b2, W3, b3 = params
-        h = self.act1(torch.baddbmm(b1, x, W1))
-        h = torch.tanh(torch.baddbmm(b2, h, W2))
-        return self.out(torch.baddbmm(b3, h, W3))
+        h = self.act1(affine(x, W1, b1))
+        h = torch.tanh(affine(h, W2, b2))
+        return self.out(affine(h, W3, b3))
 
     __call__ = forward
 
@@ -149,8 +175,8 @@ class Critic:
     def forward(self, params: list[torch.Tensor], s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """``s [L, N, 2], a [L, N, 1] -> Q [L, N, 1]``."""
         W1, b1, W2, Wa, b2, W3, b3 = params
-        h = self.act1(torch.baddbmm(b1, s, W1))
-        h = torch.tanh(torch.baddbmm(b2, h, W2) + a * Wa)  # a [L,N,1] * Wa [L,1,c2]: a 1-wide matmul
-        return torch.baddbmm(b3, h, W3)
+        h = self.act1(affine(s, W1, b1))
+        h = torch.tanh(affine(h, W2, b2) + a * Wa)  # a [L,N,1] * Wa [L,1,c2]: a 1-wide matmul
+        return affine(h, W3, b3)
 
     __call__ = forward

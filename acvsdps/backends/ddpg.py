@@ -26,7 +26,7 @@ import torch
 
 from .. import rng as rngs
 from ..config import DDPGSettings, TrainSpec
-from ..nets import Controller, Critic, flatten, views
+from ..nets import Controller, Critic, affine, flatten, sigmoid, views
 from ..rollout import SATURATION, EpisodeStats, rollout
 from . import EnvFactory, Event, SeedResult, default_env_factory
 
@@ -34,7 +34,7 @@ def _d_relu(z: torch.Tensor) -> torch.Tensor:
     return (z > 0).to(z.dtype)
 
 
-_ACT_GRAD = {"relu": _d_relu, "softplus": torch.sigmoid, "tanh": lambda z: 1.0 - torch.tanh(z) ** 2}
+_ACT_GRAD = {"relu": _d_relu, "softplus": sigmoid, "tanh": lambda z: 1.0 - torch.tanh(z) ** 2}
 
 
 class Adam:
@@ -147,21 +147,21 @@ class DDPG:
 
         # critic: L = mean_N (Q(s,a) - y)^2 + l2 (|W2|^2 + |b2|^2)
         W1, b1, W2, Wa, b2, W3, b3 = views(self.critic_theta, critic.shapes)
-        z1 = torch.baddbmm(b1, s, W1)
+        z1 = affine(s, W1, b1)
         h1 = act1(z1)
-        h2 = torch.tanh(torch.baddbmm(b2, h1, W2) + a * Wa)
-        q = torch.baddbmm(b3, h2, W3)
+        h2 = torch.tanh(affine(h1, W2, b2) + a * Wa)
+        q = affine(h2, W3, b3)
         dq = (q - y) * (2.0 / N)  # dL/dq   [L, N, 1]
-        dz2 = torch.bmm(dq, W3.transpose(1, 2)) * (1.0 - h2 * h2)  # [L, N, c2]
+        dz2 = (dq * W3.transpose(1, 2)) * (1.0 - h2 * h2)  # [L, N, c2]  (outer product as a broadcast)
         dz1 = torch.bmm(dz2, W2.transpose(1, 2)) * d_act1(z1)  # [L, N, c1]
         g = torch.cat(
             [
                 torch.bmm(s.transpose(1, 2), dz1).flatten(1),
                 dz1.sum(1),
                 (torch.bmm(h1.transpose(1, 2), dz2) + (2.0 * c.critic_l2) * W2).flatten(1),
-                torch.bmm(a.transpose(1, 2), dz2).flatten(1),
+                (a * dz2).sum(1),  # dWa; a sum, not a 1-row bmm, whose kernel depends on the batch size
                 (dz2.sum(1, keepdim=True) + (2.0 * c.critic_l2) * b2).flatten(1),
-                torch.bmm(h2.transpose(1, 2), dq).flatten(1),
+                (h2 * dq).sum(1),
                 dq.sum(1),
             ],
             dim=1,
@@ -170,13 +170,13 @@ class DDPG:
 
         # actor: ascend mean_N Q(s, mu(s)) through the updated critic (deterministic policy gradient)
         A1, c1, A2, c2, A3, c3 = views(self.actor_theta, actor.shapes)
-        x1 = torch.baddbmm(c1, s, A1)
+        x1 = affine(s, A1, c1)
         g1 = actor.act1(x1)
-        g2 = torch.tanh(torch.baddbmm(c2, g1, A2))
-        x3 = torch.baddbmm(c3, g2, A3)
+        g2 = torch.tanh(affine(g1, A2, c2))
+        x3 = affine(g2, A3, c3)
         a_pi = actor.out(x3)
         W1, b1, W2, Wa, b2, W3, b3 = views(self.critic_theta, critic.shapes)
-        h2 = torch.tanh(torch.baddbmm(b2, act1(torch.baddbmm(b1, s, W1)), W2) + a_pi * Wa)
+        h2 = torch.tanh(affine(act1(affine(s, W1, b1)), W2, b2) + a_pi * Wa)
         dq_da = ((1.0 - h2 * h2) * (W3.transpose(1, 2) * Wa)).sum(2, keepdim=True)  # dQ/da  [L, N, 1]
         if c.inverting_gradients:
             # Hausknecht & Stone: scale dQ/da by the room left towards the bound it pushes to
@@ -185,7 +185,7 @@ class DDPG:
         dx3 = dq_da * (-1.0 / N)  # d(-mean Q)/da
         if c.actor_output == "tanh":
             dx3 = dx3 * (1.0 - a_pi * a_pi)
-        dx2 = torch.bmm(dx3, A3.transpose(1, 2)) * (1.0 - g2 * g2)
+        dx2 = (dx3 * A3.transpose(1, 2)) * (1.0 - g2 * g2)
         dx1 = torch.bmm(dx2, A2.transpose(1, 2)) * self._d_act_actor(x1)
         g = torch.cat(
             [
@@ -193,7 +193,7 @@ class DDPG:
                 dx1.sum(1),
                 torch.bmm(g1.transpose(1, 2), dx2).flatten(1),
                 dx2.sum(1),
-                torch.bmm(g2.transpose(1, 2), dx3).flatten(1),
+                (g2 * dx3).sum(1),
                 dx3.sum(1),
             ],
             dim=1,
