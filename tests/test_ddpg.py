@@ -1,0 +1,184 @@
+"""DDPG: the batched hand-written update against a plain torch.nn + autograd + torch.optim reference."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+import torch.nn as nn
+
+from acvsdps.backends.ddpg import DDPG
+from acvsdps.config import make_spec
+
+
+class RefActor(nn.Module):
+    def __init__(self, h1, h2, act, out):
+        super().__init__()
+        self.l1, self.l2, self.l3 = nn.Linear(2, h1), nn.Linear(h1, h2), nn.Linear(h2, 1)
+        self.act, self.out = act, out
+
+    def forward(self, s):
+        return self.out(self.l3(torch.tanh(self.l2(self.act(self.l1(s))))))
+
+
+class RefCritic(nn.Module):
+    def __init__(self, act):
+        super().__init__()
+        self.l1 = nn.Linear(2, 20)
+        self.l2 = nn.Linear(20, 10)  # W2, b2: the penalised layer
+        self.la = nn.Linear(1, 10, bias=False)  # the action joins after the first hidden layer
+        self.l3 = nn.Linear(10, 1)
+        self.act = act
+
+    def forward(self, s, a):
+        return self.l3(torch.tanh(self.l2(self.act(self.l1(s))) + self.la(a)))
+
+
+def load_reference(agent: DDPG, b: int):
+    """Plain modules holding learner ``b``'s current parameters."""
+    s = agent.s
+    act = nn.functional.relu if s.activation == "relu" else nn.functional.softplus
+    out = torch.tanh if s.actor_output == "tanh" else (lambda x: x)
+    A1, c1, A2, c2, A3, c3 = [p[b] for p in agent.actor_params]
+    actor = RefActor(A1.shape[1], A2.shape[1], act, out)
+    with torch.no_grad():
+        for lin, W, c in ((actor.l1, A1, c1), (actor.l2, A2, c2), (actor.l3, A3, c3)):
+            lin.weight.copy_(W.T)
+            lin.bias.copy_(c[0])
+    W1, b1, W2, Wa, b2, W3, b3 = [p[b] for p in agent.critic_params]
+    critic = RefCritic(act)
+    with torch.no_grad():
+        critic.l1.weight.copy_(W1.T), critic.l1.bias.copy_(b1[0])
+        critic.l2.weight.copy_(W2.T), critic.l2.bias.copy_(b2[0])
+        critic.la.weight.copy_(Wa.T)
+        critic.l3.weight.copy_(W3.T), critic.l3.bias.copy_(b3[0])
+    return actor, critic
+
+
+def reference_update(actor, critic, actor_t, critic_t, opt_a, opt_c, batch, cfg):
+    """The textbook DDPG update of spec §3, one learner, written with autograd."""
+    s, a, r, s2, d = batch[:, 0:2], batch[:, 2:3], batch[:, 3:4], batch[:, 4:6], batch[:, 6:7]
+    with torch.no_grad():
+        q2 = critic_t(s2, actor_t(s2))
+        if cfg.terminal_mask:
+            q2 = q2 * (1 - d)
+        y = r + cfg.gamma * q2
+    loss = ((critic(s, a) - y) ** 2).mean() + cfg.critic_l2 * (critic.l2.weight.pow(2).sum() + critic.l2.bias.pow(2).sum())
+    opt_c.zero_grad()
+    loss.backward()
+    opt_c.step()
+    opt_a.zero_grad()
+    a_pi = actor(s)
+    q = critic(s, a_pi)
+    if cfg.inverting_gradients:
+        (g,) = torch.autograd.grad(q.sum(), a_pi, retain_graph=True)
+        lo, hi = cfg.invert_bounds
+        g = torch.where(g > 0, g * (hi - a_pi.detach()) / (hi - lo), g * (a_pi.detach() - lo) / (hi - lo))
+        a_pi.backward(-g / len(s))
+    else:
+        (-q.mean()).backward()
+    opt_a.step()
+    with torch.no_grad():
+        for net, tgt in ((actor, actor_t), (critic, critic_t)):
+            for p, pt in zip(net.parameters(), tgt.parameters()):
+                pt.mul_(1 - cfg.tau).add_(cfg.tau * p)
+
+
+def flat_ref(actor, critic):
+    a = torch.cat([actor.l1.weight.T.flatten(), actor.l1.bias, actor.l2.weight.T.flatten(), actor.l2.bias, actor.l3.weight.T.flatten(), actor.l3.bias])
+    c = torch.cat(
+        [critic.l1.weight.T.flatten(), critic.l1.bias, critic.l2.weight.T.flatten(), critic.la.weight.T.flatten(), critic.l2.bias, critic.l3.weight.T.flatten(), critic.l3.bias]
+    )
+    return a.detach(), c.detach()
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(protocol="paper"),
+        dict(protocol="paper", size="20x10", terminal_mask=True),
+        dict(protocol="original"),  # softplus, linear output, inverting gradients, swapped learning rates
+    ],
+)
+def test_batched_update_equals_plain_reference(kw):
+    torch.manual_seed(0)
+    agent = DDPG(make_spec("ddpg", seeds="0-2", budget=1000, **kw))
+    cfg = agent.s
+    b = 1
+    actor, critic = load_reference(agent, b)
+    actor_t, critic_t = copy.deepcopy(actor), copy.deepcopy(critic)
+    opt_a = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, betas=cfg.adam_betas, eps=cfg.adam_eps)
+    opt_c = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, betas=cfg.adam_betas, eps=cfg.adam_eps)
+    for step in range(5):
+        batch = torch.randn(3, 64, 7)
+        batch[..., 6] = (torch.rand(3, 64) < 0.2).float()  # some goal transitions
+        agent.update(batch)
+        reference_update(actor, critic, actor_t, critic_t, opt_a, opt_c, batch[b], cfg)
+        ra, rc = flat_ref(actor, critic)
+        rat, rct = flat_ref(actor_t, critic_t)
+        # float32, different operation order (nn.Linear's addmm vs hand-written bmm): agree to ~1e-6
+        torch.testing.assert_close(agent.actor_theta[b], ra, rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(agent.critic_theta[b], rc, rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(agent.actor_target[b], rat, rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(agent.critic_target[b], rct, rtol=1e-5, atol=1e-6)
+    assert agent.updates == 5
+
+
+def test_terminal_mask_changes_the_target_only_at_goals():
+    torch.manual_seed(1)
+    a0 = DDPG(make_spec("ddpg", seeds="0", budget=1000))
+    a1 = DDPG(make_spec("ddpg", seeds="0", budget=1000, terminal_mask=True))
+    batch = torch.randn(1, 64, 7)
+    batch[..., 6] = 0.0
+    a0.update(batch.clone())
+    a1.update(batch.clone())
+    assert torch.equal(a0.critic_theta, a1.critic_theta)  # no goal in the batch: identical
+    batch[..., 6] = 1.0
+    a0.update(batch.clone())
+    a1.update(batch.clone())
+    assert not torch.equal(a0.critic_theta, a1.critic_theta)
+
+
+def test_replay_buffer_keeps_first_F_and_overwrites_the_rest_uniformly():
+    spec = make_spec("ddpg", seeds="0-1", budget=10_000)
+    agent = DDPG(spec)
+    # a small buffer with the same rule: M = 50, F = 20
+    import dataclasses
+
+    agent.s = dataclasses.replace(agent.s, buffer_size=50, buffer_keep=20)
+    agent.buffer = torch.zeros((2, 50, 7))
+    for i in range(400):
+        agent.store(torch.full((2, 7), float(i + 1)))
+    ids = agent.buffer[..., 0]
+    assert torch.equal(ids[:, :20], torch.arange(1, 21).float().expand(2, 20))  # first F never replaced
+    assert (ids[:, 20:] > 50).all()  # the rest was overwritten by later samples
+    assert agent.count == 400
+    # slots overwritten are uniform over the last M - F: each seed's choice comes from its own stream
+    assert not torch.equal(ids[0, 20:], ids[1, 20:])
+
+
+def test_minibatch_is_uniform_with_replacement_over_filled_part():
+    agent = DDPG(make_spec("ddpg", seeds="0", budget=10_000))
+    for i in range(150):
+        agent.store(torch.full((1, 7), float(i)))
+    draws = torch.cat([agent.sample()[0, :, 0] for _ in range(200)])
+    assert draws.min() >= 0 and draws.max() <= 149
+    counts = np.bincount(draws.long().numpy(), minlength=150)
+    assert (counts > 0).all()  # every stored sample can be drawn, nothing beyond
+    assert len(draws.unique()) < len(draws)  # with replacement
+
+
+def test_exploration_noise_and_sigma_schedule():
+    """AR(1) noise n <- 0.4 n + 0.4 sigma_e eps, reset each episode; sigma_e = 1 first, then U(0,1)."""
+    from acvsdps.testing import FixedLengthEnv
+
+    spec = make_spec("ddpg", seeds="0", budget=30)
+    agent = DDPG(spec, env_factory=lambda n: FixedLengthEnv(n, length=10))
+    recs = [r for ev in agent.run() for r in ev.records]
+    sig = [r["sigma_e"] for r in recs]
+    assert sig[0] == 1.0
+    assert all(0.0 <= x < 1.0 for x in sig[1:]) and len(set(sig[1:])) == len(sig[1:])
+    gen = np.random.Generator(np.random.PCG64(np.random.SeedSequence([0, 3])))
+    assert sig[1:] == pytest.approx(list(gen.random(len(sig) - 1)))
