@@ -26,6 +26,8 @@ No automatic reset: a row that terminated or was truncated stays as it is until 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 # spec §1 constants (original code's mountain car; NOT Gymnasium's)
@@ -89,13 +91,16 @@ class BatchedEnv:
         """Advance every row by one transition.  Returns ``obs [n,2], reward [n], terminated [n], truncated [n]``."""
         a = np.asarray(action, dtype=np.float64).reshape(self.n)
         goal = self._dynamics(a)
-        reward = GOAL_REWARD * goal - ACTION_COST * (a * a)  # raw action, noise included
+        reward = GOAL_REWARD * goal - self._action_cost(a)  # raw action, noise included, unclipped
         self.t += 1
         truncated = (self.t >= self.max_steps) & ~goal
         return self.observe(), reward, goal, truncated
 
     def _dynamics(self, a: np.ndarray) -> np.ndarray:
         raise NotImplementedError
+
+    def _action_cost(self, a: np.ndarray) -> np.ndarray:
+        return ACTION_COST * (a * a)
 
 
 class MountainCar(BatchedEnv):
@@ -120,12 +125,19 @@ class MountainCar(BatchedEnv):
         return p >= GOAL_POSITION
 
 
-class GymMountainCar(BatchedEnv):
-    """Gymnasium's ``MountainCarContinuous-v0`` dynamics (spec §1b), batched.
+def _f32(x):
+    return np.asarray(x, dtype=np.float64).astype(np.float32).astype(np.float64)
 
-    Gymnasium computes in float64 when given float64 actions, but stores its state as float32 after each
-    step, and ``3 * position`` is then a float32 product.  Right after ``reset`` its state is still
-    float64.  Both details are reproduced so that trajectories match bit for bit.
+
+class GymMountainCar(BatchedEnv):
+    """Gymnasium's ``MountainCarContinuous-v0`` dynamics (spec §1b), batched, bit for bit.
+
+    Gymnasium steps one car with Python scalars: its state is a float32 array (float64 right after
+    ``reset``), and under NumPy 2's promotion rules a step's arithmetic happens in float64 or in float32
+    depending on the operands' types: a clipped force or velocity becomes a Python float, and a float32
+    plus a Python float stays float32, as do comparisons against Python constants.  Those per-row
+    precisions are reproduced here, so trajectories match the ``gymnasium`` package exactly when its
+    actions are given as float64 arrays (``tests/test_env.py``).
     """
 
     name = "gymnasium"
@@ -133,7 +145,7 @@ class GymMountainCar(BatchedEnv):
 
     def __init__(self, n, max_steps=MAX_STEPS):
         super().__init__(n, max_steps)
-        self.fresh = np.ones(self.n, dtype=bool)
+        self.fresh = np.ones(self.n, dtype=bool)  # state still float64 (just reset)
 
     def start_positions(self, rng, k):
         return rng.uniform(low=GYM_START_LOW, high=GYM_START_HIGH, size=k)
@@ -143,19 +155,35 @@ class GymMountainCar(BatchedEnv):
         self.fresh[slice(None) if rows is None else rows] = True
 
     def observe(self):
-        return np.stack([self.p, self.v], axis=1).astype(np.float32).astype(np.float64)
+        return _f32(np.stack([self.p, self.v], axis=1))
+
+    def _action_cost(self, a):
+        # Gymnasium: math.pow(a, 2) * 0.1; libm's pow(a, 2) is not always a * a (1 ulp apart)
+        return np.fromiter((math.pow(x, 2) for x in a), dtype=np.float64, count=len(a)) * ACTION_COST
 
     def _dynamics(self, a):
+        fresh = self.fresh
+        force_py = (a < -1.0) | (a > 1.0)  # min/max return the Python constant when clipping
         f = np.clip(a, -1.0, 1.0)
-        arg = 3.0 * self.p
-        arg = np.where(self.fresh, arg, arg.astype(np.float32).astype(np.float64))
-        v = self.v + (f * POWER - GRAVITY * np.cos(arg))
-        v = np.clip(v, -MAX_SPEED, MAX_SPEED)
-        p = np.clip(self.p + v, GYM_MIN_POSITION, GYM_MAX_POSITION)
-        v = np.where((p == GYM_MIN_POSITION) & (v < 0), 0.0, v)
-        goal = (p >= GOAL_POSITION) & (v >= GYM_GOAL_VELOCITY)  # checked before the float32 rounding
-        self.p = p.astype(np.float32).astype(np.float64)
-        self.v = v.astype(np.float32).astype(np.float64)
+        arg = np.where(fresh, 3.0 * self.p, _f32(3.0 * self.p))  # 3 * float32 stays float32
+        dv = f * POWER - GRAVITY * np.cos(arg)
+        v32 = ~fresh & force_py  # float32 velocity + Python float: float32 arithmetic
+        v = np.where(v32, _f32(self.v + _f32(dv)), self.v + dv)
+        hi = np.where(v32, _f32(MAX_SPEED), MAX_SPEED)
+        v_clip = (v > hi) | (v < -hi)
+        v = np.where(v > hi, MAX_SPEED, np.where(v < -hi, -MAX_SPEED, v))
+        p32 = ~fresh & (v32 | v_clip)  # float32 position + (float32 or Python float): float32
+        p = np.where(p32, _f32(self.p + _f32(v)), self.p + v)
+        p_hi = np.where(p32, _f32(GYM_MAX_POSITION), GYM_MAX_POSITION)
+        p_lo = np.where(p32, _f32(GYM_MIN_POSITION), GYM_MIN_POSITION)
+        p_clip = (p > p_hi) | (p < p_lo)
+        p = np.where(p > p_hi, GYM_MAX_POSITION, np.where(p < p_lo, GYM_MIN_POSITION, p))
+        at_left = p == np.where(p32 & ~p_clip, _f32(GYM_MIN_POSITION), GYM_MIN_POSITION)
+        v = np.where(at_left & (v < 0), 0.0, v)
+        goal_pos = np.where(p32 & ~p_clip, _f32(GOAL_POSITION), GOAL_POSITION)
+        goal = (p >= goal_pos) & (v >= GYM_GOAL_VELOCITY)  # checked before the float32 rounding
+        self.p = _f32(p)
+        self.v = _f32(v)
         self.fresh[:] = False
         return goal
 
