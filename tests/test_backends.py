@@ -1,0 +1,166 @@
+"""The backend contract, run over every backend: exact interaction counts on a fake environment,
+the budget boundary, evaluation episodes not counted, determinism, batching invariance, silence."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from acvsdps import rng as rngs
+from acvsdps.backends import BACKENDS, get_backend
+from acvsdps.backends.cmaes import CMAES, make_es
+from acvsdps.config import make_spec
+from acvsdps.env import MountainCar
+from acvsdps.nets import Controller
+from acvsdps.rollout import rollout
+from acvsdps.testing import FixedLengthEnv
+
+
+def run(spec, env_factory=None):
+    be = get_backend(spec.algo)(spec, env_factory)
+    recs, fin = [], {}
+    for ev in be.run():
+        recs += ev.records
+        for f in ev.finished:
+            fin[f.seed] = f
+    return recs, fin
+
+
+def fixed(length, goal=True):
+    return lambda n: FixedLengthEnv(n, length=length, goal=goal)
+
+
+def test_registry_lists_both_backends():
+    assert set(BACKENDS) == {"ddpg", "cmaes"}
+    with pytest.raises(ValueError):
+        get_backend("sac")
+
+
+@pytest.mark.parametrize("goal", [True, False])
+def test_ddpg_counts_every_transition_once_and_stops_at_the_first_boundary_after_budget(goal):
+    spec = make_spec("ddpg", seeds="0-1", budget=235, minibatches=4, eval_every=25)
+    recs, fin = run(spec, fixed(10, goal))
+    for seed in (0, 1):
+        tr = [r for r in recs if r["seed"] == seed and r["phase"] == "train"]
+        ev = [r for r in recs if r["seed"] == seed and r["phase"] == "eval"]
+        assert [r["env_steps"] for r in tr] == list(range(10, 241, 10))  # ends at 240, the first boundary >= 235
+        assert sum(r["length"] for r in tr) == tr[-1]["env_steps"] == fin[seed].env_steps == 240
+        assert all(r["reached_goal"] == goal for r in tr)
+        # updates start once the buffer holds more than 100 samples, 4 per step
+        assert [r["updates"] for r in tr] == [4 * max(0, s - 100) for s in range(10, 241, 10)]
+        # evaluations every 25 interactions, logged with the count at that time, never counted
+        assert [r["env_steps"] for r in ev] == [25, 50, 75, 100, 125, 150, 175, 200, 225]
+        assert all(r["length"] == 10 for r in ev)
+        assert [r["episode"] for r in tr] == list(range(24))
+
+
+def test_ddpg_budget_exactly_on_a_boundary():
+    recs, fin = run(make_spec("ddpg", seeds="0", budget=30), fixed(10))
+    assert [r["env_steps"] for r in recs] == [10, 20, 30] and fin[0].env_steps == 30
+
+
+def test_cmaes_counts_candidates_sequentially_and_never_counts_the_mean():
+    spec = make_spec("cmaes", seeds="0-1", budget=400)
+    recs, fin = run(spec, fixed(10))
+    lam = 15
+    for seed in (0, 1):
+        tr = [r for r in recs if r["seed"] == seed and r["phase"] == "train"]
+        ev = [r for r in recs if r["seed"] == seed and r["phase"] == "eval"]
+        # 150 interactions per generation; stops at the first generation boundary >= 400: 3 generations
+        assert [r["env_steps"] for r in tr] == list(range(10, 451, 10))
+        assert [(r["generation"], r["candidate"]) for r in tr] == [(g, k) for g in range(3) for k in range(lam)]
+        assert [r["env_steps"] for r in ev] == [150, 300, 450] and all(r["candidate"] == -1 for r in ev)
+        assert fin[seed].env_steps == 450 and fin[seed].extra["generations"] == 3
+
+
+def test_cmaes_generation_limit_without_budget():
+    recs, fin = run(make_spec("cmaes", seeds="0", generations=2), fixed(7))
+    assert fin[0].env_steps == 2 * 15 * 7 and fin[0].extra["generations"] == 2
+
+
+@pytest.mark.parametrize(
+    "algo,kw",
+    [
+        ("ddpg", dict(budget=2500, minibatches=2, eval_every=1000)),
+        ("ddpg", dict(budget=1500, protocol="original", env="gymnasium", size="20x10")),
+        ("cmaes", dict(generations=3)),
+        ("cmaes", dict(generations=2, protocol="original", env="gymnasium")),
+    ],
+)
+def test_a_seed_does_the_same_alone_or_beside_others(algo, kw):
+    """Batching must never change what a seed does: exact equality, records and final parameters."""
+    together, fin_t = run(make_spec(algo, seeds="0-3", **kw))
+    alone, fin_a = run(make_spec(algo, seeds="2", **kw))
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rs]
+    assert strip([r for r in together if r["seed"] == 2]) == strip(alone)
+    assert np.array_equal(fin_t[2].final_params, fin_a[2].final_params)
+    # and the seeds really differ from each other
+    assert not np.array_equal(fin_t[0].final_params, fin_t[1].final_params)
+
+
+@pytest.mark.parametrize("algo,kw", [("ddpg", dict(budget=1200)), ("cmaes", dict(generations=2))])
+def test_determinism_same_seed_same_records(algo, kw):
+    a, _ = run(make_spec(algo, seeds="5", **kw))
+    b, _ = run(make_spec(algo, seeds="5", **kw))
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rs]
+    assert strip(a) == strip(b)
+
+
+@pytest.mark.parametrize("algo,kw", [("ddpg", dict(budget=600)), ("cmaes", dict(generations=2))])
+def test_backends_are_silent_and_leave_global_state_alone(algo, kw, capfd, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    np.random.seed(123)
+    np_state = np.random.get_state()[1].copy()
+    torch_state = torch.get_rng_state().clone()
+    run(make_spec(algo, seeds="0-1", **kw))
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+    assert os.listdir(tmp_path) == []  # pycma writes no outcmaes/
+    assert np.array_equal(np.random.get_state()[1], np_state)
+    assert torch.equal(torch.get_rng_state(), torch_state)
+
+
+def test_cmaes_generation_equals_a_plain_pycma_loop():
+    """One generation of the backend == pycma ask/tell with per-candidate sequential rollouts."""
+    spec = make_spec("cmaes", seeds="4", generations=1)
+    be = CMAES(spec)
+    recs = [r for ev in be.run() for r in ev.records]
+    ctrl = Controller((5, 5))
+    x0 = ctrl.init_vector(rngs.torch_generator(4, "init")).double().numpy()
+    es = make_es(x0, 0.5, 15, rngs.generator(4, "cmaes"))
+    X = es.ask()
+    fits, steps = [], 0
+    for k, x in enumerate(X):  # one after another, one environment each
+        ev = rollout(ctrl, ctrl.from_vectors(np.asarray(x)[None]), MountainCar(1), None, 0.99)
+        steps += int(ev["length"][0])
+        fits.append(-float(ev["discounted_return"][0]))  # paper fitness: -sum_t gamma^t r_t
+        assert recs[k]["env_steps"] == steps and recs[k]["fitness"] == fits[-1]
+    es.tell(X, fits)
+    np.testing.assert_array_equal(es.mean, be.es[0].mean)
+    assert es.sigma == be.es[0].sigma
+
+
+def test_cmaes_initial_mean_is_a_fresh_controller_and_fitness_variants():
+    be = CMAES(make_spec("cmaes", seeds="0", generations=1))
+    ctrl = Controller((5, 5))
+    np.testing.assert_array_equal(be.es[0].mean, ctrl.init_vector(rngs.torch_generator(0, "init")).double().numpy())
+    assert be.es[0].sigma == 0.5 and be.popsize == 15
+    recs = [r for ev in be.run() for r in ev.records]
+    assert all(r["fitness"] == pytest.approx(-r["discounted_return"]) for r in recs)
+    be_o = CMAES(make_spec("cmaes", seeds="0", generations=1, protocol="original"))
+    recs_o = [r for ev in be_o.run() for r in ev.records]
+    assert all(r["fitness"] == pytest.approx(100 - r["episode_return"]) for r in recs_o)
+    assert CMAES(make_spec("cmaes", size="20x10", generations=1)).popsize == 20
+
+
+def test_batched_rollout_equals_one_by_one():
+    ctrl = Controller((5, 5))
+    vecs = torch.randn(6, 51).double().numpy()
+    batch = rollout(ctrl, ctrl.from_vectors(vecs), MountainCar(6), None, 0.99)
+    for i in range(6):
+        one = rollout(ctrl, ctrl.from_vectors(vecs[i : i + 1]), MountainCar(1), None, 0.99)
+        for k in batch:
+            assert batch[k][i] == one[k][0], k

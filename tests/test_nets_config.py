@@ -1,0 +1,157 @@
+"""Controllers (spec §2), the protocol settings (spec §3, §4) and option parsing."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+import torch.nn as nn
+
+from acvsdps import config as C
+from acvsdps.nets import Controller, Critic, flatten, softplus, sigmoid, views
+from acvsdps.rng import torch_generator
+
+
+@pytest.mark.parametrize("size,n", [("5x5", 51), ("20x10", 281), ("3x7", 3 * 3 + 4 * 7 + 8)])
+def test_parameter_counts(size, n):
+    hidden = C.parse_size(size)
+    assert C.n_params(hidden) == n
+    assert Controller(hidden).n_params == n
+    seq = nn.Sequential(nn.Linear(2, hidden[0]), nn.ReLU(), nn.Linear(*hidden), nn.Tanh(), nn.Linear(hidden[1], 1))
+    assert sum(p.numel() for p in seq.parameters()) == n
+
+
+@pytest.mark.parametrize("activation,output", [("relu", "tanh"), ("softplus", "linear")])
+def test_batched_forward_equals_plain_torch_nn(activation, output):
+    ctrl = Controller((20, 10), activation, output)
+    gens = [torch_generator(s, "init") for s in range(4)]
+    params = ctrl.init(gens)
+    vecs = ctrl.to_vectors(params)
+    x = torch.randn(4, 33, 2)
+    out = ctrl(params, x)
+    x1 = torch.randn(4, 1, 2)  # one-row path (acting)
+    out1 = ctrl(params, x1)
+    for b in range(4):
+        seq = nn.Sequential(
+            nn.Linear(2, 20),
+            nn.ReLU() if activation == "relu" else nn.Softplus(),
+            nn.Linear(20, 10),
+            nn.Tanh(),
+            nn.Linear(10, 1),
+            nn.Tanh() if output == "tanh" else nn.Identity(),
+        )
+        nn.utils.vector_to_parameters(vecs[b], seq.parameters())  # the flat vector is nn.Linear's layout
+        assert torch.equal(nn.utils.parameters_to_vector(seq.parameters()), vecs[b])
+        torch.testing.assert_close(out[b], seq(x[b]), rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(out1[b], seq(x1[b]), rtol=1e-5, atol=1e-6)
+
+
+def test_vectors_round_trip_and_views():
+    ctrl = Controller((5, 5))
+    v = torch.randn(3, 51)
+    assert torch.equal(ctrl.to_vectors(ctrl.from_vectors(v)), v)
+    theta = flatten(ctrl.from_vectors(v))
+    assert theta.shape == (3, 51)
+    for a, b in zip(views(theta, ctrl.shapes), ctrl.from_vectors(v)):
+        assert torch.equal(a, b)
+
+
+def test_init_bounds_spec_section_2():
+    ctrl = Controller((20, 10))
+    v = torch.stack([ctrl.init_vector(torch_generator(s, "init")) for s in range(50)])
+    W1, b1 = v[:, :40], v[:, 40:60]
+    W2, b2 = v[:, 60:260], v[:, 260:270]
+    W3, b3 = v[:, 270:280], v[:, 280:]
+    for part, bound in ((W1, 1 / math.sqrt(2)), (b1, 1 / math.sqrt(2)), (W2, 1 / math.sqrt(20)), (b2, 1 / math.sqrt(20)), (W3, 3e-4), (b3, 3e-4)):
+        assert part.abs().max() <= bound
+        assert part.abs().max() > 0.9 * bound  # uniform over the whole range
+    crit = Critic()
+    p = crit.init([torch_generator(s, "init") for s in range(50)])
+    W1c, _, W2c, Wac, _, W3c, _ = p
+    assert W1c.abs().max() <= 1 / math.sqrt(2) and W2c.abs().max() <= 1 / math.sqrt(21) and Wac.abs().max() <= 1 / math.sqrt(21)
+    assert W3c.abs().max() <= 3e-4
+    assert [tuple(t.shape[1:]) for t in p] == [(2, 20), (1, 20), (20, 10), (1, 10), (1, 10), (10, 1), (1, 1)]
+
+
+def test_activations_match_torch():
+    x = torch.linspace(-30, 30, 1001)
+    torch.testing.assert_close(softplus(x), nn.functional.softplus(x))
+    torch.testing.assert_close(sigmoid(x), torch.sigmoid(x))
+
+
+def test_ddpg_settings_paper_and_original():
+    p = C.ddpg_settings("paper")
+    assert (p.activation, p.actor_output, p.inverting_gradients) == ("relu", "tanh", False)
+    assert (p.critic_lr, p.actor_lr) == (0.005, 0.01)
+    assert p.adam_betas == (0.9, 0.999) and p.adam_eps == 1e-8
+    assert (p.gamma, p.tau, p.batch_size) == (0.99, 0.001, 64)
+    assert (p.buffer_size, p.buffer_keep, p.learning_starts) == (100_000, 20_000, 100)
+    assert p.terminal_mask is False and p.critic_hidden == (20, 10) and p.critic_l2 == 0.0064
+    assert (p.noise_theta, p.noise_scale) == (0.4, 0.4)
+    o = C.ddpg_settings("original")
+    assert (o.activation, o.actor_output, o.inverting_gradients, o.invert_bounds) == ("softplus", "linear", True, (-1.2, 1.2))
+    assert (o.critic_lr, o.actor_lr) == (0.01, 0.005)
+    assert (o.gamma, o.tau, o.batch_size, o.buffer_size, o.buffer_keep, o.terminal_mask) == (0.99, 0.001, 64, 100_000, 20_000, False)
+    with pytest.raises(C.ConfigError):
+        C.ddpg_settings("paper", nonsense=1)
+
+
+def test_cmaes_settings_paper_and_original():
+    p = C.cmaes_settings("paper")
+    assert (p.sigma0, p.popsize, p.fitness, p.gamma, p.generations) == (0.5, None, "discounted", 0.99, 200)
+    o = C.cmaes_settings("original")
+    assert (o.sigma0, o.fitness, o.generations, o.activation, o.actor_output) == (0.5, "undiscounted", 200, "softplus", "linear")
+
+
+def test_default_popsize():
+    from acvsdps.backends.cmaes import default_popsize
+
+    assert default_popsize(51) == 15 and default_popsize(281) == 20
+
+
+def test_defaults_of_make_spec():
+    s = C.make_spec("ddpg")
+    assert (s.size, s.n_params, s.protocol, s.env, s.seeds, s.budget, s.minibatches) == ("5x5", 51, "paper", "mountaincar", (0,), 200_000, 1)
+    c = C.make_spec("cmaes", size="20x10")
+    assert (c.n_params, c.budget, c.minibatches, c.settings.generations) == (281, None, 0, 200)
+    assert s.config_id() != C.make_spec("ddpg", minibatches=4).config_id()
+    assert s.config_id() == C.make_spec("ddpg", seeds="0-9").config_id()  # seeds do not identify a configuration
+
+
+@pytest.mark.parametrize("text,seeds", [("0", [0]), ("0-3", [0, 1, 2, 3]), ("0,2,5", [0, 2, 5]), ("0-2,7", [0, 1, 2, 7]), (" 3 ", [3])])
+def test_parse_seeds(text, seeds):
+    assert C.parse_seeds(text) == seeds
+    assert C.parse_seeds(C.format_seeds(seeds)) == seeds
+
+
+@pytest.mark.parametrize("text", ["", "a", "3-1", "1-", "-2", "0..9", "1,,2"])
+def test_parse_seeds_rejects(text):
+    with pytest.raises(C.ConfigError):
+        C.parse_seeds(text)
+
+
+@pytest.mark.parametrize("text", ["5", "5x", "x5", "0x5", "5x0", "5*5", "axb", "5x5x5"])
+def test_parse_size_rejects(text):
+    with pytest.raises(C.ConfigError):
+        C.parse_size(text)
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(algo="sac"),
+        dict(algo="cmaes", minibatches=4),
+        dict(algo="cmaes", eval_every=100),
+        dict(algo="ddpg", generations=5),
+        dict(algo="ddpg", budget=0),
+        dict(algo="ddpg", budget=-5),
+        dict(algo="ddpg", minibatches=0),
+        dict(algo="ddpg", protocol="tf"),
+        dict(algo="ddpg", env="cartpole"),
+        dict(algo="cmaes", popsize=1),
+    ],
+)
+def test_make_spec_rejects_inconsistent_settings(kw):
+    with pytest.raises(C.ConfigError):
+        C.make_spec(**kw)
