@@ -1,0 +1,179 @@
+"""Parquet logs (schema, layout, metadata, atomicity, resume) and the train CLI (help, bad input)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from acvsdps import logs
+from acvsdps.cli import main
+from acvsdps.config import make_spec
+from acvsdps.runner import train
+
+REQUIRED = [
+    "algo", "minibatches", "size", "n_params", "protocol", "env", "seed", "episode", "phase", "env_steps", "length",
+    "episode_return", "discounted_return", "reached_goal", "generation", "candidate", "updates", "wall_time_s",
+]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    train(make_spec("ddpg", seeds="0-1", budget=1500, eval_every=500), out=out, quiet=True)
+    train(make_spec("cmaes", seeds="0", generations=2, size="20x10"), out=out, quiet=True)
+    return out
+
+
+def test_read_parquet_of_the_folder_returns_every_run(runs):
+    df = pd.read_parquet(runs)  # plain pandas, Hive partitions
+    assert set(REQUIRED) <= set(df.columns)
+    assert df.groupby(["algo", "seed"], observed=True).ngroups == 3
+    mine = logs.read_runs(runs)
+    assert len(mine) == len(df)
+    assert mine["seed"].dtype.kind == "i" and mine["minibatches"].dtype.kind == "i"
+    assert set(mine["algo"]) == {"ddpg", "cmaes"}
+    assert set(mine.loc[mine.algo == "cmaes", "n_params"]) == {281}
+    assert set(mine.loc[mine.algo == "ddpg", "n_params"]) == {51}
+    assert set(mine["phase"]) == {"train", "eval"}
+    ddpg = mine[(mine.algo == "ddpg") & (mine.seed == 0)]
+    tr = ddpg[ddpg.phase == "train"]
+    assert tr["env_steps"].is_monotonic_increasing and tr["length"].sum() == tr["env_steps"].iloc[-1]
+    assert (tr["env_steps"].iloc[-1]) >= 1500
+    assert list(ddpg.loc[ddpg.phase == "eval", "env_steps"]) == [500, 1000, 1500]
+
+
+def test_metadata_in_file_and_sidecar(runs):
+    spec = make_spec("ddpg", seeds="0-1", budget=1500, eval_every=500)
+    path = logs.run_dir(runs, spec, 1)
+    assert path.parts[-7:] == ("algo=ddpg", "minibatches=1", "size=5x5", "protocol=paper", "env=mountaincar", f"cfg={spec.config_id()}", "seed=1")
+    side = json.loads((path / "_run.json").read_text())
+    embedded = json.loads(pq.read_schema(path / "episodes.parquet").metadata[b"acvsdps"])
+    assert side == embedded
+    assert side["status"] == "complete" and side["seed"] == 1
+    assert side["config"]["settings"]["critic_lr"] == 0.005 and side["config"]["budget"] == 1500
+    assert {"torch", "numpy", "cma", "python"} <= set(side["versions"])
+    assert side["code_revision"] and side["started_at"] <= side["ended_at"]
+    assert len(side["final_params"]) == 51
+    df = logs.read_runs(runs)
+    assert side["env_steps"] == df[(df.algo == "ddpg") & (df.seed == 1) & (df.phase == "train")]["env_steps"].max()
+    cm = logs.read_run_metas(runs)
+    cmaes = [m for m in cm if m["config"]["algo"] == "cmaes"][0]
+    assert len(cmaes["final_params"]) == 281 and len(cmaes["best_params"]) == 281 and cmaes["popsize"] == 20
+
+
+def test_final_params_are_the_trained_controller(runs):
+    """The saved DDPG actor reproduces the logged noise-free evaluation at the end of the run."""
+    from acvsdps.env import MountainCar
+    from acvsdps.nets import Controller
+    from acvsdps.rollout import rollout
+
+    spec = make_spec("ddpg", seeds="0-1", budget=1500, eval_every=500)
+    meta = logs.read_meta(logs.run_dir(runs, spec, 0))
+    df = logs.read_runs(runs)
+    ev = df[(df.algo == "ddpg") & (df.seed == 0) & (df.phase == "eval")].iloc[-1]
+    if meta["env_steps"] == ev["env_steps"]:  # run ended exactly at the last evaluation
+        ctrl = Controller((5, 5))
+        res = rollout(ctrl, ctrl.from_vectors(np.array(meta["final_params"])[None]), MountainCar(1), None, 0.99)
+        assert res["length"][0] == ev["length"]
+    assert np.isfinite(meta["final_params"]).all()
+
+
+def test_complete_runs_are_skipped_and_resumed(tmp_path):
+    spec = make_spec("cmaes", seeds="0", generations=1)
+    train(spec, out=tmp_path, quiet=True)
+    f = logs.run_dir(tmp_path, spec, 0) / "episodes.parquet"
+    before = f.stat().st_mtime_ns
+    res = train(make_spec("cmaes", seeds="0-1", generations=1), out=tmp_path, quiet=True)
+    assert [r.status for r in res] == ["skipped", "complete"]
+    assert f.stat().st_mtime_ns == before  # untouched
+    assert len(logs.read_run_metas(tmp_path)) == 2
+
+
+def test_interrupted_run_leaves_no_episodes_file(tmp_path, monkeypatch):
+    from acvsdps.backends import cmaes as cm
+
+    calls = {"n": 0}
+    orig = cm.CMAES._rollout
+
+    def boom(self, *a, **k):
+        calls["n"] += 1
+        if calls["n"] > 3:
+            raise KeyboardInterrupt
+        return orig(self, *a, **k)
+
+    monkeypatch.setattr(cm.CMAES, "_rollout", boom)
+    spec = make_spec("cmaes", seeds="0-1", generations=5)
+    with pytest.raises(KeyboardInterrupt):
+        train(spec, out=tmp_path, quiet=True)
+    for seed in (0, 1):
+        d = logs.run_dir(tmp_path, spec, seed)
+        assert not (d / "episodes.parquet").exists()
+        assert json.loads((d / "_run.json").read_text())["status"] == "interrupted"
+    assert len(logs.read_runs(tmp_path)) == 0
+    assert not list(Path(tmp_path).rglob("*.tmp*"))
+    monkeypatch.setattr(cm.CMAES, "_rollout", orig)
+    res = train(spec, out=tmp_path, quiet=True)  # resume: the interrupted runs are re-run
+    assert [r.status for r in res] == ["complete", "complete"]
+    assert logs.read_runs(tmp_path).seed.nunique() == 2
+
+
+def test_cli_train_end_to_end(tmp_path, capsys):
+    rc = main(["train", "--algo", "cmaes", "--seeds", "0-1", "--generations", "2", "--out", str(tmp_path)])
+    assert rc == 0
+    err = capsys.readouterr().err
+    assert "cmaes 5x5 (51 params)" in err and "complete" in err
+    assert logs.read_runs(tmp_path).seed.nunique() == 2
+    rc = main(["train", "--algo", "ddpg", "--minibatches", "4", "--budget", "300", "--out", str(tmp_path), "--quiet"])
+    assert rc == 0 and capsys.readouterr().err == ""
+
+
+def test_cli_help_explains_every_option():
+    proc = subprocess.run([sys.executable, "-m", "acvsdps", "train", "--help"], capture_output=True, text=True)
+    assert proc.returncode == 0
+    for opt in ("--algo", "--size", "--minibatches", "--seeds", "--budget", "--protocol", "--env", "--eval-every", "--out", "--quiet", "Examples"):
+        assert opt in proc.stdout
+
+
+@pytest.mark.parametrize(
+    "args,msg",
+    [
+        (["--algo", "sac"], "unknown algorithm"),
+        (["--size", "5by5"], "malformed size"),
+        (["--algo", "cmaes", "--minibatches", "4"], "minibatches applies to DDPG only"),
+        (["--budget", "0"], "budget must be a positive"),
+        (["--budget", "-3"], "budget must be a positive"),
+        (["--seeds", "3-1"], "malformed seeds"),
+        (["--seeds", "a-b"], "malformed seeds"),
+        (["--budget", "ten"], "budget"),
+        (["--protocol", "tf"], "unknown protocol"),
+        (["--env", "cartpole"], "unknown environment"),
+    ],
+)
+def test_cli_bad_input_is_one_line_nonzero_and_writes_nothing(args, msg, tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "acvsdps", "train", *args, "--out", str(out)], capture_output=True, text=True)
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and msg in lines[0] and lines[0].startswith("acvsdps: error:")
+    assert not out.exists()
+
+
+def test_cli_unwritable_output(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("keep me")
+    proc = subprocess.run(
+        [sys.executable, "-m", "acvsdps", "train", "--algo", "cmaes", "--generations", "1", "--out", str(blocker / "runs")],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "not a directory" in lines[0]
+    assert blocker.read_text() == "keep me"
