@@ -75,6 +75,44 @@ def train(
     run_train(spec, out=out, quiet=quiet, threads=threads, overwrite=overwrite)
 
 
+SWEEP_EPILOG = """\b
+Examples:
+  acvsdps sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds 0-9 --out runs/
+  acvsdps sweep --algos ddpg,cmaes --sizes 5x5 --seeds 0-2 --budget-ddpg 20000 --budget-cmaes 200000
+"""
+
+
+@app.command(epilog=SWEEP_EPILOG)
+def sweep(
+    algos: str = typer.Option("ddpg,cmaes", "--algos", help="Comma list of algorithms."),
+    minibatches: str = typer.Option("1", "--minibatches", "-m", help="Comma list of DDPG minibatches per step (DDPG only), e.g. 1,4."),
+    sizes: str = typer.Option("5x5", "--sizes", help="Comma list of controller sizes, e.g. 5x5,20x10."),
+    seeds: str = typer.Option("0-9", "--seeds", "-s", help="Seeds of every configuration: N, A-B or a list; run together as one batched job."),
+    budget_ddpg: Optional[int] = typer.Option(None, "--budget-ddpg", help=f"DDPG interactions per seed. [default: {DEFAULT_DDPG_BUDGET}]"),
+    budget_cmaes: Optional[int] = typer.Option(None, "--budget-cmaes", help="CMA-ES interactions per seed (ends at the first generation boundary at or after it). [default: none]"),
+    generations: Optional[int] = typer.Option(None, "--generations", help=f"CMA-ES generations. [default: {DEFAULT_CMAES_GENERATIONS}]"),
+    protocol: str = typer.Option("paper", "--protocol", help="paper or original, for the whole grid."),
+    env: str = typer.Option("mountaincar", "--env", help="mountaincar or gymnasium, for the whole grid."),
+    eval_every: Optional[int] = typer.Option(None, "--eval-every", help="DDPG: noise-free evaluation every N interactions (not counted)."),
+    out: str = typer.Option("runs", "--out", "-o", help="Output folder; runs already complete there are skipped."),
+    workers: int = typer.Option(0, "--workers", "-j", help="Worker processes. [default: one per core]"),
+    retries: int = typer.Option(1, "--retries", help="Times a failed job is retried before it is reported."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No live table."),
+) -> None:
+    """Run a grid of configurations (each configuration's seeds as one batched job) over worker processes."""
+    from .sweep import expand_grid, run_sweep
+
+    if workers < 0:
+        raise ConfigError(f"--workers must be >= 0, got {workers}")
+    specs = expand_grid(algos, minibatches, sizes, seeds, budget_ddpg, budget_cmaes, generations, protocol, env, eval_every)
+    jobs = run_sweep(specs, out, workers=workers or None, retries=retries, quiet=quiet)
+    failed = [j for j in jobs if j.state == "failed"]
+    if failed:
+        for j in failed:
+            print(f"acvsdps: job failed after {j.attempts} attempt(s): {j.label}: {j.error.splitlines()[-1] if j.error else ''}", file=sys.stderr)
+        raise typer.Exit(1)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: every user error is one line on stderr and a non-zero exit."""
     cmd = typer.main.get_command(app)

@@ -10,7 +10,7 @@ import time
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -84,11 +84,13 @@ def train(
     env_factory: EnvFactory | None = None,
     threads: int = 1,
     overwrite: bool = False,
+    on_progress: Callable[[float, int], None] | None = None,
 ) -> list[RunSummary]:
     """Run ``spec`` (all its seeds together) and write one run folder per seed under ``out``.
 
     Seeds whose run is already complete are skipped (unless ``overwrite``), so re-running a command
     finishes only what is missing.  Returns one :class:`RunSummary` per seed.
+    ``on_progress(fraction, interactions)`` is called as the job advances (used by ``sweep``).
     """
     import torch
 
@@ -107,14 +109,14 @@ def train(
     if summaries and not quiet:
         console.print(f"[dim]skipping {len(summaries)} complete run(s) already in {out}[/dim]")
     if todo:
-        summaries.update(_run_batch(spec.with_seeds(todo), out, quiet, console, env_factory))
+        summaries.update(_run_batch(spec.with_seeds(todo), out, quiet, console, env_factory, on_progress))
     result = [summaries[s] for s in spec.seeds]
     if not quiet:
         console.print(summary_table(spec, result))
     return result
 
 
-def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_factory) -> dict[int, RunSummary]:
+def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_factory, on_progress=None) -> dict[int, RunSummary]:
     backend = get_backend(spec.algo)(spec, env_factory)
     started, t0 = logs.now_iso(), time.perf_counter()
     records: dict[int, list[dict]] = {s: [] for s in spec.seeds}
@@ -134,6 +136,7 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
     )
     task = progress.add_task(label, total=1.0, info="")
     last_draw = 0.0
+    n_eps = 0
     try:
         with progress:
             for ev in backend.run():
@@ -141,19 +144,23 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
                     records[r["seed"]].append(r)
                     if r["phase"] == "train":
                         recent[r["seed"]].append(r)
+                        n_eps += 1
                 for res in ev.finished:
                     done[res.seed] = _finish(spec, out, res, records.pop(res.seed), started, t0)
                 now = time.perf_counter()
-                if not quiet and (now - last_draw > 0.25 or ev.finished):
+                if now - last_draw > 0.25 or ev.finished:
                     last_draw = now
                     steps = sum(ev.env_steps.values()) + sum(d.env_steps for d in done.values())
+                    if on_progress is not None:
+                        on_progress(ev.fraction, steps)
+                    if quiet:
+                        continue
                     last = [d[-1] for d in recent.values() if d]
                     rets = [r["episode_return"] for r in last]
                     succ = [x["reached_goal"] for d in recent.values() for x in d]
-                    eps = sum(len(v) for v in records.values())
                     info = (
-                        f"{steps:,} int. | {eps:,} ep. | last ret {sum(rets) / max(len(rets), 1):7.2f} | "
-                        f"success {100 * sum(succ) / max(len(succ), 1):3.0f}% | {steps / max(now - t0, 1e-9):,.0f} int/s"
+                        f"{steps:,} int · {n_eps:,} ep · ret {sum(rets) / max(len(rets), 1):.1f} · "
+                        f"succ {100 * sum(succ) / max(len(succ), 1):.0f}% · {steps / max(now - t0, 1e-9):,.0f} int/s"
                     )
                     progress.update(task, completed=ev.fraction, info=info)
     except KeyboardInterrupt:

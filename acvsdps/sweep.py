@@ -1,0 +1,219 @@
+"""``sweep``: expand a grid of configurations, run each configuration's seeds as one batched job,
+spread the jobs over local worker processes, skip what is complete, retry what fails.
+
+Every job is deterministic (its seeds' streams depend on the seeds alone), so the logs do not depend
+on the number of workers or on the order in which jobs run.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import queue as queue_mod
+import time
+import traceback
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+
+from rich.console import Console
+from rich.live import Live
+from rich.table import Table
+
+from . import logs
+from .config import ALGOS, ConfigError, TrainSpec, make_spec, parse_seeds
+
+
+@dataclass
+class Job:
+    spec: TrainSpec
+    label: str
+    state: str = "pending"  # pending | running | done | skipped | failed
+    attempts: int = 0
+    fraction: float = 0.0
+    env_steps: int = 0
+    started: float | None = None
+    elapsed: float = 0.0
+    error: str = ""
+
+    @property
+    def eta(self) -> str:
+        if self.state != "running" or not self.started or self.fraction <= 0.01:
+            return ""
+        el = time.time() - self.started
+        return f"{el * (1 - self.fraction) / self.fraction:,.0f}s"
+
+
+def _split(text: str, what: str) -> list[str]:
+    items = [x.strip() for x in str(text).split(",") if x.strip()]
+    if not items:
+        raise ConfigError(f"--{what} is empty")
+    return items
+
+
+def expand_grid(
+    algos: str = "ddpg,cmaes",
+    minibatches: str = "1",
+    sizes: str = "5x5",
+    seeds: str = "0",
+    budget_ddpg: int | None = None,
+    budget_cmaes: int | None = None,
+    generations: int | None = None,
+    protocol: str = "paper",
+    env: str = "mountaincar",
+    eval_every: int | None = None,
+) -> list[TrainSpec]:
+    """The grid's configurations as TrainSpecs (all seeds in each).  ``minibatches`` applies to DDPG only."""
+    algo_list = _split(algos, "algos")
+    for a in algo_list:
+        if a not in ALGOS:
+            raise ConfigError(f"unknown algorithm {a!r} in --algos: choose from {', '.join(ALGOS)}")
+    mbs = []
+    for m in _split(minibatches, "minibatches"):
+        if not m.isdigit() or int(m) <= 0:
+            raise ConfigError(f"malformed --minibatches {minibatches!r}: expected positive integers such as 1,4")
+        mbs.append(int(m))
+    size_list = _split(sizes, "sizes")
+    seed_list = parse_seeds(seeds)
+    specs = []
+    for a in dict.fromkeys(algo_list):
+        for size in dict.fromkeys(size_list):
+            if a == "ddpg":
+                for mb in dict.fromkeys(mbs):
+                    specs.append(
+                        make_spec("ddpg", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_ddpg, minibatches=mb, eval_every=eval_every)
+                    )
+            else:
+                specs.append(make_spec("cmaes", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_cmaes, generations=generations))
+    return specs
+
+
+def job_label(spec: TrainSpec) -> str:
+    mb = f" x{spec.minibatches}" if spec.algo == "ddpg" else ""
+    return f"{spec.algo}{mb} {spec.size}"
+
+
+def _worker(spec: TrainSpec, out: str, q, key: int) -> int:
+    """Run one job in a worker process, reporting progress through ``q``."""
+    from .runner import train
+
+    def report(frac: float, steps: int) -> None:
+        q.put((key, frac, steps))
+
+    res = train(spec, out=out, quiet=True, on_progress=report)
+    return sum(r.env_steps for r in res)
+
+
+def _missing_seeds(spec: TrainSpec, out: Path) -> list[int]:
+    return [s for s in spec.seeds if not logs.is_complete(logs.run_dir(out, spec, s))]
+
+
+def _table(jobs: list[Job]) -> Table:
+    t = Table(title="acvsdps sweep")
+    for c in ("job", "seeds", "state", "progress", "interactions", "elapsed", "ETA"):
+        t.add_column(c, justify="right" if c not in ("job", "state") else "left")
+    colours = {"done": "green", "skipped": "dim", "failed": "red", "running": "yellow", "pending": ""}
+    for j in jobs:
+        el = (time.time() - j.started) if j.state == "running" and j.started else j.elapsed
+        t.add_row(
+            j.label,
+            str(len(j.spec.seeds)),
+            f"[{colours[j.state]}]{j.state}[/]" if colours[j.state] else j.state,
+            f"{100 * j.fraction:5.1f}%",
+            f"{j.env_steps:,}",
+            f"{el:,.0f}s" if el else "",
+            j.eta,
+        )
+    return t
+
+
+def run_sweep(
+    specs: list[TrainSpec],
+    out: str | Path,
+    workers: int | None = None,
+    retries: int = 1,
+    quiet: bool = False,
+    console: Console | None = None,
+) -> list[Job]:
+    """Run every job (configuration); returns the jobs with their final state."""
+    from .runner import ensure_writable
+
+    out = ensure_writable(out)
+    console = console or Console(stderr=True, quiet=quiet)
+    workers = max(1, workers or os.cpu_count() or 1)
+    if retries < 0:
+        raise ConfigError(f"--retries must be >= 0, got {retries}")
+    jobs = [Job(s, job_label(s)) for s in specs]
+    todo: list[int] = []
+    for i, j in enumerate(jobs):
+        missing = _missing_seeds(j.spec, out)
+        if not missing:
+            j.state, j.fraction = "skipped", 1.0
+        else:
+            j.spec = j.spec.with_seeds(missing)
+            todo.append(i)
+
+    ctx = mp.get_context("spawn")  # fresh interpreters: no inherited torch threads or RNG state
+    manager = ctx.Manager()
+    q = manager.Queue()
+    running: dict[Future, int] = {}
+    with ProcessPoolExecutor(max_workers=min(workers, max(len(todo), 1)), mp_context=ctx) as pool, Live(
+        _table(jobs), console=console, refresh_per_second=2, transient=False
+    ) if not quiet else _NullLive() as live:
+
+        def submit(i: int) -> None:
+            j = jobs[i]
+            j.state, j.attempts, j.started = "running", j.attempts + 1, time.time()
+            running[pool.submit(_worker, j.spec, str(out), q, i)] = i
+
+        pending = list(todo)
+        while pending and len(running) < workers:
+            submit(pending.pop(0))
+        while running:
+            done, _ = wait(list(running), timeout=0.5, return_when=FIRST_COMPLETED)
+            _drain(q, jobs)
+            for fut in done:
+                i = running.pop(fut)
+                j = jobs[i]
+                try:
+                    j.env_steps = max(j.env_steps, fut.result())
+                    j.state, j.fraction = "done", 1.0
+                    j.elapsed = time.time() - (j.started or time.time())
+                except Exception as e:  # noqa: BLE001 - a failed job must not stop the others
+                    j.error = "".join(traceback.format_exception_only(type(e), e)).strip()
+                    if j.attempts <= retries:
+                        missing = _missing_seeds(j.spec, out)
+                        if missing:
+                            j.spec = j.spec.with_seeds(missing)
+                        pending.insert(0, i)
+                        j.state = "pending"
+                    else:
+                        j.state = "failed"
+                        j.elapsed = time.time() - (j.started or time.time())
+            while pending and len(running) < workers:
+                submit(pending.pop(0))
+            live.update(_table(jobs))
+        live.update(_table(jobs))
+    manager.shutdown()
+    return jobs
+
+
+def _drain(q, jobs: list[Job]) -> None:
+    while True:
+        try:
+            i, frac, steps = q.get_nowait()
+        except (queue_mod.Empty, EOFError, OSError):
+            return
+        if jobs[i].state == "running":
+            jobs[i].fraction, jobs[i].env_steps = frac, steps
+
+
+class _NullLive:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        return False
+
+    def update(self, *a, **k):
+        pass
