@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from .config import ConfigError
 from .env import GOAL_POSITION, MAX_STEPS, PAPER_OBS_SHIFT, PAPER_OBS_VSCALE, PAPER_START, make_env
 
 # ---------------------------------------------------------------------------------------------------
@@ -148,8 +149,9 @@ METRICS = {"length": "time per episode (steps)", "episode_return": "reward per e
 MEASURES = ("first_success", "stay")
 
 
-class AnalysisError(ValueError):
-    """An invalid analysis option (the CLI turns it into a ConfigError)."""
+class AnalysisError(ConfigError):
+    """An invalid analysis option or input; a :class:`acvsdps.config.ConfigError`, so the CLI prints
+    its one-line message and exits with code 2."""
 
 
 def check_episodes(episodes: str) -> str:

@@ -154,7 +154,7 @@ def plot_pooled(
             continue
         color = A.config_color(label)
         if show_raw:
-            ax.scatter(p["env_steps"], p["raw"], s=2, color=color, alpha=0.12, lw=0, zorder=1, rasterized=True)
+            ax.scatter(p["env_steps"], p["raw"], s=5, color=color, alpha=0.3, lw=0, zorder=1, rasterized=True)
         ax.plot(p["env_steps"], p["value"], color=color, lw=1.6, label=f"{label} (pooled n={int(p['n_runs'].iloc[0])})", zorder=3)
     _style_x(ax, log_x)
     ax.set_ylabel(ylabel)
@@ -383,7 +383,7 @@ def figure_policies(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: Path
              "noise-free policy evaluated on a 201x141 grid of states through the env's observation scaling"]
     lines += _missing_text(missing) + notes
     _footer(fig, lines)
-    info = FigureInfo("fig1_policies", "Fig. 1 - final policies", " ".join(lines), missing=missing)
+    info = FigureInfo("fig1_policies", "Fig. 1 - final policies", ". ".join(lines), missing=missing)
     info.paths = _save(fig, out_dir, info.name)
     return info
 
@@ -414,7 +414,7 @@ def _curve_figure(df, out_dir, o, name, title, bases, metrics, panel_titles=None
     lines = [_band_text(o), _episodes_text(o), "n = runs per configuration: " + (_n_text(df, present_all) or "none")]
     lines += _missing_text(missing_all)
     _footer(fig, lines)
-    info = FigureInfo(name, title, " ".join(lines), missing=missing_all)
+    info = FigureInfo(name, title, ". ".join(lines), missing=missing_all)
     info.paths = _save(fig, out_dir, name)
     return info
 
@@ -433,7 +433,7 @@ def figure_sample_complexity(df: pd.DataFrame, out_dir: Path, o: dict[str, Any],
     lines += _missing_text(missing)
     fig.suptitle(title, fontsize=11)
     _footer(fig, lines)
-    info = FigureInfo("fig5_sample_complexity", title, " ".join(lines), missing=missing)
+    info = FigureInfo("fig5_sample_complexity", title, ". ".join(lines), missing=missing)
     info.paths = _save(fig, out_dir, info.name)
     return info
 
@@ -446,7 +446,7 @@ def figure_outcomes(df: pd.DataFrame, out_dir: Path, o: dict[str, Any]) -> Figur
     fig.suptitle(title, fontsize=11)
     lines = [f"labels from the chosen episodes, threshold {o['threshold']:g} steps, k = {o['min_after']} episodes (docs/analysis.md)", _episodes_text(o)]
     _footer(fig, lines)
-    info = FigureInfo("fig6_outcomes", title, " ".join(lines))
+    info = FigureInfo("fig6_outcomes", title, ". ".join(lines))
     info.paths = _save(fig, out_dir, info.name)
     return info
 

@@ -1,0 +1,106 @@
+"""The ``plot`` and ``report`` commands: parse, validate, delegate to :mod:`acvsdps.plots` / :mod:`acvsdps.report`.
+
+``register(app)`` adds both commands to a Typer app (``acvsdps.cli.app``).  Every bad input (missing
+or empty runs folder, unknown statistic, episode view or view) raises
+:class:`acvsdps.config.ConfigError` with a one-line message; the entry point prints it and exits 2.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Optional
+
+import typer
+
+from .config import ConfigError
+
+PLOT_EPILOG = """\b
+Examples:
+  acvsdps plot runs/ --out figures/
+  acvsdps plot runs/ --out figures/ --stat iqm --log-x
+  acvsdps plot runs/ --out figures/ --view pooled --window 100
+  acvsdps plot runs/ --out figures/ --episodes train --threshold 150 --seed 3
+"""
+
+REPORT_EPILOG = """\b
+Examples:
+  acvsdps report runs/ --out report/
+  acvsdps report runs/ --out report/ --stat median --threshold 150
+"""
+
+
+def _common(
+    episodes: str, stat: str, threshold: float, min_after: int, log_x: bool, seed: Optional[int], view: str, window: int,
+    n_resamples: int, boot_seed: int,
+) -> dict[str, Any]:
+    from . import plots
+
+    o = dict(episodes=episodes, stat=stat, threshold=threshold, min_after=min_after, log_x=log_x, seed=seed, view=view,
+             window=window, n_resamples=n_resamples, boot_seed=boot_seed)
+    if n_resamples < 10:
+        raise ConfigError(f"--resamples must be at least 10, got {n_resamples}")
+    plots.options(**o)  # validates; raises AnalysisError (a ConfigError)
+    return o
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``plot`` and ``report`` commands to ``app``."""
+
+    episodes_help = "Which episodes curves and sample complexity use: paper (DDPG training, CMA-ES mean), train (every counted episode: DDPG training, CMA-ES candidates), eval (noise-free evals: DDPG evals, CMA-ES mean); candidates/mean are aliases of train/eval."
+
+    @app.command("plot", epilog=PLOT_EPILOG)
+    def plot_cmd(
+        runs_dir: str = typer.Argument(..., help="Runs folder written by `acvsdps train` (Hive-partitioned Parquet logs)."),
+        out: str = typer.Option("figures", "--out", "-o", help="Folder for the figures (PNG and PDF each)."),
+        episodes: str = typer.Option("paper", "--episodes", help=episodes_help),
+        stat: str = typer.Option("mean", "--stat", help="Aggregate over runs: mean, median or iqm (25% trimmed mean)."),
+        threshold: float = typer.Option(200, "--threshold", help="Episode length (steps) a run must stay at or under to count as converged."),
+        min_after: int = typer.Option(5, "--min-after", help="A run 'stays' once its final stretch of at least this many chosen episodes is within the threshold."),
+        log_x: bool = typer.Option(False, "--log-x", help="Interactions on a log scale."),
+        seed: Optional[int] = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the run with the median sample complexity)."),
+        view: str = typer.Option("per-run", "--view", help="per-run: curves on a common grid with bootstrap CIs; pooled: the original code's pooled, smoothed view."),
+        window: int = typer.Option(50, "--window", help="Sliding-window size (episodes) of the pooled view."),
+        n_resamples: int = typer.Option(1000, "--resamples", help="Bootstrap resamples."),
+        boot_seed: int = typer.Option(0, "--boot-seed", help="Seed of the bootstrap generator."),
+    ) -> None:
+        """Draw the paper's figures (and the sample-complexity and outcome figures) from a runs folder."""
+        o = _common(episodes, stat, threshold, min_after, log_x, seed, view, window, n_resamples, boot_seed)
+        from . import plots
+        from .report import load_runs
+
+        df, metas = load_runs(runs_dir)
+        out_dir = _writable(out)
+        for p in plots.make_figures(df, metas, out_dir, **o):
+            print(p)
+
+    @app.command("report", epilog=REPORT_EPILOG)
+    def report_cmd(
+        runs_dir: str = typer.Argument(..., help="Runs folder written by `acvsdps train`."),
+        out: str = typer.Option("report", "--out", "-o", help="Folder for report.md, report.html and figures/."),
+        episodes: str = typer.Option("paper", "--episodes", help=episodes_help),
+        stat: str = typer.Option("mean", "--stat", help="Aggregate over runs: mean, median or iqm (25% trimmed mean)."),
+        threshold: float = typer.Option(200, "--threshold", help="Episode length (steps) a run must stay at or under to count as converged."),
+        min_after: int = typer.Option(5, "--min-after", help="A run 'stays' once its final stretch of at least this many chosen episodes is within the threshold."),
+        log_x: bool = typer.Option(False, "--log-x", help="Interactions on a log scale."),
+        seed: Optional[int] = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the run with the median sample complexity)."),
+        view: str = typer.Option("per-run", "--view", help="per-run or pooled (see `acvsdps plot --help`)."),
+        window: int = typer.Option(50, "--window", help="Sliding-window size (episodes) of the pooled view."),
+        n_resamples: int = typer.Option(1000, "--resamples", help="Bootstrap resamples."),
+        boot_seed: int = typer.Option(0, "--boot-seed", help="Seed of the bootstrap generator."),
+    ) -> None:
+        """Write report.md and a self-contained report.html: setup, figures, sample complexity, comparisons, claims, outcomes."""
+        o = _common(episodes, stat, threshold, min_after, log_x, seed, view, window, n_resamples, boot_seed)
+        from .report import load_runs, write_report
+
+        load_runs(runs_dir)  # fail early, before creating the output folder
+        _writable(out)
+        md, html = write_report(runs_dir, out, **o)
+        print(md)
+        print(html)
+
+
+def _writable(out: str) -> Path:
+    """The output folder, created; ConfigError (one line) if it cannot be written."""
+    from .runner import ensure_writable
+
+    return ensure_writable(out)

@@ -1,0 +1,72 @@
+"""sweep: grid expansion, skip/resume, failure handling and retries, worker-count invariance."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from acvsdps import logs
+from acvsdps.config import ConfigError
+from acvsdps.sweep import expand_grid, run_sweep
+
+TINY = dict(algos="ddpg,cmaes", minibatches="1,4", sizes="5x5", seeds="0-1", budget_ddpg=400, generations=2)
+
+
+def test_grid_expansion():
+    specs = expand_grid(algos="ddpg,cmaes", minibatches="1,4", sizes="5x5,20x10", seeds="0-9")
+    labels = [(s.algo, s.minibatches, s.size) for s in specs]
+    assert labels == [("ddpg", 1, "5x5"), ("ddpg", 4, "5x5"), ("ddpg", 1, "20x10"), ("ddpg", 4, "20x10"), ("cmaes", 0, "5x5"), ("cmaes", 0, "20x10")]
+    assert all(s.seeds == tuple(range(10)) for s in specs)
+    assert {s.budget for s in specs if s.algo == "ddpg"} == {200_000}
+    assert {s.budget for s in specs if s.algo == "cmaes"} == {None}
+    specs = expand_grid(algos="cmaes", sizes="5x5", seeds="0", budget_cmaes=200_000, protocol="original", env="gymnasium")
+    assert specs[0].budget == 200_000 and specs[0].protocol == "original" and specs[0].env == "gymnasium"
+    for bad in (dict(algos="ddpg,sac"), dict(minibatches="1,x"), dict(sizes="5x"), dict(seeds="2-1"), dict(algos="")):
+        with pytest.raises(ConfigError):
+            expand_grid(**bad)
+
+
+def strip(df: pd.DataFrame) -> pd.DataFrame:
+    return df.drop(columns=["wall_time_s"]).sort_values(["algo", "minibatches", "seed", "phase", "episode"]).reset_index(drop=True)
+
+
+def test_sweep_skips_complete_runs_and_resumes_missing_ones(tmp_path):
+    jobs = run_sweep(expand_grid(**TINY), tmp_path, workers=2, quiet=True)
+    assert [j.state for j in jobs] == ["done"] * 3
+    first = logs.read_runs(tmp_path)
+    assert first.groupby(["algo", "minibatches", "seed"]).ngroups == 6
+    jobs = run_sweep(expand_grid(**TINY), tmp_path, workers=2, quiet=True)
+    assert [j.state for j in jobs] == ["skipped"] * 3
+    # lose one run: only that one is redone, and it comes back identical
+    victim = logs.run_dir(tmp_path, expand_grid(**TINY)[1], 1) / "episodes.parquet"
+    victim.unlink()
+    jobs = run_sweep(expand_grid(**TINY), tmp_path, workers=1, quiet=True)
+    assert [j.state for j in jobs] == ["skipped", "done", "skipped"]
+    assert jobs[1].spec.seeds == (1,)
+    pd.testing.assert_frame_equal(strip(first), strip(logs.read_runs(tmp_path)))
+
+
+def test_one_or_two_workers_give_identical_logs(tmp_path):
+    run_sweep(expand_grid(**TINY), tmp_path / "one", workers=1, quiet=True)
+    run_sweep(expand_grid(**TINY), tmp_path / "two", workers=2, quiet=True)
+    pd.testing.assert_frame_equal(strip(logs.read_runs(tmp_path / "one")), strip(logs.read_runs(tmp_path / "two")))
+
+
+def test_a_failing_job_is_retried_reported_and_the_others_go_on(tmp_path):
+    # a real failure: a file stands where the CMA-ES job must create its folder
+    (tmp_path / "algo=cmaes").write_text("not a folder")
+    jobs = run_sweep(expand_grid(algos="ddpg,cmaes", sizes="5x5", seeds="0", budget_ddpg=300, generations=1), tmp_path, workers=2, retries=1, quiet=True)
+    states = {j.label: (j.state, j.attempts) for j in jobs}
+    assert states == {"ddpg x1 5x5": ("done", 1), "cmaes 5x5": ("failed", 2)}
+    assert "cmaes" not in set(logs.read_runs(tmp_path).algo)
+    assert (tmp_path / "algo=cmaes").read_text() == "not a folder"
+    proc = subprocess.run(
+        [sys.executable, "-m", "acvsdps", "sweep", "--algos", "ddpg,cmaes", "--sizes", "5x5", "--seeds", "0", "--budget-ddpg", "300", "--generations", "1", "--out", str(tmp_path), "--quiet", "--retries", "0"],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 1
+    assert "job failed after 1 attempt(s): cmaes 5x5" in proc.stderr
