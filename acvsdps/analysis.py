@@ -392,23 +392,53 @@ def pooled_curve(df: pd.DataFrame, metric: str = "length", episodes: str = "pape
 # ---------------------------------------------------------------------------------------------------
 
 
-def stay_index(lengths: np.ndarray, threshold: float = 200, min_after: int = 5, stay_frac: float = 1.0) -> int | None:
-    """Index ``i`` of the episode from which a run "stays" at or under ``threshold``, or ``None``.
+def _stretches(lengths: np.ndarray, threshold: float, min_after: int, stay_window: int, stay_frac: float) -> tuple[int | None, bool]:
+    """The core of the "stay" rule (see :func:`stay_index`): ``(stay index or None, learned)``.
 
-    With ``m`` episodes in order, ``i`` is the smallest index such that episode ``i`` has length
-    ``<= threshold``, the episodes ``i, ..., m-1`` number at least ``min_after``, and at least a
-    fraction ``stay_frac`` of them have length ``<= threshold`` (``stay_frac = 1``, the default: every
-    one of them).
+    ``ok_j = length_j <= threshold``; a window is ``stay_window`` consecutive episodes, *good* when at
+    least ``stay_frac`` of them are ok.  A *good stretch* starting at ``i`` is a run of episodes
+    ``i .. e-1`` with ``ok_i``, ``e - i >= max(min_after, stay_window)``, and every window that lies
+    inside it good.  ``stay`` = the first ``i`` whose good stretch reaches the last episode;
+    ``learned`` = some good stretch exists.
     """
     L = np.asarray(lengths, dtype=float)
     m = len(L)
-    if m == 0:
-        return None
+    W = max(1, int(stay_window))
+    need = max(int(min_after), W)
+    if m < need:
+        return None, False
     ok = L <= threshold
-    suffix_ok = np.cumsum(ok[::-1])[::-1]  # ok episodes among i..m-1
-    n_after = m - np.arange(m)
-    cond = ok & (n_after >= min_after) & (suffix_ok >= stay_frac * n_after - 1e-9)
-    return int(np.argmax(cond)) if cond.any() else None
+    counts = np.convolve(ok.astype(np.int64), np.ones(W, dtype=np.int64), "valid")  # window starts 0 .. m-W
+    good = counts >= stay_frac * W - 1e-9
+    # next_bad[i]: the first bad window start >= i (m - W + 1 if none), by a reverse scan
+    starts = len(good)
+    next_bad = np.full(m + 1, starts, dtype=np.int64)
+    for j in range(starts - 1, -1, -1):
+        next_bad[j] = j if not good[j] else next_bad[j + 1]
+    for j in range(starts, m):
+        next_bad[j] = starts
+    idx = np.arange(m)
+    nb = next_bad[:m]
+    end = np.where(nb >= starts, m, nb + W - 1)  # exclusive end of the longest good stretch from i
+    fits = ok & (end - idx >= need)
+    stays = fits & (nb >= starts)
+    return (int(np.argmax(stays)) if stays.any() else None), bool(fits.any())
+
+
+def stay_index(lengths: np.ndarray, threshold: float = 200, min_after: int = 5, stay_frac: float = 0.5, stay_window: int = 20) -> int | None:
+    """Index ``i`` of the episode from which a run "stays" at or under ``threshold``, or ``None``.
+
+    With ``m`` episodes in the order they finished, ``i`` is the smallest index such that
+      1. episode ``i`` has length ``<= threshold``,
+      2. the episodes ``i, ..., m-1`` number at least ``max(min_after, stay_window)``, and
+      3. in every ``stay_window`` consecutive episodes among them, at least a fraction ``stay_frac``
+         have length ``<= threshold``.
+    Default (20, 0.5): from ``i`` on, at least half of every 20 consecutive episodes are within the
+    threshold (the typical episode is), so that rare failing episodes - DDPG's training episodes carry
+    exploration noise - do not decide the result.  ``stay_window=1, stay_frac=1``: every episode
+    from ``i`` on, at least ``min_after`` of them (the strict rule).
+    """
+    return _stretches(lengths, threshold, min_after, stay_window, stay_frac)[0]
 
 
 def sample_complexity(
@@ -416,15 +446,17 @@ def sample_complexity(
     episodes: str = "paper",
     threshold: float = 200,
     min_after: int = 5,
-    stay_frac: float = 1.0,
+    stay_frac: float = 0.5,
+    stay_window: int = 20,
 ) -> pd.DataFrame:
     """Per run: interactions until the first success and until the chosen episodes stay under a threshold.
 
     * ``first_success``: ``env_steps`` (counted interactions at the end of the episode) of the run's
       first chosen episode that reached the goal.
-    * ``stay``: ``env_steps`` of episode ``i`` from :func:`stay_index` - the first episode of a final
-      stretch of at least ``min_after`` chosen episodes all with ``length <= threshold`` (with
-      ``stay_frac < 1``: at least that fraction of them).
+    * ``stay``: ``env_steps`` of episode ``i`` from :func:`stay_index` - the first episode (itself
+      within ``threshold``) of the final stretch of at least ``max(min_after, stay_window)`` chosen
+      episodes in which every ``stay_window`` consecutive episodes have at least a fraction
+      ``stay_frac`` within ``threshold`` (default: half of every 20).
     * A run where the event does not happen is right-censored at its final interaction count ``end``
       (``<measure>`` = ``end``, ``<measure>_observed`` = False): never dropped.
 
@@ -450,7 +482,7 @@ def sample_complexity(
         x = g["env_steps"].to_numpy()
         goal = g["reached_goal"].to_numpy(dtype=bool)
         i_goal = int(np.argmax(goal)) if goal.any() else None
-        i_stay = stay_index(g["length"].to_numpy(), threshold, min_after, stay_frac)
+        i_stay = stay_index(g["length"].to_numpy(), threshold, min_after, stay_frac, stay_window)
         row.update(
             n_episodes=len(g),
             first_success=float(x[i_goal]) if i_goal is not None else float(r.end),
@@ -615,15 +647,29 @@ def mann_whitney_p(x: np.ndarray, y: np.ndarray, alternative: str = "two-sided")
         return float(stats.mannwhitneyu(x, y, alternative=alternative).pvalue)
 
 
-def compare_configs(sc: pd.DataFrame, measure: str = "stay", labels: Sequence[str] | None = None) -> pd.DataFrame:
+def at_horizon(times: np.ndarray, observed: np.ndarray, horizon: float) -> tuple[np.ndarray, np.ndarray]:
+    """Administrative censoring at a common ``horizon``: an event after it becomes censored at it
+    (``t -> min(t, horizon)``, ``observed -> observed and t <= horizon``)."""
+    t = np.asarray(times, dtype=float)
+    obs = np.asarray(observed, dtype=bool)
+    return np.minimum(t, horizon), obs & (t <= horizon)
+
+
+def compare_configs(sc: pd.DataFrame, measure: str = "stay", labels: Sequence[str] | None = None, common_horizon: bool = True) -> pd.DataFrame:
     """Pairwise comparisons of configurations on a sample-complexity measure (one row per pair A, B
     in table order).  Censored times count as larger than any observed time.
 
+    ``common_horizon`` (default): both configurations are first censored at ``horizon`` = the shorter
+    of their shortest runs (:func:`at_horizon`), so that a configuration with a larger budget does not
+    win only because its runs went on longer (e.g. DDPG's 200k interactions vs CMA-ES's 200
+    generations, ~3M): an event after the horizon counts as "not within the horizon" for both.
+
     ``p_a_better``: probability of improvement P(T_A < T_B) + 0.5 P(T_A = T_B) (A needs fewer
-    interactions); ``mwu_p``: two-sided Mann-Whitney U p-value; ``median_a, median_b``: KM medians;
-    ``ratio``: ``median_b / median_a`` ("B needs ``ratio`` times the interactions of A"), NaN when a
-    median is not reached; ``ratio_lower``: when only B's median is not reached, B's median is beyond
-    its longest run, so the ratio is at least ``max_end_b / median_a``.
+    interactions); ``mwu_p``: two-sided Mann-Whitney U p-value; ``median_a, median_b``: KM medians
+    (each from all of its configuration's data, no horizon); ``ratio``: ``median_b / median_a`` ("B
+    needs ``ratio`` times the interactions of A"), NaN when a median is not reached; ``ratio_lower``:
+    when only B's median is not reached, B's median is beyond its longest run, so the ratio is at least
+    ``max_end_b / median_a``.
     """
     _check_measure(measure)
     sc = sc[sc["n_episodes"] > 0]
@@ -632,19 +678,22 @@ def compare_configs(sc: pd.DataFrame, measure: str = "stay", labels: Sequence[st
     for l in labels:
         s = sc[sc["label"] == l]
         t, obs = s[measure].to_numpy(float), s[f"{measure}_observed"].to_numpy(bool)
-        data[l] = (censored_values(t, obs), km_quantile(t, obs), float(s["end"].max()), len(s))
+        data[l] = (t, obs, km_quantile(t, obs), float(s["end"].min()), float(s["end"].max()), len(s))
     rows = []
     for i, a in enumerate(labels):
         for b in labels[i + 1 :]:
-            xa, ma, ea, na = data[a]
-            xb, mb, eb, nb = data[b]
+            ta, oa, ma, sa, ea, na = data[a]
+            tb, ob, mb, sb, eb, nb = data[b]
+            horizon = min(sa, sb) if common_horizon else float("inf")
+            xa = censored_values(*at_horizon(ta, oa, horizon))
+            xb = censored_values(*at_horizon(tb, ob, horizon))
             ratio = mb / ma if not (math.isnan(ma) or math.isnan(mb)) else float("nan")
             lower = float("nan")
             if not math.isnan(ma) and math.isnan(mb):
                 lower = eb / ma
-            rows.append({"a": a, "b": b, "n_a": na, "n_b": nb, "p_a_better": probability_of_improvement(xa, xb),
+            rows.append({"a": a, "b": b, "n_a": na, "n_b": nb, "horizon": horizon, "p_a_better": probability_of_improvement(xa, xb),
                          "mwu_p": mann_whitney_p(xa, xb), "median_a": ma, "median_b": mb, "ratio": ratio, "ratio_lower": lower})
-    cols = ["a", "b", "n_a", "n_b", "p_a_better", "mwu_p", "median_a", "median_b", "ratio", "ratio_lower"]
+    cols = ["a", "b", "n_a", "n_b", "horizon", "p_a_better", "mwu_p", "median_a", "median_b", "ratio", "ratio_lower"]
     return pd.DataFrame(rows, columns=cols)
 
 
@@ -666,28 +715,30 @@ def outcome_labels(
     episodes: str = "paper",
     threshold: float = 200,
     min_after: int = 5,
-    stay_frac: float = 1.0,
+    stay_frac: float = 0.5,
+    stay_window: int = 20,
     saturated: float = 0.9,
     still: float = 0.05,
 ) -> pd.DataFrame:
     """Label every run's outcome from its chosen episodes (in the order they finished), with
-    ``k = min_after`` and ``L = threshold``.  The first rule that applies is the label:
+    ``L = threshold``, a *good stretch* as in :func:`stay_index` (``min_after``, ``stay_window``,
+    ``stay_frac``) and ``k = max(min_after, stay_window)``.  The first rule that applies is the label:
 
-    1. ``learned and stayed``: the run stays at or under ``L`` (:func:`stay_index` finds an index,
-       i.e. its final ``>= k`` chosen episodes all have length ``<= L``; ``stay_frac`` as there).
+    1. ``learned and stayed``: the run stays (:func:`stay_index` finds an index: a good stretch
+       reaches its last episode).
     2. ``stuck at a saturated or constant action``: over its last ``k`` chosen episodes the mean
        ``saturated_frac`` is ``>= saturated`` (the policy output is pinned at |a| >= 0.99 on that
        share of steps, where a tanh output has no gradient) or the mean ``action_abs_mean`` is
        ``<= still`` (a constant action near 0: the "do not move" optimum of the action cost).
-    3. ``learned then collapsed``: at some earlier point ``k`` consecutive chosen episodes all had
-       length ``<= L``, but the run did not stay.
-    4. ``reached the goal, never learned``: some chosen episode reached the goal, but never ``k`` in a
-       row within ``L`` steps.
+    3. ``learned then collapsed``: a good stretch existed earlier, but none reaches the end.
+    4. ``reached the goal, never learned``: some chosen episode reached the goal, but there was never
+       a good stretch.
     5. ``never reached the goal``: no chosen episode reached the goal.
 
-    Runs with no chosen episode get ``outcome = NaN``.  Returns ``label, <config keys>, seed,
-    outcome, final_length`` (mean length of the last ``k`` chosen episodes), ``final_saturated``,
-    ``final_abs_action``.
+    With ``stay_window=1, stay_frac=1`` a good stretch is ``min_after`` consecutive episodes all
+    within ``L``.  Runs with no chosen episode get ``outcome = NaN``.  Returns ``label, <config
+    keys>, seed, outcome, final_length`` (mean length of the last ``k`` chosen episodes),
+    ``final_saturated``, ``final_abs_action``.
     """
     df = with_labels(df)
     runs = run_table(df)
@@ -703,12 +754,11 @@ def outcome_labels(
             rows.append(row)
             continue
         L = g["length"].to_numpy(dtype=float)
-        tail = g.iloc[-min_after:]
+        tail = g.iloc[-max(min_after, stay_window):]
         sat = float(tail["saturated_frac"].mean())
         act = float(tail["action_abs_mean"].mean())
-        ok = (L <= threshold).astype(int)
-        learned = len(L) >= min_after and bool((np.convolve(ok, np.ones(min_after, int), "valid") == min_after).any())
-        if stay_index(L, threshold, min_after, stay_frac) is not None:
+        i_stay, learned = _stretches(L, threshold, min_after, stay_window, stay_frac)
+        if i_stay is not None:
             out = STAYED
         elif sat >= saturated or act <= still:
             out = STUCK
@@ -817,7 +867,7 @@ def test_claims(
     episodes: str = "paper",
     threshold: float = 200,
     min_after: int = 5,
-    stay_frac: float = 1.0,
+    stay_frac: float = 0.5,
     measure: str = "stay",
     alpha: float = 0.05,
     min_runs: int = 5,
@@ -825,6 +875,7 @@ def test_claims(
     env: str = "mountaincar",
     memory: bool = True,
     sc: pd.DataFrame | None = None,
+    stay_window: int = 20,
 ) -> pd.DataFrame:
     """Test the paper's five claims (spec §6) on the data; one row per claim.
 
@@ -833,7 +884,8 @@ def test_claims(
     used), ``explanation`` (one line).  A claim is ``inconclusive`` when a configuration it needs is
     missing or has fewer than ``min_runs`` runs, or its statistic cannot be computed.  "Converges"
     means the sample-complexity ``measure`` (default ``stay``: time until the chosen episodes stay at
-    or under ``threshold`` steps), censored runs ranked last; "significant" means a two-sided
+    or under ``threshold`` steps), both configurations censored at their common horizon (the shorter
+    of their shortest runs, see :func:`compare_configs`), censored runs ranked last; "significant" means a two-sided
     Mann-Whitney U p-value < ``alpha``; PoI is the probability of improvement.  The exact tests:
 
     1. DDPG x1 5x5 vs CMA-ES 5x5.  Faster: PoI(T_DDPG < T_CMA) > 0.5 and p < alpha.  Less variance:
@@ -845,9 +897,9 @@ def test_claims(
     3. DDPG x4 5x5 vs DDPG x1 5x5: supported iff PoI(T_x4 < T_x1) > 0.5 and p < alpha.
     4. (a) DDPG x1 20x10 vs DDPG x1 5x5: no significant difference in T (p >= alpha);
        (b) CMA-ES 20x10 worse than CMA-ES 5x5 in convergence, PoI(T_5x5 < T_20x10) > 0.5, and in
-       long-run stability, PoI(s_5x5 < s_20x10) > 0.5 with s = the standard deviation of the chosen
-       episodes' lengths over the last quarter of the run's interactions ("slightly": the direction
-       is required, significance is not).  Supported iff (a) and (b).
+       long-run stability, PoI(s_5x5 < s_20x10) > 0.5 with s = the standard deviation of the lengths
+       of the last quarter of the run's chosen episodes ("slightly": the direction is required,
+       significance is not).  Supported iff (a) and (b).
     5. (a) CMA-ES 20x10 slower than CMA-ES 5x5: PoI(T_5x5 < T_20x10) > 0.5 and p < alpha;
        (b) memory: the log-log slope of pycma's retained memory (:func:`cmaes_memory_bytes`) between
        281 and 1000 parameters is >= 1.8 (quadratic); with ``memory=False`` the covariance's known
@@ -856,7 +908,7 @@ def test_claims(
     _check_measure(measure)
     df = with_labels(df)
     if sc is None:
-        sc = sample_complexity(df, episodes, threshold, min_after, stay_frac)
+        sc = sample_complexity(df, episodes, threshold, min_after, stay_frac, stay_window)
     sc = sc[sc["n_episodes"] > 0]
     rows: list[dict[str, Any]] = []
 
@@ -882,9 +934,6 @@ def test_claims(
             found.append((lab, s))
         return found, "; ".join(ns), problems
 
-    def times(s):
-        return censored_values(s[measure].to_numpy(float), s[f"{measure}_observed"].to_numpy(bool))
-
     def km_of(s):
         return kaplan_meier(s[measure].to_numpy(float), s[f"{measure}_observed"].to_numpy(bool))
 
@@ -896,9 +945,14 @@ def test_claims(
     def thin(claim, n, problems):
         add(claim, INCONCLUSIVE, "", n, "; ".join(problems))
 
+    hz: list[float] = []  # the horizon of the last comparison
+
     def faster(a, b):
-        """PoI(T_a < T_b), p, medians."""
-        xa, xb = times(a), times(b)
+        """PoI(T_a < T_b), p (both censored at the common horizon, see compare_configs), KM medians."""
+        horizon = min(float(a["end"].min()), float(b["end"].min()))
+        xa = censored_values(*at_horizon(a[measure].to_numpy(float), a[f"{measure}_observed"].to_numpy(bool), horizon))
+        xb = censored_values(*at_horizon(b[measure].to_numpy(float), b[f"{measure}_observed"].to_numpy(bool), horizon))
+        hz.append(horizon)
         return probability_of_improvement(xa, xb), mann_whitney_p(xa, xb), km_of(a).quantile(0.5), km_of(b).quantile(0.5)
 
     # -- claim 1 ---------------------------------------------------------------------------------
@@ -919,12 +973,17 @@ def test_claims(
             else:
                 iqr.append((q75 - q25, "exact"))
         (vd, kd), (vc, kc) = iqr
-        if kd == "undefined" or kc == "undefined" or (kd == "lower bound" and not (kc == "exact" and vd > vc)):
-            less_var = None
-        else:
+        # an IQR from an unreached q75 is only a lower bound on the spread: decide only what it can decide
+        if kd == "exact" and kc == "exact":
             less_var = vd < vc
+        elif kd == "exact" and kc == "lower bound":
+            less_var = True if vd < vc else None
+        elif kd == "lower bound" and kc == "exact":
+            less_var = False if vd >= vc else None
+        else:
+            less_var = None
         fast = poi > 0.5 and p < alpha
-        stat = (f"{what}: KM median {ld} {_fmt_int(md)} vs {lc} {_fmt_int(mc)}; PoI(DDPG<CMA-ES)={poi:.2f}, MWU p={_p(p)}; "
+        stat = (f"{what}: KM median {ld} {_fmt_int(md)} vs {lc} {_fmt_int(mc)}; PoI(DDPG<CMA-ES)={poi:.2f}, MWU p={_p(p)} (within {_fmt_int(hz[-1])}); "
                 f"KM IQR {_fmt_int(vd)}{' (>=)' if kd == 'lower bound' else ''} vs {_fmt_int(vc)}{' (>=)' if kc == 'lower bound' else ''}")
         if not fast:
             why = "DDPG is not significantly faster" if poi > 0.5 else "DDPG is not faster"
@@ -967,7 +1026,7 @@ def test_claims(
     else:
         (l4, d4), (l1, d1) = f
         poi, p, m4, m1 = faster(d4, d1)
-        stat = f"{what}: KM median {l4} {_fmt_int(m4)} vs {l1} {_fmt_int(m1)}; PoI(x4<x1)={poi:.2f}, MWU p={_p(p)}"
+        stat = f"{what}: KM median {l4} {_fmt_int(m4)} vs {l1} {_fmt_int(m1)}; PoI(x4<x1)={poi:.2f}, MWU p={_p(p)} (within {_fmt_int(hz[-1])})"
         if poi > 0.5 and p < alpha:
             add(3, SUPPORTED, stat, n, "4 minibatches per step need significantly fewer interactions than 1")
         elif poi > 0.5:
@@ -982,7 +1041,9 @@ def test_claims(
     else:
         (ld5, d5), (ld20, d20), (lc5, c5), (lc20, c20) = f
         poi_d, p_d, md5, md20 = faster(d5, d20)
+        hz_d = hz[-1]
         poi_c, p_c, mc5, mc20 = faster(c5, c20)
+        hz_c = hz[-1]
         stab = _stability(df, episodes)
 
         def stab_of(s):
@@ -996,8 +1057,8 @@ def test_claims(
         a_ok = p_d >= alpha
         b_conv = poi_c > 0.5
         b_stab = poi_s > 0.5
-        stat = (f"DDPG {what}: KM median 5x5 {_fmt_int(md5)} vs 20x10 {_fmt_int(md20)}, PoI(5x5<20x10)={poi_d:.2f}, p={_p(p_d)}; "
-                f"CMA-ES: KM median 5x5 {_fmt_int(mc5)} vs 20x10 {_fmt_int(mc20)}, PoI(5x5<20x10)={poi_c:.2f}, p={_p(p_c)}; "
+        stat = (f"DDPG {what}: KM median 5x5 {_fmt_int(md5)} vs 20x10 {_fmt_int(md20)}, PoI(5x5<20x10)={poi_d:.2f}, p={_p(p_d)} (within {_fmt_int(hz_d)}); "
+                f"CMA-ES: KM median 5x5 {_fmt_int(mc5)} vs 20x10 {_fmt_int(mc20)}, PoI(5x5<20x10)={poi_c:.2f}, p={_p(p_c)} (within {_fmt_int(hz_c)}); "
                 f"CMA-ES long-run length SD: median 5x5 {np.median(s5) if len(s5) else float('nan'):.0f} vs 20x10 "
                 f"{np.median(s20) if len(s20) else float('nan'):.0f}, PoI(5x5<20x10)={poi_s:.2f}, p={_p(p_s)}")
         failed = []
@@ -1031,7 +1092,7 @@ def test_claims(
         else:
             slope = 2.0
             mem = "memory not measured: covariance n^2 float64 (slope 2 by construction)"
-        stat = (f"CMA-ES {what}: KM median {lc5} {_fmt_int(m5)} vs {lc20} {_fmt_int(m20)}, PoI(5x5<20x10)={poi:.2f}, MWU p={_p(p)}; "
+        stat = (f"CMA-ES {what}: KM median {lc5} {_fmt_int(m5)} vs {lc20} {_fmt_int(m20)}, PoI(5x5<20x10)={poi:.2f}, MWU p={_p(p)} (within {_fmt_int(hz[-1])}); "
                 f"covariance {cov5 / 1e3:.1f} kB (n={n5}) vs {cov20 / 1e3:.1f} kB (n={n20}); {mem}")
         slower = poi > 0.5 and p < alpha
         quad = slope >= 1.8
@@ -1049,14 +1110,13 @@ test_claims.__test__ = False  # not a pytest test despite its name
 
 
 def _stability(df: pd.DataFrame, episodes: str) -> pd.Series:
-    """Per run: the standard deviation of the chosen episodes' lengths over the last quarter of the
-    run's interactions (``env_steps >= 0.75 end``); NaN with fewer than 2 such episodes."""
-    runs = run_table(df).set_index(list(RUN_KEYS))["end"]
+    """Per run: the standard deviation (ddof 1) of the lengths of the last quarter of its chosen
+    episodes (the last ``ceil(m / 4)`` of ``m``, at least 2); NaN with fewer than 2 chosen episodes."""
     sel = select_episodes(df, episodes)
     out = {}
     for key, g in sel.groupby(list(RUN_KEYS), sort=False):
-        end = runs.get(key, np.nan)
-        x = g.loc[g["env_steps"] >= 0.75 * end, "length"].to_numpy(float)
+        x = _ordered_episodes(g)["length"].to_numpy(float)
+        x = x[-max(2, math.ceil(len(x) / 4)):]
         out[key] = float(np.std(x, ddof=1)) if len(x) >= 2 else float("nan")
     s = pd.Series(out, dtype=float)
     if len(s):
@@ -1158,15 +1218,21 @@ def policy_trajectory(meta: dict[str, Any], which: str = "final", max_steps: int
 
 def representative_seed(sc: pd.DataFrame, label: str, measure: str = "stay", seed: int | None = None) -> int | None:
     """The seed shown for a configuration in Fig. 1: ``seed`` if given (and present), else the run with
-    the median sample complexity: runs sorted by (``measure`` with censored = +inf, seed), the element
-    at index ``(n - 1) // 2`` (the lower median).  ``None`` if the configuration has no runs."""
+    the median sample complexity: runs sorted by ``measure`` (censored = +inf), ties broken by the other
+    measure (``first_success`` <-> ``stay``, censored = +inf), then by seed; the element at index
+    ``(n - 1) // 2`` (the lower median).  ``None`` if the configuration has no runs."""
     s = sc[sc["label"] == label]
     if s.empty:
         return None
     if seed is not None:
         return int(seed) if (s["seed"] == seed).any() else None
+    other = "first_success" if measure == "stay" else "stay"
     key = censored_values(s[measure].to_numpy(float), s[f"{measure}_observed"].to_numpy(bool))
-    order = np.lexsort((s["seed"].to_numpy(), key))
+    if other in s.columns and f"{other}_observed" in s.columns:
+        key2 = censored_values(s[other].to_numpy(float), s[f"{other}_observed"].to_numpy(bool))
+    else:
+        key2 = np.zeros(len(s))
+    order = np.lexsort((s["seed"].to_numpy(), key2, key))
     return int(s["seed"].to_numpy()[order[(len(order) - 1) // 2]])
 
 
@@ -1192,14 +1258,16 @@ def metas_table(metas: list[dict[str, Any]]) -> pd.DataFrame:
 
 
 def wall_time_table(metas: list[dict[str, Any]]) -> pd.DataFrame:
-    """Wall time per configuration.  Seeds of one ``train`` job run together as one batch, and each
-    run's ``wall_time_s`` is the time from the job's start to that seed's end, so a job's time is its
-    slowest seed's; a configuration's time is the sum over its jobs (``config_id, started_at``)."""
+    """Wall time per configuration (``label, config_id``).  Seeds of one ``train`` job run together as
+    one batch, and each run's ``wall_time_s`` is the time from the job's start to that seed's end, so a
+    job's time is its slowest seed's; a configuration's time is the sum over its jobs (``config_id,
+    started_at``).  Complete runs only."""
     t = metas_table(metas)
-    if t.empty:
-        return pd.DataFrame(columns=["label", "jobs", "runs", "wall_time_s"])
+    cols = ["label", "config_id", "jobs", "runs", "wall_time_s"]
+    if t.empty or not t["complete"].any():
+        return pd.DataFrame(columns=cols)
     t = t[t["complete"]]
     jobs = t.groupby(["label", "config_id", "started_at"], dropna=False).agg(runs=("seed", "size"), wall=("wall_time_s", "max")).reset_index()
-    out = jobs.groupby("label").agg(jobs=("wall", "size"), runs=("runs", "sum"), wall_time_s=("wall", "sum")).reset_index()
+    out = jobs.groupby(["label", "config_id"], dropna=False).agg(jobs=("wall", "size"), runs=("runs", "sum"), wall_time_s=("wall", "sum")).reset_index()
     order = {l: i for i, l in enumerate(ordered_labels(out["label"]))}
-    return out.sort_values("label", key=lambda s: s.map(order)).reset_index(drop=True)
+    return out.sort_values("label", key=lambda s: s.map(order), kind="stable").reset_index(drop=True)[cols]

@@ -113,6 +113,11 @@ def sweep(
         raise typer.Exit(1)
 
 
+from .cli_analysis import register as _register_analysis  # noqa: E402  (plot, report)
+
+_register_analysis(app)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: every user error is one line on stderr and a non-zero exit."""
     cmd = typer.main.get_command(app)

@@ -30,13 +30,13 @@ Examples:
 
 
 def _common(
-    episodes: str, stat: str, threshold: float, min_after: int, log_x: bool, seed: Optional[int], view: str, window: int,
-    n_resamples: int, boot_seed: int,
+    episodes: str, stat: str, threshold: float, min_after: int, stay_window: int, stay_frac: float, log_x: bool,
+    seed: Optional[int], view: str, window: int, n_resamples: int, boot_seed: int,
 ) -> dict[str, Any]:
     from . import plots
 
-    o = dict(episodes=episodes, stat=stat, threshold=threshold, min_after=min_after, log_x=log_x, seed=seed, view=view,
-             window=window, n_resamples=n_resamples, boot_seed=boot_seed)
+    o = dict(episodes=episodes, stat=stat, threshold=threshold, min_after=min_after, stay_window=stay_window, stay_frac=stay_frac,
+             log_x=log_x, seed=seed, view=view, window=window, n_resamples=n_resamples, boot_seed=boot_seed)
     if n_resamples < 10:
         raise ConfigError(f"--resamples must be at least 10, got {n_resamples}")
     plots.options(**o)  # validates; raises AnalysisError (a ConfigError)
@@ -55,7 +55,9 @@ def register(app: typer.Typer) -> None:
         episodes: str = typer.Option("paper", "--episodes", help=episodes_help),
         stat: str = typer.Option("mean", "--stat", help="Aggregate over runs: mean, median or iqm (25% trimmed mean)."),
         threshold: float = typer.Option(200, "--threshold", help="Episode length (steps) a run must stay at or under to count as converged."),
-        min_after: int = typer.Option(5, "--min-after", help="A run 'stays' once its final stretch of at least this many chosen episodes is within the threshold."),
+        min_after: int = typer.Option(5, "--min-after", help="A run 'stays' only over a final stretch of at least this many chosen episodes (and at least --stay-window)."),
+        stay_window: int = typer.Option(20, "--stay-window", help="'Stays': from then on, in every this many consecutive chosen episodes ..."),
+        stay_frac: float = typer.Option(0.5, "--stay-frac", help="... at least this fraction are within the threshold (--stay-window 1: every episode, the strict rule)."),
         log_x: bool = typer.Option(False, "--log-x", help="Interactions on a log scale."),
         seed: Optional[int] = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the run with the median sample complexity)."),
         view: str = typer.Option("per-run", "--view", help="per-run: curves on a common grid with bootstrap CIs; pooled: the original code's pooled, smoothed view."),
@@ -64,7 +66,7 @@ def register(app: typer.Typer) -> None:
         boot_seed: int = typer.Option(0, "--boot-seed", help="Seed of the bootstrap generator."),
     ) -> None:
         """Draw the paper's figures (and the sample-complexity and outcome figures) from a runs folder."""
-        o = _common(episodes, stat, threshold, min_after, log_x, seed, view, window, n_resamples, boot_seed)
+        o = _common(episodes, stat, threshold, min_after, stay_window, stay_frac, log_x, seed, view, window, n_resamples, boot_seed)
         from . import plots
         from .report import load_runs
 
@@ -80,7 +82,9 @@ def register(app: typer.Typer) -> None:
         episodes: str = typer.Option("paper", "--episodes", help=episodes_help),
         stat: str = typer.Option("mean", "--stat", help="Aggregate over runs: mean, median or iqm (25% trimmed mean)."),
         threshold: float = typer.Option(200, "--threshold", help="Episode length (steps) a run must stay at or under to count as converged."),
-        min_after: int = typer.Option(5, "--min-after", help="A run 'stays' once its final stretch of at least this many chosen episodes is within the threshold."),
+        min_after: int = typer.Option(5, "--min-after", help="A run 'stays' only over a final stretch of at least this many chosen episodes (and at least --stay-window)."),
+        stay_window: int = typer.Option(20, "--stay-window", help="'Stays': from then on, in every this many consecutive chosen episodes ..."),
+        stay_frac: float = typer.Option(0.5, "--stay-frac", help="... at least this fraction are within the threshold (--stay-window 1: every episode, the strict rule)."),
         log_x: bool = typer.Option(False, "--log-x", help="Interactions on a log scale."),
         seed: Optional[int] = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the run with the median sample complexity)."),
         view: str = typer.Option("per-run", "--view", help="per-run or pooled (see `acvsdps plot --help`)."),
@@ -89,7 +93,7 @@ def register(app: typer.Typer) -> None:
         boot_seed: int = typer.Option(0, "--boot-seed", help="Seed of the bootstrap generator."),
     ) -> None:
         """Write report.md and a self-contained report.html: setup, figures, sample complexity, comparisons, claims, outcomes."""
-        o = _common(episodes, stat, threshold, min_after, log_x, seed, view, window, n_resamples, boot_seed)
+        o = _common(episodes, stat, threshold, min_after, stay_window, stay_frac, log_x, seed, view, window, n_resamples, boot_seed)
         from .report import load_runs, write_report
 
         load_runs(runs_dir)  # fail early, before creating the output folder

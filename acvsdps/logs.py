@@ -149,11 +149,13 @@ def read_runs(path: str | Path) -> pd.DataFrame:
     files = sorted(path.rglob(EPISODES))
     if not files:
         return pd.DataFrame(columns=list(PARTITIONS) + SCHEMA.names)
-    dataset = ds.dataset([str(f) for f in files], format="parquet", partitioning=ds.partitioning(flavor="hive"), partition_base_dir=str(path))
+    # partition values are read as strings (an all-digit config id must not become an integer), then typed
+    part = ds.partitioning(pa.schema([(k, pa.string()) for k in PARTITIONS]), flavor="hive")
+    dataset = ds.dataset([str(f) for f in files], format="parquet", partitioning=part, partition_base_dir=str(path))
     df = dataset.to_table().to_pandas()
     for k, typ in PARTITION_TYPES.items():
         if k in df:
-            df[k] = df[k].astype(str).astype(typ) if typ is int else df[k].astype(str)
+            df[k] = df[k].astype(int) if typ is int else df[k].astype(str)
     front = [k for k in PARTITIONS if k in df]
     return df[front + [c for c in df.columns if c not in front]]
 

@@ -14,18 +14,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
 
-import matplotlib
+import matplotlib.patheffects as pe
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # every figure draws on an Agg canvas: no display, no pyplot state
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg", force=False)  # no display needed; harmless if a backend is already chosen
-import matplotlib.patheffects as pe  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
-from matplotlib.colors import Normalize  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from . import analysis as A  # noqa: E402
+from . import analysis as A
 
 VIEWS = ("per-run", "pooled")
 
@@ -35,7 +32,8 @@ DEFAULTS: dict[str, Any] = {
     "stat": "mean",
     "threshold": 200,
     "min_after": 5,
-    "stay_frac": 1.0,
+    "stay_frac": 0.5,
+    "stay_window": 20,
     "measure": "stay",
     "log_x": False,
     "seed": None,
@@ -69,6 +67,10 @@ def options(**kw: Any) -> dict[str, Any]:
         raise A.AnalysisError(f"threshold must be a positive number of steps, got {o['threshold']}")
     if int(o["min_after"]) < 1:
         raise A.AnalysisError(f"min_after must be at least 1, got {o['min_after']}")
+    if int(o["stay_window"]) < 1:
+        raise A.AnalysisError(f"stay window must be at least 1 episode, got {o['stay_window']}")
+    if not (0.0 < float(o["stay_frac"]) <= 1.0):
+        raise A.AnalysisError(f"stay fraction must be in (0, 1], got {o['stay_frac']}")
     return o
 
 
@@ -115,7 +117,8 @@ def plot_curves(
     ylabel: str = "time per episode (steps)",
 ) -> Axes:
     """Aggregate curves (:func:`acvsdps.analysis.aggregate_curves`) with their CI band, one colour per
-    configuration; drawn where at least ``min_frac`` of a configuration's runs have data.  With
+    configuration: solid with its band where all of a configuration's runs have data, dashed (no band)
+    where only some do but at least ``min_frac`` of them.  With
     ``curves`` (:func:`~acvsdps.analysis.run_curves`), each run is drawn faintly underneath."""
     ax = _new_ax(ax)
     labels = list(labels) if labels is not None else A.ordered_labels(agg["label"])
@@ -129,10 +132,13 @@ def plot_curves(
             c = curves[curves["label"] == label]
             for _, g in c.groupby("seed"):
                 ax.step(g["env_steps"], g["value"], where="post", color=color, alpha=0.18, lw=0.6, zorder=1)
-        show = a["n"] >= max(1, math.ceil(min_frac * n_runs))
-        v = a["value"].where(show)
-        ax.fill_between(a["env_steps"], a["lo"].where(show), a["hi"].where(show), color=color, alpha=0.22, lw=0, step="post", zorder=2)
-        ax.step(a["env_steps"], v, where="post", color=color, lw=1.8, label=f"{label} (n={n_runs})", zorder=3)
+        full = a["n"] == n_runs
+        some = a["n"] >= max(1, math.ceil(min_frac * n_runs))
+        # dashed where only some of the runs have data (before the last run's first episode, past the
+        # shortest run's end), solid with its band where all n do
+        ax.step(a["env_steps"], a["value"].where(some), where="post", color=color, lw=1.1, ls=(0, (3, 2)), zorder=3)
+        ax.fill_between(a["env_steps"], a["lo"].where(full), a["hi"].where(full), color=color, alpha=0.22, lw=0, step="post", zorder=2)
+        ax.step(a["env_steps"], a["value"].where(full), where="post", color=color, lw=1.8, label=f"{label} (n={n_runs})", zorder=4)
     _style_x(ax, log_x)
     ax.set_ylabel(ylabel)
     if labels:
@@ -206,6 +212,8 @@ def plot_km(
     ax = _new_ax(ax)
     sc = sc[sc["n_episodes"] > 0]
     labels = list(labels) if labels is not None else A.ordered_labels(sc["label"])
+    shown = sc[sc["label"].isin(labels)]
+    x0 = 0.0 if not log_x else max(1.0, 0.5 * float(shown[measure].min())) if len(shown) else 1.0  # one start for all
     for label in labels:
         s = sc[sc["label"] == label]
         if s.empty:
@@ -213,7 +221,7 @@ def plot_km(
         t, obs = s[measure].to_numpy(float), s[f"{measure}_observed"].to_numpy(bool)
         km = A.kaplan_meier(t, obs)
         color = A.config_color(label)
-        x = np.concatenate([[0.0 if not log_x else max(1.0, km.t.min() * 0.5)], km.t, [float(s["end"].max())]])
+        x = np.concatenate([[x0], km.t, [float(s["end"].max())]])
         y = np.concatenate([[0.0], km.F, [km.F[-1] if len(km.F) else 0.0]])
         ax.step(x, y, where="post", color=color, lw=1.8, label=f"{label} ({int(obs.sum())}/{len(s)} reached)")
         if band and km.n_events:
@@ -304,7 +312,7 @@ def _band_text(o: dict[str, Any]) -> str:
         return (f"pooled view (original code): all chosen episodes of all runs merged, sorted by interactions, cut at the "
                 f"shortest run, trailing sliding mean over {o['window']} episodes; no band")
     return (f"line: {A.STAT_NAMES[o['stat']]} over runs; band: {int(round(o['confidence'] * 100))}% percentile-bootstrap CI "
-            f"({o['n_resamples']} resamples of runs); drawn where >= {int(o['min_frac'] * 100)}% of a configuration's runs have data"
+            f"({o['n_resamples']} resamples of runs); solid where all n runs have data, dashed where only >= {int(o['min_frac'] * 100)}% do"
             + ("; faint: single runs" if o["show_runs"] else ""))
 
 
@@ -313,18 +321,40 @@ def _episodes_text(o: dict[str, Any]) -> str:
 
 
 def _footer(fig: Figure, lines: list[str]) -> None:
-    fig.supxlabel("\n".join(lines), fontsize=7.5, x=0.01, ha="left", color="#333333")
+    """The figure's own caption under the axes, wrapped to the figure's width."""
+    import textwrap
+
+    width = max(60, int(fig.get_figwidth() * 17))  # characters per line at 7.5 pt
+    wrapped = [w for line in lines for w in textwrap.wrap(line, width, subsequent_indent="  ")]
+    fig.supxlabel("\n".join(wrapped), fontsize=7.5, x=0.01, ha="left", color="#333333")
+
+
+def _empty_y(ax: Axes, metric: str) -> None:
+    ax.set_ylim(*((0, 1000) if metric == "length" else (-110, 110)))
 
 
 def _curves_panel(ax: Axes, df: pd.DataFrame, labels: list[str], metric: str, o: dict[str, Any], ylabel: str) -> None:
     sub = df[df["label"].isin(labels)]
     if sub.empty:
         ax.text(0.5, 0.5, "no runs", transform=ax.transAxes, ha="center", va="center", fontsize=12, color="gray")
+        _empty_y(ax, metric)
         _style_x(ax, o["log_x"])
+        ax.set_xticks([])
         ax.set_ylabel(ylabel)
         return
     if o["view"] == "pooled":
         plot_pooled(A.pooled_curve(sub, metric, o["episodes"], int(o["window"])), labels, ax=ax, log_x=o["log_x"], ylabel=ylabel)
+        return
+    if A.select_episodes(sub, o["episodes"]).empty:
+        ax.text(0.5, 0.5, f"no episodes of the chosen kind ({o['episodes']})\nin these runs", transform=ax.transAxes,
+                ha="center", va="center", fontsize=11, color="gray")
+        for lab in labels:
+            ax.plot([], [], color=A.config_color(lab), label=f"{lab} (n={sub.loc[sub['label'] == lab, 'seed'].nunique()})")
+        ax.legend(fontsize=8, loc="best")
+        ax.set_xlim(1 if o["log_x"] else 0, max(10, float(sub["env_steps"].max())))
+        _empty_y(ax, metric)
+        _style_x(ax, o["log_x"])
+        ax.set_ylabel(ylabel)
         return
     grid = A.interaction_grid(sub, n_points=int(o["n_points"]), log=o["log_x"], episodes=o["episodes"])
     curves = A.run_curves(sub, metric, o["episodes"], grid=grid)
@@ -332,7 +362,8 @@ def _curves_panel(ax: Axes, df: pd.DataFrame, labels: list[str], metric: str, o:
     plot_curves(agg, labels, ax=ax, curves=curves if o["show_runs"] else None, log_x=o["log_x"], min_frac=o["min_frac"], ylabel=ylabel)
     if metric == "length":
         ax.axhline(o["threshold"], color="k", ls=":", lw=0.8)
-        ax.text(ax.get_xlim()[1], o["threshold"], f"threshold {o['threshold']:g} ", ha="right", va="bottom", fontsize=7)
+        ax.text(ax.get_xlim()[0], o["threshold"], f" threshold {o['threshold']:g}", ha="left", va="bottom", fontsize=7,
+                bbox=dict(facecolor="white", alpha=0.75, lw=0, pad=0.5), zorder=5)
 
 
 def _n_text(df: pd.DataFrame, labels: list[str]) -> str:
@@ -359,6 +390,8 @@ def figure_policies(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: Path
             algo = "cmaes" if base.startswith("CMA") else "ddpg"
             others = A.ordered_labels(df.loc[df["algo"] == algo, "label"]) if len(df) else []
             present = others[:1]
+            if present:
+                notes.append(f"{miss[0]} missing: showing {present[0]} instead")
         if not present:
             missing += miss
             ax.text(0.5, 0.5, f"no {base.split()[0]} runs", transform=ax.transAxes, ha="center", va="center", color="gray", fontsize=12)
@@ -386,6 +419,18 @@ def figure_policies(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: Path
     info = FigureInfo("fig1_policies", "Fig. 1 - final policies", ". ".join(lines), missing=missing)
     info.paths = _save(fig, out_dir, info.name)
     return info
+
+
+def stay_rule_text(o: dict[str, Any], short: bool = False) -> str:
+    """The stay rule of the options in words (see :func:`acvsdps.analysis.stay_index`)."""
+    W, q, k, L = int(o["stay_window"]), float(o["stay_frac"]), int(o["min_after"]), o["threshold"]
+    need = max(k, W)
+    if W == 1:  # a one-episode window is good only if that episode is ok, whatever the fraction
+        return "every episode" if short else f"every chosen episode <= {L:g} steps, over >= {need} episodes to the end"
+    frac = "half" if abs(q - 0.5) < 1e-9 else ("all" if q >= 1 else f"{q:.0%}")
+    if short:
+        return f"{frac} of every {W} episodes"
+    return f"at least {frac} of every {W} consecutive chosen episodes <= {L:g} steps, over >= {need} episodes to the end"
 
 
 def _measure_text(o: dict[str, Any]) -> str:
@@ -425,11 +470,12 @@ def figure_sample_complexity(df: pd.DataFrame, out_dir: Path, o: dict[str, Any],
     plot_km(sc, "first_success", labels, ax=axes[0], log_x=o["log_x"])
     axes[0].set_title("(a) first success: first chosen episode that reaches the goal", fontsize=10)
     plot_km(sc, "stay", labels, ax=axes[1], log_x=o["log_x"])
-    axes[1].set_title(f"(b) stays at or under {o['threshold']:g} steps (>= {o['min_after']} episodes to the end)", fontsize=10)
+    axes[1].set_title(f"(b) stays at or under {o['threshold']:g} steps ({stay_rule_text(o, short=True)})", fontsize=10)
     present, missing = _resolve(df, A.PAPER_GRID, o)
     title = "Sample complexity - fraction of runs that got there, over interactions"
     lines = ["step: Kaplan-Meier estimate (runs that never got there are right-censored at their last interaction, ticks |); "
-             "band: 95% pointwise CI (Greenwood, log-log)", _episodes_text(o), "n = runs per configuration: " + (_n_text(df, labels) or "none")]
+             "band: 95% pointwise CI (Greenwood, log-log)", f"stays: from the first episode of the final stretch with {stay_rule_text(o)}",
+             _episodes_text(o), "n = runs per configuration: " + (_n_text(df, labels) or "none")]
     lines += _missing_text(missing)
     fig.suptitle(title, fontsize=11)
     _footer(fig, lines)
@@ -440,11 +486,11 @@ def figure_sample_complexity(df: pd.DataFrame, out_dir: Path, o: dict[str, Any],
 
 def figure_outcomes(df: pd.DataFrame, out_dir: Path, o: dict[str, Any]) -> FigureInfo:
     fig, axes = _figure(1, width=8.0, height=3.2 + 0.25 * max(1, df["label"].nunique() if len(df) else 1))
-    outcomes = A.outcome_labels(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"])
+    outcomes = A.outcome_labels(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
     plot_outcomes(outcomes, ax=axes[0])
     title = "Run outcomes per configuration"
     fig.suptitle(title, fontsize=11)
-    lines = [f"labels from the chosen episodes, threshold {o['threshold']:g} steps, k = {o['min_after']} episodes (docs/analysis.md)", _episodes_text(o)]
+    lines = [f"labels from the chosen episodes; learned = {stay_rule_text(o)} (docs/analysis.md)", _episodes_text(o)]
     _footer(fig, lines)
     info = FigureInfo("fig6_outcomes", title, ". ".join(lines))
     info.paths = _save(fig, out_dir, info.name)
@@ -456,7 +502,7 @@ def build_figures(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: str | 
     o = options(**kw)
     out_dir = Path(out_dir)
     df = A.with_labels(df)
-    sc = A.sample_complexity(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"])
+    sc = A.sample_complexity(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
     infos = [figure_policies(df, metas, out_dir, o, sc)]
     view = "pooled view" if o["view"] == "pooled" else A.STAT_NAMES[o["stat"]]
     infos.append(_curve_figure(
@@ -482,6 +528,6 @@ def _has(df: pd.DataFrame, base: str, o: dict[str, Any]) -> bool:
 def make_figures(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: str | Path, **options: Any) -> list[Path]:
     """Write Figs. 1-4, the sample-complexity figure and the outcome figure (PNG and PDF each) to
     ``out_dir``; returns the paths.  ``options``: see :data:`DEFAULTS` (``episodes, stat, threshold,
-    min_after, stay_frac, measure, log_x, seed, view, window, n_resamples, boot_seed, confidence,
+    min_after, stay_frac, stay_window, measure, log_x, seed, view, window, n_resamples, boot_seed, confidence,
     n_points, min_frac, show_runs, protocol, env``)."""
     return [p for info in build_figures(df, metas, out_dir, **options) for p in info.paths]

@@ -202,6 +202,7 @@ def compare_display(cmp: pd.DataFrame) -> pd.DataFrame:
             ratio.append("-")
     return pd.DataFrame({
         "A": cmp["a"], "B": cmp["b"], "n A / B": [f"{a} / {b}" for a, b in zip(cmp["n_a"], cmp["n_b"])],
+        "within (horizon)": [_n(x) for x in cmp["horizon"]],
         "P(A needs fewer)": [f"{x:.2f}" for x in cmp["p_a_better"]],
         "Mann-Whitney p": [_p(x) for x in cmp["mwu_p"]],
         "median A": [_n(x) for x in cmp["median_a"]], "median B": [_n(x) for x in cmp["median_b"]],
@@ -241,23 +242,23 @@ def _warnings(df: pd.DataFrame, metas: list[dict[str, Any]], sc: pd.DataFrame, o
 
 def _setup_table(df: pd.DataFrame, metas: list[dict[str, Any]]) -> pd.DataFrame:
     runs = A.run_table(df)
-    meta_by_path = {}
+    meta_by_cfg: dict[str, dict[str, Any]] = {}
     for m in metas:
-        c = m.get("config", {})
-        meta_by_path[(m.get("config_id"), m.get("seed"))] = m
+        if m.get("complete"):
+            meta_by_cfg.setdefault(m.get("config_id"), m)
     wall = A.wall_time_table(metas)
     rows = []
     for label in A.ordered_labels(runs["label"]):
         r = runs[runs["label"] == label]
         cfg = r["cfg"].iloc[0]
-        m = next((meta_by_path[k] for k in meta_by_path if k[0] == cfg), {})
+        m = meta_by_cfg.get(cfg, {})
         c = m.get("config", {})
         s = c.get("settings", {}) or {}
         if c.get("algo") == "cmaes":
             budget = f"{s.get('generations')} generations" + (f" or {c['budget']:,} interactions" if c.get("budget") else "")
         else:
             budget = f"{c.get('budget'):,} interactions" if c.get("budget") else "-"
-        wrow = wall[wall["label"] == A.meta_label(m)] if m else wall.iloc[0:0]
+        wrow = wall[wall["config_id"] == cfg]
         rows.append({
             "configuration": label, "algo": r["algo"].iloc[0], "protocol": r["protocol"].iloc[0], "env": r["env"].iloc[0],
             "parameters": int(r["n_params"].iloc[0]), "activation / output": f"{s.get('activation', '?')} / {s.get('actor_output', '?')}",
@@ -282,12 +283,29 @@ def _options_text(o: dict[str, Any]) -> list[str]:
         f"episodes: {o['episodes']} - {A.EPISODE_DESCRIPTIONS[o['episodes']]}",
         f"curve statistic: {A.STAT_NAMES[o['stat']]}, {int(o['confidence'] * 100)}% percentile bootstrap over runs, "
         f"{o['n_resamples']} resamples, seed {o['boot_seed']}; view: {o['view']}" + (f" (window {o['window']} episodes)" if o["view"] == "pooled" else ""),
-        f"sample complexity: first success = first chosen episode reaching the goal; stay = first episode of a final stretch of "
-        f">= {o['min_after']} chosen episodes all <= {o['threshold']:g} steps" + (f" (at least {o['stay_frac']:.0%} of them)" if o["stay_frac"] < 1 else "")
-        + "; runs that never get there are right-censored at their last interaction",
+        f"sample complexity: first success = first chosen episode reaching the goal; stay = first episode (within the threshold) "
+        f"of the final stretch with {plots.stay_rule_text(o)}; runs that never get there are right-censored at their last interaction",
         f"claims: measure {o['measure']}, significance: two-sided Mann-Whitney U p < 0.05, inconclusive below {MIN_RUNS} runs per configuration",
         "definitions: docs/analysis.md",
     ]
+
+
+def _sensitivity(df: pd.DataFrame, o: dict[str, Any], claims: pd.DataFrame) -> pd.DataFrame:
+    """Verdicts of the claims under the report's rule and two alternatives: the time to first success,
+    and the strict stay rule (every episode within the threshold)."""
+    variants = [("as above", claims)]
+    if o["measure"] != "first_success":
+        variants.append(("first success", A.test_claims(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], "first_success",
+                                                        min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"], memory=False,
+                                                        stay_window=int(o["stay_window"]))))
+    if int(o["stay_window"]) != 1:
+        variants.append((f"strict stay (every episode <= {o['threshold']:g})",
+                         A.test_claims(df, o["episodes"], o["threshold"], int(o["min_after"]), 1.0, "stay", min_runs=MIN_RUNS,
+                                       protocol=o["protocol"], env=o["env"], memory=False, stay_window=1)))
+    out = pd.DataFrame({"#": claims["claim"]})
+    for name, t in variants:
+        out[name] = t["verdict"].to_numpy()
+    return out
 
 
 def write_report(runs_dir: str | Path, out_dir: str | Path = "report", **options: Any) -> tuple[Path, Path]:
@@ -302,7 +320,7 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", **options
     except OSError as e:
         raise ConfigError(f"cannot create report folder {str(out_dir)!r}: {e.strerror or e}") from None
     df = A.with_labels(df)
-    sc = A.sample_complexity(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"])
+    sc = A.sample_complexity(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
     infos = plots.build_figures(df, metas, out_dir / "figures", **options)
     kw = dict(confidence=o["confidence"], n_resamples=int(o["n_resamples"]), seed=int(o["boot_seed"]))
     t_stay = A.sample_complexity_table(sc, "stay", **kw)
@@ -310,8 +328,8 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", **options
     c_stay = A.compare_configs(sc, "stay")
     c_first = A.compare_configs(sc, "first_success")
     claims = A.test_claims(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], o["measure"],
-                           min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"], sc=sc)
-    outcomes = A.outcome_labels(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"])
+                           min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"], sc=sc, stay_window=int(o["stay_window"]))
+    outcomes = A.outcome_labels(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
     counts = A.outcome_counts(outcomes).reset_index().rename(columns={"label": "configuration"})
     warns = _warnings(df, metas, sc, o)
     wall = A.wall_time_table(metas)
@@ -325,6 +343,10 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", **options
     B.append(("ul", warns, "warn"))
     B.append(("h2", "Claims of the paper, tested on these runs"))
     B.append(("table", claims.rename(columns={"claim": "#", "text": "claim"})[["#", "claim", "verdict", "statistic", "n", "explanation"]]))
+    B.append(("h3", "Sensitivity of the verdicts"))
+    B.append(("p", "The same tests with another measure of convergence (claims 1 and 3-5; claim 2 does not use it). "
+                   "Memory is not re-measured here (claim 5 uses the covariance's n^2 size)."))
+    B.append(("table", _sensitivity(df, o, claims)))
     B.append(("h2", "Setup"))
     B.append(("table", _setup_table(df, metas)))
     B.append(("p", f"Total wall time: {_dur(float(wall['wall_time_s'].sum()) if len(wall) else float('nan'))} "
@@ -346,8 +368,9 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", **options
                    "estimate reaches 1/2 ('not reached' when it never does). CI: percentile bootstrap over runs (a resample whose "
                    "median is not reached counts as +infinity, so the upper end may be unbounded)."))
     B.append(("h2", "Pairwise comparisons"))
-    B.append(("p", "P(A needs fewer) = P(T_A < T_B) + 0.5 P(T_A = T_B) over all pairs of runs, censored runs ranked after every "
-                   "observed one; Mann-Whitney U two-sided p-value; median B / median A = how many times the interactions of A "
+    B.append(("p", "Both configurations are censored at a common horizon (the shorter of their shortest runs), so that a larger "
+                   "budget does not win by itself. P(A needs fewer) = P(T_A < T_B) + 0.5 P(T_A = T_B) over all pairs of runs, "
+                   "censored runs ranked after every observed one; Mann-Whitney U two-sided p-value; median B / median A = how many times the interactions of A "
                    "that B needs ('>' when only B's median is not reached: a lower bound)."))
     B.append(("h3", f"Time to stay at or under {o['threshold']:g} steps"))
     B.append(("table", compare_display(c_stay)))
@@ -355,11 +378,12 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", **options
     B.append(("table", compare_display(c_first)))
     B.append(("h2", "Run outcomes"))
     B.append(("table", counts))
-    B.append(("p", f"Labels (first that applies; k = {o['min_after']} episodes, threshold {o['threshold']:g} steps): "
-                   "learned and stayed - the final >= k chosen episodes are all within the threshold; stuck - otherwise, over the "
-                   "last k episodes the policy output is saturated (|a| >= 0.99) on >= 90% of steps or |a| averages <= 0.05; "
-                   "learned then collapsed - otherwise, k consecutive episodes were within the threshold at some point; "
-                   "reached the goal, never learned - otherwise, some episode reached the goal; never reached the goal - none did."))
+    k = max(int(o["min_after"]), int(o["stay_window"]))
+    B.append(("p", f"Labels (the first that applies). A good stretch: {plots.stay_rule_text(o)[: -len(' to the end')]}, starting with an "
+                   f"episode within the threshold. Learned and stayed - a good stretch reaches the run's last episode; stuck - otherwise, "
+                   f"over the last {k} chosen episodes the policy output is saturated (|a| >= 0.99) on >= 90% of steps or |a| averages "
+                   "<= 0.05; learned then collapsed - otherwise, a good stretch existed earlier; reached the goal, never learned - "
+                   "otherwise, some episode reached the goal; never reached the goal - none did."))
     per_run = outcomes[["label", "seed", "outcome", "final_length", "final_saturated", "final_abs_action"]].copy()
     per_run = per_run.merge(sc[["label", "seed", "first_success", "first_success_observed", "stay", "stay_observed"]], on=["label", "seed"])
     B.append(("h3", "Per run"))

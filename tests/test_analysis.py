@@ -1,0 +1,470 @@
+"""acvsdps.analysis on small hand-made logs whose answers are computed by hand."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from acvsdps import analysis as A
+
+PAPER = dict(protocol="paper", env="mountaincar")
+
+
+def episodes(
+    algo: str = "ddpg",
+    seed: int = 0,
+    lengths=(999,),
+    env_steps=None,
+    goal=None,
+    phase: str = "train",
+    minibatches: int | None = None,
+    size: str = "5x5",
+    saturated: float = 0.0,
+    abs_action: float = 0.5,
+    returns=None,
+    cfg: str | None = None,
+    candidate: int = -1,
+) -> pd.DataFrame:
+    """A tidy per-episode table of one run, as acvsdps.logs.read_runs returns it."""
+    lengths = np.asarray(lengths, dtype=int)
+    n = len(lengths)
+    steps = np.cumsum(lengths) if env_steps is None else np.asarray(env_steps)
+    goal = lengths < 999 if goal is None else np.asarray(goal, bool)
+    mb = (1 if algo == "ddpg" else 0) if minibatches is None else minibatches
+    return pd.DataFrame({
+        "algo": algo, "minibatches": mb, "size": size, "protocol": "paper", "env": "mountaincar",
+        "cfg": cfg or f"{algo}{mb}{size}", "seed": seed, "n_params": 51 if size == "5x5" else 281,
+        "episode": np.arange(n), "phase": phase, "env_steps": steps, "length": lengths,
+        "episode_return": np.zeros(n) if returns is None else np.asarray(returns, float),
+        "discounted_return": 0.0, "reached_goal": goal, "generation": -1 if algo == "ddpg" else np.arange(n),
+        "candidate": candidate, "updates": 0, "wall_time_s": 0.0, "sigma_e": np.nan, "fitness": np.nan, "sigma": np.nan,
+        "action_abs_mean": abs_action, "saturated_frac": saturated,
+    })
+
+
+# -- labels and colours ---------------------------------------------------------------------------
+
+
+def test_labels_and_colours_are_stable():
+    assert A.config_label("ddpg", 1, "5x5") == "DDPG x1 5x5"
+    assert A.config_label("ddpg", 4, "20x10") == "DDPG x4 20x10"
+    assert A.config_label("cmaes", 0, "5x5") == "CMA-ES 5x5"
+    assert A.config_label("cmaes", 0, "5x5", "original", "gymnasium") == "CMA-ES 5x5 (original, gymnasium)"
+    assert A.config_label("ddpg", 1, "5x5", env="gymnasium") == "DDPG x1 5x5 (gymnasium)"
+    colours = {A.config_color(l) for l in A.PAPER_GRID}
+    assert len(colours) == len(A.PAPER_GRID)  # distinct
+    assert A.config_color("CMA-ES 5x5 (original)") == A.config_color("CMA-ES 5x5 (original)")
+    assert A.config_color("DDPG x1 5x5 [abc]") == A.config_color("DDPG x1 5x5")
+    assert A.ordered_labels(["CMA-ES 5x5", "DDPG x4 5x5", "DDPG x1 20x10", "DDPG x1 5x5"]) == [
+        "DDPG x1 5x5", "DDPG x4 5x5", "DDPG x1 20x10", "CMA-ES 5x5"]
+
+
+def test_two_cfgs_with_one_label_are_kept_apart():
+    df = pd.concat([episodes(cfg="aaa"), episodes(cfg="bbb")])
+    labels = set(A.with_labels(df)["label"])
+    assert labels == {"DDPG x1 5x5 [aaa]", "DDPG x1 5x5 [bbb]"}
+
+
+def test_episode_views_select_the_paper_default():
+    d = episodes("ddpg", lengths=[10, 20])
+    d_eval = episodes("ddpg", lengths=[5], env_steps=[30], phase="eval")
+    c_cand = episodes("cmaes", lengths=[7, 8], candidate=0)
+    c_mean = episodes("cmaes", lengths=[3], env_steps=[15], phase="eval", candidate=-1)
+    df = pd.concat([d, d_eval, c_cand, c_mean], ignore_index=True)
+    paper = A.select_episodes(df, "paper")
+    assert sorted(paper["length"]) == [3, 10, 20]  # DDPG training + CMA-ES mean
+    assert sorted(A.select_episodes(df, "train")["length"]) == [7, 8, 10, 20]
+    assert sorted(A.select_episodes(df, "eval")["length"]) == [3, 5]
+    with pytest.raises(A.AnalysisError):
+        A.select_episodes(df, "best")
+
+
+# -- statistics -----------------------------------------------------------------------------------
+
+
+def test_statistics_hand_computed():
+    x = np.array([1, 2, 3, 4, 5, 6, 7, 100.0])
+    assert A.statistic(x, "mean") == pytest.approx(16.0)
+    assert A.statistic(x, "median") == pytest.approx(4.5)
+    assert A.statistic(x, "iqm") == pytest.approx(4.5)  # drop 2 at each end: mean(3, 4, 5, 6)
+    assert A.statistic(np.arange(1, 11.0), "iqm") == pytest.approx(5.5)  # mean(3..8)
+    with pytest.raises(A.AnalysisError):
+        A.statistic(x, "mode")
+
+
+def test_run_curves_step_function_and_unequal_lengths():
+    # run 0: episodes end at 10 (len 10) and 30 (len 20); run 1 at 5, 15, 40 (len 5, 10, 25)
+    df = pd.concat([episodes(seed=0, lengths=[10, 20]), episodes(seed=1, lengths=[5, 10, 25])], ignore_index=True)
+    grid = np.array([0, 5, 10, 20, 30, 35, 40])
+    c = A.run_curves(df, "length", grid=grid)
+    r0 = c[c["seed"] == 0]["value"].to_numpy()
+    r1 = c[c["seed"] == 1]["value"].to_numpy()
+    np.testing.assert_array_equal(r0, [np.nan, np.nan, 10, 10, 20, np.nan, np.nan])  # NaN before the first episode and past 30
+    np.testing.assert_array_equal(r1, [np.nan, 5, 5, 10, 10, 10, 25])
+    agg = A.aggregate_curves(c, "mean", n_resamples=200, seed=1)
+    np.testing.assert_array_equal(agg["n"], [0, 1, 2, 2, 2, 1, 1])
+    np.testing.assert_allclose(agg["value"], [np.nan, 5, 7.5, 10, 15, 10, 25])
+    assert agg["lo"].iloc[[0, 1, 5, 6]].isna().all()  # no CI from fewer than 2 runs
+    two = agg[agg["n"] == 2]
+    assert (two["lo"] <= two["value"]).all() and (two["value"] <= two["hi"]).all()
+    assert two["lo"].iloc[1] == 10 and two["hi"].iloc[1] == 10  # both runs at 10: a degenerate interval
+    assert two["lo"].iloc[0] >= 5 and two["hi"].iloc[0] <= 10
+
+
+def test_aggregate_median_iqm_and_seeded_bootstrap():
+    runs = [episodes(seed=s, lengths=[v], env_steps=[10]) for s, v in enumerate([1, 2, 3, 4, 5, 6, 7, 100])]
+    c = A.run_curves(pd.concat(runs, ignore_index=True), "length", grid=np.array([10]))
+    assert A.aggregate_curves(c, "median")["value"].iloc[0] == pytest.approx(4.5)
+    assert A.aggregate_curves(c, "iqm")["value"].iloc[0] == pytest.approx(4.5)
+    assert A.aggregate_curves(c, "mean")["value"].iloc[0] == pytest.approx(16.0)
+    a1 = A.aggregate_curves(c, "mean", n_resamples=300, seed=7)
+    a2 = A.aggregate_curves(c, "mean", n_resamples=300, seed=7)
+    a3 = A.aggregate_curves(c, "mean", n_resamples=300, seed=8)
+    assert a1["lo"].iloc[0] == a2["lo"].iloc[0] and a1["hi"].iloc[0] == a2["hi"].iloc[0]
+    assert (a1["lo"].iloc[0], a1["hi"].iloc[0]) != (a3["lo"].iloc[0], a3["hi"].iloc[0])
+    assert a1["lo"].iloc[0] < 16 < a1["hi"].iloc[0]
+
+
+def test_pooled_view_sorts_cuts_and_smooths():
+    # run 0 ends at 30, run 1 at 40: the pooled sequence is cut at 30
+    df = pd.concat([episodes(seed=0, lengths=[10, 20]), episodes(seed=1, lengths=[5, 10, 25])], ignore_index=True)
+    p = A.pooled_curve(df, "length", window=2)
+    np.testing.assert_array_equal(p["env_steps"], [5, 10, 15, 30])
+    np.testing.assert_array_equal(p["raw"], [5, 10, 10, 20])
+    np.testing.assert_allclose(p["value"], [5, 7.5, 10, 15])  # trailing mean over 2 episodes
+    assert (p["n_runs"] == 2).all()
+    with pytest.raises(A.AnalysisError):
+        A.pooled_curve(df, window=0)
+
+
+# -- sample complexity ----------------------------------------------------------------------------
+
+
+def test_stay_index_strict_rule():
+    strict = dict(stay_window=1, stay_frac=1.0)
+    L = [999, 150, 999, 150, 100, 120, 90, 80]
+    assert A.stay_index(L, 200, min_after=5, **strict) == 3  # from index 3 on: 5 episodes, all <= 200
+    assert A.stay_index(L, 200, min_after=6, **strict) is None  # the final stretch has only 5
+    assert A.stay_index([], 200, **strict) is None
+    assert A.stay_index([200, 200], 200, min_after=2, **strict) == 0  # "at or under"
+    assert A.stay_index([999, 100, 100, 100, 999], 200, min_after=2, **strict) is None  # the last one fails
+
+
+def test_stay_index_window_rule():
+    # windows of 4, at least half within 200: isolated failures do not break a stretch
+    L = [999, 999, 999, 100, 999, 100, 100, 999, 100, 100, 999, 100]
+    #    0    1    2    3    4    5    6    7    8    9    10   11
+    # window starts 0..8; window 0 = [999, 999, 999, 100] has 1 ok < 2: bad; window 1 = [999, 999, 100, 999]: bad;
+    # window 2 = [999, 100, 999, 100]: good, and so are 3..8 -> the first ok episode at or after 2 is 3
+    assert A.stay_index(L, 200, min_after=4, stay_window=4, stay_frac=0.5) == 3
+    # the strict rule sees the failure at index 10 and starts after it
+    assert A.stay_index(L, 200, min_after=1, stay_window=1, stay_frac=1.0) == 11
+    # two failures in a row at the end: the last window [100, 100, 999, 999] is still half within: good
+    assert A.stay_index([100] * 6 + [999, 999], 200, min_after=4, stay_window=4, stay_frac=0.5) == 0
+    # three in a row: the last window [100, 999, 999, 999] has 1 of 4: no stay
+    assert A.stay_index([100] * 6 + [999, 999, 999], 200, min_after=4, stay_window=4, stay_frac=0.5) is None
+    # the stretch must hold at least max(min_after, stay_window) episodes
+    assert A.stay_index([100] * 5, 200, min_after=1, stay_window=6) is None
+    assert A.stay_index([100] * 6, 200, min_after=1, stay_window=6) == 0
+    # and the stay time is counted at an episode that is itself within the threshold
+    assert A.stay_index([999, 100, 100, 100], 200, min_after=1, stay_window=4, stay_frac=0.75) is None
+    assert A.stay_index([999, 100, 100, 100, 100], 200, min_after=1, stay_window=4, stay_frac=0.75) == 1
+
+
+def _first_success_config(label_algo="ddpg"):
+    # four runs: first success at 100, 200, 400; one never (censored at its end, 300)
+    runs = [
+        episodes(seed=0, lengths=[999, 100], env_steps=[50, 100], goal=[False, True]),
+        episodes(seed=1, lengths=[999, 100], env_steps=[150, 200], goal=[False, True]),
+        episodes(seed=2, lengths=[999, 999], env_steps=[150, 300], goal=[False, False]),
+        episodes(seed=3, lengths=[999, 100], env_steps=[350, 400], goal=[False, True]),
+    ]
+    return pd.concat(runs, ignore_index=True)
+
+
+def test_sample_complexity_censors_runs_that_never_get_there():
+    sc = A.sample_complexity(_first_success_config(), threshold=200, min_after=1)
+    np.testing.assert_array_equal(sc["first_success"], [100, 200, 300, 400])
+    np.testing.assert_array_equal(sc["first_success_observed"], [True, True, False, True])
+    assert len(sc) == 4  # the censored run is kept
+
+
+def test_sample_complexity_table_kaplan_meier_hand_computed():
+    sc = A.sample_complexity(_first_success_config(), threshold=200, min_after=1)
+    t = A.sample_complexity_table(sc, "first_success", n_resamples=200)
+    row = t.iloc[0]
+    assert row["n"] == 4 and row["n_reached"] == 3
+    assert row["frac_reached"] == pytest.approx(0.75)
+    # KM: S(100) = 3/4, S(200) = 3/4 * 2/3 = 1/2, censored at 300, S(400) = 1/2 * 0/1 = 0
+    assert row["km_final"] == pytest.approx(1.0)
+    assert row["median"] == 200  # smallest t with F(t) >= 1/2
+    assert row["q25"] == 100 and row["q75"] == 400
+    assert row["median_lo"] <= 200 <= row["median_hi"]
+    km = A.kaplan_meier(sc["first_success"], sc["first_success_observed"])
+    assert km.at(99) == 0 and km.at(100) == pytest.approx(0.25) and km.at(250) == pytest.approx(0.5)
+
+
+def test_km_median_not_reached_when_fewer_than_half_get_there():
+    t = np.array([100.0, 500, 500, 500])
+    obs = np.array([True, False, False, False])
+    med, lo, hi = A.km_median_ci(t, obs, n_resamples=300, seed=0)
+    assert math.isnan(med)
+    assert hi == math.inf
+    assert A.km_quantile(t, obs, 0.25) == 100
+    # no event at all
+    km = A.kaplan_meier(t, np.zeros(4, bool))
+    assert km.n_events == 0 and km.at(1000) == 0.0 and math.isnan(km.quantile(0.5))
+
+
+def test_probability_of_improvement_and_mann_whitney():
+    x = np.array([1.0, 2.0, np.inf])
+    y = np.array([2.0, np.inf, np.inf])
+    # pairs: 1<2, 1<inf, 1<inf, 2=2, 2<inf, 2<inf, inf>2, inf=inf, inf=inf -> (5 + 3 * 0.5) / 9
+    assert A.probability_of_improvement(x, y) == pytest.approx(6.5 / 9)
+    u = stats.mannwhitneyu(x, y).statistic  # U of x: pairs where x > y, ties half
+    assert A.probability_of_improvement(x, y) == pytest.approx(1 - u / 9)
+    assert A.mann_whitney_p(np.full(3, np.inf), np.full(4, np.inf)) == 1.0
+    assert A.mann_whitney_p([1, 2, 3, 4, 5], [6, 7, 8, 9, 10]) < 0.05
+
+
+def _ending_at(run: pd.DataFrame, end: int) -> pd.DataFrame:
+    """``run`` plus one episode of the other phase (not chosen by the paper view) at ``end``: the run's end."""
+    extra = run.iloc[[-1]].copy()
+    extra["phase"] = "eval" if run["phase"].iloc[0] == "train" else "train"
+    extra["candidate"] = 0 if run["algo"].iloc[0] == "cmaes" else -1
+    extra["env_steps"], extra["length"], extra["reached_goal"], extra["episode"] = end, 999, False, len(run)
+    return pd.concat([run, extra], ignore_index=True)
+
+
+def test_compare_configs_censored_are_worst_and_ratio_of_medians():
+    fast = [episodes(seed=s, lengths=[999, 100], env_steps=[t - 100, t], goal=[False, True]) for s, t in enumerate([100, 200, 300])]
+    slow = [episodes("cmaes", seed=s, lengths=[999, 100], env_steps=[t - 100, t], goal=[False, True], phase="eval")
+            for s, t in enumerate([1000, 2000])]
+    never = episodes("cmaes", seed=9, lengths=[999], env_steps=[150], goal=[False], phase="eval")  # censored at 150 < every time
+    df = pd.concat(fast + slow + [never], ignore_index=True)
+    sc = A.sample_complexity(df, threshold=200, min_after=1)
+    row = A.compare_configs(sc, "first_success", common_horizon=False).iloc[0]
+    assert (row["a"], row["b"]) == ("DDPG x1 5x5", "CMA-ES 5x5")
+    assert row["p_a_better"] == pytest.approx(1.0)  # the censored run at 150 still counts as slower than 100..300
+    # KM for CMA-ES: censored at 150 leaves 2 at risk, S(1000) = 1/2 -> median 1000
+    assert row["median_a"] == 200 and row["median_b"] == 1000
+    assert row["ratio"] == pytest.approx(5.0)
+
+
+def test_compare_configs_common_horizon():
+    # A: events at 100, 200 and one run that never gets there; every A run ends at 500.
+    # B: events at 1000, 2000, one never; every B run ends at 3000 (a larger budget).
+    a = [_ending_at(episodes(seed=s, lengths=[100], env_steps=[t], goal=[True]), 500) for s, t in enumerate([100, 200])]
+    a += [_ending_at(episodes(seed=2, lengths=[999], env_steps=[400], goal=[False]), 500)]
+    b = [_ending_at(episodes("cmaes", seed=s, lengths=[100], env_steps=[t], goal=[True], phase="eval"), 3000) for s, t in enumerate([1000, 2000])]
+    b += [_ending_at(episodes("cmaes", seed=2, lengths=[999], env_steps=[2500], goal=[False], phase="eval"), 3000)]
+    sc = A.sample_complexity(pd.concat(a + b, ignore_index=True), threshold=200, min_after=1)
+    free = A.compare_configs(sc, "first_success", common_horizon=False).iloc[0]
+    assert free["p_a_better"] == pytest.approx(6.5 / 9)  # A's censored run loses to B's 1000 and 2000
+    same = A.compare_configs(sc, "first_success").iloc[0]
+    assert same["horizon"] == 500
+    assert same["p_a_better"] == pytest.approx(7.5 / 9)  # within 500 interactions B never got there: ties
+
+
+# -- outcomes -------------------------------------------------------------------------------------
+
+
+def test_outcome_labels_on_hand_made_logs():
+    runs = [
+        episodes(seed=0, lengths=[999, 400, 150, 120, 100]),  # stays
+        episodes(seed=1, lengths=[999, 150, 120, 100, 999, 999, 999]),  # 3 in a row under 200, then lost it
+        episodes(seed=2, lengths=[999, 999, 999, 999, 999], saturated=0.97, abs_action=1.0),  # pinned at +-1
+        episodes(seed=3, lengths=[999, 999, 999, 999, 999], abs_action=0.01),  # does not move
+        episodes(seed=4, lengths=[999, 700, 999, 650, 999]),  # reached the goal, never within 200
+        episodes(seed=5, lengths=[999, 999, 999, 999, 999]),  # never
+        episodes(seed=6, lengths=[999, 150, 120, 100, 999, 999], saturated=0.95),  # learned, collapsed into saturation
+    ]
+    df = pd.concat(runs, ignore_index=True)
+    o = A.outcome_labels(df, threshold=200, min_after=3, stay_window=1, stay_frac=1.0)  # strict: 3 in a row
+    got = dict(zip(o["seed"], o["outcome"]))
+    assert got == {0: A.STAYED, 1: A.COLLAPSED, 2: A.STUCK, 3: A.STUCK, 4: A.REACHED, 5: A.NEVER, 6: A.STUCK}
+    # windows of 4, half within 200: every window of [999, 999, 150, 120, 999, 100, 100] is good, so it
+    # stays from index 2 (strict, 3 in a row: never learned); [999, 150, 120, 100, 999, 999, 999] has a
+    # good stretch from index 1 to 5, but its last window [100, 999, 999, 999] is bad: collapsed
+    df2 = pd.concat([episodes(seed=0, lengths=[999, 999, 150, 120, 999, 100, 100]), runs[1]], ignore_index=True)
+    o2 = A.outcome_labels(df2, threshold=200, min_after=1, stay_window=4, stay_frac=0.5)
+    assert dict(zip(o2["seed"], o2["outcome"])) == {0: A.STAYED, 1: A.COLLAPSED}
+    o2 = A.outcome_labels(df2, threshold=200, min_after=3, stay_window=1, stay_frac=1.0)
+    assert dict(zip(o2["seed"], o2["outcome"])) == {0: A.REACHED, 1: A.COLLAPSED}
+    counts = A.outcome_counts(o)
+    assert counts.loc["DDPG x1 5x5", A.STUCK] == 3 and counts.loc["DDPG x1 5x5", "total"] == 7
+    assert list(counts.columns[:-1]) == list(A.OUTCOMES)
+
+
+# -- the paper's claims ---------------------------------------------------------------------------
+
+
+def _stay_runs(algo, mb, size, waits, best=100, phase="train", seed0=0, step=999, tail=6, after=()):
+    """Runs that stay under 200 after ``wait`` long episodes (stay time = wait * step + best), unless
+    ``after`` (lengths appended after the ``tail`` good episodes) breaks it."""
+    out = []
+    for i, w in enumerate(waits):
+        lengths = [999] * w + [best] * tail + list(after)
+        env_steps = np.cumsum([step] * w + [best] * tail + [step] * len(after))
+        run = episodes(algo, seed=seed0 + i, lengths=lengths, env_steps=env_steps, phase=phase, minibatches=mb, size=size, candidate=-1)
+        out.append(_ending_at(run, BUDGET))
+    return out
+
+
+BUDGET = 4_000_000  # every synthetic run ends here (equal budgets, as in a real sweep)
+
+
+def claims_df(*, d1=(1, 2, 3, 4, 5), d4=(0, 0, 1, 1, 0), d20=(1, 2, 3, 4, 5), c5=(20, 30, 40, 60, 80), c20=(40, 60, 80, 100, 150),
+              c_best=90, d_best=100):
+    parts = []
+    parts += _stay_runs("ddpg", 1, "5x5", d1, best=d_best)
+    if d4 is not None:
+        parts += _stay_runs("ddpg", 4, "5x5", d4, best=d_best)
+    if d20 is not None:
+        parts += _stay_runs("ddpg", 1, "20x10", d20, best=d_best)
+    if c5 is not None:
+        parts += _stay_runs("cmaes", 0, "5x5", c5, best=c_best, phase="eval", step=15000)
+    if c20 is not None:
+        parts += _stay_runs("cmaes", 0, "20x10", c20, best=c_best, phase="eval", step=20000)
+    return pd.concat(parts, ignore_index=True)
+
+
+def _verdicts(df, **kw):
+    t = A.test_claims(df, memory=False, stay_window=1, stay_frac=1.0, **kw)  # strict rule: hand-made tails of 6 episodes
+    return dict(zip(t["claim"], t["verdict"])), t
+
+
+def test_claims_follow_the_data():
+    v, t = _verdicts(claims_df(c_best=95, d_best=100))
+    # DDPG stays at 1,099..5,095 interactions, CMA-ES at 300k..1.2M: PoI = 1, p = 0.008; KM IQR 1,998 vs 300,000
+    assert v[1] == A.SUPPORTED
+    # x4 stays at 100, 100, 1,099, 1,099, 100 vs x1 1,099..5,095: PoI = 24/25, p < 0.05
+    assert v[3] == A.SUPPORTED
+    assert "PoI(x4<x1)=0.96" in t.loc[t["claim"] == 3, "statistic"].iloc[0]
+    assert set(t.columns) >= {"claim", "verdict", "statistic", "n", "explanation"}
+    assert all(isinstance(s, str) and s for s in t["explanation"])
+    assert "DDPG x1 5x5: 5" in t.loc[t["claim"] == 1, "n"].iloc[0]
+
+
+def test_claim_verdicts_flip_with_the_data():
+    # CMA-ES faster than DDPG -> claim 1 not supported
+    v, _ = _verdicts(claims_df(d1=(300, 310, 320, 330, 340), c5=(1, 1, 2, 2, 3)))
+    assert v[1] == A.NOT_SUPPORTED
+    # x4 clearly faster (all 5 before every x1 run) -> claim 3 supported
+    v, _ = _verdicts(claims_df(d4=(0, 0, 0, 0, 0), d1=(5, 6, 7, 8, 9)))
+    assert v[3] == A.SUPPORTED
+    # CMA-ES 20x10 clearly slower than 5x5 -> claim 5 supported (memory: known n^2)
+    v, _ = _verdicts(claims_df(c5=(1, 2, 3, 4, 5), c20=(20, 30, 40, 50, 60)))
+    assert v[5] == A.SUPPORTED
+    # claim 2: CMA-ES's best episodes shorter in every run -> significant -> not supported; equal -> not supported
+    v, t = _verdicts(claims_df(c_best=80, d_best=100))
+    assert v[2] == A.NOT_SUPPORTED and "significantly" in t.loc[t["claim"] == 2, "explanation"].iloc[0]
+    v, _ = _verdicts(claims_df(c_best=100, d_best=100))
+    assert v[2] == A.NOT_SUPPORTED
+
+
+def test_claim_2_supported_when_slightly_better_not_significantly():
+    df = claims_df()
+    # make the per-run best lengths overlap: CMA-ES 90..130, DDPG 100..140
+    for s, (cb, db) in enumerate(zip([90, 125, 95, 130, 100], [100, 140, 105, 110, 135])):
+        df.loc[(df["algo"] == "cmaes") & (df["size"] == "5x5") & (df["seed"] == s) & (df["length"] < 999), "length"] = cb
+        df.loc[(df["algo"] == "ddpg") & (df["minibatches"] == 1) & (df["size"] == "5x5") & (df["seed"] == s) & (df["length"] < 999), "length"] = db
+    v, t = _verdicts(df)
+    assert v[2] == A.SUPPORTED, t.loc[t["claim"] == 2, "statistic"].iloc[0]
+
+
+def test_claim_4_needs_no_ddpg_change_and_a_worse_cmaes_20x10():
+    base = claims_df(c20=None)
+    stable5 = _stay_runs("cmaes", 0, "5x5", (1, 2, 3, 4, 5), best=90, phase="eval", step=15000, tail=40)
+    wobbly20 = _stay_runs("cmaes", 0, "20x10", (1, 2, 3, 4, 5), best=90, phase="eval", step=20000, tail=5, after=[999, 90] * 20)
+    df = pd.concat([base[base["algo"] == "ddpg"]] + stable5 + wobbly20, ignore_index=True)
+    v, t = _verdicts(df)
+    assert v[4] == A.SUPPORTED, t.loc[t["claim"] == 4, "explanation"].iloc[0]
+    # DDPG 20x10 much slower than 5x5 -> "changes nothing" fails
+    slow20 = _stay_runs("ddpg", 1, "20x10", (50, 60, 70, 80, 90))
+    df2 = pd.concat([df[~((df["algo"] == "ddpg") & (df["size"] == "20x10"))]] + slow20, ignore_index=True)
+    v, t = _verdicts(df2)
+    assert v[4] == A.NOT_SUPPORTED and "significantly changes DDPG" in t.loc[t["claim"] == 4, "explanation"].iloc[0]
+
+
+def test_claims_inconclusive_when_thin_or_missing():
+    v, t = _verdicts(claims_df(d4=(0, 0, 1), c20=None))
+    assert v[3] == A.INCONCLUSIVE  # 3 runs < 5
+    assert "3 runs" in t.loc[t["claim"] == 3, "explanation"].iloc[0]
+    assert v[4] == A.INCONCLUSIVE and v[5] == A.INCONCLUSIVE  # CMA-ES 20x10 missing
+    assert "CMA-ES 20x10 missing" in t.loc[t["claim"] == 5, "explanation"].iloc[0]
+    assert v[1] != A.INCONCLUSIVE  # what it needs is there
+
+
+def test_claim_5_memory_measurement_is_quadratic():
+    small, big = A.cmaes_memory_bytes(281), A.cmaes_memory_bytes(1000)
+    slope = math.log(big / small) / math.log(1000 / 281)
+    assert 1.7 < slope < 2.3
+    assert big > 8 * 1000 * 1000  # at least the covariance matrix
+
+
+# -- policies -------------------------------------------------------------------------------------
+
+
+def test_observation_scaling_and_policy_map():
+    np.testing.assert_allclose(A.observation(-0.5, 0.07), [[0.0, 1.0]])
+    np.testing.assert_allclose(A.observation(0.3, -0.07, "gymnasium"), [[0.3, -0.07]])
+    rng = np.random.default_rng(0)
+    params = rng.normal(size=51)
+    meta = {"config": {"hidden": [5, 5], "env": "mountaincar", "settings": {"activation": "relu", "actor_output": "tanh"}},
+            "final_params": params.tolist()}
+    p, v, a = A.policy_map(meta, n_pos=11, n_vel=7)
+    assert a.shape == (7, 11) and p[0] == -1.4 and p[-1] == 0.6 and v[0] == -0.07 and v[-1] == 0.07
+    want = A.policy_forward(params, (5, 5), [[p[3] + 0.5, v[2] * 100 / 7]])[0]
+    assert a[2, 3] == pytest.approx(want)
+
+
+def _bang_bang_params():
+    """A 5x5 controller that outputs ~sign(v) (+1 at v = 0), which reaches the goal (spec §1)."""
+    W1 = np.zeros((5, 2)); W1[0] = [0, 50]; W1[1] = [0, -50]
+    b1 = np.zeros(5)
+    W2 = np.zeros((5, 5)); W2[0, 0], W2[0, 1] = 1, -1
+    b2 = np.zeros(5); b2[0] = 0.1
+    W3 = np.zeros((1, 5)); W3[0, 0] = 100
+    b3 = np.zeros(1)
+    return np.concatenate([W1.ravel(), b1, W2.ravel(), b2, W3.ravel(), b3])
+
+
+def test_policy_trajectory_from_the_start_state():
+    meta = {"config": {"hidden": [5, 5], "env": "mountaincar", "settings": {"activation": "relu", "actor_output": "tanh"}},
+            "final_params": _bang_bang_params().tolist(), "seed": 0}
+    t = A.policy_trajectory(meta)
+    assert (t["p"].iloc[0], t["v"].iloc[0]) == (-0.5, 0.0)
+    assert t.attrs["reached_goal"] and t["p"].iloc[-1] >= 0.45
+    assert t.attrs["length"] < 200 and t.attrs["length"] == len(t) - 1
+    still = dict(meta, final_params=np.zeros(51).tolist())  # a = tanh(0) = 0: never gets there
+    t0 = A.policy_trajectory(still)
+    assert not t0.attrs["reached_goal"] and t0.attrs["length"] == 999
+
+
+def test_representative_seed_is_the_median_run():
+    sc = pd.DataFrame({"label": "X", "seed": [0, 1, 2, 3, 4], "stay": [500.0, 100, 300, 900, 200],
+                       "stay_observed": [True, True, True, False, True]})
+    # sorted: 100 (1), 200 (4), 300 (2), 500 (0), inf (3) -> index 2 -> seed 2
+    assert A.representative_seed(sc, "X") == 2
+    assert A.representative_seed(sc, "X", seed=3) == 3
+    assert A.representative_seed(sc, "X", seed=7) is None
+    assert A.representative_seed(sc, "Y") is None
+    # ties among censored runs are broken by the time to first success, not by seed
+    sc2 = pd.DataFrame({"label": "X", "seed": [0, 1, 2], "stay": [900.0, 900, 100], "stay_observed": [False, False, True],
+                        "first_success": [800.0, 50, 10], "first_success_observed": [True, True, True]})
+    assert A.representative_seed(sc2, "X") == 1  # sorted: 2 (stays at 100), 1 (censored, first success 50), 0
+
+
+def test_wall_time_counts_a_job_once():
+    metas = [
+        {"config": {"algo": "ddpg", "minibatches": 1, "size": "5x5"}, "seed": s, "complete": True, "status": "complete",
+         "config_id": "c", "started_at": "t0", "wall_time_s": w} for s, w in enumerate([10.0, 12.0, 11.0])
+    ] + [{"config": {"algo": "ddpg", "minibatches": 1, "size": "5x5"}, "seed": 3, "complete": True, "status": "complete",
+          "config_id": "c", "started_at": "t1", "wall_time_s": 5.0}]
+    w = A.wall_time_table(metas)
+    assert w.loc[0, "wall_time_s"] == pytest.approx(17.0) and w.loc[0, "jobs"] == 2 and w.loc[0, "runs"] == 4

@@ -1,0 +1,171 @@
+"""Figures, report and the plot/report commands, from real tiny runs; the numpy policy against acvsdps.nets."""
+
+from __future__ import annotations
+
+import base64
+import re
+
+import numpy as np
+import pytest
+
+from acvsdps import analysis as A
+from acvsdps import logs, plots
+from acvsdps.config import ConfigError, make_spec
+from acvsdps.runner import train
+
+FAST = dict(n_resamples=50, n_points=80)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Two DDPG x1 5x5 runs (1,500 interactions) and two CMA-ES 5x5 runs (3 generations), plus one
+    interrupted run folder.  The other configurations of the paper's grid are missing on purpose."""
+    out = tmp_path_factory.mktemp("runs")
+    train(make_spec("ddpg", seeds="0-1", budget=1500), out=out, quiet=True)
+    train(make_spec("cmaes", seeds="0-1", generations=3), out=out, quiet=True)
+    spec = make_spec("cmaes", seeds="7", generations=3)
+    logs.write_status(logs.run_dir(out, spec, 7), {"status": "interrupted", "seed": 7, "config": spec.config_dict(), "config_id": spec.config_id()})
+    return out
+
+
+@pytest.mark.parametrize("hidden,activation,output", [((5, 5), "relu", "tanh"), ((20, 10), "softplus", "linear"), ((3, 4), "relu", "linear")])
+def test_numpy_policy_equals_the_torch_controller(hidden, activation, output):
+    import torch
+
+    from acvsdps.nets import Controller
+
+    ctrl = Controller(hidden, activation, output)
+    rng = np.random.default_rng(1)
+    vecs = rng.normal(scale=1.5, size=(3, ctrl.n_params))
+    obs = rng.normal(scale=2.0, size=(50, 2))
+    with torch.no_grad():
+        want = ctrl(ctrl.from_vectors(vecs), torch.as_tensor(np.broadcast_to(obs, (3, 50, 2)).copy(), dtype=torch.float32))[..., 0].numpy()
+    for k in range(3):
+        got = A.policy_forward(vecs[k], hidden, obs, activation, output)
+        np.testing.assert_allclose(got, want[k], rtol=1e-4, atol=1e-5)
+    with pytest.raises(A.AnalysisError):
+        A.policy_forward(vecs[0][:-1], hidden, obs)
+
+
+def _png_ok(path):
+    import matplotlib.image as mpimg
+
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000, path
+    img = mpimg.imread(path)
+    assert img.shape[0] > 300 and img.shape[1] > 500 and float(img[..., :3].std()) > 0.05  # not blank
+
+
+def test_figures_png_pdf_n_band_and_missing(runs, tmp_path):
+    df, metas = logs.read_runs(runs), logs.read_run_metas(runs)
+    infos = {i.name: i for i in plots.build_figures(df, metas, tmp_path / "figs", **FAST, stat="iqm", log_x=True, seed=1)}
+    assert set(infos) == {"fig1_policies", "fig2_ddpg_vs_cmaes", "fig3_minibatches", "fig4_sizes", "fig5_sample_complexity", "fig6_outcomes"}
+    for info in infos.values():
+        assert sorted(p.suffix for p in info.paths) == [".pdf", ".png"]
+        for p in info.paths:
+            assert p.exists() and p.parent == tmp_path / "figs"
+            if p.suffix == ".png":
+                _png_ok(p)
+            else:
+                assert p.read_bytes()[:5] == b"%PDF-" and p.stat().st_size > 5_000
+    fig2 = infos["fig2_ddpg_vs_cmaes"]
+    assert "DDPG x1 5x5: n=2" in fig2.caption and "CMA-ES 5x5: n=2" in fig2.caption
+    assert "IQM" in fig2.caption and "bootstrap CI" in fig2.caption
+    assert fig2.missing == []
+    assert infos["fig3_minibatches"].missing == ["DDPG x4 5x5"]
+    assert "MISSING" in infos["fig3_minibatches"].caption
+    assert set(infos["fig4_sizes"].missing) == {"DDPG x1 20x10", "CMA-ES 20x10"}
+    assert "Kaplan-Meier" in infos["fig5_sample_complexity"].caption
+    assert "CMA-ES 5x5 seed 1" in infos["fig1_policies"].caption and "DDPG x1 5x5 seed 1" in infos["fig1_policies"].caption
+
+
+def test_plot_functions_take_ax_and_return_it(runs):
+    from matplotlib.figure import Figure
+
+    df = A.with_labels(logs.read_runs(runs))
+    metas = [m for m in logs.read_run_metas(runs) if m["complete"]]
+    c = A.run_curves(df, "length", n_points=40)
+    agg = A.aggregate_curves(c, "mean", n_resamples=20)
+    ax = plots.plot_curves(agg)  # ax=None: a new figure
+    assert ax.figure is not None and len(ax.get_lines()) == 4  # per configuration: dashed (some runs) + solid (all runs)
+    fig = Figure()
+    given = fig.add_subplot(1, 1, 1)
+    assert plots.plot_curves(agg, ax=given, curves=c) is given
+    assert {t.get_text() for t in given.get_legend().get_texts()} == {"DDPG x1 5x5 (n=2)", "CMA-ES 5x5 (n=2)"}
+    sc = A.sample_complexity(df)
+    assert plots.plot_km(sc, "first_success", ax=given) is given
+    ax = plots.plot_policy(metas[0])
+    assert ax.images[0].get_array().shape == (141, 201)
+    assert (ax.images[0].norm.vmin, ax.images[0].norm.vmax) == (-1.0, 1.0)  # diverging, -1..1
+    assert len(ax.get_lines()) >= 3  # trajectory, start, end (and the goal line)
+    assert plots.plot_pooled(A.pooled_curve(df, window=3)).get_lines()
+    assert plots.plot_outcomes(A.outcome_labels(df)).patches
+
+
+def _register_cli():
+    from acvsdps import cli
+    from acvsdps.cli_analysis import register
+
+    if not any(c.name == "plot" for c in cli.app.registered_commands):
+        register(cli.app)  # until acvsdps/cli.py calls register(app) itself
+    return cli
+
+
+def test_cli_bad_input_is_one_line_and_exit_2(runs, tmp_path, capsys):
+    cli = _register_cli()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    cases = [
+        (["plot", str(tmp_path / "nope"), "--out", str(tmp_path / "f")], "does not exist"),
+        (["report", str(empty), "--out", str(tmp_path / "r")], "no complete run"),
+        (["plot", str(runs), "--stat", "mode", "--out", str(tmp_path / "f")], "unknown statistic 'mode'"),
+        (["report", str(runs), "--episodes", "best", "--out", str(tmp_path / "r")], "unknown episode view"),
+        (["plot", str(runs), "--view", "smooth", "--out", str(tmp_path / "f")], "unknown view"),
+        (["plot", str(runs), "--window", "0", "--out", str(tmp_path / "f")], "window"),
+    ]
+    for argv, msg in cases:
+        assert cli.main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and msg in err and err.startswith("acvsdps: error:"), err
+    assert not (tmp_path / "f").exists() and not (tmp_path / "r").exists()
+    from acvsdps.report import load_runs
+
+    with pytest.raises(ConfigError):
+        load_runs(empty)
+
+
+def test_report_through_the_cli(runs, tmp_path, capsys):
+    cli = _register_cli()
+    out = tmp_path / "report"
+    assert cli.main(["report", str(runs), "--out", str(out), "--resamples", "50", "--threshold", "400"]) == 0
+    printed = capsys.readouterr().out.split()
+    md_path, html_path = out / "report.md", out / "report.html"
+    assert printed == [str(md_path), str(html_path)]
+    md = md_path.read_text()
+    for section in ("## Warnings", "## Claims of the paper", "## Setup", "## Figures", "## Sample complexity", "## Pairwise comparisons", "## Run outcomes"):
+        assert section in md
+    # the claims table: five rows, each with a verdict; thin data (2 runs) makes every claim inconclusive
+    claim_rows = [l for l in md.splitlines() if re.match(r"\| [1-5] \| [A-Z]", l)]  # the sensitivity rows start with a verdict
+    assert len(claim_rows) == 5 and all("| inconclusive |" in l for l in claim_rows)
+    assert "### Sensitivity of the verdicts" in md and "| first success |" in md
+    assert "only 2 run(s)" in md and "DDPG x4 5x5 (a configuration" not in md
+    assert "DDPG x4 5x5: missing" in md and "CMA-ES 20x10: missing" in md
+    assert "seed 7: run did not finish (status interrupted" in md
+    assert "| DDPG x1 5x5 | 2 |" in md  # sample-complexity row: n = 2
+    assert "figures/fig1_policies.png" in md and (out / "figures" / "fig1_policies.png").exists()
+    assert "torch" in md and "cma" in md  # package versions
+    html = html_path.read_text()
+    imgs = re.findall(r"<img [^>]*src='([^']*)'", html)
+    assert len(imgs) == 6 and all(s.startswith("data:image/png;base64,") for s in imgs)
+    assert base64.b64decode(imgs[0].split(",", 1)[1])[:4] == b"\x89PNG"
+    assert "inconclusive" in html and "<table>" in html
+    assert not re.search(r"(src|href)=['\"](?!data:)", html)  # nothing external
+
+
+def test_plot_through_the_cli(runs, tmp_path, capsys):
+    cli = _register_cli()
+    out = tmp_path / "figs"
+    assert cli.main(["plot", str(runs), "--out", str(out), "--resamples", "20", "--view", "pooled", "--window", "3", "--seed", "1"]) == 0
+    printed = capsys.readouterr().out.split()
+    assert len(printed) == 12 and all(p.endswith((".png", ".pdf")) for p in printed)
+    _png_ok(out / "fig2_ddpg_vs_cmaes.png")
