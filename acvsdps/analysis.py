@@ -707,7 +707,7 @@ COLLAPSED = "learned then collapsed"
 REACHED = "reached the goal, never learned"
 NEVER = "never reached the goal"
 #: Outcome labels, in the order they are tested (the first that applies is the run's label).
-OUTCOMES = (STAYED, STUCK, COLLAPSED, REACHED, NEVER)
+OUTCOMES = (STAYED, COLLAPSED, STUCK, REACHED, NEVER)
 
 
 def outcome_labels(
@@ -726,11 +726,13 @@ def outcome_labels(
 
     1. ``learned and stayed``: the run stays (:func:`stay_index` finds an index: a good stretch
        reaches its last episode).
-    2. ``stuck at a saturated or constant action``: over its last ``k`` chosen episodes the mean
-       ``saturated_frac`` is ``>= saturated`` (the policy output is pinned at |a| >= 0.99 on that
-       share of steps, where a tanh output has no gradient) or the mean ``action_abs_mean`` is
-       ``<= still`` (a constant action near 0: the "do not move" optimum of the action cost).
-    3. ``learned then collapsed``: a good stretch existed earlier, but none reaches the end.
+    2. ``learned then collapsed``: a good stretch existed earlier, but none reaches the end (whatever
+       the final action looks like: a run that learned and then fell into a pinned action collapsed).
+    3. ``stuck at a saturated or constant action``: never learned, and over its last ``k`` chosen
+       episodes the mean ``saturated_frac`` is ``>= saturated`` (the policy output is pinned at
+       |a| >= 0.99 on that share of steps, where a tanh output has no gradient) or the mean
+       ``action_abs_mean`` is ``<= still`` (a constant action near 0: the "do not move" optimum of the
+       action cost).
     4. ``reached the goal, never learned``: some chosen episode reached the goal, but there was never
        a good stretch.
     5. ``never reached the goal``: no chosen episode reached the goal.
@@ -760,10 +762,10 @@ def outcome_labels(
         i_stay, learned = _stretches(L, threshold, min_after, stay_window, stay_frac)
         if i_stay is not None:
             out = STAYED
-        elif sat >= saturated or act <= still:
-            out = STUCK
         elif learned:
             out = COLLAPSED
+        elif sat >= saturated or act <= still:
+            out = STUCK
         elif g["reached_goal"].to_numpy(dtype=bool).any():
             out = REACHED
         else:

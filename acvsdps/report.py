@@ -380,10 +380,10 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", **options
     B.append(("table", counts))
     k = max(int(o["min_after"]), int(o["stay_window"]))
     B.append(("p", f"Labels (the first that applies). A good stretch: {plots.stay_rule_text(o)[: -len(' to the end')]}, starting with an "
-                   f"episode within the threshold. Learned and stayed - a good stretch reaches the run's last episode; stuck - otherwise, "
-                   f"over the last {k} chosen episodes the policy output is saturated (|a| >= 0.99) on >= 90% of steps or |a| averages "
-                   "<= 0.05; learned then collapsed - otherwise, a good stretch existed earlier; reached the goal, never learned - "
-                   "otherwise, some episode reached the goal; never reached the goal - none did."))
+                   f"episode within the threshold. Learned and stayed - a good stretch reaches the run's last episode; learned then "
+                   f"collapsed - otherwise, a good stretch existed earlier; stuck - otherwise (never learned), over the last {k} chosen "
+                   "episodes the policy output is saturated (|a| >= 0.99) on >= 90% of steps or |a| averages <= 0.05; reached the "
+                   "goal, never learned - otherwise, some episode reached the goal; never reached the goal - none did."))
     per_run = outcomes[["label", "seed", "outcome", "final_length", "final_saturated", "final_abs_action"]].copy()
     per_run = per_run.merge(sc[["label", "seed", "first_success", "first_success_observed", "stay", "stay_observed"]], on=["label", "seed"])
     B.append(("h3", "Per run"))

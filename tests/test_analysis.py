@@ -286,7 +286,7 @@ def test_outcome_labels_on_hand_made_logs():
     df = pd.concat(runs, ignore_index=True)
     o = A.outcome_labels(df, threshold=200, min_after=3, stay_window=1, stay_frac=1.0)  # strict: 3 in a row
     got = dict(zip(o["seed"], o["outcome"]))
-    assert got == {0: A.STAYED, 1: A.COLLAPSED, 2: A.STUCK, 3: A.STUCK, 4: A.REACHED, 5: A.NEVER, 6: A.STUCK}
+    assert got == {0: A.STAYED, 1: A.COLLAPSED, 2: A.STUCK, 3: A.STUCK, 4: A.REACHED, 5: A.NEVER, 6: A.COLLAPSED}
     # windows of 4, half within 200: every window of [999, 999, 150, 120, 999, 100, 100] is good, so it
     # stays from index 2 (strict, 3 in a row: never learned); [999, 150, 120, 100, 999, 999, 999] has a
     # good stretch from index 1 to 5, but its last window [100, 999, 999, 999] is bad: collapsed
@@ -296,7 +296,7 @@ def test_outcome_labels_on_hand_made_logs():
     o2 = A.outcome_labels(df2, threshold=200, min_after=3, stay_window=1, stay_frac=1.0)
     assert dict(zip(o2["seed"], o2["outcome"])) == {0: A.REACHED, 1: A.COLLAPSED}
     counts = A.outcome_counts(o)
-    assert counts.loc["DDPG x1 5x5", A.STUCK] == 3 and counts.loc["DDPG x1 5x5", "total"] == 7
+    assert counts.loc["DDPG x1 5x5", A.STUCK] == 2 and counts.loc["DDPG x1 5x5", A.COLLAPSED] == 2 and counts.loc["DDPG x1 5x5", "total"] == 7
     assert list(counts.columns[:-1]) == list(A.OUTCOMES)
 
 
