@@ -337,7 +337,7 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", **options
 
     title = "acvsdps report - DDPG vs CMA-ES sample complexity on continuous mountain car"
     B: list[tuple] = [("h1", title)]
-    B.append(("p", f"Runs folder: {Path(runs_dir).resolve()} - {A.run_table(df).shape[0]} complete runs in "
+    B.append(("p", f"Runs folder: {runs_dir} - {A.run_table(df).shape[0]} complete runs in "
                    f"{df['label'].nunique()} configurations; generated {datetime.now(timezone.utc).isoformat(timespec='seconds')}."))
     B.append(("h2", "Warnings"))
     B.append(("ul", warns, "warn"))
