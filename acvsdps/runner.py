@@ -59,16 +59,19 @@ def ensure_writable(out: str | Path) -> Path:
     return out
 
 
-def _meta(spec: TrainSpec, seed: int, status: str, started: str, t0: float) -> dict[str, Any]:
+def _provenance() -> dict[str, Any]:
+    """Versions, code revision and command line, read once when a job starts (the code that runs)."""
+    return {"versions": logs.versions(), "code_revision": logs.code_revision(), "command": logs.command_line()}
+
+
+def _meta(spec: TrainSpec, seed: int, status: str, started: str, t0: float, prov: dict[str, Any]) -> dict[str, Any]:
     return {
         "status": status,
         "seed": seed,
         "seeds_in_job": list(spec.seeds),
         "config": spec.config_dict(),
         "config_id": spec.config_id(),
-        "versions": logs.versions(),
-        "code_revision": logs.code_revision(),
-        "command": logs.command_line(),
+        **prov,
         "started_at": started,
         "ended_at": logs.now_iso(),
         "wall_time_s": time.perf_counter() - t0,
@@ -119,6 +122,7 @@ def train(
 def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_factory, on_progress=None) -> dict[int, RunSummary]:
     backend = get_backend(spec.algo)(spec, env_factory)
     started, t0 = logs.now_iso(), time.perf_counter()
+    prov = _provenance()
     records: dict[int, list[dict]] = {s: [] for s in spec.seeds}
     recent: dict[int, deque] = {s: deque(maxlen=20) for s in spec.seeds}
     done: dict[int, RunSummary] = {}
@@ -146,7 +150,7 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
                         recent[r["seed"]].append(r)
                         n_eps += 1
                 for res in ev.finished:
-                    done[res.seed] = _finish(spec, out, res, records.pop(res.seed), started, t0)
+                    done[res.seed] = _finish(spec, out, res, records.pop(res.seed), started, t0, prov)
                 now = time.perf_counter()
                 if now - last_draw > 0.25 or ev.finished:
                     last_draw = now
@@ -166,14 +170,14 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
     except KeyboardInterrupt:
         for seed in records:
             if seed not in done:
-                logs.write_status(logs.run_dir(out, spec, seed), _meta(spec, seed, "interrupted", started, t0))
+                logs.write_status(logs.run_dir(out, spec, seed), _meta(spec, seed, "interrupted", started, t0, prov))
         raise
     return done
 
 
-def _finish(spec: TrainSpec, out: Path, res, recs: list[dict], started: str, t0: float) -> RunSummary:
+def _finish(spec: TrainSpec, out: Path, res, recs: list[dict], started: str, t0: float, prov: dict[str, Any]) -> RunSummary:
     path = logs.run_dir(out, spec, res.seed)
-    meta = _meta(spec, res.seed, "complete", started, t0)
+    meta = _meta(spec, res.seed, "complete", started, t0, prov)
     meta.update({"env_steps": res.env_steps, "final_params": res.final_params.tolist(), **res.extra})
     logs.write_run(path, recs, meta, spec.n_params)
     train = [r for r in recs if r["phase"] == "train"]

@@ -177,3 +177,11 @@ def test_cli_unwritable_output(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "not a directory" in lines[0]
     assert blocker.read_text() == "keep me"
+
+
+def test_code_revision_is_read_when_the_job_starts(tmp_path, monkeypatch):
+    """The revision recorded is that of the code that ran, even if the checkout changes meanwhile."""
+    calls = iter(["rev-at-start", "rev-later", "rev-later", "rev-later"])
+    monkeypatch.setattr(logs, "code_revision", lambda: next(calls))
+    train(make_spec("cmaes", seeds="0-1", generations=1), out=tmp_path, quiet=True)
+    assert {m["code_revision"] for m in logs.read_run_metas(tmp_path)} == {"rev-at-start"}
