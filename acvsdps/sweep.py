@@ -104,6 +104,13 @@ def _worker(spec: TrainSpec, out: str, q, key: int) -> int:
     return sum(r.env_steps for r in res)
 
 
+def _cost(spec: TrainSpec) -> float:
+    """Rough relative cost of a job, only to start the longest jobs first (it never changes a log)."""
+    if spec.algo == "ddpg":
+        return (spec.budget or 0) * (0.3 + spec.minibatches) * (1 + spec.n_params / 1000)
+    return (spec.budget or spec.settings.generations * 15 * 300) * 0.02
+
+
 def _missing_seeds(spec: TrainSpec, out: Path) -> list[int]:
     return [s for s in spec.seeds if not logs.is_complete(logs.run_dir(out, spec, s))]
 
@@ -166,7 +173,7 @@ def run_sweep(
             j.state, j.attempts, j.started = "running", j.attempts + 1, time.time()
             running[pool.submit(_worker, j.spec, str(out), q, i)] = i
 
-        pending = list(todo)
+        pending = sorted(todo, key=lambda i: -_cost(jobs[i].spec))  # longest first: the grid ends sooner
         while pending and len(running) < workers:
             submit(pending.pop(0))
         while running:
