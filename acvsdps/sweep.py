@@ -117,7 +117,7 @@ def _missing_seeds(spec: TrainSpec, out: Path) -> list[int]:
 
 def _table(jobs: list[Job]) -> Table:
     t = Table(title="acvsdps sweep")
-    for c in ("job", "seeds", "state", "progress", "interactions", "elapsed", "ETA"):
+    for c in ("job", "seeds", "state", "progress", "interactions (all seeds)", "elapsed", "ETA"):
         t.add_column(c, justify="right" if c not in ("job", "state") else "left")
     colours = {"done": "green", "skipped": "dim", "failed": "red", "running": "yellow", "pending": ""}
     for j in jobs:
@@ -201,6 +201,8 @@ def run_sweep(
                 submit(pending.pop(0))
             live.update(_table(jobs))
         live.update(_table(jobs))
+    if not quiet and not console.is_terminal:
+        console.print()  # a non-terminal Live leaves the cursor after the table
     manager.shutdown()
     return jobs
 
