@@ -90,6 +90,11 @@ class DDPG:
         self.actor_opt = Adam(self.actor_theta, s.actor_lr, s.adam_betas, s.adam_eps)
         self.critic_opt = Adam(self.critic_theta, s.critic_lr, s.adam_betas, s.adam_eps)
         self._d_act = self._d_act_actor = _ACT_GRAD[s.activation]
+        # per-layer views, made once: every update writes these flat tensors in place, so the views stay valid
+        self._actor_v = views(self.actor_theta, self.actor.shapes)
+        self._critic_v = views(self.critic_theta, self.critic.shapes)
+        self._actor_tv = views(self.actor_target, self.actor.shapes)
+        self._critic_tv = views(self.critic_target, self.critic.shapes)
 
         cap = s.buffer_size
         if spec.budget is not None:  # never allocate more than the run can fill
@@ -140,13 +145,13 @@ class DDPG:
         actor, critic = self.actor, self.critic
         act1, d_act1 = critic.act1, self._d_act
         # target: y = r + gamma Q'(s', mu'(s'))   (times (1 - goal) only with the terminal mask)
-        q_next = critic(views(self.critic_target, critic.shapes), s2, actor(views(self.actor_target, actor.shapes), s2))
+        q_next = critic(self._critic_tv, s2, actor(self._actor_tv, s2))
         if c.terminal_mask:
             q_next = q_next * (1.0 - d)
         y = r + c.gamma * q_next
 
         # critic: L = mean_N (Q(s,a) - y)^2 + l2 (|W2|^2 + |b2|^2)
-        W1, b1, W2, Wa, b2, W3, b3 = views(self.critic_theta, critic.shapes)
+        W1, b1, W2, Wa, b2, W3, b3 = self._critic_v
         z1 = affine(s, W1, b1)
         h1 = act1(z1)
         h2 = torch.tanh(affine(h1, W2, b2) + a * Wa)
@@ -169,13 +174,13 @@ class DDPG:
         self.critic_opt.step(g)
 
         # actor: ascend mean_N Q(s, mu(s)) through the updated critic (deterministic policy gradient)
-        A1, c1, A2, c2, A3, c3 = views(self.actor_theta, actor.shapes)
+        A1, c1, A2, c2, A3, c3 = self._actor_v
         x1 = affine(s, A1, c1)
         g1 = actor.act1(x1)
         g2 = torch.tanh(affine(g1, A2, c2))
         x3 = affine(g2, A3, c3)
         a_pi = actor.out(x3)
-        W1, b1, W2, Wa, b2, W3, b3 = views(self.critic_theta, critic.shapes)
+        W1, b1, W2, Wa, b2, W3, b3 = self._critic_v
         h2 = torch.tanh(affine(act1(affine(s, W1, b1)), W2, b2) + a_pi * Wa)
         dq_da = ((1.0 - h2 * h2) * (W3.transpose(1, 2) * Wa)).sum(2, keepdim=True)  # dQ/da  [L, N, 1]
         if c.inverting_gradients:
@@ -211,11 +216,11 @@ class DDPG:
 
     @property
     def actor_params(self) -> list[torch.Tensor]:
-        return views(self.actor_theta, self.actor.shapes)
+        return self._actor_v
 
     @property
     def critic_params(self) -> list[torch.Tensor]:
-        return views(self.critic_theta, self.critic.shapes)
+        return self._critic_v
 
     def actor_vectors(self) -> np.ndarray:
         """Actor parameters as flat vectors in the nn.Linear layout (spec §2 order)."""
@@ -268,24 +273,10 @@ class DDPG:
                         seed = self.seeds[b]
                         if term[b] and first_goal[seed] is None:
                             first_goal[seed] = steps
+                        n = int(env.t[b])
                         pending.append(
-                            {
-                                "seed": seed,
-                                "episode": int(episode[b]),
-                                "phase": "train",
-                                "env_steps": steps,
-                                "length": int(env.t[b]),
-                                "episode_return": float(stats.ret[b]),
-                                "discounted_return": float(stats.disc[b]),
-                                "reached_goal": bool(term[b]),
-                                "generation": -1,
-                                "candidate": -1,
-                                "updates": self.updates,
-                                "wall_time_s": now,
-                                "sigma_e": float(sigma_e[b]),
-                                "action_abs_mean": float(stats.abs_action[b] / env.t[b]),
-                                "saturated_frac": float(stats.saturated[b] / env.t[b]),
-                            }
+                            self._record(b, int(episode[b]), "train", steps, now, n, stats.ret[b], stats.disc[b], term[b],
+                                         sigma_e[b], stats.abs_action[b] / n, stats.saturated[b] / n)  # fmt: skip
                         )
                     episode[b] += 1
                     sigma_e[b] = self.sigma_gens[b].random()
@@ -331,22 +322,27 @@ class DDPG:
                 pending = []
 
     def _eval_record(self, b: int, ev: dict, episode: int, steps: int, now: float) -> dict:
+        return self._record(b, episode, "eval", steps, now, ev["length"][b], ev["episode_return"][b], ev["discounted_return"][b],
+                            ev["reached_goal"][b], 0.0, ev["action_abs_mean"][b], ev["saturated_frac"][b])  # fmt: skip
+
+    def _record(self, b, episode, phase, steps, now, length, ret, disc, goal, sigma_e, abs_mean, sat) -> dict:
+        """One log row (docs/schema.md) for learner ``b``."""
         return {
             "seed": self.seeds[b],
-            "episode": episode,
-            "phase": "eval",
-            "env_steps": steps,
-            "length": int(ev["length"][b]),
-            "episode_return": float(ev["episode_return"][b]),
-            "discounted_return": float(ev["discounted_return"][b]),
-            "reached_goal": bool(ev["reached_goal"][b]),
+            "episode": int(episode),
+            "phase": phase,
+            "env_steps": int(steps),
+            "length": int(length),
+            "episode_return": float(ret),
+            "discounted_return": float(disc),
+            "reached_goal": bool(goal),
             "generation": -1,
             "candidate": -1,
             "updates": self.updates,
             "wall_time_s": now,
-            "sigma_e": 0.0,
-            "action_abs_mean": float(ev["action_abs_mean"][b]),
-            "saturated_frac": float(ev["saturated_frac"][b]),
+            "sigma_e": float(sigma_e),
+            "action_abs_mean": float(abs_mean),
+            "saturated_frac": float(sat),
         }
 
 
