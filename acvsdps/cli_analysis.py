@@ -28,6 +28,23 @@ Examples:
   acvsdps report runs/ --out report/ --stat median --threshold 150
 """
 
+# Options shared by `plot` and `report` (one definition, one help text).
+_EPISODES_HELP = (
+    "Which episodes curves and sample complexity use: paper (DDPG training, CMA-ES mean), train (every counted episode: "
+    "DDPG training, CMA-ES candidates), eval (noise-free evals: DDPG evals, CMA-ES mean); candidates/mean are aliases of train/eval."
+)
+_EPISODES = typer.Option("paper", "--episodes", help=_EPISODES_HELP)
+_STAT = typer.Option("mean", "--stat", help="Aggregate over runs: mean, median or iqm (25% trimmed mean).")
+_THRESHOLD = typer.Option(200, "--threshold", help="Episode length (steps) a run must stay at or under to count as converged.")
+_MIN_AFTER = typer.Option(5, "--min-after", help="A run 'stays' only over a final stretch of at least this many chosen episodes (and at least --stay-window).")
+_STAY_WINDOW = typer.Option(20, "--stay-window", help="'Stays': from then on, in every this many consecutive chosen episodes ...")
+_STAY_FRAC = typer.Option(0.5, "--stay-frac", help="... at least this fraction are within the threshold (--stay-window 1: every episode, the strict rule).")
+_LOG_X = typer.Option(False, "--log-x", help="Interactions on a log scale.")
+_SEED = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the run with the median sample complexity).")
+_WINDOW = typer.Option(50, "--window", help="Sliding-window size (episodes) of the pooled view.")
+_N_RESAMPLES = typer.Option(1000, "--resamples", help="Bootstrap resamples.")
+_BOOT_SEED = typer.Option(0, "--boot-seed", help="Seed of the bootstrap generator.")
+
 
 def _common(
     episodes: str, stat: str, threshold: float, min_after: int, stay_window: int, stay_frac: float, log_x: bool,
@@ -46,24 +63,23 @@ def _common(
 def register(app: typer.Typer) -> None:
     """Add the ``plot`` and ``report`` commands to ``app``."""
 
-    episodes_help = "Which episodes curves and sample complexity use: paper (DDPG training, CMA-ES mean), train (every counted episode: DDPG training, CMA-ES candidates), eval (noise-free evals: DDPG evals, CMA-ES mean); candidates/mean are aliases of train/eval."
 
     @app.command("plot", epilog=PLOT_EPILOG)
     def plot_cmd(
         runs_dir: str = typer.Argument(..., help="Runs folder written by `acvsdps train` (Hive-partitioned Parquet logs)."),
         out: str = typer.Option("figures", "--out", "-o", help="Folder for the figures (PNG and PDF each)."),
-        episodes: str = typer.Option("paper", "--episodes", help=episodes_help),
-        stat: str = typer.Option("mean", "--stat", help="Aggregate over runs: mean, median or iqm (25% trimmed mean)."),
-        threshold: float = typer.Option(200, "--threshold", help="Episode length (steps) a run must stay at or under to count as converged."),
-        min_after: int = typer.Option(5, "--min-after", help="A run 'stays' only over a final stretch of at least this many chosen episodes (and at least --stay-window)."),
-        stay_window: int = typer.Option(20, "--stay-window", help="'Stays': from then on, in every this many consecutive chosen episodes ..."),
-        stay_frac: float = typer.Option(0.5, "--stay-frac", help="... at least this fraction are within the threshold (--stay-window 1: every episode, the strict rule)."),
-        log_x: bool = typer.Option(False, "--log-x", help="Interactions on a log scale."),
-        seed: Optional[int] = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the run with the median sample complexity)."),
+        episodes: str = _EPISODES,
+        stat: str = _STAT,
+        threshold: float = _THRESHOLD,
+        min_after: int = _MIN_AFTER,
+        stay_window: int = _STAY_WINDOW,
+        stay_frac: float = _STAY_FRAC,
+        log_x: bool = _LOG_X,
+        seed: Optional[int] = _SEED,
         view: str = typer.Option("per-run", "--view", help="per-run: curves on a common grid with bootstrap CIs; pooled: the original code's pooled, smoothed view."),
-        window: int = typer.Option(50, "--window", help="Sliding-window size (episodes) of the pooled view."),
-        n_resamples: int = typer.Option(1000, "--resamples", help="Bootstrap resamples."),
-        boot_seed: int = typer.Option(0, "--boot-seed", help="Seed of the bootstrap generator."),
+        window: int = _WINDOW,
+        n_resamples: int = _N_RESAMPLES,
+        boot_seed: int = _BOOT_SEED,
     ) -> None:
         """Draw the paper's figures (and the sample-complexity and outcome figures) from a runs folder."""
         o = _common(episodes, stat, threshold, min_after, stay_window, stay_frac, log_x, seed, view, window, n_resamples, boot_seed)
@@ -79,18 +95,18 @@ def register(app: typer.Typer) -> None:
     def report_cmd(
         runs_dir: str = typer.Argument(..., help="Runs folder written by `acvsdps train`."),
         out: str = typer.Option("report", "--out", "-o", help="Folder for report.md, report.html and figures/."),
-        episodes: str = typer.Option("paper", "--episodes", help=episodes_help),
-        stat: str = typer.Option("mean", "--stat", help="Aggregate over runs: mean, median or iqm (25% trimmed mean)."),
-        threshold: float = typer.Option(200, "--threshold", help="Episode length (steps) a run must stay at or under to count as converged."),
-        min_after: int = typer.Option(5, "--min-after", help="A run 'stays' only over a final stretch of at least this many chosen episodes (and at least --stay-window)."),
-        stay_window: int = typer.Option(20, "--stay-window", help="'Stays': from then on, in every this many consecutive chosen episodes ..."),
-        stay_frac: float = typer.Option(0.5, "--stay-frac", help="... at least this fraction are within the threshold (--stay-window 1: every episode, the strict rule)."),
-        log_x: bool = typer.Option(False, "--log-x", help="Interactions on a log scale."),
-        seed: Optional[int] = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the run with the median sample complexity)."),
+        episodes: str = _EPISODES,
+        stat: str = _STAT,
+        threshold: float = _THRESHOLD,
+        min_after: int = _MIN_AFTER,
+        stay_window: int = _STAY_WINDOW,
+        stay_frac: float = _STAY_FRAC,
+        log_x: bool = _LOG_X,
+        seed: Optional[int] = _SEED,
         view: str = typer.Option("per-run", "--view", help="per-run or pooled (see `acvsdps plot --help`)."),
-        window: int = typer.Option(50, "--window", help="Sliding-window size (episodes) of the pooled view."),
-        n_resamples: int = typer.Option(1000, "--resamples", help="Bootstrap resamples."),
-        boot_seed: int = typer.Option(0, "--boot-seed", help="Seed of the bootstrap generator."),
+        window: int = _WINDOW,
+        n_resamples: int = _N_RESAMPLES,
+        boot_seed: int = _BOOT_SEED,
     ) -> None:
         """Write report.md and a self-contained report.html: setup, figures, sample complexity, comparisons, claims, outcomes."""
         o = _common(episodes, stat, threshold, min_after, stay_window, stay_frac, log_x, seed, view, window, n_resamples, boot_seed)
