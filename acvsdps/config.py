@@ -21,6 +21,8 @@ SIZE_PRESETS: dict[str, tuple[int, int]] = {"5x5": (5, 5), "20x10": (20, 10)}
 ALGOS = ("ddpg", "cmaes")
 PROTOCOLS = ("paper", "original")
 ENVS = ("mountaincar", "gymnasium")
+ENGINES = ("numba", "torch")  # acvsdps.engines: the numeric kernels (the algorithm is the same)
+DEVICES = ("cpu", "cuda")
 
 #: Default budgets that cover the paper's curves.
 DEFAULT_DDPG_BUDGET = 200_000  # interactions
@@ -204,6 +206,11 @@ class TrainSpec:
     """Counted interactions; the run ends at the first episode (DDPG) or generation (CMA-ES) boundary
     at or after it.  ``None``: DDPG 200k; CMA-ES no interaction limit (generations only)."""
     settings: DDPGSettings | CMAESSettings = field(default_factory=DDPGSettings)
+    engine: str = "numba"
+    """Numeric kernels (:mod:`acvsdps.engines`): ``numba`` (compiled, CPU) or ``torch`` (CPU or GPU).
+    Not part of the configuration's identity: both run the same algorithm, rounding differently."""
+    device: str = "cpu"
+    """``cpu`` or ``cuda`` (torch engine only)."""
 
     @property
     def size(self) -> str:
@@ -261,6 +268,8 @@ def make_spec(
     eval_every: int | None = None,
     terminal_mask: bool | None = None,
     popsize: int | None = None,
+    engine: str = "numba",
+    device: str = "cpu",
 ) -> TrainSpec:
     """Validate user-level options and build a :class:`TrainSpec`.  Raises :class:`ConfigError`."""
     if algo not in ALGOS:
@@ -269,6 +278,12 @@ def make_spec(
         raise ConfigError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
     if env not in ENVS:
         raise ConfigError(f"unknown environment {env!r}: choose one of {', '.join(ENVS)}")
+    if engine not in ENGINES:
+        raise ConfigError(f"unknown engine {engine!r}: choose one of {', '.join(ENGINES)}")
+    if device not in DEVICES:
+        raise ConfigError(f"unknown device {device!r}: choose one of {', '.join(DEVICES)}")
+    if device == "cuda" and engine != "torch":
+        raise ConfigError("--device cuda needs --engine torch (the numba engine runs on the CPU)")
     hidden = parse_size(size)
     seed_list = parse_seeds(seeds) if not isinstance(seeds, list) else sorted(set(seeds))
     if budget is not None and budget <= 0:
@@ -308,5 +323,6 @@ def make_spec(
             ov["popsize"] = popsize
         settings = cmaes_settings(protocol, **ov)
     return TrainSpec(
-        algo=algo, hidden=hidden, protocol=protocol, env=env, seeds=tuple(seed_list), budget=budget, settings=settings
-    )
+        algo=algo, hidden=hidden, protocol=protocol, env=env, seeds=tuple(seed_list), budget=budget, settings=settings,
+        engine=engine, device=device,
+    )  # fmt: skip

@@ -115,14 +115,14 @@ class MountainCar(BatchedEnv):
         return np.stack([self.p + PAPER_OBS_SHIFT, self.v * PAPER_OBS_VSCALE], axis=1)
 
     def _dynamics(self, a):
-        f = np.clip(a, -1.0, 1.0)  # clipping for the dynamics only
-        v = np.clip(self.v + POWER * f - GRAVITY * np.cos(3.0 * self.p), -MAX_SPEED, MAX_SPEED)
-        p = self.p + v  # uses the new velocity
-        wall = p <= PAPER_LEFT_WALL  # inelastic whatever the sign of v
-        p = np.where(wall, PAPER_LEFT_WALL, p)
-        v = np.where(wall, 0.0, v)
-        self.p, self.v = p, v
-        return p >= GOAL_POSITION
+        # compiled, row by row: acvsdps.kernels.mc_dynamics (also what compiled rollouts step with)
+        #   f = clip(a, -1, 1); v = clip(v + POWER f - GRAVITY cos(3 p), -MAX_SPEED, MAX_SPEED); p = p + v
+        #   p <= LEFT_WALL: p = LEFT_WALL, v = 0; goal: p >= GOAL_POSITION
+        from .kernels import mc_step_rows
+
+        goal = np.empty(self.n, dtype=bool)
+        mc_step_rows(self.p, self.v, np.ascontiguousarray(a, dtype=np.float64), goal)
+        return goal
 
 
 def _f32(x):

@@ -83,6 +83,7 @@ class Controller:
     def __init__(self, hidden: tuple[int, int], activation: str = "relu", output: str = "tanh", n_in: int = 2):
         self.hidden = tuple(hidden)
         self.n_in = n_in
+        self.activation, self.output = activation, output
         self.act1 = ACTIVATIONS[activation]
         self.out = ACTIVATIONS[output]
         h1, h2 = self.hidden
@@ -149,6 +150,7 @@ class Critic:
 
     def __init__(self, hidden: tuple[int, int] = (20, 10), activation: str = "relu", n_state: int = 2, n_action: int = 1):
         self.hidden = tuple(hidden)
+        self.activation = activation
         self.act1 = ACTIVATIONS[activation]
         self.n_state, self.n_action = n_state, n_action
         c1, c2 = self.hidden

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
-import torch
 
 from .env import BatchedEnv
-from .nets import Controller
 
 #: |policy output| at or above this counts as a saturated action (tanh pinned at ±1).
 SATURATION = 0.99
@@ -46,21 +46,15 @@ class EpisodeStats:
         self.saturated[rows] = 0
 
 
-def policy_actions(controller: Controller, params: list[torch.Tensor], obs: np.ndarray) -> np.ndarray:
-    """Noise-free actions ``[n]`` (float64) of ``n`` parameter sets for observations ``[n, 2]``."""
-    with torch.no_grad():
-        x = torch.from_numpy(obs).to(torch.float32).unsqueeze(1)
-        return controller(params, x)[:, 0, 0].to(torch.float64).numpy()
-
-
 def rollout(
-    controller: Controller,
-    params: list[torch.Tensor],
+    policy: Callable[[np.ndarray], np.ndarray],
     env: BatchedEnv,
     positions: np.ndarray | None,
     gamma: float,
 ) -> dict[str, np.ndarray]:
     """Run one noise-free episode per row (``env.n`` rows, one parameter set each) to its end.
+
+    ``policy(obs [n, 2]) -> actions [n]`` (float64); engines provide it (:func:`acvsdps.engines.make_policy`).
 
     Returns arrays ``[n]``: ``length, episode_return, discounted_return, reached_goal,
     action_abs_mean, saturated_frac``.
@@ -73,7 +67,7 @@ def rollout(
     goal = np.zeros(n, dtype=bool)
     obs = env.observe()
     while alive.any():
-        mu = policy_actions(controller, params, obs)
+        mu = policy(obs)
         obs, r, term, trunc = env.step(mu)
         stats.add(r, mu, alive)
         done = (term | trunc) & alive

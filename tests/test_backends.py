@@ -15,6 +15,7 @@ from acvsdps.backends.cmaes import CMAES, make_es
 from acvsdps.config import make_spec
 from acvsdps.env import MountainCar
 from acvsdps.nets import Controller
+from acvsdps.engines import NumbaPolicy, episodes, make_policy
 from acvsdps.rollout import rollout
 from acvsdps.testing import FixedLengthEnv
 
@@ -134,7 +135,7 @@ def test_cmaes_generation_equals_a_plain_pycma_loop():
     X = es.ask()
     fits, steps = [], 0
     for k, x in enumerate(X):  # one after another, one environment each
-        ev = rollout(ctrl, ctrl.from_vectors(np.asarray(x)[None]), MountainCar(1), None, 0.99)
+        ev = rollout(make_policy("numba", ctrl, np.asarray(x)[None]), MountainCar(1), None, 0.99)
         steps += int(ev["length"][0])
         fits.append(-float(ev["discounted_return"][0]))  # paper fitness: -sum_t gamma^t r_t
         assert recs[k]["env_steps"] == steps and recs[k]["fitness"] == fits[-1]
@@ -156,11 +157,30 @@ def test_cmaes_initial_mean_is_a_fresh_controller_and_fitness_variants():
     assert CMAES(make_spec("cmaes", size="20x10", generations=1)).popsize == 20
 
 
-def test_batched_rollout_equals_one_by_one():
+@pytest.mark.parametrize("engine", ["numba", "torch"])
+def test_batched_rollout_equals_one_by_one(engine):
     ctrl = Controller((5, 5))
     vecs = torch.randn(6, 51).double().numpy()
-    batch = rollout(ctrl, ctrl.from_vectors(vecs), MountainCar(6), None, 0.99)
+    batch = episodes(make_policy(engine, ctrl, vecs), MountainCar(6), None, 0.99)
     for i in range(6):
-        one = rollout(ctrl, ctrl.from_vectors(vecs[i : i + 1]), MountainCar(1), None, 0.99)
+        one = episodes(make_policy(engine, ctrl, vecs[i : i + 1]), MountainCar(1), None, 0.99)
         for k in batch:
             assert batch[k][i] == one[k][0], k
+
+
+@pytest.mark.parametrize("kw", [dict(size=(5, 5)), dict(size=(20, 10), activation="softplus", output="linear")])
+def test_compiled_episode_equals_the_step_by_step_loop(kw):
+    """The numba engine runs whole episodes on the paper's car in compiled code: the same numbers, bit for
+    bit, as the generic loop (acvsdps.rollout.rollout) stepping MountainCar with the same policy."""
+    ctrl = Controller(kw["size"], kw.get("activation", "relu"), kw.get("output", "tanh"))
+    # large weights reach the goal with saturated actions; small ones give unsaturated, non-round actions
+    vecs = np.random.default_rng(1).normal(0, 1.0, (40, ctrl.n_params)) * np.repeat([[3.0], [0.2]], 20, axis=0)
+    policy = make_policy("numba", ctrl, vecs)
+    assert isinstance(policy, NumbaPolicy)
+    fast = episodes(policy, MountainCar(40), np.linspace(-0.6, -0.4, 40), 0.99)
+    slow = rollout(policy, MountainCar(40), np.linspace(-0.6, -0.4, 40), 0.99)
+    assert fast.keys() == slow.keys()
+    for k in fast:
+        np.testing.assert_array_equal(fast[k], slow[k], err_msg=k)
+    assert fast["reached_goal"].any() and not fast["reached_goal"].all()  # both endings exercised
+    assert (fast["saturated_frac"] < 0.5).any()  # and actions away from +-1 (whose squares are exact in float32)

@@ -94,6 +94,7 @@ def flat_ref(actor, critic):
     return a.detach(), c.detach()
 
 
+@pytest.mark.parametrize("engine", ["numba", "torch"])
 @pytest.mark.parametrize(
     "kw",
     [
@@ -102,9 +103,11 @@ def flat_ref(actor, critic):
         dict(protocol="original"),  # softplus, linear output, inverting gradients, swapped learning rates
     ],
 )
-def test_batched_update_equals_plain_reference(kw):
+def test_batched_update_equals_plain_reference(kw, engine):
+    """Both engines' update == the textbook autograd update, to 1e-6 (float32; different summation
+    orders, and the numba engine's rational tanh, max error 3.4e-7)."""
     torch.manual_seed(0)
-    agent = DDPG(make_spec("ddpg", seeds="0-2", budget=1000, **kw))
+    agent = DDPG(make_spec("ddpg", seeds="0-2", budget=1000, engine=engine, **kw))
     cfg = agent.s
     b = 1
     actor, critic = load_reference(agent, b)
@@ -126,10 +129,11 @@ def test_batched_update_equals_plain_reference(kw):
     assert agent.updates == 5
 
 
-def test_terminal_mask_changes_the_target_only_at_goals():
+@pytest.mark.parametrize("engine", ["numba", "torch"])
+def test_terminal_mask_changes_the_target_only_at_goals(engine):
     torch.manual_seed(1)
-    a0 = DDPG(make_spec("ddpg", seeds="0", budget=1000))
-    a1 = DDPG(make_spec("ddpg", seeds="0", budget=1000, terminal_mask=True))
+    a0 = DDPG(make_spec("ddpg", seeds="0", budget=1000, engine=engine))
+    a1 = DDPG(make_spec("ddpg", seeds="0", budget=1000, terminal_mask=True, engine=engine))
     batch = torch.randn(1, 64, 7)
     batch[..., 6] = 0.0
     a0.update(batch.clone())
@@ -141,17 +145,18 @@ def test_terminal_mask_changes_the_target_only_at_goals():
     assert not torch.equal(a0.critic_theta, a1.critic_theta)
 
 
-def test_replay_buffer_keeps_first_F_and_overwrites_the_rest_uniformly():
-    spec = make_spec("ddpg", seeds="0-1", budget=10_000)
-    agent = DDPG(spec)
-    # a small buffer with the same rule: M = 50, F = 20
+@pytest.mark.parametrize("engine", ["numba", "torch"])
+def test_replay_buffer_keeps_first_F_and_overwrites_the_rest_uniformly(engine):
     import dataclasses
 
-    agent.s = dataclasses.replace(agent.s, buffer_size=50, buffer_keep=20)
-    agent.buffer = torch.zeros((2, 50, 7))
+    spec = make_spec("ddpg", seeds="0-1", budget=10_000, engine=engine)
+    # a small buffer with the same rule: M = 50, F = 20
+    spec = dataclasses.replace(spec, settings=dataclasses.replace(spec.settings, buffer_size=50, buffer_keep=20))
+    agent = DDPG(spec)
+    assert tuple(agent.buffer.shape) == (2, 50, 7)
     for i in range(400):
-        agent.store(torch.full((2, 7), float(i + 1)))
-    ids = agent.buffer[..., 0]
+        agent.store(np.full((2, 7), float(i + 1)))
+    ids = torch.as_tensor(np.asarray(agent.buffer.cpu() if isinstance(agent.buffer, torch.Tensor) else agent.buffer))[..., 0]
     assert torch.equal(ids[:, :20], torch.arange(1, 21).float().expand(2, 20))  # first F never replaced
     assert (ids[:, 20:] > 50).all()  # the rest was overwritten by later samples
     assert agent.count == 400
@@ -162,8 +167,9 @@ def test_replay_buffer_keeps_first_F_and_overwrites_the_rest_uniformly():
 def test_minibatch_is_uniform_with_replacement_over_filled_part():
     agent = DDPG(make_spec("ddpg", seeds="0", budget=10_000))
     for i in range(150):
-        agent.store(torch.full((1, 7), float(i)))
-    draws = torch.cat([agent.sample()[0, :, 0] for _ in range(200)])
+        agent.store(np.full((1, 7), float(i)))
+    buf = torch.as_tensor(np.asarray(agent.buffer))
+    draws = torch.cat([buf[0, torch.from_numpy(agent.sample_indices()[0]), 0] for _ in range(200)])
     assert draws.min() >= 0 and draws.max() <= 149
     counts = np.bincount(draws.long().numpy(), minlength=150)
     assert (counts > 0).all()  # every stored sample can be drawn, nothing beyond

@@ -72,6 +72,7 @@ def test_final_params_are_the_trained_controller(runs):
     """The saved DDPG actor reproduces the logged noise-free evaluation at the end of the run."""
     from acvsdps.env import MountainCar
     from acvsdps.nets import Controller
+    from acvsdps.engines import make_policy
     from acvsdps.rollout import rollout
 
     spec = make_spec("ddpg", seeds="0-1", budget=1500, eval_every=500)
@@ -80,7 +81,7 @@ def test_final_params_are_the_trained_controller(runs):
     ev = df[(df.algo == "ddpg") & (df.seed == 0) & (df.phase == "eval")].iloc[-1]
     if meta["env_steps"] == ev["env_steps"]:  # run ended exactly at the last evaluation
         ctrl = Controller((5, 5))
-        res = rollout(ctrl, ctrl.from_vectors(np.array(meta["final_params"])[None]), MountainCar(1), None, 0.99)
+        res = rollout(make_policy("numba", ctrl, np.array(meta["final_params"])[None]), MountainCar(1), None, 0.99)
         assert res["length"][0] == ev["length"]
     assert np.isfinite(meta["final_params"]).all()
 

@@ -7,7 +7,8 @@ Per seed and generation:
     es.tell(X, f)                                    (minimised)
     evaluate the distribution mean once (logged as phase=eval, NOT counted)
 
-The ``lambda x seeds`` episodes of a generation run as one batched rollout; interactions are counted
+The ``lambda x seeds`` episodes of a generation run as one batched rollout (on the paper's car with
+the numba engine, entirely in compiled code: :func:`acvsdps.engines.episodes`); interactions are counted
 as if the candidates had run one after another, in the order pycma returned them.  A seed stops after
 ``generations`` generations, or at the first generation boundary at or after the interaction budget.
 pycma's own termination criteria are not applied (the paper runs a fixed number of generations).
@@ -23,10 +24,10 @@ from typing import Iterator
 import cma
 import numpy as np
 
+from .. import engines
 from .. import rng as rngs
 from ..config import CMAESSettings, TrainSpec
 from ..nets import Controller
-from ..rollout import rollout
 from . import EnvFactory, Event, SeedResult, default_env_factory
 
 
@@ -78,7 +79,8 @@ class CMAES:
     def _rollout(self, vecs: np.ndarray, gens: list[np.random.Generator], per_gen: int) -> dict[str, np.ndarray]:
         env = self.env_factory(len(vecs))
         pos = np.concatenate([env.start_positions(g, per_gen) for g in gens])
-        return rollout(self.controller, self.controller.from_vectors(vecs), env, pos, self.s.gamma)
+        policy = engines.make_policy(self.spec.engine, self.controller, vecs, self.spec.device)
+        return engines.episodes(policy, env, pos, self.s.gamma)
 
     def run(self) -> Iterator[Event]:
         s, lam = self.s, self.popsize

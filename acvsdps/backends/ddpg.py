@@ -14,6 +14,10 @@ One step, per learner (paper protocol):
         critic : min mean (Q(s,a) - y)^2 + 0.0064 (|W2|^2 + |b2|^2)       (Adam)
         actor  : max mean Q(s, mu(s)) through the updated critic          (Adam)
         targets: theta' <- (1 - tau) theta' + tau theta
+
+This module is the algorithm, written once: noise, replay rule, minibatch indices, accounting and
+records.  The arithmetic (acting, storing, the updates) is done by an engine (:mod:`acvsdps.engines`):
+compiled per-learner kernels (``numba``, default) or batched torch tensors (``torch``, CPU or GPU).
 """
 
 from __future__ import annotations
@@ -24,46 +28,15 @@ from typing import Iterator
 import numpy as np
 import torch
 
+from .. import engines
 from .. import rng as rngs
 from ..config import DDPGSettings, TrainSpec
-from ..nets import Controller, Critic, affine, flatten, sigmoid, views
-from ..rollout import SATURATION, EpisodeStats, rollout
+from ..nets import Controller, Critic, flatten, views
+from ..rollout import SATURATION, EpisodeStats
 from . import EnvFactory, Event, SeedResult, default_env_factory
-
-def _d_relu(z: torch.Tensor) -> torch.Tensor:
-    return (z > 0).to(z.dtype)
-
-
-_ACT_GRAD = {"relu": _d_relu, "softplus": sigmoid, "tanh": lambda z: 1.0 - torch.tanh(z) ** 2}
-
-
-class Adam:
-    """Adam on one flat ``[L, P]`` tensor, elementwise, hence independent per learner.
-
-    Same arithmetic as ``torch.optim.Adam`` (default, non-amsgrad)::
-
-        m <- b1 m + (1 - b1) g ;  v <- b2 v + (1 - b2) g^2
-        theta <- theta - lr / (1 - b1^t) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
-    """
-
-    def __init__(self, theta: torch.Tensor, lr: float, betas: tuple[float, float], eps: float):
-        self.theta, self.lr, (self.b1, self.b2), self.eps = theta, lr, betas, eps
-        self.m = torch.zeros_like(theta)
-        self.v = torch.zeros_like(theta)
-        self.t = 0
-
-    def step(self, g: torch.Tensor) -> None:
-        self.t += 1
-        self.m.lerp_(g, 1.0 - self.b1)
-        self.v.mul_(self.b2).addcmul_(g, g, value=1.0 - self.b2)
-        bc1 = 1.0 - self.b1**self.t
-        bc2_sqrt = (1.0 - self.b2**self.t) ** 0.5
-        denom = (self.v.sqrt() / bc2_sqrt).add_(self.eps)
-        self.theta.addcdiv_(self.m, denom, value=-self.lr / bc1)
 
 
 # replay row layout: s (2) | a (1) | r (1) | s' (2) | goal (1)
-_S, _A, _R, _S2, _D = slice(0, 2), slice(2, 3), slice(3, 4), slice(4, 6), slice(6, 7)
 _ROW = 7
 
 
@@ -83,23 +56,12 @@ class DDPG:
         self.critic = Critic(s.critic_hidden, s.activation)
         gens = [rngs.torch_generator(seed, "init") for seed in self.seeds]
         # actor first, then critic, from each seed's init stream; each network is one flat [L, P] tensor
-        self.actor_theta = flatten(self.actor.init(gens))
-        self.critic_theta = flatten(self.critic.init(gens))
-        self.actor_target = self.actor_theta.clone()
-        self.critic_target = self.critic_theta.clone()
-        self.actor_opt = Adam(self.actor_theta, s.actor_lr, s.adam_betas, s.adam_eps)
-        self.critic_opt = Adam(self.critic_theta, s.critic_lr, s.adam_betas, s.adam_eps)
-        self._d_act = self._d_act_actor = _ACT_GRAD[s.activation]
-        # per-layer views, made once: every update writes these flat tensors in place, so the views stay valid
-        self._actor_v = views(self.actor_theta, self.actor.shapes)
-        self._critic_v = views(self.critic_theta, self.critic.shapes)
-        self._actor_tv = views(self.actor_target, self.actor.shapes)
-        self._critic_tv = views(self.critic_target, self.critic.shapes)
-
+        actor_theta = flatten(self.actor.init(gens))
+        critic_theta = flatten(self.critic.init(gens))
         cap = s.buffer_size
         if spec.budget is not None:  # never allocate more than the run can fill
             cap = min(cap, spec.budget + 1000)
-        self.buffer = torch.zeros((L, cap, _ROW), dtype=torch.float32)
+        self.engine = engines.make_ddpg_kernels(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, critic_theta, cap)
         self.count = 0  # samples ever stored (the same for every learner)
 
         self.noise_eps = rngs.Lockstep([rngs.generator(x, "noise") for x in self.seeds], "normal")
@@ -108,129 +70,89 @@ class DDPG:
         self.sigma_gens = [rngs.generator(x, "sigma") for x in self.seeds]
         self.env_gens = [rngs.generator(x, "env") for x in self.seeds]
         self.eval_gens = [rngs.generator(x, "eval_env") for x in self.seeds]
-        self.updates = 0
-        self._rows = torch.arange(L)
 
     # -- replay buffer (spec §3) -----------------------------------------------------------------
-    def store(self, rows: torch.Tensor) -> None:
+    @property
+    def buffer(self):
+        """The replay buffers ``[L, capacity, 7]`` (rows s | a | r | s' | goal), numpy or torch by engine."""
+        return self.engine.buffer
+
+    def store(self, rows: np.ndarray) -> None:
         """Store one transition ``[L, 7]`` per learner."""
         M, F = self.s.buffer_size, self.s.buffer_keep
         u = self.replay_u.take(1)[:, 0]  # drawn every step so the stream stays in lockstep
         if self.count < M:
-            slot = torch.full((self.L,), self.count, dtype=torch.long)
+            slot = np.full(self.L, self.count, dtype=np.int64)
         else:
             # once full, overwrite a uniformly random slot among the last M - F; the first F are kept
-            slot = torch.from_numpy(F + np.minimum((u * (M - F)).astype(np.int64), M - F - 1))
-        self.buffer[self._rows, slot] = rows
+            slot = F + np.minimum((u * (M - F)).astype(np.int64), M - F - 1)
+        self.engine.store(slot, np.asarray(rows, dtype=np.float32))
         self.count += 1
 
-    def sample(self) -> torch.Tensor:
-        """A minibatch ``[L, N, 7]`` drawn uniformly with replacement from each learner's buffer."""
+    def sample_indices(self, n_batches: int = 1) -> np.ndarray:
+        """Indices ``[L, n_batches * N]`` of ``n_batches`` minibatches, uniform with replacement over the filled part."""
         size = min(self.count, self.s.buffer_size)
-        u = self.batch_u.take(self.s.batch_size)
-        idx = torch.from_numpy(np.minimum((u * size).astype(np.int64), size - 1))
-        return self.buffer[self._rows[:, None], idx]
+        u = self.batch_u.take(self.s.batch_size * n_batches)
+        return np.minimum((u * size).astype(np.int64), size - 1)
 
-    # -- one full update ---------------------------------------------------------------------------
-    def update(self, batch: torch.Tensor) -> None:
-        """Critic step, actor step through the updated critic, both soft target updates.
+    # -- updates ---------------------------------------------------------------------------------
+    def train_step(self) -> None:
+        """The ``minibatches`` full updates of one environment step, each on a fresh minibatch."""
+        n = self.s.minibatches
+        self.engine.update(self.sample_indices(n), n)
 
-        Gradients are written out by hand (no autograd): the networks are three small layers, and
-        per-op overhead, not arithmetic, is what costs here.  ``tests/test_ddpg.py`` checks this
-        update against a plain ``torch.nn`` + autograd + ``torch.optim.Adam`` reference.
-        """
-        c = self.s
-        s, a, r, s2, d = batch[..., _S], batch[..., _A], batch[..., _R], batch[..., _S2], batch[..., _D]
-        N = s.shape[1]
-        actor, critic = self.actor, self.critic
-        act1, d_act1 = critic.act1, self._d_act
-        # target: y = r + gamma Q'(s', mu'(s'))   (times (1 - goal) only with the terminal mask)
-        q_next = critic(self._critic_tv, s2, actor(self._actor_tv, s2))
-        if c.terminal_mask:
-            q_next = q_next * (1.0 - d)
-        y = r + c.gamma * q_next
+    def update(self, batch) -> None:
+        """One full update of every learner on the given minibatch ``[L, N, 7]`` (tests: the reference check)."""
+        batch = batch.cpu().numpy() if isinstance(batch, torch.Tensor) else np.asarray(batch)
+        batch = np.ascontiguousarray(batch, dtype=np.float32)
+        idx = np.tile(np.arange(batch.shape[1]), (batch.shape[0], 1))
+        self.engine.update(idx, 1, buffer=batch)
 
-        # critic: L = mean_N (Q(s,a) - y)^2 + l2 (|W2|^2 + |b2|^2)
-        W1, b1, W2, Wa, b2, W3, b3 = self._critic_v
-        z1 = affine(s, W1, b1)
-        h1 = act1(z1)
-        h2 = torch.tanh(affine(h1, W2, b2) + a * Wa)
-        q = affine(h2, W3, b3)
-        dq = (q - y) * (2.0 / N)  # dL/dq   [L, N, 1]
-        dz2 = (dq * W3.transpose(1, 2)) * (1.0 - h2 * h2)  # [L, N, c2]  (outer product as a broadcast)
-        dz1 = torch.bmm(dz2, W2.transpose(1, 2)) * d_act1(z1)  # [L, N, c1]
-        g = torch.cat(
-            [
-                torch.bmm(s.transpose(1, 2), dz1).flatten(1),
-                dz1.sum(1),
-                (torch.bmm(h1.transpose(1, 2), dz2) + (2.0 * c.critic_l2) * W2).flatten(1),
-                (a * dz2).sum(1),  # dWa; a sum, not a 1-row bmm, whose kernel depends on the batch size
-                (dz2.sum(1, keepdim=True) + (2.0 * c.critic_l2) * b2).flatten(1),
-                (h2 * dq).sum(1),
-                dq.sum(1),
-            ],
-            dim=1,
-        )
-        self.critic_opt.step(g)
+    @property
+    def updates(self) -> int:
+        """Full updates done so far (the same for every learner)."""
+        return self.engine.steps
 
-        # actor: ascend mean_N Q(s, mu(s)) through the updated critic (deterministic policy gradient)
-        A1, c1, A2, c2, A3, c3 = self._actor_v
-        x1 = affine(s, A1, c1)
-        g1 = actor.act1(x1)
-        g2 = torch.tanh(affine(g1, A2, c2))
-        x3 = affine(g2, A3, c3)
-        a_pi = actor.out(x3)
-        W1, b1, W2, Wa, b2, W3, b3 = self._critic_v
-        h2 = torch.tanh(affine(act1(affine(s, W1, b1)), W2, b2) + a_pi * Wa)
-        dq_da = ((1.0 - h2 * h2) * (W3.transpose(1, 2) * Wa)).sum(2, keepdim=True)  # dQ/da  [L, N, 1]
-        if c.inverting_gradients:
-            # Hausknecht & Stone: scale dQ/da by the room left towards the bound it pushes to
-            lo, hi = c.invert_bounds
-            dq_da = torch.where(dq_da > 0, dq_da * (hi - a_pi) / (hi - lo), dq_da * (a_pi - lo) / (hi - lo))
-        dx3 = dq_da * (-1.0 / N)  # d(-mean Q)/da
-        if c.actor_output == "tanh":
-            dx3 = dx3 * (1.0 - a_pi * a_pi)
-        dx2 = (dx3 * A3.transpose(1, 2)) * (1.0 - g2 * g2)
-        dx1 = torch.bmm(dx2, A2.transpose(1, 2)) * self._d_act_actor(x1)
-        g = torch.cat(
-            [
-                torch.bmm(s.transpose(1, 2), dx1).flatten(1),
-                dx1.sum(1),
-                torch.bmm(g1.transpose(1, 2), dx2).flatten(1),
-                dx2.sum(1),
-                (g2 * dx3).sum(1),
-                dx3.sum(1),
-            ],
-            dim=1,
-        )
-        self.actor_opt.step(g)
-        # theta' <- (1 - tau) theta' + tau theta, for both targets
-        self.actor_target.lerp_(self.actor_theta, c.tau)
-        self.critic_target.lerp_(self.critic_theta, c.tau)
-        self.updates += 1
+    # -- parameters ------------------------------------------------------------------------------
+    @property
+    def actor_theta(self) -> torch.Tensor:
+        return self.engine.tensors()["actor_theta"]
 
-    # -- acting ----------------------------------------------------------------------------------
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        x = torch.from_numpy(obs).to(torch.float32).unsqueeze(1)
-        return self.actor(self.actor_params, x)[:, 0, 0].to(torch.float64).numpy()
+    @property
+    def critic_theta(self) -> torch.Tensor:
+        return self.engine.tensors()["critic_theta"]
+
+    @property
+    def actor_target(self) -> torch.Tensor:
+        return self.engine.tensors()["actor_target"]
+
+    @property
+    def critic_target(self) -> torch.Tensor:
+        return self.engine.tensors()["critic_target"]
 
     @property
     def actor_params(self) -> list[torch.Tensor]:
-        return self._actor_v
+        """Per-layer views ``[L, ...]`` of the current actor (W1, b1, W2, b2, W3, b3)."""
+        return views(self.actor_theta, self.actor.shapes)
 
     @property
     def critic_params(self) -> list[torch.Tensor]:
-        return self._critic_v
+        return views(self.critic_theta, self.critic.shapes)
 
     def actor_vectors(self) -> np.ndarray:
         """Actor parameters as flat vectors in the nn.Linear layout (spec §2 order)."""
-        return self.actor.to_vectors(self.actor_params).double().numpy()
+        return self.actor.to_vectors(views(self.actor_theta.cpu(), self.actor.shapes)).double().numpy()
+
+    # -- acting ----------------------------------------------------------------------------------
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Noise-free actions ``mu(s)`` ``[L]`` (float64) of the current actors."""
+        return self.engine.act(obs)
 
     def evaluate(self) -> dict[str, np.ndarray]:
         """One noise-free episode per learner on a separate environment (not counted)."""
         env = self.env_factory(self.L)
         pos = np.concatenate([env.start_positions(g, 1) for g in self.eval_gens])
-        return rollout(self.actor, self.actor_params, env, pos, self.s.gamma)
+        return engines.episodes(self.engine.policy, env, pos, self.s.gamma)
 
     # -- the run ---------------------------------------------------------------------------------
     def run(self) -> Iterator[Event]:
@@ -257,12 +179,10 @@ class DDPG:
             noise = s.noise_theta * noise + s.noise_scale * sigma_e * self.noise_eps.take(1)[:, 0]
             action = mu + noise  # sent unclipped: the env clips for dynamics, the reward uses it raw
             obs2, r, term, trunc = env.step(action)
-            row = np.concatenate([obs, action[:, None], r[:, None], obs2, term[:, None].astype(np.float64)], axis=1)
-            self.store(torch.from_numpy(row).to(torch.float32))
+            self.store(np.concatenate([obs, action[:, None], r[:, None], obs2, term[:, None]], axis=1))
             steps += 1
             if self.count > s.learning_starts:
-                for _ in range(s.minibatches):
-                    self.update(self.sample())
+                self.train_step()
             stats.add(r, mu)
 
             done = term | trunc
