@@ -51,6 +51,8 @@ def train(
     terminal_mask: Optional[bool] = typer.Option(None, "--terminal-mask/--no-terminal-mask", help="DDPG only: stop bootstrapping at the goal (the paper and original code do not). [default: off]"),
     out: str = typer.Option("runs", "--out", "-o", help="Output folder (Hive-partitioned Parquet logs, one folder per run)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Re-run seeds whose run is already complete in --out (default: skip them)."),
+    engine: str = typer.Option("numba", "--engine", help="Numeric kernels: numba (compiled, CPU; fastest here) or torch (CPU or GPU)."),
+    device: str = typer.Option("cpu", "--device", help="cpu, or cuda with --engine torch (large seed batches)."),
     threads: int = typer.Option(1, "--threads", help="Torch intra-op threads (1 is fastest for these small networks)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary table."),
 ) -> None:
@@ -67,6 +69,8 @@ def train(
         eval_every=eval_every,
         terminal_mask=terminal_mask,
         popsize=popsize,
+        engine=engine,
+        device=device,
     )
     if threads < 1:
         raise ConfigError(f"--threads must be at least 1, got {threads}")
@@ -95,17 +99,20 @@ def sweep(
     env: str = typer.Option("mountaincar", "--env", help="mountaincar or gymnasium, for the whole grid."),
     eval_every: Optional[int] = typer.Option(None, "--eval-every", help="DDPG: noise-free evaluation every N interactions (not counted)."),
     out: str = typer.Option("runs", "--out", "-o", help="Output folder; runs already complete there are skipped."),
+    engine: str = typer.Option("numba", "--engine", help="Numeric kernels: numba (compiled, CPU) or torch (CPU or GPU)."),
+    device: str = typer.Option("cpu", "--device", help="cpu, or cuda with --engine torch."),
     workers: int = typer.Option(0, "--workers", "-j", help="Worker processes. [default: one per core]"),
+    seeds_per_job: int = typer.Option(0, "--seeds-per-job", help="Split each configuration's seeds into jobs of at most N seeds (balances few configurations over many workers; changes no result). [default: 0 = one job per configuration]"),
     retries: int = typer.Option(1, "--retries", help="Times a failed job is retried before it is reported."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No live table."),
 ) -> None:
     """Run a grid of configurations (each configuration's seeds as one batched job) over worker processes."""
-    from .sweep import expand_grid, run_sweep
+    from .sweep import expand_grid, run_sweep, split_jobs
 
     if workers < 0:
         raise ConfigError(f"--workers must be >= 0, got {workers}")
-    specs = expand_grid(algos, minibatches, sizes, seeds, budget_ddpg, budget_cmaes, generations, protocol, env, eval_every)
-    jobs = run_sweep(specs, out, workers=workers or None, retries=retries, quiet=quiet)
+    specs = expand_grid(algos, minibatches, sizes, seeds, budget_ddpg, budget_cmaes, generations, protocol, env, eval_every, engine, device)
+    jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet)
     failed = [j for j in jobs if j.state == "failed"]
     if failed:
         for j in failed:

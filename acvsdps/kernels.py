@@ -408,8 +408,12 @@ def ddpg_update(
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _policy_one(th, x0, x1, h1, h2, act_kind, out_kind, buf):
-    """One noise-free action of one actor for one observation (float32 arithmetic)."""
+def _policy_one(th, x0, x1, h1, h2, act_kind, out_kind, buf, z2):
+    """One noise-free action of one actor for one observation (float32 arithmetic).
+
+    ``buf [h1]`` and ``z2 [h2]`` are scratch.  Layer 2 accumulates over its inputs with the outputs
+    innermost (contiguous rows of W2), so it vectorises.
+    """
     ob1 = 2 * h1
     oW2 = ob1 + h1
     ob2 = oW2 + h1 * h2
@@ -421,12 +425,16 @@ def _policy_one(th, x0, x1, h1, h2, act_kind, out_kind, buf):
             buf[j] = z if z > _ZERO else _ZERO
         else:
             buf[j] = _softplus(z)
+    for k in range(h2):
+        z2[k] = th[ob2 + k]
+    for j in range(h1):
+        hj = buf[j]
+        row = oW2 + j * h2
+        for k in range(h2):
+            z2[k] += th[row + k] * hj
     out = th[ob3]
     for k in range(h2):
-        z = th[ob2 + k]
-        for j in range(h1):
-            z += th[oW2 + j * h2 + k] * buf[j]
-        out += th[oW3 + k] * tanh32(z)
+        out += th[oW3 + k] * tanh32(z2[k])
     return tanh32(out) if out_kind == OUT_TANH else out
 
 
@@ -436,8 +444,9 @@ def policy_actions(theta, obs, h1, h2, act_kind, out_kind):
     n = theta.shape[0]
     out = np.empty(n)
     buf = np.empty(h1, F32)
+    z2 = np.empty(h2, F32)
     for r in range(n):
-        out[r] = _policy_one(theta[r], F32(obs[r, 0]), F32(obs[r, 1]), h1, h2, act_kind, out_kind, buf)
+        out[r] = _policy_one(theta[r], F32(obs[r, 0]), F32(obs[r, 1]), h1, h2, act_kind, out_kind, buf, z2)
     return out
 
 
@@ -476,11 +485,12 @@ def mc_rollout(theta, p0, h1, h2, act_kind, out_kind, gamma, max_steps, saturati
     abs_sum = np.zeros(n)
     sat = np.zeros(n, np.int64)
     buf = np.empty(h1, F32)
+    z2 = np.empty(h2, F32)
     for r in range(n):
         p, v, discount = p0[r], 0.0, 1.0
         th = theta[r]
         for t in range(max_steps):
-            mu = np.float64(_policy_one(th, F32(p + E.PAPER_OBS_SHIFT), F32(v * E.PAPER_OBS_VSCALE), h1, h2, act_kind, out_kind, buf))
+            mu = np.float64(_policy_one(th, F32(p + E.PAPER_OBS_SHIFT), F32(v * E.PAPER_OBS_VSCALE), h1, h2, act_kind, out_kind, buf, z2))
             p, v, g = mc_dynamics(p, v, mu)
             rew = E.GOAL_REWARD * g - E.ACTION_COST * (mu * mu)
             ret[r] += rew

@@ -175,6 +175,7 @@ def read_run_metas(path: str | Path) -> list[dict[str, Any]]:
 # -- provenance --------------------------------------------------------------------------------------
 def versions() -> dict[str, str]:
     import cma
+    import numba
     import torch
 
     from . import __version__
@@ -185,6 +186,7 @@ def versions() -> dict[str, str]:
         "torch": torch.__version__,
         "numpy": np.__version__,
         "cma": cma.__version__,
+        "numba": numba.__version__,
         "pandas": pd.__version__,
         "pyarrow": pa.__version__,
         "platform": platform.platform(),

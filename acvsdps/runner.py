@@ -71,6 +71,8 @@ def _meta(spec: TrainSpec, seed: int, status: str, started: str, t0: float, prov
         "seeds_in_job": list(spec.seeds),
         "config": spec.config_dict(),
         "config_id": spec.config_id(),
+        "engine": spec.engine,
+        "device": spec.device,
         **prov,
         "started_at": started,
         "ended_at": logs.now_iso(),
@@ -97,6 +99,9 @@ def train(
     """
     import torch
 
+    from .engines import check_device
+
+    check_device(spec.device)
     out = ensure_writable(out)
     console = console or Console(stderr=True, quiet=quiet)
     torch.set_num_threads(max(1, threads))

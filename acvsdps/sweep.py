@@ -21,7 +21,7 @@ from rich.live import Live
 from rich.table import Table
 
 from . import logs
-from .config import ALGOS, ConfigError, TrainSpec, make_spec, parse_seeds
+from .config import ALGOS, ConfigError, TrainSpec, format_seeds, make_spec, parse_seeds
 
 
 @dataclass
@@ -62,6 +62,8 @@ def expand_grid(
     protocol: str = "paper",
     env: str = "mountaincar",
     eval_every: int | None = None,
+    engine: str = "numba",
+    device: str = "cpu",
 ) -> list[TrainSpec]:
     """The grid's configurations as TrainSpecs (all seeds in each).  ``minibatches`` applies to DDPG only."""
     algo_list = _split(algos, "algos")
@@ -81,16 +83,17 @@ def expand_grid(
             if a == "ddpg":
                 for mb in dict.fromkeys(mbs):
                     specs.append(
-                        make_spec("ddpg", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_ddpg, minibatches=mb, eval_every=eval_every)
+                        make_spec("ddpg", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_ddpg, minibatches=mb, eval_every=eval_every, engine=engine, device=device)
                     )
             else:
-                specs.append(make_spec("cmaes", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_cmaes, generations=generations))
+                specs.append(make_spec("cmaes", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_cmaes, generations=generations, engine=engine, device=device))
     return specs
 
 
-def job_label(spec: TrainSpec) -> str:
+def job_label(spec: TrainSpec, with_seeds: bool = False) -> str:
     mb = f" x{spec.minibatches}" if spec.algo == "ddpg" else ""
-    return f"{spec.algo}{mb} {spec.size}"
+    seeds = f" seeds {format_seeds(list(spec.seeds))}" if with_seeds else ""
+    return f"{spec.algo}{mb} {spec.size}{seeds}"
 
 
 def _worker(spec: TrainSpec, out: str, q, key: int) -> int:
@@ -105,10 +108,31 @@ def _worker(spec: TrainSpec, out: str, q, key: int) -> int:
 
 
 def _cost(spec: TrainSpec) -> float:
-    """Rough relative cost of a job, only to start the longest jobs first (it never changes a log)."""
+    """Rough relative cost of a job (microseconds of the numba engine on one core), only to start the
+    longest jobs first and to split the grid into balanced jobs; it never changes a log."""
+    n = len(spec.seeds)
     if spec.algo == "ddpg":
-        return (spec.budget or 0) * (0.3 + spec.minibatches) * (1 + spec.n_params / 1000)
-    return (spec.budget or spec.settings.generations * 15 * 300) * 0.02
+        per_update = 15.0 + 0.035 * (spec.n_params - 51)  # measured: 5x5 about 15 us, 20x10 about 23 us
+        return (spec.budget or 0) * n * (4.0 + spec.minibatches * per_update)
+    gens = spec.settings.generations
+    return gens * n * (1000.0 + 0.06 * spec.n_params**2)  # pycma's O(n^2) tell and decomposition dominate
+
+
+def split_jobs(specs: list[TrainSpec], seeds_per_job: int) -> list[TrainSpec]:
+    """Split each configuration's seeds into jobs of at most ``seeds_per_job`` seeds (0: one job each).
+
+    A seed's results do not depend on the seeds beside it (tested), so splitting changes no log; it
+    only lets more workers share a grid with few configurations.
+    """
+    if seeds_per_job < 0:
+        raise ConfigError(f"--seeds-per-job must be >= 0, got {seeds_per_job}")
+    if not seeds_per_job:
+        return list(specs)
+    out = []
+    for spec in specs:
+        seeds = list(spec.seeds)
+        out += [spec.with_seeds(seeds[i : i + seeds_per_job]) for i in range(0, len(seeds), seeds_per_job)]
+    return out
 
 
 def _missing_seeds(spec: TrainSpec, out: Path) -> list[int]:
@@ -150,7 +174,8 @@ def run_sweep(
     workers = max(1, workers or os.cpu_count() or 1)
     if retries < 0:
         raise ConfigError(f"--retries must be >= 0, got {retries}")
-    jobs = [Job(s, job_label(s)) for s in specs]
+    split = len({(s.algo, s.config_id()) for s in specs}) < len(specs)  # several jobs per configuration
+    jobs = [Job(s, job_label(s, with_seeds=split)) for s in specs]
     todo: list[int] = []
     for i, j in enumerate(jobs):
         missing = _missing_seeds(j.spec, out)

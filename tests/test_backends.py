@@ -87,8 +87,10 @@ def test_cmaes_generation_limit_without_budget():
     [
         ("ddpg", dict(budget=2500, minibatches=2, eval_every=1000)),
         ("ddpg", dict(budget=1500, protocol="original", env="gymnasium", size="20x10")),
+        ("ddpg", dict(budget=1500, minibatches=2, engine="torch")),
         ("cmaes", dict(generations=3)),
         ("cmaes", dict(generations=2, protocol="original", env="gymnasium")),
+        ("cmaes", dict(generations=2, engine="torch")),
     ],
 )
 def test_a_seed_does_the_same_alone_or_beside_others(algo, kw):
@@ -100,6 +102,35 @@ def test_a_seed_does_the_same_alone_or_beside_others(algo, kw):
     assert np.array_equal(fin_t[2].final_params, fin_a[2].final_params)
     # and the seeds really differ from each other
     assert not np.array_equal(fin_t[0].final_params, fin_t[1].final_params)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device here: the GPU path is tested where one is present")
+@pytest.mark.parametrize("algo,kw", [("ddpg", dict(budget=1500, minibatches=2)), ("cmaes", dict(generations=2))])
+def test_gpu_torch_engine_runs_and_stays_batching_invariant(algo, kw):
+    """--engine torch --device cuda (for hundreds of learners): exact counts, and a seed alone == beside others."""
+    together, fin_t = run(make_spec(algo, seeds="0-3", engine="torch", device="cuda", **kw))
+    alone, fin_a = run(make_spec(algo, seeds="2", engine="torch", device="cuda", **kw))
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rs]
+    assert strip([r for r in together if r["seed"] == 2]) == strip(alone)
+    cpu, _ = run(make_spec(algo, seeds="2", engine="torch", **kw))
+    assert [r["env_steps"] for r in cpu][:5] == [r["env_steps"] for r in alone][:5]
+
+
+@pytest.mark.parametrize("algo,kw,env", [("ddpg", dict(budget=300, minibatches=2), fixed(50)), ("cmaes", dict(generations=2), None)])
+def test_engines_agree_where_rounding_cannot_diverge(algo, kw, env):
+    """Both engines run the same algorithm.  Before DDPG's first update (step 101) the actor is the
+    initial one, so its first two 50-step episodes agree to float32 rounding; so does CMA-ES's first
+    generation (same pycma samples, policies equal to float32 rounding).  Later the engines' different
+    rounding makes the runs drift apart, as two float32 implementations do."""
+    numba_recs, _ = run(make_spec(algo, seeds="1", engine="numba", **kw), env)
+    torch_recs, _ = run(make_spec(algo, seeds="1", engine="torch", **kw), env)
+    first = lambda rs: [r for r in rs if r["phase"] == "train"][: 2 if algo == "ddpg" else 15]
+    assert len(first(numba_recs)) == len(first(torch_recs)) > 1
+    for a, b in zip(first(numba_recs), first(torch_recs)):
+        assert (a["length"], a["env_steps"], a["updates"]) == (b["length"], b["env_steps"], b["updates"])
+        assert a["episode_return"] == pytest.approx(b["episode_return"], rel=1e-6, abs=1e-6)
+        assert a["action_abs_mean"] == pytest.approx(b["action_abs_mean"], rel=1e-5, abs=1e-6)
+    assert [r["env_steps"] for r in numba_recs] == [r["env_steps"] for r in torch_recs]  # exact accounting in both
 
 
 @pytest.mark.parametrize("algo,kw", [("ddpg", dict(budget=1200)), ("cmaes", dict(generations=2))])

@@ -94,7 +94,10 @@ def flat_ref(actor, critic):
     return a.detach(), c.detach()
 
 
-@pytest.mark.parametrize("engine", ["numba", "torch"])
+GPU = pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device here: the torch engine's GPU path is tested where one is present")
+
+
+@pytest.mark.parametrize("engine", ["numba", "torch", pytest.param("torch-cuda", marks=GPU)])
 @pytest.mark.parametrize(
     "kw",
     [
@@ -107,7 +110,8 @@ def test_batched_update_equals_plain_reference(kw, engine):
     """Both engines' update == the textbook autograd update, to 1e-6 (float32; different summation
     orders, and the numba engine's rational tanh, max error 3.4e-7)."""
     torch.manual_seed(0)
-    agent = DDPG(make_spec("ddpg", seeds="0-2", budget=1000, engine=engine, **kw))
+    engine, _, device = engine.partition("-")
+    agent = DDPG(make_spec("ddpg", seeds="0-2", budget=1000, engine=engine, device=device or "cpu", **kw))
     cfg = agent.s
     b = 1
     actor, critic = load_reference(agent, b)
@@ -121,11 +125,10 @@ def test_batched_update_equals_plain_reference(kw, engine):
         reference_update(actor, critic, actor_t, critic_t, opt_a, opt_c, batch[b], cfg)
         ra, rc = flat_ref(actor, critic)
         rat, rct = flat_ref(actor_t, critic_t)
+        agent_tensors = [t.cpu() for t in (agent.actor_theta, agent.critic_theta, agent.actor_target, agent.critic_target)]
         # float32, different operation order (nn.Linear's addmm vs hand-written bmm): agree to ~1e-6
-        torch.testing.assert_close(agent.actor_theta[b], ra, rtol=1e-5, atol=1e-6)
-        torch.testing.assert_close(agent.critic_theta[b], rc, rtol=1e-5, atol=1e-6)
-        torch.testing.assert_close(agent.actor_target[b], rat, rtol=1e-5, atol=1e-6)
-        torch.testing.assert_close(agent.critic_target[b], rct, rtol=1e-5, atol=1e-6)
+        for got, ref in zip(agent_tensors, (ra, rc, rat, rct)):
+            torch.testing.assert_close(got[b], ref, rtol=1e-5, atol=1e-6)
     assert agent.updates == 5
 
 

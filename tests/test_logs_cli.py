@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+import torch
 
 from acvsdps import logs
 from acvsdps.cli import main
@@ -138,7 +139,7 @@ def test_cli_train_end_to_end(tmp_path, capsys):
 def test_cli_help_explains_every_option():
     proc = subprocess.run([sys.executable, "-m", "acvsdps", "train", "--help"], capture_output=True, text=True)
     assert proc.returncode == 0
-    for opt in ("--algo", "--size", "--minibatches", "--seeds", "--budget", "--protocol", "--env", "--eval-every", "--out", "--quiet", "Examples"):
+    for opt in ("--algo", "--size", "--minibatches", "--seeds", "--budget", "--protocol", "--env", "--eval-every", "--engine", "--device", "--out", "--quiet", "Examples"):
         assert opt in proc.stdout
 
 
@@ -155,7 +156,11 @@ def test_cli_help_explains_every_option():
         (["--budget", "ten"], "budget"),
         (["--protocol", "tf"], "unknown protocol"),
         (["--env", "cartpole"], "unknown environment"),
-    ],
+        (["--engine", "jax"], "unknown engine"),
+        (["--device", "tpu"], "unknown device"),
+        (["--device", "cuda"], "needs --engine torch"),
+    ]
+    + ([] if torch.cuda.is_available() else [(["--engine", "torch", "--device", "cuda"], "no CUDA device")]),
 )
 def test_cli_bad_input_is_one_line_nonzero_and_writes_nothing(args, msg, tmp_path):
     out = tmp_path / "out"

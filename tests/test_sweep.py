@@ -10,7 +10,7 @@ import pytest
 
 from acvsdps import logs
 from acvsdps.config import ConfigError
-from acvsdps.sweep import expand_grid, run_sweep
+from acvsdps.sweep import expand_grid, run_sweep, split_jobs
 
 TINY = dict(algos="ddpg,cmaes", minibatches="1,4", sizes="5x5", seeds="0-1", budget_ddpg=400, generations=2)
 
@@ -70,3 +70,17 @@ def test_a_failing_job_is_retried_reported_and_the_others_go_on(tmp_path):
     )
     assert proc.returncode == 1
     assert "job failed after 1 attempt(s): cmaes 5x5" in proc.stderr
+
+
+def test_seeds_split_into_jobs_change_no_log(tmp_path):
+    grid = expand_grid(algos="ddpg,cmaes", sizes="5x5", seeds="0-2", budget_ddpg=300, generations=2)
+    jobs = split_jobs(grid, 2)
+    assert [(j.algo, j.seeds) for j in jobs] == [("ddpg", (0, 1)), ("ddpg", (2,)), ("cmaes", (0, 1)), ("cmaes", (2,))]
+    assert split_jobs(grid, 0) == grid
+    with pytest.raises(ConfigError):
+        split_jobs(grid, -1)
+    done = run_sweep(jobs, tmp_path / "split", workers=2, quiet=True)
+    assert [j.label for j in done] == ["ddpg x1 5x5 seeds 0-1", "ddpg x1 5x5 seeds 2", "cmaes 5x5 seeds 0-1", "cmaes 5x5 seeds 2"]
+    run_sweep(grid, tmp_path / "whole", workers=1, quiet=True)
+    a, b = logs.read_runs(tmp_path / "split"), logs.read_runs(tmp_path / "whole")
+    pd.testing.assert_frame_equal(strip(a), strip(b), check_exact=True)
