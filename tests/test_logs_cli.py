@@ -68,21 +68,41 @@ def test_metadata_in_file_and_sidecar(runs):
     assert len(cmaes["final_params"]) == 281 and len(cmaes["best_params"]) == 281 and cmaes["popsize"] == 20
 
 
-def test_final_params_are_the_trained_controller(runs):
-    """The saved DDPG actor reproduces the logged noise-free evaluation at the end of the run."""
-    from acvsdps.env import MountainCar
+def test_final_params_are_the_trained_controller(runs, tmp_path):
+    """The saved DDPG actor reproduces the logged noise-free evaluation at the end of the run.
+
+    FixedLengthEnv (10-step truncated episodes) with budget 300 and eval_every 100: the run ends at exactly
+    300 interactions, where the last evaluation is logged, after the same 200 updates as the saved actor.
+    Return -0.1 sum mu^2 (no goal bonus to hide it) tells that actor from the initial or the target one.
+    """
     from acvsdps.nets import Controller
     from acvsdps.rollout import rollout
+    from acvsdps.testing import FixedLengthEnv
 
-    spec = make_spec("ddpg", seeds="0-1", budget=1500, eval_every=500)
-    meta = logs.read_meta(logs.run_dir(runs, spec, 0))
-    df = logs.read_runs(runs)
-    ev = df[(df.algo == "ddpg") & (df.seed == 0) & (df.phase == "eval")].iloc[-1]
-    if meta["env_steps"] == ev["env_steps"]:  # run ended exactly at the last evaluation
-        ctrl = Controller((5, 5))
-        res = rollout(ctrl, ctrl.from_vectors(np.array(meta["final_params"])[None]), MountainCar(1), None, 0.99)
-        assert res["length"][0] == ev["length"]
-    assert np.isfinite(meta["final_params"]).all()
+    factory = lambda n: FixedLengthEnv(n, length=10, goal=False)  # noqa: E731
+    spec = make_spec("ddpg", seeds="0-1", budget=300, eval_every=100)
+    train(spec, out=tmp_path, quiet=True, env_factory=factory)
+    df = logs.read_runs(tmp_path)
+    ctrl = Controller((5, 5))
+    finals = []
+    for seed in (0, 1):
+        meta = logs.read_meta(logs.run_dir(tmp_path, spec, seed))
+        ev = df[(df.seed == seed) & (df.phase == "eval")].iloc[-1]
+        assert meta["env_steps"] == ev["env_steps"] == 300 and meta["updates"] == ev["updates"] == 200
+        final = np.array(meta["final_params"])
+        assert final.shape == (51,) and np.isfinite(final).all()
+        env = factory(1)
+        res = rollout(ctrl, ctrl.from_vectors(final[None]), env, env.start_positions(None, 1), 0.99)
+        assert res["length"][0] == ev["length"] == 10 and not res["reached_goal"][0] and not ev["reached_goal"]
+        # float32 nets: another engine may round the forward differently; 1e-6 is far below what 200 updates move
+        for k in ("episode_return", "discounted_return", "action_abs_mean"):
+            assert res[k][0] == pytest.approx(ev[k], rel=1e-6, abs=0), k
+        finals.append(final)
+    assert not np.array_equal(finals[0], finals[1])
+    # the module fixture's saved actors (real mountain car) are well formed too
+    for seed in (0, 1):
+        meta = logs.read_meta(logs.run_dir(runs, make_spec("ddpg", seeds="0-1", budget=1500, eval_every=500), seed))
+        assert len(meta["final_params"]) == 51 and np.isfinite(meta["final_params"]).all()
 
 
 def test_complete_runs_are_skipped_and_resumed(tmp_path):

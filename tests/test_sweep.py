@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -49,10 +50,32 @@ def test_sweep_skips_complete_runs_and_resumes_missing_ones(tmp_path):
     pd.testing.assert_frame_equal(strip(first), strip(logs.read_runs(tmp_path)))
 
 
+#: _run.json fields that record when, how long and from where, not what was computed
+CLOCK_FIELDS = {"started_at", "ended_at", "wall_time_s", "command", "path"}
+
+
+def metas_by_run(root) -> dict[str, dict]:
+    out = {}
+    for m in logs.read_run_metas(root):
+        rel = str(Path(m["path"]).relative_to(root))
+        out[rel] = {k: v for k, v in m.items() if k not in CLOCK_FIELDS}
+    return out
+
+
 def test_one_or_two_workers_give_identical_logs(tmp_path):
+    """Bit-identical (docs): every logged number exactly, and each run's _run.json (final and best
+    parameters, counts, configuration) except its clock and command-line fields."""
     run_sweep(expand_grid(**TINY), tmp_path / "one", workers=1, quiet=True)
     run_sweep(expand_grid(**TINY), tmp_path / "two", workers=2, quiet=True)
-    pd.testing.assert_frame_equal(strip(logs.read_runs(tmp_path / "one")), strip(logs.read_runs(tmp_path / "two")))
+    one, two = strip(logs.read_runs(tmp_path / "one")), strip(logs.read_runs(tmp_path / "two"))
+    assert len(one) > 0
+    pd.testing.assert_frame_equal(one, two, check_exact=True)
+    m1, m2 = metas_by_run(tmp_path / "one"), metas_by_run(tmp_path / "two")
+    assert len(m1) == 6 and sorted(m1) == sorted(m2)
+    for run, meta in m1.items():
+        assert meta["status"] == "complete" and len(meta["final_params"]) == 51, run
+        assert meta == m2[run], run
+    assert sum("best_params" in m for m in m1.values()) == 2  # the CMA-ES runs' best candidates are compared too
 
 
 def test_a_failing_job_is_retried_reported_and_the_others_go_on(tmp_path):
