@@ -11,6 +11,7 @@ import torch.nn as nn
 
 from acvsdps.backends.ddpg import DDPG
 from acvsdps.config import make_spec
+from acvsdps.testing import FixedLengthEnv
 
 
 class RefActor(nn.Module):
@@ -182,3 +183,123 @@ def test_exploration_noise_and_sigma_schedule():
     assert all(0.0 <= x < 1.0 for x in sig[1:]) and len(set(sig[1:])) == len(sig[1:])
     gen = np.random.Generator(np.random.PCG64(np.random.SeedSequence([0, 3])))
     assert sig[1:] == pytest.approx(list(gen.random(len(sig) - 1)))
+
+
+# -- behaviour through run() only: what is sent to the env, what is stored ----------------------------
+class RecordingEnv(FixedLengthEnv):
+    """A FixedLengthEnv that keeps every transition it is asked for: (obs, action as received, r, obs', term, trunc)."""
+
+    def __init__(self, n, length, goal=True):
+        super().__init__(n, length=length, goal=goal)
+        self.log = []
+
+    def step(self, action):
+        obs = self.observe().copy()
+        sent = np.array(action, dtype=np.float64, copy=True)  # exactly what the learner sent
+        obs2, r, term, trunc = super().step(action)
+        self.log.append((obs, sent, r.copy(), obs2.copy(), term.copy(), trunc.copy()))
+        return obs2, r, term, trunc
+
+
+def run_recorded(spec, length, goal=True):
+    envs = []
+
+    def factory(n):
+        envs.append(RecordingEnv(n, length, goal))
+        return envs[-1]
+
+    agent = DDPG(spec, env_factory=factory)
+    init = agent.actor_vectors().copy()
+    recs = [r for ev in agent.run() for r in ev.records]
+    train_env = envs[0]  # the first env a run makes is its training env (no evaluations here)
+    log = {k: np.stack([x[i] for x in train_env.log], axis=1) for i, k in enumerate(("obs", "a", "r", "obs2", "term", "trunc"))}
+    return agent, init, recs, log  # log[k]: [L, T, ...]
+
+
+def test_exploration_noise_is_ar1_reset_each_episode_and_sent_unclipped():
+    """Spec §3 / deviations 1, 9, 10: a = mu(s) + n, n <- 0.4 n + 0.4 sigma_e eps (eps one per step from the
+    seed's noise stream), n = 0 at each episode start, sigma_e = 1 then U(0,1) from the sigma stream; the
+    action goes to the env and into the buffer unclipped.  Budget < learning_starts: the actor never moves."""
+    from acvsdps import rng
+    from acvsdps.nets import Controller
+
+    length, n_eps, seeds = 30, 3, [0, 1]
+    T = length * n_eps
+    spec = make_spec("ddpg", seeds="0-1", budget=T)
+    assert T <= spec.settings.learning_starts
+    agent, init, recs, log = run_recorded(spec, length)
+    assert agent.updates == 0 and agent.count == T
+    np.testing.assert_array_equal(agent.actor_vectors(), init)
+    assert log["a"].shape == (2, T)
+    done = log["term"] | log["trunc"]
+    assert (np.flatnonzero(done[0]) + 1).tolist() == [length * (k + 1) for k in range(n_eps)]
+    ctrl = Controller((5, 5))
+    buf = np.asarray(agent.buffer)
+    outside = 0
+    for b, seed in enumerate(seeds):
+        # mu: the seed's initial actor on the observations the env gave (float32 net, widened to float64);
+        # all T observations in one forward pass, so rounded differently from one-at-a-time acting
+        with torch.no_grad():
+            x = torch.from_numpy(log["obs"][b]).to(torch.float32)[None]
+            mu = ctrl(ctrl.from_vectors(init[b][None]), x)[0, :, 0].to(torch.float64).numpy()
+        eps = rng.generator(seed, "noise").standard_normal(T)
+        sig_gen = rng.generator(seed, "sigma")
+        noise = np.empty(T)
+        n, sigma = 0.0, 1.0
+        for t in range(T):
+            if t > 0 and done[b, t - 1]:  # new episode: n reset to 0, a fresh sigma_e
+                n, sigma = 0.0, sig_gen.random()
+            n = 0.4 * n + 0.4 * sigma * eps[t]
+            noise[t] = n
+        # the forward may round differently in another engine: allow 1e-6 of the output layer's scale
+        # (|W3| + |b3|, the vector's last 5 + 1 entries, bounds the pre-tanh output), ~1e-9 here; the noise
+        # itself must be exact to that (adding it in float32, say, is off by ~1e-8)
+        out_scale = np.abs(init[b][-6:]).sum()
+        assert 0 < out_scale < 2e-3
+        np.testing.assert_allclose(log["a"][b], mu + noise, rtol=0, atol=1e-6 * out_scale)
+        # stored as sent: s | a (unclipped) | r | s' | goal, float32
+        rows = buf[b, :T]
+        np.testing.assert_array_equal(rows[:, 0:2], log["obs"][b].astype(np.float32))
+        np.testing.assert_array_equal(rows[:, 2], log["a"][b].astype(np.float32))
+        np.testing.assert_array_equal(rows[:, 3], log["r"][b].astype(np.float32))
+        np.testing.assert_array_equal(rows[:, 4:6], log["obs2"][b].astype(np.float32))
+        np.testing.assert_array_equal(rows[:, 6], log["term"][b].astype(np.float32))
+        # the reward is that of the raw action (FixedLengthEnv: -0.1 a^2, +100 at its goal)
+        np.testing.assert_array_equal(log["r"][b], 100.0 * log["term"][b] - 0.1 * (log["a"][b] * log["a"][b]))
+        big = np.abs(log["a"][b][:length]) > 1.0  # first episode, sigma_e = 1
+        outside += int(big.sum())
+        assert (np.abs(rows[:length, 2][big]) > 1.0).all()
+        # logged action statistics describe the policy output mu, not the noisy action (deviation 10)
+        tr = [r for r in recs if r["seed"] == seed and r["phase"] == "train"]
+        assert len(tr) == n_eps
+        for k, r in enumerate(tr):
+            np.testing.assert_allclose(r["action_abs_mean"], np.abs(mu[k * length : (k + 1) * length]).mean(), rtol=1e-5)
+    assert outside >= 1, "no action outside [-1, 1] in a first episode: the unclipped path is not exercised"
+
+
+def test_replay_buffer_fills_and_overwrites_during_a_run():
+    """Spec §3 / deviation 11, through run(): u from the replay stream at EVERY store (also before the
+    buffer is full); once full, slot = F + min(floor(u (M - F)), M - F - 1); the first F never replaced."""
+    import dataclasses
+
+    from acvsdps import rng
+
+    M, F, T, seeds = 150, 120, 400, [0, 1]
+    spec = make_spec("ddpg", seeds="0-1", budget=T)
+    spec = dataclasses.replace(spec, settings=dataclasses.replace(spec.settings, buffer_size=M, buffer_keep=F))
+    agent, _, _, log = run_recorded(spec, length=10)
+    assert agent.count == T and agent.updates == T - spec.settings.learning_starts
+    buf = np.asarray(agent.buffer)
+    assert buf.shape[:2] == (2, M)
+    for b, seed in enumerate(seeds):
+        rows = np.concatenate(
+            [log["obs"][b], log["a"][b][:, None], log["r"][b][:, None], log["obs2"][b], log["term"][b][:, None]], axis=1
+        ).astype(np.float32)
+        u = rng.generator(seed, "replay").random(T)
+        expect = np.zeros((M, 7), dtype=np.float32)
+        for k in range(T):
+            slot = k if k < M else F + min(int(u[k] * (M - F)), M - F - 1)
+            expect[slot] = rows[k]
+        np.testing.assert_array_equal(buf[b], expect)
+        np.testing.assert_array_equal(buf[b, :F], rows[:F])  # the first F samples are kept
+    assert not np.array_equal(buf[0, F:], buf[1, F:])  # each seed overwrites from its own stream
