@@ -164,3 +164,101 @@ def test_batched_rollout_equals_one_by_one():
         one = rollout(ctrl, ctrl.from_vectors(vecs[i : i + 1]), MountainCar(1), None, 0.99)
         for k in batch:
             assert batch[k][i] == one[k][0], k
+
+
+def test_cmaes_budget_exactly_on_a_generation_boundary():
+    """150 interactions per generation; budget 300 = 2 generations exactly: stop after 2, not 3."""
+    recs, fin = run(make_spec("cmaes", seeds="0-1", budget=300), fixed(10))
+    for seed in (0, 1):
+        tr = [r for r in recs if r["seed"] == seed and r["phase"] == "train"]
+        ev = [r for r in recs if r["seed"] == seed and r["phase"] == "eval"]
+        assert [r["env_steps"] for r in tr] == list(range(10, 301, 10))
+        assert [r["env_steps"] for r in ev] == [150, 300]
+        assert fin[seed].env_steps == 300 and fin[seed].extra["generations"] == 2
+
+
+def test_cmaes_seeds_of_a_batch_stopping_at_different_generations():
+    """Real mountain car: candidates' episode lengths differ per seed, so one budget is reached at different
+    generations by different seeds.  The budget is put exactly on one seed's boundary; a seed that stops
+    leaves the batch while the others go on, and each seed's records and results equal its run alone."""
+    G = 3
+    probe, _ = run(make_spec("cmaes", seeds="0-2", generations=G))
+    bounds = {s: [r["env_steps"] for r in probe if r["seed"] == s and r["phase"] == "eval"] for s in (0, 1, 2)}
+    assert all(len(b) == G for b in bounds.values())
+
+    def stops(budget):
+        return {s: next((g + 1 for g, c in enumerate(b) if c >= budget), None) for s, b in bounds.items()}
+
+    # a budget on some seed's boundary before the last generation, reached by the seeds at different generations,
+    # where the seed that goes on longest is not the first of the batch (the rows shift when seeds leave)
+    choices = [
+        c for b in bounds.values() for c in b[:-1]
+        if None not in stops(c).values() and len(set(stops(c).values())) > 1 and max(stops(c).values()) > stops(c)[0]
+    ]  # fmt: skip
+    assert choices, bounds
+    budget = choices[0]
+    expect = stops(budget)
+    spec = make_spec("cmaes", seeds="0-2", budget=budget, generations=10 * G)  # the budget stops them, not the limit
+    together, fin = run(spec)
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rs]  # noqa: E731
+    lam = 15
+    for s in (0, 1, 2):
+        mine = [r for r in together if r["seed"] == s]
+        tr = [r for r in mine if r["phase"] == "train"]
+        ev = [r for r in mine if r["phase"] == "eval"]
+        g = expect[s]
+        assert fin[s].extra["generations"] == g and len(ev) == g and len(tr) == g * lam
+        assert [r["env_steps"] for r in ev] == bounds[s][:g]  # exact counts, as in the un-budgeted run
+        assert fin[s].env_steps == tr[-1]["env_steps"] == sum(r["length"] for r in tr) == bounds[s][g - 1] >= budget
+        assert g == 1 or bounds[s][g - 2] < budget  # the first boundary at or after the budget
+        assert strip(mine) == strip([r for r in probe if r["seed"] == s and r["generation"] < g])
+        alone, fin_a = run(spec.with_seeds([s]))
+        assert strip(mine) == strip(alone)
+        assert np.array_equal(fin[s].final_params, fin_a[s].final_params)
+        assert fin[s].extra == fin_a[s].extra
+    assert len(set(expect.values())) > 1 and budget in {bounds[s][expect[s] - 1] for s in expect}
+
+
+def test_episode_stats_discounted_return_by_hand():
+    """sum_t gamma^t r_t with t from 0, per row; a masked-out row's discount does not advance; clear restarts it."""
+    from acvsdps.rollout import EpisodeStats
+
+    st = EpisodeStats(2, gamma=0.5)
+    zero = np.zeros(2)
+    st.add(np.array([1.0, 10.0]), zero)
+    st.add(np.array([2.0, 20.0]), zero, rows=np.array([True, False]))
+    st.add(np.array([4.0, 40.0]), zero)
+    assert st.disc.tolist() == [1 + 0.5 * 2 + 0.25 * 4, 10 + 0.5 * 40] == [3.0, 30.0]
+    assert st.ret.tolist() == [7.0, 50.0]
+    st.clear(np.array([0]))
+    st.add(np.array([8.0, 80.0]), zero)
+    assert st.disc.tolist() == [8.0, 30 + 0.25 * 80] and st.ret.tolist() == [8.0, 130.0]
+
+
+class CountingRewardEnv(FixedLengthEnv):
+    """Reward t + 1 at the episode's t-th transition (t from 0) whatever the action, +100 at the goal."""
+
+    def _action_cost(self, a):
+        return -(self.t + 1.0)
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "cmaes"])
+def test_logged_discounted_return_by_hand(algo):
+    """4-step goal episodes with rewards 1, 2, 3, 4 + 100 and gamma = 0.99, in every logged row (train and eval):
+    return 110; discounted 1 + 0.99*2 + 0.9801*3 + 0.970299*104 = 106.831396 (discounting from t = 0)."""
+    factory = lambda n: CountingRewardEnv(n, length=4, goal=True)  # noqa: E731
+    if algo == "ddpg":
+        spec = make_spec("ddpg", seeds="0-1", budget=12, eval_every=4)
+    else:
+        spec = make_spec("cmaes", seeds="0-1", generations=2)
+    recs, _ = run(spec, factory)
+    assert {r["phase"] for r in recs} == {"train", "eval"} and len(recs) >= 6
+    for r in recs:
+        assert r["length"] == 4 and r["reached_goal"]
+        assert r["episode_return"] == 110.0
+        assert r["discounted_return"] == pytest.approx(106.831396, rel=1e-13, abs=0)
+        if algo == "cmaes":  # the paper's fitness is the negated discounted return
+            assert r["fitness"] == -r["discounted_return"]
+    if algo == "cmaes":  # the original code's fitness is 100 - sum_t r_t, undiscounted
+        recs_o, _ = run(make_spec("cmaes", seeds="0", generations=1, protocol="original"), factory)
+        assert all(r["fitness"] == pytest.approx(100.0 - 110.0, abs=1e-12) for r in recs_o)

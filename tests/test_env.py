@@ -169,3 +169,48 @@ def test_gymnasium_start_distribution():
     assert pos.min() >= -0.6 and pos.max() < -0.4 and pos.std() > 0.05
     with pytest.raises(ValueError):
         env.reset(None, None)  # a random start needs positions
+
+
+def test_gymnasium_parity_many_rows_reset_at_different_times():
+    """Batched rows, each reset at its own time (after its goal or time limit, or forced mid-episode),
+    against one gymnasium instance per row, step for step and exactly (float64 actions)."""
+    gym = pytest.importorskip("gymnasium")
+    n, steps = 5, 4000
+    refs = [gym.make("MountainCarContinuous-v0") for _ in range(n)]
+    rng = np.random.default_rng(7)
+    mine = GymMountainCar(n)
+    starts = np.empty(n)
+    for i, ref in enumerate(refs):
+        ref.reset(seed=1000 + i)
+        starts[i] = ref.unwrapped.state[0]
+    mine.reset(None, starts)
+    mode = rng.integers(0, 4, size=n)
+    resets = {"goal": 0, "time": 0, "forced": 0}
+    reset_steps = [[] for _ in range(n)]
+    lefts = clipped = 0
+    for step in range(steps):
+        # pump (goal), random with clipped values, left-pump (left bound), small random (time limit)
+        pump = np.where(mine.v >= 0, 1.0, -1.0) * rng.uniform(0.5, 1.5, n)
+        left = np.where((mine.v < 0) | (mine.p > -0.2), -1.0, 1.0) * rng.uniform(0.9, 1.3, n)
+        a = np.choose(mode, [pump, rng.uniform(-2, 2, n), left, rng.uniform(-0.3, 0.3, n)])
+        clipped += int((np.abs(a) > 1).sum())
+        obs, r, term, trunc = mine.step(a)
+        for i, ref in enumerate(refs):
+            obs_ref, r_ref, term_ref, trunc_ref, _ = ref.step(np.array([a[i]], dtype=np.float64))
+            np.testing.assert_array_equal(obs[i], obs_ref.astype(np.float64), err_msg=f"row {i} step {step}")
+            assert r[i] == r_ref and bool(term[i]) == term_ref and bool(trunc[i]) == trunc_ref, (i, step)
+        lefts += int((mine.p <= -1.2).sum())
+        forced = (rng.random(n) < 0.003) & (mode != 3)  # small random actions run into the time limit
+        rows = np.flatnonzero(term | trunc | forced)
+        for i in rows:
+            resets["goal" if term[i] else "time" if trunc[i] else "forced"] += 1
+            refs[i].reset()  # the row's own generator goes on
+            reset_steps[i].append(step)
+            mode[i] = rng.integers(0, 4)
+        if len(rows):
+            mine.reset(rows, np.array([refs[i].unwrapped.state[0] for i in rows]))
+            np.testing.assert_array_equal(mine.observe()[rows], np.stack([refs[i].unwrapped.state for i in rows]).astype(np.float32))
+    assert min(resets.values()) >= 2 and lefts > 0 and clipped > 100, (resets, lefts, clipped)
+    # rows really were reset at different times: no two rows share their reset steps
+    assert all(len(s) >= 2 for s in reset_steps)
+    assert len({tuple(s) for s in reset_steps}) == n
