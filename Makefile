@@ -6,14 +6,16 @@ ACV    := $(VENV)/bin/acvsdps
 # the CPU build of torch (an unpinned torch would pull a multi-GB CUDA build)
 TORCH  ?= torch==2.13.0
 DEMO   ?= demo
+DEMO_SEEDS ?= 0-2
 
-.PHONY: help setup test test-slow demo reproduce clean
+.PHONY: help setup test test-slow demo reproduce bench bench-quick clean
 
 help:
-	@echo "make demo       set up, run a short real DDPG vs CMA-ES comparison, summarise it"
+	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 3 seeds, report it (a few minutes)"
 	@echo "make test       set up and run the default test suite (a few minutes)"
 	@echo "make test-slow  the long learning checks (pytest -m slow)"
-	@echo "make reproduce  the paper's full grid, figures and report (about an hour)"
+	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
+	@echo "make bench      acvsdps against Stable-Baselines3 and pycma, same settings (needs the bench extra)"
 	@echo "make clean      remove the virtualenv and demo outputs"
 
 $(VENV)/.installed: pyproject.toml
@@ -30,14 +32,15 @@ test: setup
 test-slow: setup
 	$(PY) -m pytest -q -m slow
 
-# A real, short comparison (a few minutes on 2 cores): DDPG with 1 and 4 minibatches and CMA-ES,
-# 5 seeds each, 51-parameter controllers, small budgets; ends in a report.  Re-running resumes.
+# The real thing, smaller: the paper's whole grid (DDPG 1 and 4 minibatches, CMA-ES; 51 and 281 parameters)
+# at the paper's budgets (DDPG 200,000 interactions, CMA-ES 200 generations) on DEMO_SEEDS seeds; ends in a
+# report.  A few minutes on 2 cores, set-up and the first compilation of the kernels included.  Re-running resumes.
 demo: setup
-	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5 --seeds 0-4 --budget-ddpg 15000 --generations 40 --out $(DEMO)/runs
+	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds $(DEMO_SEEDS) --out $(DEMO)/runs
 	$(ACV) report $(DEMO)/runs --out $(DEMO)/report
 	@echo "Report: $(DEMO)/report/report.md and $(DEMO)/report/report.html"
 
-# The paper's full grid at the paper's budgets (10 seeds; about an hour on 2 cores), then figures and report.
+# The paper's full grid at the paper's budgets (10 seeds; minutes on 2 cores), then figures and report.
 RUNS ?= runs
 RESULTS ?= docs/results
 reproduce: setup

@@ -185,6 +185,14 @@ def run_sweep(
             j.spec = j.spec.with_seeds(missing)
             todo.append(i)
 
+    if todo and any(jobs[i].spec.engine == "numba" for i in todo):
+        # compile the kernels (or load them from the on-disk cache) once here, not in every worker at once
+        from . import kernels
+
+        t0 = time.perf_counter()
+        kernels.warm_up()
+        if not quiet and time.perf_counter() - t0 > 2:
+            console.print(f"[dim]compiled the numba kernels in {time.perf_counter() - t0:.0f} s (cached on disk for later runs)[/dim]")
     ctx = mp.get_context("spawn")  # fresh interpreters: no inherited torch threads or RNG state
     manager = ctx.Manager()
     q = manager.Queue()
