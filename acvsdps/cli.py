@@ -45,6 +45,7 @@ def train(
     ),
     generations: Optional[int] = typer.Option(None, "--generations", help=f"CMA-ES only: number of generations. [default: {DEFAULT_CMAES_GENERATIONS}]"),
     popsize: Optional[int] = typer.Option(None, "--popsize", help="CMA-ES only: population size. [default: pycma's floor(4 + 3 ln n)]"),
+    cma_diagonal: bool = typer.Option(False, "--cma-diagonal", help="CMA-ES only: pycma's separable CMA-ES (diagonal covariance, CMA_diagonal=True; linear memory, for large actors). [default: full covariance]"),
     protocol: str = typer.Option("paper", "--protocol", help="paper: the paper's text (default); original: the 2016 code's settings (see docs/deviations.md)."),
     env: str = typer.Option("mountaincar", "--env", help="mountaincar: the paper's task (default); gymnasium: Gymnasium's MountainCarContinuous-v0 dynamics."),
     eval_every: Optional[int] = typer.Option(None, "--eval-every", help="DDPG only: a noise-free evaluation episode every N interactions (logged, not counted). [default: 0 = off]"),
@@ -67,6 +68,7 @@ def train(
         eval_every=eval_every,
         terminal_mask=terminal_mask,
         popsize=popsize,
+        diagonal=True if cma_diagonal else None,
     )
     if threads < 1:
         raise ConfigError(f"--threads must be at least 1, got {threads}")
@@ -91,6 +93,7 @@ def sweep(
     budget_ddpg: Optional[int] = typer.Option(None, "--budget-ddpg", help=f"DDPG interactions per seed. [default: {DEFAULT_DDPG_BUDGET}]"),
     budget_cmaes: Optional[int] = typer.Option(None, "--budget-cmaes", help="CMA-ES interactions per seed (ends at the first generation boundary at or after it). [default: none]"),
     generations: Optional[int] = typer.Option(None, "--generations", help=f"CMA-ES generations. [default: {DEFAULT_CMAES_GENERATIONS}]"),
+    cma_diagonal: bool = typer.Option(False, "--cma-diagonal", help="CMA-ES jobs: pycma's separable CMA-ES (diagonal covariance). [default: full covariance]"),
     protocol: str = typer.Option("paper", "--protocol", help="paper or original, for the whole grid."),
     env: str = typer.Option("mountaincar", "--env", help="mountaincar or gymnasium, for the whole grid."),
     eval_every: Optional[int] = typer.Option(None, "--eval-every", help="DDPG: noise-free evaluation every N interactions (not counted)."),
@@ -104,7 +107,9 @@ def sweep(
 
     if workers < 0:
         raise ConfigError(f"--workers must be >= 0, got {workers}")
-    specs = expand_grid(algos, minibatches, sizes, seeds, budget_ddpg, budget_cmaes, generations, protocol, env, eval_every)
+    specs = expand_grid(
+        algos, minibatches, sizes, seeds, budget_ddpg, budget_cmaes, generations, protocol, env, eval_every, diagonal=True if cma_diagonal else None
+    )
     jobs = run_sweep(specs, out, workers=workers or None, retries=retries, quiet=quiet)
     failed = [j for j in jobs if j.state == "failed"]
     if failed:

@@ -151,6 +151,15 @@ class CMAESSettings:
     """Controller hidden-layer-1 activation (paper relu, original softplus)."""
     actor_output: str = "tanh"
     """Controller output (paper tanh, original linear)."""
+    diagonal: bool = False
+    """pycma's separable CMA-ES (option ``CMA_diagonal=True``): a diagonal covariance, linear time and
+    memory in the parameter count, instead of the full ``n x n`` matrix (the paper: full).  Not a
+    protocol difference; for large actors, where the full matrix does not fit (``acvsdps bench --cma-scaling``)."""
+
+
+#: Settings added after runs were published, with the value that leaves a configuration's hash
+#: (:meth:`TrainSpec.config_id`, the ``cfg=`` folder) as it was before the setting existed.
+_ID_NEUTRAL: dict[str, Any] = {"diagonal": False}
 
 
 def ddpg_settings(protocol: str, **overrides: Any) -> DDPGSettings:
@@ -233,8 +242,13 @@ class TrainSpec:
         }
 
     def config_id(self) -> str:
-        """Short stable hash of :meth:`config_dict`: runs that differ in any setting never share a folder."""
-        blob = json.dumps(self.config_dict(), sort_keys=True).encode()
+        """Short stable hash of :meth:`config_dict`: runs that differ in any setting never share a folder.
+
+        A setting added later (:data:`_ID_NEUTRAL`) is left out of the hash while it has its neutral
+        value, so configurations that existed before it keep their folders."""
+        d = self.config_dict()
+        d["settings"] = {k: v for k, v in d["settings"].items() if not (k in _ID_NEUTRAL and v == _ID_NEUTRAL[k])}
+        blob = json.dumps(d, sort_keys=True).encode()
         return hashlib.sha1(blob).hexdigest()[:10]
 
     def with_seeds(self, seeds: list[int] | tuple[int, ...]) -> "TrainSpec":
@@ -261,6 +275,7 @@ def make_spec(
     eval_every: int | None = None,
     terminal_mask: bool | None = None,
     popsize: int | None = None,
+    diagonal: bool | None = None,
 ) -> TrainSpec:
     """Validate user-level options and build a :class:`TrainSpec`.  Raises :class:`ConfigError`."""
     if algo not in ALGOS:
@@ -278,6 +293,8 @@ def make_spec(
             raise ConfigError("--generations applies to CMA-ES only")
         if popsize is not None:
             raise ConfigError("--popsize applies to CMA-ES only")
+        if diagonal is not None:
+            raise ConfigError("--cma-diagonal applies to CMA-ES only")
         mb = 1 if minibatches is None else minibatches
         if mb <= 0:
             raise ConfigError(f"--minibatches must be a positive integer, got {mb}")
@@ -306,6 +323,8 @@ def make_spec(
             if popsize < 2:
                 raise ConfigError(f"--popsize must be at least 2, got {popsize}")
             ov["popsize"] = popsize
+        if diagonal is not None:
+            ov["diagonal"] = bool(diagonal)
         settings = cmaes_settings(protocol, **ov)
     return TrainSpec(
         algo=algo, hidden=hidden, protocol=protocol, env=env, seeds=tuple(seed_list), budget=budget, settings=settings

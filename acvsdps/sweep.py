@@ -62,8 +62,10 @@ def expand_grid(
     protocol: str = "paper",
     env: str = "mountaincar",
     eval_every: int | None = None,
+    diagonal: bool | None = None,
 ) -> list[TrainSpec]:
-    """The grid's configurations as TrainSpecs (all seeds in each).  ``minibatches`` applies to DDPG only."""
+    """The grid's configurations as TrainSpecs (all seeds in each).  ``minibatches`` applies to DDPG
+    only; ``generations``, ``budget_cmaes`` and ``diagonal`` to CMA-ES only."""
     algo_list = _split(algos, "algos")
     for a in algo_list:
         if a not in ALGOS:
@@ -84,7 +86,9 @@ def expand_grid(
                         make_spec("ddpg", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_ddpg, minibatches=mb, eval_every=eval_every)
                     )
             else:
-                specs.append(make_spec("cmaes", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_cmaes, generations=generations))
+                specs.append(
+                    make_spec("cmaes", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_cmaes, generations=generations, diagonal=diagonal)
+                )
     return specs
 
 

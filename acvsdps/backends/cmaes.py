@@ -35,10 +35,13 @@ def default_popsize(n: int) -> int:
     return int(4 + 3 * math.log(n))
 
 
-def make_es(x0: np.ndarray, sigma0: float, popsize: int, rng: np.random.Generator) -> cma.CMAEvolutionStrategy:
-    """A silent pycma instance whose randomness comes from ``rng`` alone (no clock, no global numpy RNG)."""
+def make_es(x0: np.ndarray, sigma0: float, popsize: int, rng: np.random.Generator, diagonal: bool = False) -> cma.CMAEvolutionStrategy:
+    """A silent pycma instance whose randomness comes from ``rng`` alone (no clock, no global numpy RNG).
+
+    ``diagonal``: pycma's separable variant (``CMA_diagonal=True``, linear memory) instead of the full covariance."""
     opts = {
         "popsize": popsize,
+        "CMA_diagonal": bool(diagonal),
         "randn": lambda *shape: rng.standard_normal(shape),
         "seed": float("nan"),  # nan: pycma does not seed (or touch) numpy's global generator
         "verbose": -9,
@@ -66,7 +69,7 @@ class CMAES:
         for seed in self.seeds:
             # initial mean: a freshly initialised controller (spec §4), not zeros
             x0 = self.controller.init_vector(rngs.torch_generator(seed, "init")).double().numpy()
-            self.es.append(make_es(x0, self.s.sigma0, self.popsize, rngs.generator(seed, "cmaes")))
+            self.es.append(make_es(x0, self.s.sigma0, self.popsize, rngs.generator(seed, "cmaes"), self.s.diagonal))
         self.env_gens = [rngs.generator(x, "env") for x in self.seeds]
         self.eval_gens = [rngs.generator(x, "eval_env") for x in self.seeds]
 
