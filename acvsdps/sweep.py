@@ -64,8 +64,10 @@ def expand_grid(
     eval_every: int | None = None,
     engine: str = "numba",
     device: str = "cpu",
+    diagonal: bool | None = None,
 ) -> list[TrainSpec]:
-    """The grid's configurations as TrainSpecs (all seeds in each).  ``minibatches`` applies to DDPG only."""
+    """The grid's configurations as TrainSpecs (all seeds in each).  ``minibatches`` applies to DDPG
+    only; ``generations``, ``budget_cmaes`` and ``diagonal`` to CMA-ES only."""
     algo_list = _split(algos, "algos")
     for a in algo_list:
         if a not in ALGOS:
@@ -86,7 +88,10 @@ def expand_grid(
                         make_spec("ddpg", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_ddpg, minibatches=mb, eval_every=eval_every, engine=engine, device=device)
                     )
             else:
-                specs.append(make_spec("cmaes", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_cmaes, generations=generations, engine=engine, device=device))
+                specs.append(
+                    make_spec("cmaes", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_cmaes, generations=generations,
+                              diagonal=diagonal, engine=engine, device=device)
+                )  # fmt: skip
     return specs
 
 
