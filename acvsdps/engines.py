@@ -39,6 +39,27 @@ def check_device(device: str) -> None:
         raise ConfigError("--device cuda: torch sees no CUDA device here (use --device cpu)")
 
 
+class flush_denormals:
+    """Within the block, float32 subnormals are flushed to zero on this thread (x86 FTZ and DAZ, through
+    ``torch.set_flush_denormal``), as TensorFlow's CPU threads do by default - so as the 2016 code ran.
+
+    Without it, parameters and Adam moments that decay geometrically towards zero (first-layer units a
+    relu has switched off, whose second-layer weights see only the L2 penalty) linger as subnormals,
+    and every operation on a subnormal costs about a hundred cycles: measured, DDPG x1 5x5 slowed from
+    about 20 to 60 us per learner-step over 80,000 steps with 5-8 % of its state subnormal.
+    """
+
+    def __enter__(self):
+        torch.set_flush_denormal(True)
+
+    def __exit__(self, *exc):
+        torch.set_flush_denormal(False)
+        return False
+
+
+_FTZ = flush_denormals()
+
+
 def _codes(activation: str, output: str) -> tuple[int, int]:
     from . import kernels as K
 
@@ -141,8 +162,9 @@ class NumbaDDPG:
         from . import kernels as K
 
         buf = self.buffer if buffer is None else buffer
-        K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
-                      self.m_c, self.v_c, self.steps, n_updates, buf, np.ascontiguousarray(idx, dtype=np.int64), *self._cfg)  # fmt: skip
+        with _FTZ:
+            K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
+                          self.m_c, self.v_c, self.steps, n_updates, buf, np.ascontiguousarray(idx, dtype=np.int64), *self._cfg)  # fmt: skip
         self.steps += n_updates
 
     def tensors(self) -> dict[str, torch.Tensor]:
@@ -220,8 +242,9 @@ class TorchDDPG:
         buf = self.buffer if buffer is None else torch.as_tensor(buffer).to(self.device)
         idx_t = torch.from_numpy(np.ascontiguousarray(idx)).to(self.device)
         N = idx_t.shape[1] // n_updates
-        for k in range(n_updates):
-            self._update(buf[self._rows[:, None], idx_t[:, k * N : (k + 1) * N]])
+        with _FTZ:
+            for k in range(n_updates):
+                self._update(buf[self._rows[:, None], idx_t[:, k * N : (k + 1) * N]])
 
     def tensors(self) -> dict[str, torch.Tensor]:
         return {k: getattr(self, k) for k in ("actor_theta", "critic_theta", "actor_target", "critic_target")}

@@ -312,3 +312,27 @@ def test_replay_buffer_fills_and_overwrites_during_a_run():
         np.testing.assert_array_equal(buf[b], expect)
         np.testing.assert_array_equal(buf[b, :F], rows[:F])  # the first F samples are kept
     assert not np.array_equal(buf[0, F:], buf[1, F:])  # each seed overwrites from its own stream
+
+
+def test_flush_denormals_flushes_inside_and_restores_after():
+    from acvsdps.engines import flush_denormals
+
+    x = np.array([1e-38], dtype=np.float32)
+    assert (x * np.float32(0.5))[0] != 0  # a float32 subnormal, normally
+    with flush_denormals():
+        assert (x * np.float32(0.5))[0] == 0  # flushed to zero (FTZ)
+    assert (x * np.float32(0.5))[0] != 0  # restored
+
+
+def test_no_subnormals_linger_in_the_learners_state():
+    """Weights a dead relu unit leaves to the L2 penalty decay geometrically; without FTZ/DAZ they (and
+    their Adam moments) sank into float32's subnormal range (5-8 % of the state after 30k steps,
+    every operation on them ~100x slower).  Seeds 0-1, 5x5, 1 minibatch showed it by 20,000 steps."""
+    agent = DDPG(make_spec("ddpg", seeds="0-1", budget=20_000))
+    for _ in agent.run():
+        pass
+    e = agent.engine
+    tiny = np.finfo(np.float32).tiny
+    for name in ("m_a", "v_a", "m_c", "v_c", "actor_theta", "critic_theta", "actor_target", "critic_target"):
+        x = getattr(e, name)
+        assert not ((np.abs(x) < tiny) & (x != 0)).any(), name
