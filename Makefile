@@ -40,11 +40,12 @@ demo: setup
 	$(ACV) report $(DEMO)/runs --out $(DEMO)/report
 	@echo "Report: $(DEMO)/report/report.md and $(DEMO)/report/report.html"
 
-# The paper's full grid at the paper's budgets (10 seeds; minutes on 2 cores), then figures and report.
+# The paper's full grid at the paper's budgets (10 seeds; about 6 minutes on 2 cores), then figures and report.
+# Jobs of 5 seeds balance the two cores better; a seed's results do not depend on the seeds beside it.
 RUNS ?= runs
 RESULTS ?= docs/results
 reproduce: setup
-	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds 0-9 --out $(RUNS)
+	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds 0-9 --seeds-per-job 5 --out $(RUNS)
 	$(ACV) plot $(RUNS) --out $(RESULTS)/figures
 	$(ACV) report $(RUNS) --out $(RESULTS)
 
