@@ -15,7 +15,7 @@ help:
 	@echo "make test       set up and run the default test suite (a few minutes)"
 	@echo "make test-slow  the long learning checks (pytest -m slow)"
 	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
-	@echo "make bench      acvsdps against Stable-Baselines3 and pycma, same settings (needs the bench extra)"
+	@echo "make bench      acvsdps beside Stable-Baselines3 and pycma, same settings (installs the bench extra; ~8 min)"
 	@echo "make clean      remove the virtualenv and demo outputs"
 
 $(VENV)/.installed: pyproject.toml
@@ -48,6 +48,17 @@ reproduce: setup
 	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds 0-9 --seeds-per-job 5 --out $(RUNS)
 	$(ACV) plot $(RUNS) --out $(RESULTS)/figures
 	$(ACV) report $(RUNS) --out $(RESULTS)
+
+# acvsdps beside Stable-Baselines3 DDPG and pycma, same settings, one core each (docs/performance.md).
+$(VENV)/.bench: $(VENV)/.installed
+	$(PY) -m pip install -q -e '.[test,bench]'
+	touch $@
+
+bench: $(VENV)/.bench
+	$(ACV) bench --json bench.json
+
+bench-quick: $(VENV)/.bench
+	$(ACV) bench --quick
 
 clean:
 	rm -rf $(VENV) $(DEMO)
