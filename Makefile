@@ -6,12 +6,12 @@ ACV    := $(VENV)/bin/acvsdps
 # the CPU build of torch (an unpinned torch would pull a multi-GB CUDA build)
 TORCH  ?= torch==2.13.0
 DEMO   ?= demo
-DEMO_SEEDS ?= 0-2
+DEMO_SEEDS ?= 0-4
 
 .PHONY: help setup test test-slow demo reproduce bench bench-quick clean
 
 help:
-	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 3 seeds, report it (a few minutes)"
+	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 4 minutes)"
 	@echo "make test       set up and run the default test suite (a few minutes)"
 	@echo "make test-slow  the long learning checks (pytest -m slow)"
 	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
@@ -33,8 +33,9 @@ test-slow: setup
 	$(PY) -m pytest -q -m slow
 
 # The real thing, smaller: the paper's whole grid (DDPG 1 and 4 minibatches, CMA-ES; 51 and 281 parameters)
-# at the paper's budgets (DDPG 200,000 interactions, CMA-ES 200 generations) on DEMO_SEEDS seeds; ends in a
-# report.  A few minutes on 2 cores, set-up and the first compilation of the kernels included.  Re-running resumes.
+# at the paper's budgets (DDPG 200,000 interactions, CMA-ES 200 generations) on DEMO_SEEDS seeds (5: the
+# fewest the report tests the paper's claims on); ends in a report.  About 4 minutes on 2 cores from a fresh
+# clone, set-up and the first compilation of the kernels included.  Re-running resumes.
 demo: setup
 	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds $(DEMO_SEEDS) --out $(DEMO)/runs
 	$(ACV) report $(DEMO)/runs --out $(DEMO)/report
