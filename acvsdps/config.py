@@ -11,6 +11,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
+import os
 import re
 from dataclasses import dataclass, field
 from typing import Any
@@ -260,6 +262,56 @@ class TrainSpec:
 
     def with_seeds(self, seeds: list[int] | tuple[int, ...]) -> "TrainSpec":
         return dataclasses.replace(self, seeds=tuple(seeds))
+
+
+def memory_estimate(spec: TrainSpec) -> int:
+    """Bytes the arrays of one job of ``spec`` grow to, roughly (what scales with seeds and sizes; the
+    interpreter and its libraries, about 300 MiB, come on top).  Used to refuse a job before allocating.
+
+    DDPG, per learner: the replay buffer (``min(M, budget + 1000)`` rows of 7 float32), the blocks of its
+    lockstep random streams (8,192 + 8,192 + 65,536 doubles), and actor and critic with their targets and
+    Adam moments (8 float32 copies).  CMA-ES, per seed: pycma's ``n x n`` float64 matrices (C, B and two
+    temporaries of their size in ``tell``) and a population of vectors.
+    """
+    L = len(spec.seeds)
+    n = spec.n_params
+    if isinstance(spec.settings, DDPGSettings):
+        s = spec.settings
+        cap = s.buffer_size if spec.budget is None else min(s.buffer_size, spec.budget + 1000)
+        c1, c2 = s.critic_hidden
+        n_critic = 3 * c1 + c1 * c2 + 3 * c2 + 1
+        per = cap * 7 * 4 + (8192 + 8192 + 65536) * 8 + 8 * (n + n_critic) * 4
+    else:
+        popsize = spec.settings.popsize or int(4 + 3 * math.log(n))
+        per = (n if spec.settings.diagonal else 4 * n * n) * 8 + 4 * popsize * n * 8
+    return L * per
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available for new allocations (Linux ``MemAvailable``; else physical memory)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(spec: TrainSpec, available: int | None = None) -> None:
+    """Refuse (one-line :class:`ConfigError`) a job whose arrays would not fit in the available memory."""
+    need = memory_estimate(spec)
+    avail = available_memory() if available is None else available
+    if avail is not None and need > avail:
+        what = f"{len(spec.seeds):,} seed(s) of {spec.algo} {spec.size} ({spec.n_params:,} parameters)"
+        raise ConfigError(
+            f"this job would need about {need / 2**30:,.1f} GiB for {what}, more than the "
+            f"{avail / 2**30:,.1f} GiB available: use fewer seeds per job (sweep --seeds-per-job), a smaller size or budget"
+        )
 
 
 def _jsonable(x: Any) -> Any:

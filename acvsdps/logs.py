@@ -30,7 +30,7 @@ import pyarrow as pa
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
 
-from .config import TrainSpec
+from .config import ConfigError, TrainSpec
 
 EPISODES = "episodes.parquet"
 META = "_run.json"
@@ -143,12 +143,21 @@ def _json_default(x: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(x)}")
 
 
+class RunsError(ConfigError):
+    """A runs folder that cannot be read (a damaged file); one line naming the file, exit code 2."""
+
+
 def read_runs(path: str | Path) -> pd.DataFrame:
     """Every complete run under ``path`` as one tidy table (partition columns with plain dtypes)."""
     path = Path(path)
     files = sorted(path.rglob(EPISODES))
     if not files:
         return pd.DataFrame(columns=list(PARTITIONS) + SCHEMA.names)
+    for f in files:  # a damaged file gets a one-line error naming it, not a reader's traceback
+        try:
+            pq.read_schema(f)
+        except (OSError, pa.ArrowException) as e:
+            raise RunsError(f"damaged log {str(f)!r}: {' '.join(str(e).split())[:200]}") from None
     # partition values are read as strings (an all-digit config id must not become an integer), then typed
     part = ds.partitioning(pa.schema([(k, pa.string()) for k in PARTITIONS]), flavor="hive")
     dataset = ds.dataset([str(f) for f in files], format="parquet", partitioning=part, partition_base_dir=str(path))

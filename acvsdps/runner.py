@@ -99,9 +99,11 @@ def train(
     """
     import torch
 
+    from .config import check_memory
     from .engines import check_device
 
     check_device(spec.device)
+    check_memory(spec)  # before anything is allocated or written
     out = ensure_writable(out)
     console = console or Console(stderr=True, quiet=quiet)
     torch.set_num_threads(max(1, threads))

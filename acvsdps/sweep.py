@@ -174,6 +174,10 @@ def run_sweep(
     """Run every job (configuration); returns the jobs with their final state."""
     from .runner import ensure_writable
 
+    from .config import check_memory
+
+    for spec in specs:
+        check_memory(spec)  # each job, before anything is written (jobs run at most `workers` at a time)
     out = ensure_writable(out)
     console = console or Console(stderr=True, quiet=quiet)
     workers = max(1, workers or os.cpu_count() or 1)

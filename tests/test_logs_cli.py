@@ -179,6 +179,9 @@ def test_cli_help_explains_every_option():
         (["--engine", "jax"], "unknown engine"),
         (["--device", "tpu"], "unknown device"),
         (["--device", "cuda"], "needs --engine torch"),
+        (["--seeds", "0-1000000", "--budget", "100"], "would need about"),  # estimated, refused before allocating
+        (["--size", "100000x100000"], "would need about"),
+        (["--algo", "cmaes", "--size", "300x300"], "would need about"),  # pycma's n x n matrices
     ]
     + ([] if torch.cuda.is_available() else [(["--engine", "torch", "--device", "cuda"], "no CUDA device")]),
 )
@@ -211,3 +214,36 @@ def test_code_revision_is_read_when_the_job_starts(tmp_path, monkeypatch):
     monkeypatch.setattr(logs, "code_revision", lambda: next(calls))
     train(make_spec("cmaes", seeds="0-1", generations=1), out=tmp_path, quiet=True)
     assert {m["code_revision"] for m in logs.read_run_metas(tmp_path)} == {"rev-at-start"}
+
+
+def test_memory_estimate_scales_and_refuses_before_allocating():
+    from acvsdps.config import ConfigError, check_memory, memory_estimate
+
+    one, ten = make_spec("ddpg", seeds="0", budget=200_000), make_spec("ddpg", seeds="0-9", budget=200_000)
+    assert memory_estimate(ten) == 10 * memory_estimate(one)
+    assert 2.5e6 < memory_estimate(one) < 5e6  # a 100k-row buffer of 7 float32 dominates: 2.8 MB
+    small = make_spec("ddpg", seeds="0", budget=1000)
+    assert memory_estimate(small) < memory_estimate(one)  # the buffer is sized to the budget
+    cm = make_spec("cmaes", size="20x10", seeds="0")
+    assert memory_estimate(cm) >= 4 * 281 * 281 * 8
+    assert memory_estimate(make_spec("cmaes", size="20x10", seeds="0", diagonal=True)) < memory_estimate(cm) / 10  # no n x n matrix
+    check_memory(ten, available=2**30)  # fits
+    with pytest.raises(ConfigError, match="would need about"):
+        check_memory(ten, available=10 * 2**20)
+
+
+def test_a_damaged_log_is_one_line_naming_the_file_and_is_left_as_it_was(runs, tmp_path):
+    import shutil
+
+    bad = tmp_path / "runs"
+    shutil.copytree(runs, bad)
+    victim = next(bad.rglob("episodes.parquet"))
+    data = victim.read_bytes()
+    victim.write_bytes(data[: len(data) // 2])  # truncated, as by a full disk or a copy cut short
+    for cmd in (["report", str(bad), "--out", str(tmp_path / "rep")], ["plot", str(bad), "--out", str(tmp_path / "fig")]):
+        proc = subprocess.run([sys.executable, "-m", "acvsdps", *cmd], capture_output=True, text=True)
+        assert proc.returncode == 2, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("acvsdps: error: damaged log") and str(victim) in lines[0]
+        assert not (tmp_path / "rep").exists() and not (tmp_path / "fig").exists()
+    assert victim.read_bytes() == data[: len(data) // 2]
