@@ -44,6 +44,7 @@ _SEED = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the ru
 _WINDOW = typer.Option(50, "--window", help="Sliding-window size (episodes) of the pooled view.")
 _N_RESAMPLES = typer.Option(1000, "--resamples", help="Bootstrap resamples.")
 _BOOT_SEED = typer.Option(0, "--boot-seed", help="Seed of the bootstrap generator.")
+_SKIP_BAD = typer.Option(False, "--skip-bad", help="Leave out runs whose log is damaged (truncated or not Parquet) and list them, instead of stopping with an error.")
 
 
 def _common(
@@ -80,13 +81,15 @@ def register(app: typer.Typer) -> None:
         window: int = _WINDOW,
         n_resamples: int = _N_RESAMPLES,
         boot_seed: int = _BOOT_SEED,
+        skip_bad: bool = _SKIP_BAD,
     ) -> None:
         """Draw the paper's figures (and the sample-complexity and outcome figures) from a runs folder."""
         o = _common(episodes, stat, threshold, min_after, stay_window, stay_frac, log_x, seed, view, window, n_resamples, boot_seed)
         from . import plots
         from .report import load_runs
 
-        df, metas = load_runs(runs_dir)
+        df, metas = load_runs(runs_dir, skip_bad)
+        _list_skipped(df)
         out_dir = _writable(out)
         for p in plots.make_figures(df, metas, out_dir, **o):
             print(p)
@@ -107,16 +110,25 @@ def register(app: typer.Typer) -> None:
         window: int = _WINDOW,
         n_resamples: int = _N_RESAMPLES,
         boot_seed: int = _BOOT_SEED,
+        skip_bad: bool = _SKIP_BAD,
     ) -> None:
         """Write report.md and a self-contained report.html: setup, figures, sample complexity, comparisons, claims, outcomes."""
         o = _common(episodes, stat, threshold, min_after, stay_window, stay_frac, log_x, seed, view, window, n_resamples, boot_seed)
         from .report import load_runs, write_report
 
-        load_runs(runs_dir)  # fail early, before creating the output folder
+        _list_skipped(load_runs(runs_dir, skip_bad)[0])  # fail early, before creating the output folder
         _writable(out)
-        md, html = write_report(runs_dir, out, **o)
+        md, html = write_report(runs_dir, out, skip_bad=skip_bad, **o)
         print(md)
         print(html)
+
+
+def _list_skipped(df) -> None:
+    """With --skip-bad, say on stderr which runs were left out and why."""
+    import sys
+
+    for f, why in df.attrs.get("skipped", {}).items():
+        print(f"acvsdps: skipped damaged log {f}: {why}", file=sys.stderr)
 
 
 def _writable(out: str) -> Path:

@@ -147,17 +147,31 @@ class RunsError(ConfigError):
     """A runs folder that cannot be read (a damaged file); one line naming the file, exit code 2."""
 
 
-def read_runs(path: str | Path) -> pd.DataFrame:
-    """Every complete run under ``path`` as one tidy table (partition columns with plain dtypes)."""
-    path = Path(path)
-    files = sorted(path.rglob(EPISODES))
-    if not files:
-        return pd.DataFrame(columns=list(PARTITIONS) + SCHEMA.names)
-    for f in files:  # a damaged file gets a one-line error naming it, not a reader's traceback
+def damaged_logs(path: str | Path) -> dict[str, str]:
+    """``{file: reason}`` for every episodes log under ``path`` whose Parquet footer cannot be read
+    (truncated by a full disk or an interrupted copy, or not Parquet at all)."""
+    bad = {}
+    for f in sorted(Path(path).rglob(EPISODES)):
         try:
             pq.read_schema(f)
         except (OSError, pa.ArrowException) as e:
-            raise RunsError(f"damaged log {str(f)!r}: {' '.join(str(e).split())[:200]}") from None
+            bad[str(f)] = " ".join(str(e).split())[:200]
+    return bad
+
+
+def read_runs(path: str | Path, skip: set[str] | dict[str, str] | None = None) -> pd.DataFrame:
+    """Every complete run under ``path`` as one tidy table (partition columns with plain dtypes).
+
+    A damaged log (:func:`damaged_logs`) raises :class:`RunsError` naming it, unless it is in ``skip``.
+    """
+    path = Path(path)
+    skip = set(skip or ())
+    files = [f for f in sorted(path.rglob(EPISODES)) if str(f) not in skip]
+    if not files:
+        return pd.DataFrame(columns=list(PARTITIONS) + SCHEMA.names)
+    for f, why in damaged_logs(path).items():  # one line naming the file, not a reader's traceback
+        if f not in skip:
+            raise RunsError(f"damaged log {f!r}: {why} (--skip-bad leaves such runs out and lists them)")
     # partition values are read as strings (an all-digit config id must not become an integer), then typed
     part = ds.partitioning(pa.schema([(k, pa.string()) for k in PARTITIONS]), flavor="hive")
     dataset = ds.dataset([str(f) for f in files], format="parquet", partitioning=part, partition_base_dir=str(path))

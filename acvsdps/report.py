@@ -28,16 +28,19 @@ from .config import ConfigError, format_seeds
 MIN_RUNS = 5
 
 
-def load_runs(runs_dir: str | Path) -> tuple[pd.DataFrame, list[dict[str, Any]]]:
+def load_runs(runs_dir: str | Path, skip_bad: bool = False) -> tuple[pd.DataFrame, list[dict[str, Any]]]:
     """The episodes table and the run metas of ``runs_dir``; ConfigError (one line) if the folder is
-    missing, not a folder, or holds no complete run."""
+    missing, not a folder, holds no complete run, or holds a damaged log (unless ``skip_bad``: then
+    damaged runs are left out, and listed in ``df.attrs["skipped"]`` as ``{file: reason}``)."""
     p = Path(runs_dir)
     if not p.exists():
         raise ConfigError(f"runs folder {str(p)!r} does not exist")
     if not p.is_dir():
         raise ConfigError(f"runs folder {str(p)!r} is not a directory")
-    metas = logs.read_run_metas(p)
-    df = logs.read_runs(p)
+    bad = logs.damaged_logs(p) if skip_bad else {}
+    metas = [m for m in logs.read_run_metas(p) if str(Path(m["path"]) / logs.EPISODES) not in bad]
+    df = logs.read_runs(p, skip=bad)
+    df.attrs["skipped"] = bad
     if df.empty:
         extra = f" ({len(metas)} unfinished run(s))" if metas else ""
         raise ConfigError(f"runs folder {str(p)!r} holds no complete run{extra}: train some first (acvsdps train --out {p})")
@@ -308,12 +311,14 @@ def _sensitivity(df: pd.DataFrame, o: dict[str, Any], claims: pd.DataFrame) -> p
     return out
 
 
-def write_report(runs_dir: str | Path, out_dir: str | Path = "report", **options: Any) -> tuple[Path, Path]:
+def write_report(runs_dir: str | Path, out_dir: str | Path = "report", skip_bad: bool = False, **options: Any) -> tuple[Path, Path]:
     """Write ``out_dir/report.md`` (figures in ``out_dir/figures/``) and a self-contained
     ``out_dir/report.html``; returns both paths.  ``options`` as :data:`acvsdps.plots.DEFAULTS`.
-    Raises ConfigError for a missing or empty runs folder or a bad option."""
+    Raises ConfigError for a missing or empty runs folder, a damaged log (unless ``skip_bad``: then
+    it is left out and listed under Warnings) or a bad option."""
     o = plots.options(**options)
-    df, metas = load_runs(runs_dir)
+    df, metas = load_runs(runs_dir, skip_bad)
+    skipped = dict(df.attrs.get("skipped", {}))
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -331,7 +336,7 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", **options
                            min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"], sc=sc, stay_window=int(o["stay_window"]))
     outcomes = A.outcome_labels(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
     counts = A.outcome_counts(outcomes).reset_index().rename(columns={"label": "configuration"})
-    warns = _warnings(df, metas, sc, o)
+    warns = [f"left out (--skip-bad): damaged log {f}: {why}" for f, why in skipped.items()] + _warnings(df, metas, sc, o)
     wall = A.wall_time_table(metas)
     revs = Counter(str(m.get("code_revision", "unknown")) for m in metas)
 

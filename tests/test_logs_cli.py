@@ -247,3 +247,21 @@ def test_a_damaged_log_is_one_line_naming_the_file_and_is_left_as_it_was(runs, t
         assert len(lines) == 1 and lines[0].startswith("acvsdps: error: damaged log") and str(victim) in lines[0]
         assert not (tmp_path / "rep").exists() and not (tmp_path / "fig").exists()
     assert victim.read_bytes() == data[: len(data) // 2]
+
+
+def test_skip_bad_leaves_damaged_runs_out_and_lists_them(runs, tmp_path):
+    import shutil
+
+    bad = tmp_path / "runs"
+    shutil.copytree(runs, bad)
+    victim = next(bad.rglob("episodes.parquet"))
+    victim.write_bytes(b"not parquet at all")
+    n_runs = len(list(bad.rglob("episodes.parquet")))
+    proc = subprocess.run([sys.executable, "-m", "acvsdps", "report", str(bad), "--out", str(tmp_path / "rep"), "--skip-bad", "--resamples", "50"],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert f"skipped damaged log {victim}" in proc.stderr
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert f"left out (--skip-bad): damaged log {victim}" in md
+    assert f"{n_runs - 1} complete runs" in md  # the damaged run is not counted
+    assert victim.read_bytes() == b"not parquet at all"  # and not touched
