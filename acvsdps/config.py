@@ -60,6 +60,17 @@ def n_params(hidden: tuple[int, int], n_in: int = 2, n_out: int = 1) -> int:
     return (n_in + 1) * h1 + (h1 + 1) * h2 + (h2 + 1) * n_out
 
 
+def critic_n_params(hidden: tuple[int, int] = (20, 10), n_state: int = 2, n_action: int = 1) -> int:
+    """Weights plus biases of the critic (spec §3; the action joins the second layer): 20x10 -> 291."""
+    c1, c2 = hidden
+    return (n_state + 1) * c1 + (c1 + n_action + 1) * c2 + (c2 + 1)
+
+
+def default_popsize(n: int) -> int:
+    """pycma's default population size floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
+    return int(4 + 3 * math.log(n))
+
+
 def parse_seeds(text: str | int) -> list[int]:
     """Parse ``"0"``, ``"0-9"``, ``"0,2,5"`` or ``"0-3,7"`` into a sorted list of distinct seeds."""
     s = str(text).strip()
@@ -278,11 +289,9 @@ def memory_estimate(spec: TrainSpec) -> int:
     if isinstance(spec.settings, DDPGSettings):
         s = spec.settings
         cap = s.buffer_size if spec.budget is None else min(s.buffer_size, spec.budget + 1000)
-        c1, c2 = s.critic_hidden
-        n_critic = 3 * c1 + c1 * c2 + 3 * c2 + 1
-        per = cap * 7 * 4 + (8192 + 8192 + 65536) * 8 + 8 * (n + n_critic) * 4
+        per = cap * 7 * 4 + (8192 + 8192 + 65536) * 8 + 8 * (n + critic_n_params(s.critic_hidden)) * 4
     else:
-        popsize = spec.settings.popsize or int(4 + 3 * math.log(n))
+        popsize = spec.settings.popsize or default_popsize(n)
         per = (n if spec.settings.diagonal else 4 * n * n) * 8 + 4 * popsize * n * 8
     return L * per
 

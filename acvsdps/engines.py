@@ -23,11 +23,15 @@ from typing import Callable
 import numpy as np
 import torch
 
+from . import kernels as K
 from .config import ConfigError
 from .env import BatchedEnv, MountainCar
 from .nets import Controller, Critic, affine, flatten, sigmoid, views
 from .rollout import SATURATION, rollout
 
+
+#: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic).
+NETWORKS = ("actor_theta", "critic_theta", "actor_target", "critic_target")
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """Noise-free actions ``[n]`` (float64) for observations ``[n, 2]``, one parameter set per row."""
@@ -61,8 +65,6 @@ _FTZ = flush_denormals()
 
 
 def _codes(activation: str, output: str) -> tuple[int, int]:
-    from . import kernels as K
-
     return (K.RELU if activation == "relu" else K.SOFTPLUS), (K.OUT_TANH if output == "tanh" else K.OUT_LINEAR)
 
 
@@ -77,8 +79,6 @@ class NumbaPolicy:
         self.act, self.out = _codes(controller.activation, controller.output)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        from . import kernels as K
-
         return K.policy_actions(self.theta, np.ascontiguousarray(obs, dtype=np.float64), self.h1, self.h2, self.act, self.out)
 
 
@@ -107,8 +107,6 @@ def episodes(policy: Policy, env: BatchedEnv, positions: np.ndarray | None, gamm
     (:func:`acvsdps.kernels.mc_rollout`, equal bit for bit to the step-by-step loop: tested).
     """
     if isinstance(policy, NumbaPolicy) and type(env) is MountainCar:
-        from . import kernels as K
-
         n = env.n
         p0 = np.full(n, env.start_positions(None, 1)[0]) if positions is None else np.asarray(positions, dtype=np.float64)
         length, ret, disc, goal, abs_sum, sat = K.mc_rollout(
@@ -143,6 +141,7 @@ class NumbaDDPG:
         self.buffer = np.zeros((L, capacity, 7), dtype=np.float32)
         self.steps = 0  # Adam steps taken (the same for every learner)
         self._rows = np.arange(L)
+        self._tensors: dict[str, torch.Tensor] | None = None
         self.policy = NumbaPolicy(actor, self.actor_theta)  # shares memory: always the current actor
         s = settings
         self._cfg = (
@@ -159,8 +158,6 @@ class NumbaDDPG:
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None) -> None:
         """``n_updates`` full updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``."""
-        from . import kernels as K
-
         buf = self.buffer if buffer is None else buffer
         with _FTZ:
             K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
@@ -168,8 +165,10 @@ class NumbaDDPG:
         self.steps += n_updates
 
     def tensors(self) -> dict[str, torch.Tensor]:
-        """The networks as (memory-sharing) torch tensors ``[L, P]``."""
-        return {k: torch.from_numpy(getattr(self, k)) for k in ("actor_theta", "critic_theta", "actor_target", "critic_target")}
+        """The networks as torch tensors ``[L, P]`` sharing the arrays' memory (updated in place, so made once)."""
+        if self._tensors is None:
+            self._tensors = {k: torch.from_numpy(getattr(self, k)) for k in NETWORKS}
+        return self._tensors
 
 
 class _TorchAdam:
@@ -247,7 +246,7 @@ class TorchDDPG:
                 self._update(buf[self._rows[:, None], idx_t[:, k * N : (k + 1) * N]])
 
     def tensors(self) -> dict[str, torch.Tensor]:
-        return {k: getattr(self, k) for k in ("actor_theta", "critic_theta", "actor_target", "critic_target")}
+        return {k: getattr(self, k) for k in NETWORKS}
 
     def _update(self, batch: torch.Tensor) -> None:
         """Critic step, actor step through the updated critic, both soft target updates (spec §3)."""

@@ -11,7 +11,8 @@ Conventions
   *internal* layout of :func:`acvsdps.nets.views` (weights ``[fan_in, fan_out]`` row-major, one block
   after another): actor ``W1, b1, W2, b2, W3, b3``; critic ``W1, b1, W2, Wa, b2, W3, b3``.
 * Activations are held ``[features, samples]``: samples innermost, so elementwise loops over the
-  minibatch vectorise.  Sums over the minibatch go through :func:`_dot`, eight fixed partial sums
+  minibatch vectorise.  Gradient sums over the minibatch go through :func:`_dot` / :func:`_rowsum`
+  (except ``dWa``, summed sample after sample), eight fixed partial sums
   combined in a fixed order: vectorisable without ``fastmath`` and with a result that does not depend
   on the CPU's vector width (no reassociation is left to the compiler, and no FMA contraction).
 * Each learner is computed on its own with the same code, so a seed's numbers never depend on which

@@ -147,31 +147,36 @@ class RunsError(ConfigError):
     """A runs folder that cannot be read (a damaged file); one line naming the file, exit code 2."""
 
 
-def damaged_logs(path: str | Path) -> dict[str, str]:
-    """``{file: reason}`` for every episodes log under ``path`` whose Parquet footer cannot be read
-    (truncated by a full disk or an interrupted copy, or not Parquet at all)."""
-    bad = {}
-    for f in sorted(Path(path).rglob(EPISODES)):
-        try:
-            pq.read_schema(f)
-        except (OSError, pa.ArrowException) as e:
-            bad[str(f)] = " ".join(str(e).split())[:200]
-    return bad
+def _damage(f: Path) -> str | None:
+    """Why the Parquet footer of ``f`` cannot be read (truncated by a full disk or an interrupted copy,
+    or not Parquet at all), or None if it can."""
+    try:
+        pq.read_schema(f)
+    except (OSError, pa.ArrowException) as e:
+        return " ".join(str(e).split())[:200]
+    return None
 
 
-def read_runs(path: str | Path, skip: set[str] | dict[str, str] | None = None) -> pd.DataFrame:
+def read_runs(path: str | Path, skip_bad: bool = False) -> pd.DataFrame:
     """Every complete run under ``path`` as one tidy table (partition columns with plain dtypes).
 
-    A damaged log (:func:`damaged_logs`) raises :class:`RunsError` naming it, unless it is in ``skip``.
+    A damaged log raises :class:`RunsError` naming it; with ``skip_bad`` it is left out instead, and
+    listed in ``df.attrs["skipped"]`` as ``{file: reason}``.
     """
     path = Path(path)
-    skip = set(skip or ())
-    files = [f for f in sorted(path.rglob(EPISODES)) if str(f) not in skip]
+    files, skipped = [], {}
+    for f in sorted(path.rglob(EPISODES)):
+        why = _damage(f)
+        if why is None:
+            files.append(f)
+        elif skip_bad:
+            skipped[str(f)] = why
+        else:  # one line naming the file, not a reader's traceback
+            raise RunsError(f"damaged log {str(f)!r}: {why} (--skip-bad leaves such runs out and lists them)")
     if not files:
-        return pd.DataFrame(columns=list(PARTITIONS) + SCHEMA.names)
-    for f, why in damaged_logs(path).items():  # one line naming the file, not a reader's traceback
-        if f not in skip:
-            raise RunsError(f"damaged log {f!r}: {why} (--skip-bad leaves such runs out and lists them)")
+        df = pd.DataFrame(columns=list(PARTITIONS) + SCHEMA.names)
+        df.attrs["skipped"] = skipped
+        return df
     # partition values are read as strings (an all-digit config id must not become an integer), then typed
     part = ds.partitioning(pa.schema([(k, pa.string()) for k in PARTITIONS]), flavor="hive")
     dataset = ds.dataset([str(f) for f in files], format="parquet", partitioning=part, partition_base_dir=str(path))
@@ -180,7 +185,9 @@ def read_runs(path: str | Path, skip: set[str] | dict[str, str] | None = None) -
         if k in df:
             df[k] = df[k].astype(int) if typ is int else df[k].astype(str)
     front = [k for k in PARTITIONS if k in df]
-    return df[front + [c for c in df.columns if c not in front]]
+    df = df[front + [c for c in df.columns if c not in front]]
+    df.attrs["skipped"] = skipped
+    return df
 
 
 def read_run_metas(path: str | Path) -> list[dict[str, Any]]:

@@ -37,10 +37,9 @@ def load_runs(runs_dir: str | Path, skip_bad: bool = False) -> tuple[pd.DataFram
         raise ConfigError(f"runs folder {str(p)!r} does not exist")
     if not p.is_dir():
         raise ConfigError(f"runs folder {str(p)!r} is not a directory")
-    bad = logs.damaged_logs(p) if skip_bad else {}
+    df = logs.read_runs(p, skip_bad)
+    bad = df.attrs["skipped"]
     metas = [m for m in logs.read_run_metas(p) if str(Path(m["path"]) / logs.EPISODES) not in bad]
-    df = logs.read_runs(p, skip=bad)
-    df.attrs["skipped"] = bad
     if df.empty:
         extra = f" ({len(metas)} unfinished run(s))" if metas else ""
         raise ConfigError(f"runs folder {str(p)!r} holds no complete run{extra}: train some first (acvsdps train --out {p})")

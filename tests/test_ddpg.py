@@ -336,3 +336,13 @@ def test_no_subnormals_linger_in_the_learners_state():
     for name in ("m_a", "v_a", "m_c", "v_c", "actor_theta", "critic_theta", "actor_target", "critic_target"):
         x = getattr(e, name)
         assert not ((np.abs(x) < tiny) & (x != 0)).any(), name
+
+
+def test_rational_tanh_is_within_its_documented_error():
+    """deviation 27: the numba engine's float32 tanh is within 3.4e-7 of the exact value, odd, and never beyond +-1."""
+    from acvsdps.kernels import tanh32_array
+
+    x = np.linspace(-12, 12, 400_001).astype(np.float32)
+    y = tanh32_array(x).astype(np.float64)
+    assert np.abs(y - np.tanh(x.astype(np.float64))).max() <= 3.5e-7
+    assert np.abs(y).max() <= 1.0 and np.array_equal(y, -tanh32_array(-x).astype(np.float64))

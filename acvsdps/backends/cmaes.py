@@ -26,14 +26,9 @@ import numpy as np
 
 from .. import engines
 from .. import rng as rngs
-from ..config import CMAESSettings, TrainSpec
+from ..config import CMAESSettings, TrainSpec, default_popsize  # noqa: F401  (default_popsize: re-exported)
 from ..nets import Controller
 from . import EnvFactory, Event, SeedResult, default_env_factory
-
-
-def default_popsize(n: int) -> int:
-    """pycma's default population size floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
-    return int(4 + 3 * math.log(n))
 
 
 def make_es(x0: np.ndarray, sigma0: float, popsize: int, rng: np.random.Generator, diagonal: bool = False) -> cma.CMAEvolutionStrategy:

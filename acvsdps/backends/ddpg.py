@@ -40,6 +40,11 @@ from . import EnvFactory, Event, SeedResult, default_env_factory
 _ROW = 7
 
 
+def _network(name: str) -> property:
+    """One of the engine's flat ``[L, P]`` networks (:data:`acvsdps.engines.NETWORKS`) as a torch tensor."""
+    return property(lambda self: self.engine.tensors()[name], doc=f"The engine's ``{name}`` ``[L, P]`` as a torch tensor.")
+
+
 class DDPG:
     """Batched DDPG learners for ``spec.seeds``."""
 
@@ -114,21 +119,10 @@ class DDPG:
         return self.engine.steps
 
     # -- parameters ------------------------------------------------------------------------------
-    @property
-    def actor_theta(self) -> torch.Tensor:
-        return self.engine.tensors()["actor_theta"]
-
-    @property
-    def critic_theta(self) -> torch.Tensor:
-        return self.engine.tensors()["critic_theta"]
-
-    @property
-    def actor_target(self) -> torch.Tensor:
-        return self.engine.tensors()["actor_target"]
-
-    @property
-    def critic_target(self) -> torch.Tensor:
-        return self.engine.tensors()["critic_target"]
+    actor_theta = _network("actor_theta")
+    critic_theta = _network("critic_theta")
+    actor_target = _network("actor_target")
+    critic_target = _network("critic_target")
 
     @property
     def actor_params(self) -> list[torch.Tensor]:
