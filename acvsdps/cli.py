@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from .config import DEFAULT_CMAES_GENERATIONS, DEFAULT_DDPG_BUDGET, ConfigError, make_spec
+from .config import DEFAULT_CHECKPOINT_EVERY, DEFAULT_CMAES_GENERATIONS, DEFAULT_DDPG_BUDGET, ConfigError, make_spec
 
 app = typer.Typer(
     name="acvsdps",
@@ -52,6 +52,8 @@ def train(
     terminal_mask: Optional[bool] = typer.Option(None, "--terminal-mask/--no-terminal-mask", help="DDPG only: stop bootstrapping at the goal (the paper and original code do not). [default: off]"),
     out: str = typer.Option("runs", "--out", "-o", help="Output folder (Hive-partitioned Parquet logs, one folder per run)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Re-run seeds whose run is already complete in --out (default: skip them)."),
+    checkpoint_every: float = typer.Option(DEFAULT_CHECKPOINT_EVERY, "--checkpoint-every", help="Seconds between checkpoints of the unfinished runs (also written on SIGINT/SIGTERM; the same command resumes from them). 0: only on SIGINT/SIGTERM."),
+    restart: bool = typer.Option(False, "--restart", help="Discard the checkpoints of the runs to do and start them from interaction 0."),
     engine: str = typer.Option("numba", "--engine", help="Numeric kernels: numba (compiled, CPU; fastest here) or torch (CPU or GPU)."),
     device: str = typer.Option("cpu", "--device", help="cpu, or cuda with --engine torch (large seed batches)."),
     threads: int = typer.Option(1, "--threads", help="Torch intra-op threads (1 is fastest for these small networks)."),
@@ -78,7 +80,7 @@ def train(
         raise ConfigError(f"--threads must be at least 1, got {threads}")
     from .runner import train as run_train
 
-    run_train(spec, out=out, quiet=quiet, threads=threads, overwrite=overwrite)
+    run_train(spec, out=out, quiet=quiet, threads=threads, overwrite=overwrite, checkpoint_every=checkpoint_every, restart=restart)
 
 
 SWEEP_EPILOG = """\b
@@ -106,7 +108,9 @@ def sweep(
     device: str = typer.Option("cpu", "--device", help="cpu, or cuda with --engine torch."),
     workers: int = typer.Option(0, "--workers", "-j", help="Worker processes. [default: one per core]"),
     seeds_per_job: int = typer.Option(0, "--seeds-per-job", help="Split each configuration's seeds into jobs of at most N seeds (balances few configurations over many workers; changes no result). [default: 0 = one job per configuration]"),
-    retries: int = typer.Option(1, "--retries", help="Times a failed job is retried before it is reported."),
+    retries: int = typer.Option(1, "--retries", help="Times a failed job is retried before it is reported (it goes on from its checkpoint)."),
+    checkpoint_every: float = typer.Option(DEFAULT_CHECKPOINT_EVERY, "--checkpoint-every", help="Seconds between checkpoints of each job's unfinished runs (also on SIGINT/SIGTERM); the same command resumes. 0: only on signals."),
+    restart: bool = typer.Option(False, "--restart", help="Discard the checkpoints of the runs to do and start them from interaction 0."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No live table."),
 ) -> None:
     """Run a grid of configurations (each configuration's seeds as one batched job) over worker processes."""
@@ -118,7 +122,7 @@ def sweep(
         algos, minibatches, sizes, seeds, budget_ddpg, budget_cmaes, generations, protocol, env, eval_every, engine, device,
         diagonal=True if cma_diagonal else None,
     )  # fmt: skip
-    jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet)
+    jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet, checkpoint_every=checkpoint_every, restart=restart)
     failed = [j for j in jobs if j.state == "failed"]
     if failed:
         for j in failed:
@@ -175,13 +179,15 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point: every user error is one line on stderr and a non-zero exit."""
     cmd = typer.main.get_command(app)
     try:
-        rc = cmd.main(args=argv, prog_name="acvsdps", standalone_mode=False)
+        # click's own main() would turn a KeyboardInterrupt into a bare exit code 130 (and SIGTERM's
+        # checkpoint-and-stop into a SIGINT): make the context and invoke it here instead
+        with cmd.make_context("acvsdps", list(sys.argv[1:] if argv is None else argv)) as ctx:
+            rc = cmd.invoke(ctx)
     except ConfigError as e:
         print(f"acvsdps: error: {e}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("acvsdps: interrupted; complete runs are kept, unfinished ones are marked interrupted and will be re-run", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:
+        return _interrupted(e)
     except Exception as e:  # click's exceptions (typer vendors click, so match them by shape)
         name = type(e).__name__
         if name == "Exit":
@@ -197,6 +203,18 @@ def main(argv: list[str] | None = None) -> int:
             return int(e.exit_code or 2)
         raise
     return rc if isinstance(rc, int) else 0
+
+
+def _interrupted(e: KeyboardInterrupt) -> int:
+    """Exit code 128 + the signal (130 for SIGINT, 143 for SIGTERM), with one line on what was kept."""
+    signum = getattr(e, "signum", None)
+    if signum is not None:  # acvsdps.runner.Interrupted: every unfinished run was checkpointed first
+        import signal
+
+        print(f"acvsdps: stopped by {signal.Signals(signum).name}; unfinished runs were checkpointed: the same command resumes them", file=sys.stderr)
+        return 128 + signum
+    print("acvsdps: interrupted; complete runs are kept, unfinished ones go on from their last checkpoint when the same command is run again", file=sys.stderr)
+    return 130
 
 
 def entry() -> None:

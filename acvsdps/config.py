@@ -28,6 +28,7 @@ DEVICES = ("cpu", "cuda")
 
 #: Default budgets that cover the paper's curves.
 DEFAULT_DDPG_BUDGET = 200_000  # interactions
+DEFAULT_CHECKPOINT_EVERY = 60.0  # seconds between two checkpoints of a job's unfinished runs
 DEFAULT_CMAES_GENERATIONS = 200  # spec §4: "stop: 200 generations"
 
 _SIZE_RE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")

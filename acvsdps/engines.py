@@ -32,6 +32,9 @@ from .rollout import SATURATION, rollout
 
 #: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic).
 NETWORKS = ("actor_theta", "critic_theta", "actor_target", "critic_target")
+#: Everything of a DDPG engine's learner state but the replay buffer and the Adam step count:
+#: the networks and the Adam moments (first m, second v) of actor and critic.
+STATE = NETWORKS + ("m_a", "v_a", "m_c", "v_c")
 
 Policy = Callable[[np.ndarray], np.ndarray]
 """Noise-free actions ``[n]`` (float64) for observations ``[n, 2]``, one parameter set per row."""
@@ -164,11 +167,58 @@ class NumbaDDPG:
                           self.m_c, self.v_c, self.steps, n_updates, buf, np.ascontiguousarray(idx, dtype=np.int64), *self._cfg)  # fmt: skip
         self.steps += n_updates
 
+    def set_steps(self, steps: int) -> None:
+        self.steps = int(steps)
+
+    def finite_rows(self) -> np.ndarray:
+        return finite_rows(self)
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self, k) for k in STATE}
+
     def tensors(self) -> dict[str, torch.Tensor]:
         """The networks as torch tensors ``[L, P]`` sharing the arrays' memory (updated in place, so made once)."""
         if self._tensors is None:
             self._tensors = {k: torch.from_numpy(getattr(self, k)) for k in NETWORKS}
         return self._tensors
+
+
+def row_state(engine, b: int, filled: int) -> dict[str, np.ndarray]:
+    """Learner ``b``'s networks, Adam moments and the first ``filled`` rows of its replay buffer (numpy copies)."""
+    d = {k: _numpy(v[b]) for k, v in engine._arrays().items()}
+    d["buffer"] = _numpy(engine.buffer[b, :filled])
+    return d
+
+
+def load_rows(engine, states: list[dict[str, np.ndarray]], steps: int) -> None:
+    """Set every learner from :func:`row_state` dicts, in place (views and shared memory stay valid)."""
+    for k, v in engine._arrays().items():
+        _assign(v, np.stack([st[k] for st in states]))
+    filled = states[0]["buffer"].shape[0]
+    _assign(engine.buffer[:, :filled], np.stack([st["buffer"] for st in states]))
+    engine.set_steps(steps)
+
+
+def finite_rows(engine) -> np.ndarray:
+    """``[L]`` bool: whether every network and Adam moment of each learner is finite (no NaN, no inf)."""
+    ok = None
+    for v in engine._arrays().values():
+        row = (torch.isfinite(v).all(1).cpu().numpy() if isinstance(v, torch.Tensor) else np.isfinite(v).all(1))
+        ok = row if ok is None else ok & row
+    return ok
+
+
+def _numpy(x) -> np.ndarray:
+    return x.detach().cpu().numpy().copy() if isinstance(x, torch.Tensor) else np.array(x)
+
+
+def _assign(dst, src: np.ndarray) -> None:
+    if tuple(dst.shape) != src.shape:
+        raise ValueError(f"state of shape {src.shape} for an array of shape {tuple(dst.shape)}")
+    if isinstance(dst, torch.Tensor):
+        dst.copy_(torch.from_numpy(src))
+    else:
+        dst[...] = src
 
 
 class _TorchAdam:
@@ -230,6 +280,15 @@ class TorchDDPG:
     @property
     def steps(self) -> int:
         return self.critic_opt.t
+
+    def set_steps(self, steps: int) -> None:
+        self.actor_opt.t = self.critic_opt.t = int(steps)
+
+    def finite_rows(self) -> np.ndarray:
+        return finite_rows(self)
+
+    def _arrays(self) -> dict[str, torch.Tensor]:
+        return {**self.tensors(), "m_a": self.actor_opt.m, "v_a": self.actor_opt.v, "m_c": self.critic_opt.m, "v_c": self.critic_opt.v}
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.policy(obs)

@@ -67,6 +67,19 @@ class BatchedEnv:
         self.v = np.zeros(self.n)
         self.t = np.zeros(self.n, dtype=np.int64)
 
+    # -- checkpoints -----------------------------------------------------------------------------
+    def row_state(self, b: int) -> dict[str, np.ndarray]:
+        """Row ``b``'s state: every per-row array of the environment (position, velocity, time, ...)."""
+        return {k: v[b].copy() for k, v in vars(self).items() if isinstance(v, np.ndarray) and v.shape[:1] == (self.n,)}
+
+    def load_rows(self, states: list[dict[str, np.ndarray]]) -> None:
+        """Set every row from :meth:`row_state` dicts (one per row, in order)."""
+        if len(states) != self.n:
+            raise ValueError(f"{len(states)} row states for {self.n} rows")
+        for k in states[0] if states else ():
+            cur = getattr(self, k)
+            setattr(self, k, np.stack([st[k] for st in states]).astype(cur.dtype, copy=False))
+
     # -- interface -------------------------------------------------------------------------------
     def start_positions(self, rng: np.random.Generator | None, k: int) -> np.ndarray:
         """``k`` start positions drawn from ``rng`` (deterministic envs ignore it)."""

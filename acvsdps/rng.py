@@ -62,3 +62,18 @@ class Lockstep:
         out = self.buf[:, self.pos : self.pos + k]
         self.pos += k
         return out
+
+    # -- checkpoints: each learner's generator state and the values it has drawn but not yet read ----
+    def row_state(self, b: int) -> tuple[dict, np.ndarray]:
+        """Learner ``b``'s generator state and its unread block (a checkpoint of its stream)."""
+        return self.gens[b].bit_generator.state, self.buf[b, self.pos :].copy()
+
+    def load_rows(self, states: list[dict], unread: list[np.ndarray]) -> None:
+        """Set every learner's generator and unread values (all of one length: learners in lockstep)."""
+        if len({len(u) for u in unread}) > 1:
+            raise ValueError("learners resumed together must have read their streams in lockstep")
+        for g, st in zip(self.gens, states):
+            g.bit_generator.state = st
+        self.buf = np.stack(unread) if unread else np.empty((0, 0))
+        self.pos = 0
+

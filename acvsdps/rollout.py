@@ -38,6 +38,13 @@ class EpisodeStats:
             self.abs_action += np.where(rows, np.abs(policy_out), 0.0)
             self.saturated += rows & (np.abs(policy_out) >= SATURATION)
 
+    def row_state(self, b: int) -> dict[str, np.ndarray]:
+        return {k: v[b].copy() for k, v in vars(self).items() if isinstance(v, np.ndarray)}
+
+    def load_rows(self, states: list[dict[str, np.ndarray]]) -> None:
+        for k in states[0] if states else ():
+            setattr(self, k, np.stack([st[k] for st in states]).astype(getattr(self, k).dtype, copy=False))
+
     def clear(self, rows) -> None:
         self.ret[rows] = 0.0
         self.disc[rows] = 0.0

@@ -5,7 +5,10 @@ The runner owns everything with side effects (files, terminal output); backends 
 
 from __future__ import annotations
 
+import json
 import os
+import signal
+import threading
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -16,16 +19,17 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from . import logs
+from . import checkpoint, logs
 from .backends import EnvFactory, get_backend
-from .config import ConfigError, TrainSpec
+from .config import DEFAULT_CHECKPOINT_EVERY, ConfigError, TrainSpec
+from .locks import RunLock
 
 
 @dataclass
 class RunSummary:
     seed: int
     path: str
-    status: str  # complete | skipped (already complete) | interrupted
+    status: str  # complete | diverged | skipped (already complete) | interrupted
     env_steps: int = 0
     train_episodes: int = 0
     first_goal_env_steps: int | None = None
@@ -81,6 +85,14 @@ def _meta(spec: TrainSpec, seed: int, status: str, started: str, t0: float, prov
     }
 
 
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived; every unfinished run was checkpointed first (``signum``: which one)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
 def train(
     spec: TrainSpec,
     out: str | Path = "runs",
@@ -90,11 +102,17 @@ def train(
     threads: int = 1,
     overwrite: bool = False,
     on_progress: Callable[[float, int], None] | None = None,
+    checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY,
+    restart: bool = False,
+    on_wait: Callable[[str], None] | None = None,
 ) -> list[RunSummary]:
     """Run ``spec`` (all its seeds together) and write one run folder per seed under ``out``.
 
     Seeds whose run is already complete are skipped (unless ``overwrite``), so re-running a command
-    finishes only what is missing.  Returns one :class:`RunSummary` per seed.
+    finishes only what is missing; an unfinished run goes on from its checkpoint (written every
+    ``checkpoint_every`` seconds and on SIGINT/SIGTERM; ``restart`` discards it).  Each run is locked
+    while this process runs it: a run another process holds is waited for, then skipped if that process
+    completed it.  Returns one :class:`RunSummary` per seed.
     ``on_progress(fraction, interactions)`` is called as the job advances (used by ``sweep``).
     """
     import torch
@@ -102,6 +120,8 @@ def train(
     from .config import check_memory
     from .engines import check_device
 
+    if not checkpoint_every >= 0:
+        raise ConfigError(f"--checkpoint-every must be >= 0 seconds (0: only on SIGINT/SIGTERM), got {checkpoint_every}")
     check_device(spec.device)
     check_memory(spec)  # before anything is allocated or written
     out = ensure_writable(out)
@@ -110,28 +130,177 @@ def train(
     summaries: dict[int, RunSummary] = {}
     todo = []
     for seed in spec.seeds:
-        path = logs.run_dir(out, spec, seed)
-        if logs.is_complete(path) and not overwrite:
-            meta = logs.read_meta(path) or {}
-            summaries[seed] = RunSummary(seed, str(path), "skipped", env_steps=int(meta.get("env_steps", 0)))
+        if _complete(out, spec, seed, overwrite):
+            summaries[seed] = _skipped(out, spec, seed)
         else:
             todo.append(seed)
     if summaries and not quiet:
         console.print(f"[dim]skipping {len(summaries)} complete run(s) already in {out}[/dim]")
-    if todo:
-        summaries.update(_run_batch(spec.with_seeds(todo), out, quiet, console, env_factory, on_progress))
+    locks = {seed: RunLock(logs.run_dir(out, spec, seed)) for seed in todo}
+    try:
+        mine = [seed for seed in todo if locks[seed].acquire()]
+        busy = [seed for seed in todo if seed not in mine]
+        if busy:
+            _say_waiting(spec, busy, locks, console, quiet, on_wait, later=bool(mine))
+        mine_todo = [seed for seed in mine if not _complete(out, spec, seed, overwrite)]  # another process may have just finished it
+        summaries.update({seed: _skipped(out, spec, seed) for seed in mine if seed not in mine_todo})
+        if mine_todo:
+            summaries.update(_run_seeds(spec, mine_todo, out, quiet, console, env_factory, on_progress, checkpoint_every, restart))
+        for seed in busy:
+            locks[seed].acquire(blocking=True)
+        late = [seed for seed in busy if not _complete(out, spec, seed, overwrite=False)]  # not completed by the other process
+        summaries.update({seed: _skipped(out, spec, seed) for seed in busy if seed not in late})
+        if late:
+            summaries.update(_run_seeds(spec, late, out, quiet, console, env_factory, on_progress, checkpoint_every, restart))
+    finally:
+        for lock in locks.values():
+            lock.release()
     result = [summaries[s] for s in spec.seeds]
     if not quiet:
         console.print(summary_table(spec, result))
     return result
 
 
-def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_factory, on_progress=None) -> dict[int, RunSummary]:
+def _complete(out: Path, spec: TrainSpec, seed: int, overwrite: bool) -> bool:
+    path = logs.run_dir(out, spec, seed)
+    if logs.is_complete(path) and not overwrite:
+        if checkpoint.path_of(path).exists() or any(path.glob(f".{checkpoint.FILE}.tmp*")):
+            checkpoint.remove(path)  # left by a process killed between writing the run and removing it
+        return True
+    return False
+
+
+def _skipped(out: Path, spec: TrainSpec, seed: int) -> RunSummary:
+    path = logs.run_dir(out, spec, seed)
+    meta = logs.read_meta(path) or {}
+    return RunSummary(seed, str(path), "skipped", env_steps=int(meta.get("env_steps", 0)))
+
+
+def _say_waiting(spec, busy, locks, console, quiet, on_wait, later: bool) -> None:
+    from .config import format_seeds
+
+    holders = sorted({locks[s].holder() for s in busy})
+    msg = (
+        f"seed(s) {format_seeds(busy)} of {spec.algo} {spec.size} (cfg={spec.config_id()}) are being run by {'; '.join(holders)}: "
+        + ("running the others first, then waiting for them" if later else "waiting for them")
+        + " (skipped if that process completes them)"
+    )
+    if on_wait is not None:
+        on_wait(msg)
+    if not quiet:
+        console.print(f"[yellow]{msg}[/yellow]")
+
+
+def _identity(spec: TrainSpec, seed: int) -> dict[str, Any]:
+    """What a checkpoint must match to be used: configuration, seed, engine, code and numeric libraries."""
+    return {
+        "algo": spec.algo,
+        "seed": seed,
+        "config_id": spec.config_id(),
+        "config": json.loads(json.dumps(spec.config_dict(), default=logs._json_default)),
+        "engine": spec.engine,
+        "device": spec.device,
+        "code_fingerprint": checkpoint.code_fingerprint(),
+        "code_revision": logs.code_revision(),
+        "versions": checkpoint.numeric_versions(),
+    }
+
+
+def _load_checkpoints(spec: TrainSpec, seeds: list[int], out: Path, restart: bool) -> dict[int, tuple[dict, dict]]:
+    """The usable checkpoint of each seed that has one; refuses (CheckpointError) any that is not usable."""
+    found = {}
+    for seed in seeds:
+        path = logs.run_dir(out, spec, seed)
+        if restart:
+            checkpoint.remove(path)
+            continue
+        f = checkpoint.path_of(path)
+        if not f.exists():
+            continue
+        meta, arrays = checkpoint.read(f)
+        checkpoint.check(f, meta, _identity(spec, seed))
+        found[seed] = (meta, arrays)
+    return found
+
+
+def _run_seeds(spec, seeds, out, quiet, console, env_factory, on_progress, checkpoint_every, restart) -> dict[int, RunSummary]:
+    """Run ``seeds`` of ``spec``: those with a checkpoint go on from it (one batch per point they stopped
+    at), the others start together from interaction 0."""
+    found = _load_checkpoints(spec, seeds, out, restart)  # all read and checked before anything runs
+    backend_cls = get_backend(spec.algo)
+    groups: dict[tuple, list[int]] = {}
+    for seed in seeds:
+        if seed in found:
+            meta, arrays = found[seed]
+            state = checkpoint.unpack(meta["state"], arrays)
+            found[seed] = (meta, state, arrays)
+            groups.setdefault(("resume", *backend_cls.group_key(state, arrays)), []).append(seed)
+    fresh = [seed for seed in seeds if seed not in found]
+    done: dict[int, RunSummary] = {}
+    for key, group in groups.items():
+        if not quiet:
+            steps = found[group[0]][0].get("env_steps", 0)
+            console.print(f"[dim]resuming {len(group)} run(s) from their checkpoint ({steps:,} interactions done)[/dim]")
+        done.update(_run_batch(spec.with_seeds(group), out, quiet, console, env_factory, on_progress, checkpoint_every,
+                               states={seed: found[seed] for seed in group}))  # fmt: skip
+    if fresh:
+        done.update(_run_batch(spec.with_seeds(fresh), out, quiet, console, env_factory, on_progress, checkpoint_every))
+    return done
+
+
+#: The signals after which a job checkpoints and stops (a sweep's workers leave SIGINT to the sweep).
+STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)
+
+
+class _Signals:
+    """SIGINT and SIGTERM set a flag that the job reads between two events (to checkpoint, then stop);
+    a second one stops at once.  Only in the main thread (where Python delivers signals)."""
+
+    def __init__(self):
+        self.signum: int | None = None
+        self.old: dict[int, Any] = {}
+
+    def _handler(self, signum, frame):
+        if self.signum is not None:
+            raise Interrupted(signum)
+        self.signum = signum
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for sig in STOP_SIGNALS:
+                self.old[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        for sig, h in self.old.items():
+            signal.signal(sig, h)
+        return False
+
+
+def _save_checkpoints(spec: TrainSpec, out: Path, backend, records: dict[int, list[dict]], done: dict) -> None:
+    for seed, (state, arrays) in backend.checkpoint().items():
+        if seed in done:
+            continue
+        arrays = dict(arrays)
+        meta = {
+            **_identity(spec, seed),
+            "env_steps": int(state.get("steps", state.get("env_steps", 0))),
+            "state": checkpoint.pack(state, arrays, prefix="state/"),
+            "records": json.loads(json.dumps(records[seed], default=logs._json_default)),
+        }
+        checkpoint.save(logs.run_dir(out, spec, seed), meta, arrays)
+
+
+def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_factory, on_progress=None,
+               checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY, states: dict[int, tuple] | None = None) -> dict[int, RunSummary]:  # fmt: skip
     backend = get_backend(spec.algo)(spec, env_factory)
+    records: dict[int, list[dict]] = {s: [] for s in spec.seeds}
+    if states:
+        backend.restore([(states[s][1], states[s][2]) for s in spec.seeds])
+        records = {s: list(states[s][0]["records"]) for s in spec.seeds}
     started, t0 = logs.now_iso(), time.perf_counter()
     prov = _provenance()
-    records: dict[int, list[dict]] = {s: [] for s in spec.seeds}
-    recent: dict[int, deque] = {s: deque(maxlen=20) for s in spec.seeds}
+    recent: dict[int, deque] = {s: deque([r for r in records[s] if r["phase"] == "train"][-20:], maxlen=20) for s in spec.seeds}
     done: dict[int, RunSummary] = {}
     label = f"{spec.algo}" + (f" x{spec.minibatches}" if spec.algo == "ddpg" else "") + f" {spec.size} {spec.protocol}/{spec.env}"
     progress = Progress(
@@ -147,9 +316,10 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
     )
     task = progress.add_task(label, total=1.0, info="")
     last_draw = 0.0
-    n_eps = 0
+    last_checkpoint = time.monotonic()
+    n_eps = sum(len(d) for d in records.values())
     try:
-        with progress:
+        with _Signals() as signals, progress:
             for ev in backend.run():
                 for r in ev.records:
                     records[r["seed"]].append(r)
@@ -158,6 +328,11 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
                         n_eps += 1
                 for res in ev.finished:
                     done[res.seed] = _finish(spec, out, res, records.pop(res.seed), started, t0, prov)
+                if signals.signum is not None or (checkpoint_every and time.monotonic() - last_checkpoint >= checkpoint_every):
+                    _save_checkpoints(spec, out, backend, records, done)
+                    last_checkpoint = time.monotonic()
+                    if signals.signum is not None:
+                        raise Interrupted(signals.signum)
                 now = time.perf_counter()
                 if now - last_draw > 0.25 or ev.finished:
                     last_draw = now
@@ -184,16 +359,17 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
 
 def _finish(spec: TrainSpec, out: Path, res, recs: list[dict], started: str, t0: float, prov: dict[str, Any]) -> RunSummary:
     path = logs.run_dir(out, spec, res.seed)
-    meta = _meta(spec, res.seed, "complete", started, t0, prov)
+    meta = _meta(spec, res.seed, res.status, started, t0, prov)
     meta.update({"env_steps": res.env_steps, "final_params": res.final_params.tolist(), **res.extra})
     logs.write_run(path, recs, meta, spec.n_params)
+    checkpoint.remove(path)  # a finished run keeps no checkpoint
     train = [r for r in recs if r["phase"] == "train"]
     tail = train[-20:]
     lengths = [r["length"] for r in recs if r["phase"] == ("eval" if spec.algo == "cmaes" else "train")]
     return RunSummary(
         seed=res.seed,
         path=str(path),
-        status="complete",
+        status=res.status,
         env_steps=res.env_steps,
         train_episodes=len(train),
         first_goal_env_steps=res.extra.get("first_goal_env_steps"),
@@ -214,10 +390,10 @@ def summary_table(spec: TrainSpec, rows: list[RunSummary]) -> Table:
             str(r.seed),
             r.status,
             f"{r.env_steps:,}",
-            f"{r.train_episodes:,}" if r.status == "complete" else "",
-            "never" if r.first_goal_env_steps is None and r.status == "complete" else (f"{r.first_goal_env_steps:,}" if r.first_goal_env_steps else ""),
-            f"{100 * r.recent_success:.0f}%" if r.status == "complete" else "",
-            f"{r.last_length:.0f}" if r.status == "complete" else "",
-            f"{r.wall_time_s:.1f}" if r.status == "complete" else "",
+            f"{r.train_episodes:,}" if r.status in ("complete", "diverged") else "",
+            "never" if r.first_goal_env_steps is None and r.status in ("complete", "diverged") else (f"{r.first_goal_env_steps:,}" if r.first_goal_env_steps else ""),
+            f"{100 * r.recent_success:.0f}%" if r.status in ("complete", "diverged") else "",
+            f"{r.last_length:.0f}" if r.status in ("complete", "diverged") else "",
+            f"{r.wall_time_s:.1f}" if r.status in ("complete", "diverged") else "",
         )
     return t

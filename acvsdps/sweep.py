@@ -21,7 +21,7 @@ from rich.live import Live
 from rich.table import Table
 
 from . import logs
-from .config import ALGOS, ConfigError, TrainSpec, format_seeds, make_spec, parse_seeds
+from .config import ALGOS, DEFAULT_CHECKPOINT_EVERY, ConfigError, TrainSpec, format_seeds, make_spec, parse_seeds
 
 
 @dataclass
@@ -35,6 +35,7 @@ class Job:
     started: float | None = None
     elapsed: float = 0.0
     error: str = ""
+    note: str = ""  # what a running job waits for (another process holding some of its runs)
 
     @property
     def eta(self) -> str:
@@ -101,14 +102,17 @@ def job_label(spec: TrainSpec, with_seeds: bool = False) -> str:
     return f"{spec.algo}{mb} {spec.size}{seeds}"
 
 
-def _worker(spec: TrainSpec, out: str, q, key: int) -> int:
-    """Run one job in a worker process, reporting progress through ``q``."""
+def _worker(spec: TrainSpec, out: str, q, key: int, checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY, restart: bool = False) -> int:
+    """Run one job in a worker process, reporting progress (and what it waits for) through ``q``."""
     from .runner import train
 
     def report(frac: float, steps: int) -> None:
-        q.put((key, frac, steps))
+        q.put((key, frac, steps, ""))
 
-    res = train(spec, out=out, quiet=True, on_progress=report)
+    def wait_note(msg: str) -> None:
+        q.put((key, 0.0, 0, msg))
+
+    res = train(spec, out=out, quiet=True, on_progress=report, checkpoint_every=checkpoint_every, restart=restart, on_wait=wait_note)
     return sum(r.env_steps for r in res)
 
 
@@ -170,8 +174,14 @@ def run_sweep(
     retries: int = 1,
     quiet: bool = False,
     console: Console | None = None,
+    checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY,
+    restart: bool = False,
 ) -> list[Job]:
-    """Run every job (configuration); returns the jobs with their final state."""
+    """Run every job (configuration); returns the jobs with their final state.
+
+    Each job checkpoints its unfinished runs every ``checkpoint_every`` seconds; a retried job, or the
+    same sweep run again after an interruption, goes on from there.  SIGINT or SIGTERM to the sweep
+    reaches every worker, which checkpoints and stops."""
     from .runner import ensure_writable
 
     from .config import check_memory
@@ -206,14 +216,15 @@ def run_sweep(
     manager = ctx.Manager()
     q = manager.Queue()
     running: dict[Future, int] = {}
-    with ProcessPoolExecutor(max_workers=min(workers, max(len(todo), 1)), mp_context=ctx) as pool, Live(
-        _table(jobs), console=console, refresh_per_second=2, transient=False
-    ) if not quiet else _NullLive() as live:
+    noted: set[str] = set()
+    with ProcessPoolExecutor(max_workers=min(workers, max(len(todo), 1)), mp_context=ctx, initializer=_init_worker) as pool, _StopOnSignals(
+        pool
+    ), Live(_table(jobs), console=console, refresh_per_second=2, transient=False) if not quiet else _NullLive() as live:
 
         def submit(i: int) -> None:
             j = jobs[i]
             j.state, j.attempts, j.started = "running", j.attempts + 1, time.time()
-            running[pool.submit(_worker, j.spec, str(out), q, i)] = i
+            running[pool.submit(_worker, j.spec, str(out), q, i, checkpoint_every, restart and j.attempts == 1)] = i
 
         pending = sorted(todo, key=lambda i: -_cost(jobs[i].spec))  # longest first: the grid ends sooner
         while pending and len(running) < workers:
@@ -221,6 +232,11 @@ def run_sweep(
         while running:
             done, _ = wait(list(running), timeout=0.5, return_when=FIRST_COMPLETED)
             _drain(q, jobs)
+            for j in jobs:
+                if j.note and j.note not in noted:
+                    noted.add(j.note)
+                    if not quiet:
+                        live.console.print(f"[yellow]{j.label}: {j.note}[/yellow]")
             for fut in done:
                 i = running.pop(fut)
                 j = jobs[i]
@@ -252,11 +268,60 @@ def run_sweep(
 def _drain(q, jobs: list[Job]) -> None:
     while True:
         try:
-            i, frac, steps = q.get_nowait()
+            i, frac, steps, note = q.get_nowait()
         except (queue_mod.Empty, EOFError, OSError):
             return
         if jobs[i].state == "running":
-            jobs[i].fraction, jobs[i].env_steps = frac, steps
+            if note:
+                jobs[i].note = note
+            else:
+                jobs[i].fraction, jobs[i].env_steps, jobs[i].note = frac, steps, ""
+
+
+def _init_worker() -> None:
+    """In each worker: SIGINT (a terminal's Ctrl-C reaches the whole process group) is left to the
+    sweep, which sends every worker one SIGTERM; the worker checkpoints its job and stops."""
+    import signal
+
+    from . import runner
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    runner.STOP_SIGNALS = (signal.SIGTERM,)
+
+
+class _StopOnSignals:
+    """In the sweep's process: SIGTERM stops the sweep as SIGINT does (KeyboardInterrupt), and either
+    one is passed on to every worker as one SIGTERM, then the sweep waits for them to checkpoint."""
+
+    def __init__(self, pool):
+        self.pool = pool
+        self.old = None
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        from .runner import Interrupted
+
+        def handler(signum, frame):
+            raise Interrupted(signum)
+
+        if threading.current_thread() is threading.main_thread():
+            self.old = signal.signal(signal.SIGTERM, handler)
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        import signal
+
+        if exc_type is not None and issubclass(exc_type, KeyboardInterrupt) and self.pool is not None:
+            for proc in list(getattr(self.pool, "_processes", {}).values()):
+                try:
+                    os.kill(proc.pid, signal.SIGTERM)
+                except (OSError, AttributeError):
+                    pass
+        if self.old is not None:
+            signal.signal(signal.SIGTERM, self.old)
+        return False
 
 
 class _NullLive:

@@ -9,6 +9,12 @@ The protocol every backend follows (no base class; see ``docs/design.md``)::
         event.env_steps  # {seed: counted interactions so far}
         event.fraction   # overall progress in [0, 1]
 
+Backends that can be checkpointed also have, between two events of ``run()``::
+
+    backend.checkpoint()          # {seed: (json-able dict, {name: array})} of every active seed
+    Backend.group_key(json, arrays)   # seeds with equal keys can be resumed in one batch
+    backend.restore(states)       # before run(): go on from those states (one per seed, in order)
+
 A backend never prints, never writes files and never touches global random state: the runner
 (:mod:`acvsdps.runner`) owns logging, progress bars and Parquet files.  Adding an algorithm means
 adding one module with such a class and one line in :data:`BACKENDS`.
@@ -44,6 +50,8 @@ class SeedResult:
     """Final controller as a flat vector (nn.Linear layout; CMA-ES: the distribution mean)."""
     extra: dict[str, Any] = field(default_factory=dict)
     """Backend-specific summary (e.g. updates, generations, best_params)."""
+    status: str = "complete"
+    """``complete``, or ``diverged``: a NaN or inf in the learner stopped it (``extra["diverged_at_env_steps"]``)."""
 
 
 @dataclass

@@ -24,7 +24,7 @@ from typing import Iterator
 import cma
 import numpy as np
 
-from .. import engines
+from .. import checkpoint, engines
 from .. import rng as rngs
 from ..config import CMAESSettings, TrainSpec, default_popsize  # noqa: F401  (default_popsize: re-exported)
 from ..nets import Controller
@@ -62,12 +62,14 @@ class CMAES:
         self.controller = Controller(spec.hidden, self.s.activation, self.s.actor_output)
         self.popsize = self.s.popsize or default_popsize(self.controller.n_params)
         self.es = []
-        for seed in self.seeds:
+        self.es_rngs = [rngs.generator(seed, "cmaes") for seed in self.seeds]
+        for seed, g in zip(self.seeds, self.es_rngs):
             # initial mean: a freshly initialised controller (spec §4), not zeros
             x0 = self.controller.init_vector(rngs.torch_generator(seed, "init")).double().numpy()
-            self.es.append(make_es(x0, self.s.sigma0, self.popsize, rngs.generator(seed, "cmaes"), self.s.diagonal))
+            self.es.append(make_es(x0, self.s.sigma0, self.popsize, g, self.s.diagonal))
         self.env_gens = [rngs.generator(x, "env") for x in self.seeds]
         self.eval_gens = [rngs.generator(x, "eval_env") for x in self.seeds]
+        self.loop: dict | None = None  # the run's state between generations (see _fresh_loop)
 
     def fitness(self, ev: dict[str, np.ndarray]) -> np.ndarray:
         if self.s.fitness == "discounted":
@@ -80,22 +82,33 @@ class CMAES:
         policy = engines.make_policy(self.spec.engine, self.controller, vecs, self.spec.device)
         return engines.episodes(policy, env, pos, self.s.gamma)
 
+    def _fresh_loop(self) -> dict:
+        n = len(self.seeds)
+        return {
+            "env_steps": np.zeros(n, dtype=np.int64),
+            "best": [(math.inf, None) for _ in self.seeds],
+            "first_goal": [None] * n,
+            "active": list(range(n)),
+            "gen": 0,
+            "elapsed": 0.0,
+        }
+
     def run(self) -> Iterator[Event]:
         s, lam = self.s, self.popsize
         budget = self.spec.budget
-        t0 = time.perf_counter()
-        n_seeds = len(self.seeds)
-        env_steps = np.zeros(n_seeds, dtype=np.int64)
-        best = [(math.inf, None) for _ in self.seeds]
-        first_goal: list[int | None] = [None] * n_seeds
-        active = list(range(n_seeds))
-        gen = 0
+        if self.loop is None:
+            self.loop = self._fresh_loop()
+        st = self.loop
+        env_steps, best, first_goal, active = st["env_steps"], st["best"], st["first_goal"], st["active"]
+        gen = st["gen"]
+        t0 = time.perf_counter() - st["elapsed"]
         while active:
             X = {b: self.es[b].ask() for b in active}
             vecs = np.concatenate([np.asarray(X[b]) for b in active])
             ev = self._rollout(vecs, [self.env_gens[b] for b in active], lam)
             fit = self.fitness(ev)
             records = []
+            diverged = []
             now = time.perf_counter() - t0
             for i, b in enumerate(active):
                 sl = slice(i * lam, (i + 1) * lam)
@@ -106,47 +119,109 @@ class CMAES:
                         first_goal[b] = int(counted[k])
                     records.append(self._record(b, gen * lam + k, "train", int(counted[k]), ev, j, gen, k, now, fit[j]))
                 env_steps[b] = counted[-1]
+                if not (np.isfinite(vecs[sl]).all() and np.isfinite(fit[sl]).all()):
+                    diverged.append(b)  # NaN or inf in a candidate or its fitness: this seed stops here (issue 7)
+                    continue
                 k_best = int(np.argmin(fit[sl]))
                 if fit[sl][k_best] < best[b][0]:
                     best[b] = (float(fit[sl][k_best]), np.asarray(X[b][k_best]).copy())
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     self.es[b].tell(X[b], fit[sl].tolist())
+                if not (np.isfinite(self.es[b].mean).all() and np.isfinite(self.es[b].sigma)):
+                    diverged.append(b)
             # the distribution mean after the update: one noise-free episode each, logged, NOT counted
-            means = np.stack([self.es[b].mean for b in active])
-            ev_m = self._rollout(means, [self.eval_gens[b] for b in active], 1)
-            fit_m = self.fitness(ev_m)
-            for i, b in enumerate(active):
-                records.append(self._record(b, gen, "eval", int(env_steps[b]), ev_m, i, gen, -1, now, fit_m[i]))
+            told = [b for b in active if b not in diverged]
+            if told:
+                means = np.stack([self.es[b].mean for b in told])
+                ev_m = self._rollout(means, [self.eval_gens[b] for b in told], 1)
+                fit_m = self.fitness(ev_m)
+                for i, b in enumerate(told):
+                    records.append(self._record(b, gen, "eval", int(env_steps[b]), ev_m, i, gen, -1, now, fit_m[i]))
             gen += 1
             finished = []
             for b in list(active):
-                if gen >= s.generations or (budget is not None and env_steps[b] >= budget):
+                stop = b in diverged or gen >= s.generations or (budget is not None and env_steps[b] >= budget)
+                if stop:
                     active.remove(b)
+                    extra = {
+                        "generations": gen,
+                        "popsize": lam,
+                        "sigma": float(self.es[b].sigma),
+                        "best_fitness": best[b][0],
+                        "best_params": None if best[b][1] is None else best[b][1].tolist(),
+                        "first_goal_env_steps": first_goal[b],
+                    }
+                    if b in diverged:
+                        extra["diverged_at_env_steps"] = int(env_steps[b])
                     finished.append(
                         SeedResult(
                             seed=self.seeds[b],
                             env_steps=int(env_steps[b]),
                             final_params=np.asarray(self.es[b].mean, dtype=np.float64).copy(),
-                            extra={
-                                "generations": gen,
-                                "popsize": lam,
-                                "sigma": float(self.es[b].sigma),
-                                "best_fitness": best[b][0],
-                                "best_params": None if best[b][1] is None else best[b][1].tolist(),
-                                "first_goal_env_steps": first_goal[b],
-                            },
+                            extra=extra,
+                            status="diverged" if b in diverged else "complete",
                         )
                     )
             frac = gen / s.generations
             if budget is not None:
                 frac = max(frac, float(np.mean(np.minimum(env_steps / budget, 1.0))))
+            st.update(gen=gen, elapsed=time.perf_counter() - t0)
             yield Event(
                 records=records,
                 finished=finished,
                 env_steps={self.seeds[b]: int(env_steps[b]) for b in active},
                 fraction=1.0 if not active else min(frac, 1.0),
             )
+
+    # -- checkpoints ---------------------------------------------------------------------------------
+    def checkpoint(self) -> dict[int, tuple[dict, dict[str, np.ndarray]]]:
+        """Each active seed's whole state, ``{seed: (json, arrays)}``, between two generations."""
+        st = self.loop
+        if st is None:
+            return {}
+        out = {}
+        for b in st["active"]:
+            arrays: dict[str, np.ndarray] = {}
+            best_f, best_x = st["best"][b]
+            if best_x is not None:
+                arrays["best_params"] = np.asarray(best_x)
+            meta = {
+                "gen": st["gen"],
+                "elapsed": st["elapsed"],
+                "env_steps": int(st["env_steps"][b]),
+                "first_goal": st["first_goal"][b],
+                "best_fitness": best_f,
+                "generators": {"cmaes": self.es_rngs[b].bit_generator.state, "env": self.env_gens[b].bit_generator.state,
+                               "eval_env": self.eval_gens[b].bit_generator.state},  # fmt: skip
+                "pycma": checkpoint.capture_object(self.es[b], arrays, prefix="es/"),
+            }
+            out[self.seeds[b]] = (meta, arrays)
+        return out
+
+    @staticmethod
+    def group_key(meta: dict, arrays: dict[str, np.ndarray]) -> tuple:
+        return (meta["gen"],)
+
+    def restore(self, states: list[tuple[dict, dict[str, np.ndarray]]]) -> None:
+        """Set every seed (``self.seeds`` order) from :meth:`checkpoint` states of the same generation."""
+        if len({self.group_key(m, a) for m, a in states}) > 1:
+            raise ValueError("seeds resumed together must be at the same generation")
+        loop = self._fresh_loop()
+        for b, (meta, arrays) in enumerate(states):
+            self.es_rngs[b].bit_generator.state = meta["generators"]["cmaes"]
+            self.env_gens[b].bit_generator.state = meta["generators"]["env"]
+            self.eval_gens[b].bit_generator.state = meta["generators"]["eval_env"]
+            try:
+                checkpoint.restore_object(self.es[b], meta["pycma"], arrays)
+            except checkpoint.StateMismatch as e:
+                raise checkpoint.CheckpointError(f"checkpoint of seed {self.seeds[b]} does not fit this pycma's optimiser ({e}): pass --restart to discard it") from None
+            loop["env_steps"][b] = meta["env_steps"]
+            loop["first_goal"][b] = meta["first_goal"]
+            loop["best"][b] = (meta["best_fitness"], np.array(arrays["best_params"]) if "best_params" in arrays else None)
+        loop["gen"] = int(states[0][0]["gen"])
+        loop["elapsed"] = float(states[0][0]["elapsed"])
+        self.loop = loop
 
     def _record(self, b, episode, phase, steps, ev, j, gen, cand, now, fitness) -> dict:
         return {

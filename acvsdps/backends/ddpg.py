@@ -75,6 +75,7 @@ class DDPG:
         self.sigma_gens = [rngs.generator(x, "sigma") for x in self.seeds]
         self.env_gens = [rngs.generator(x, "env") for x in self.seeds]
         self.eval_gens = [rngs.generator(x, "eval_env") for x in self.seeds]
+        self.loop: dict | None = None  # the run's state between events (see _fresh_loop)
 
     # -- replay buffer (spec §3) -----------------------------------------------------------------
     @property
@@ -149,27 +150,43 @@ class DDPG:
         return engines.episodes(self.engine.policy, env, pos, self.s.gamma)
 
     # -- the run ---------------------------------------------------------------------------------
-    def run(self) -> Iterator[Event]:
-        s = self.s
+    def _fresh_loop(self) -> dict:
+        """The run's state at interaction 0 (what :meth:`checkpoint` saves and :meth:`restore` sets)."""
         L = self.L
-        budget = self.spec.budget
-        t0 = time.perf_counter()
         env = self.env_factory(L)
         env.reset(None, np.concatenate([env.start_positions(g, 1) for g in self.env_gens]))
-        obs = env.observe()
-        noise = np.zeros(L)
-        sigma_e = np.ones(L)  # spec §3: sigma_e = 1 in the first episode, then U(0, 1) per episode
-        stats = EpisodeStats(L, s.gamma)
-        episode = np.zeros(L, dtype=np.int64)
-        eval_episode = np.zeros(L, dtype=np.int64)
-        active = np.ones(L, dtype=bool)
-        steps = 0  # counted interactions per learner (lockstep)
-        first_goal: dict[int, int | None] = {seed: None for seed in self.seeds}
+        return {
+            "env": env,
+            "obs": env.observe(),
+            "noise": np.zeros(L),
+            "sigma_e": np.ones(L),  # spec §3: sigma_e = 1 in the first episode, then U(0, 1) per episode
+            "stats": EpisodeStats(L, self.s.gamma),
+            "episode": np.zeros(L, dtype=np.int64),
+            "eval_episode": np.zeros(L, dtype=np.int64),
+            "active": np.ones(L, dtype=bool),
+            "steps": 0,  # counted interactions per learner (lockstep)
+            "first_goal": {seed: None for seed in self.seeds},
+            "last_yield": 0,
+            "elapsed": 0.0,
+        }
+
+    def run(self) -> Iterator[Event]:
+        s = self.s
+        budget = self.spec.budget
+        if self.loop is None:
+            self.loop = self._fresh_loop()
+        st = self.loop
+        env, obs, noise, sigma_e, stats = st["env"], st["obs"], st["noise"], st["sigma_e"], st["stats"]
+        episode, eval_episode, active, first_goal = st["episode"], st["eval_episode"], st["active"], st["first_goal"]
+        steps, last_yield = st["steps"], st["last_yield"]
+        t0 = time.perf_counter() - st["elapsed"]
         pending: list[dict] = []
-        last_yield = 0
+        diverged = np.zeros(self.L, dtype=bool)
 
         while active.any():
             mu = self.act(obs)
+            if not np.isfinite(mu).all():  # NaN or inf in an actor: that learner stops here (issue 7)
+                diverged |= active & ~np.isfinite(mu)
             noise = s.noise_theta * noise + s.noise_scale * sigma_e * self.noise_eps.take(1)[:, 0]
             action = mu + noise  # sent unclipped: the env clips for dynamics, the reward uses it raw
             obs2, r, term, trunc = env.step(action)
@@ -183,7 +200,7 @@ class DDPG:
             if done.any():
                 now = time.perf_counter() - t0
                 for b in np.flatnonzero(done):
-                    if active[b]:
+                    if active[b] and not diverged[b]:
                         seed = self.seeds[b]
                         if term[b] and first_goal[seed] is None:
                             first_goal[seed] = steps
@@ -204,29 +221,31 @@ class DDPG:
             if s.eval_every and steps % s.eval_every == 0:
                 ev = self.evaluate()
                 now = time.perf_counter() - t0
-                for b in np.flatnonzero(active):
+                for b in np.flatnonzero(active & ~diverged):
                     pending.append(self._eval_record(b, ev, int(eval_episode[b]), steps, now))
                     eval_episode[b] += 1
 
             finished = []
+            if steps - last_yield >= 1000:  # every parameter, not only the action, checked now and then
+                diverged |= active & ~self.engine.finite_rows()
+            ended = active & diverged
             if budget is not None and steps >= budget and done.any():
-                ended = active & done
-                if ended.any():
-                    vecs = self.actor_vectors()
-                    for b in np.flatnonzero(ended):
-                        active[b] = False
-                        seed = self.seeds[b]
-                        finished.append(
-                            SeedResult(
-                                seed=seed,
-                                env_steps=steps,
-                                final_params=vecs[b].copy(),
-                                extra={"updates": self.updates, "episodes": int(episode[b]), "first_goal_env_steps": first_goal[seed]},
-                            )
-                        )
+                ended |= active & done
+            if ended.any():
+                vecs = self.actor_vectors()
+                for b in np.flatnonzero(ended):
+                    active[b] = False
+                    seed = self.seeds[b]
+                    extra = {"updates": self.updates, "episodes": int(episode[b]), "first_goal_env_steps": first_goal[seed]}
+                    if diverged[b]:  # the counted interaction whose action (or a parameter after it) was not finite
+                        extra["diverged_at_env_steps"] = steps
+                    finished.append(
+                        SeedResult(seed=seed, env_steps=steps, final_params=vecs[b].copy(), extra=extra, status="diverged" if diverged[b] else "complete")
+                    )
             if pending or finished or steps - last_yield >= 1000:
                 last_yield = steps
                 frac = 1.0 if budget is None else float(np.mean(np.where(active, min(steps / budget, 1.0), 1.0)))
+                st.update(obs=obs, noise=noise, steps=steps, last_yield=last_yield, elapsed=time.perf_counter() - t0)
                 yield Event(
                     records=pending,
                     finished=finished,
@@ -234,6 +253,68 @@ class DDPG:
                     fraction=frac,
                 )
                 pending = []
+
+    # -- checkpoints ---------------------------------------------------------------------------------
+    _STREAMS = ("noise_eps", "replay_u", "batch_u")
+    _GENERATORS = ("sigma_gens", "env_gens", "eval_gens")
+
+    def checkpoint(self) -> dict[int, tuple[dict, dict[str, np.ndarray]]]:
+        """Each active learner's whole state, ``{seed: (json, arrays)}``, between two events of :meth:`run`."""
+        st = self.loop
+        if st is None:
+            return {}
+        filled = min(self.count, self.engine.buffer.shape[1])
+        out = {}
+        for b in np.flatnonzero(st["active"]):
+            arrays = {f"engine/{k}": v for k, v in engines.row_state(self.engine, b, filled).items()}
+            arrays.update({f"env/{k}": v for k, v in st["env"].row_state(b).items()})
+            arrays.update({f"stats/{k}": v for k, v in st["stats"].row_state(b).items()})
+            streams = {}
+            for name in self._STREAMS:
+                gen_state, unread = getattr(self, name).row_state(b)
+                arrays[f"unread/{name}"] = unread
+                streams[name] = gen_state
+            meta = {
+                "steps": st["steps"], "count": self.count, "updates": self.updates, "last_yield": st["last_yield"],
+                "elapsed": st["elapsed"], "episode": int(st["episode"][b]), "eval_episode": int(st["eval_episode"][b]),
+                "first_goal": st["first_goal"][self.seeds[b]], "obs": st["obs"][b].tolist(), "noise": float(st["noise"][b]),
+                "sigma_e": float(st["sigma_e"][b]), "streams": streams,
+                "generators": {name: getattr(self, name)[b].bit_generator.state for name in self._GENERATORS},
+            }  # fmt: skip
+            out[self.seeds[b]] = (meta, arrays)
+        return out
+
+    @staticmethod
+    def group_key(meta: dict, arrays: dict[str, np.ndarray]) -> tuple:
+        """Learners that can go on together: the same interaction, update and stream positions (lockstep)."""
+        return (meta["steps"], meta["count"], meta["updates"], meta["last_yield"], *(len(arrays[f"unread/{n}"]) for n in DDPG._STREAMS))
+
+    def restore(self, states: list[tuple[dict, dict[str, np.ndarray]]]) -> None:
+        """Set every learner (``self.seeds`` order) from :meth:`checkpoint` states taken at the same point."""
+        metas = [m for m, _ in states]
+        if len({self.group_key(m, a) for m, a in states}) > 1:
+            raise ValueError("learners resumed together must be at the same point")
+        m0 = metas[0]
+        loop = self._fresh_loop()
+        self.count = int(m0["count"])
+        engines.load_rows(self.engine, [{k[7:]: v for k, v in a.items() if k.startswith("engine/")} for _, a in states], m0["updates"])
+        loop["env"].load_rows([{k[4:]: v for k, v in a.items() if k.startswith("env/")} for _, a in states])
+        loop["stats"].load_rows([{k[6:]: v for k, v in a.items() if k.startswith("stats/")} for _, a in states])
+        for name in self._STREAMS:
+            getattr(self, name).load_rows([m["streams"][name] for m in metas], [a[f"unread/{name}"] for _, a in states])
+        for name in self._GENERATORS:
+            for g, m in zip(getattr(self, name), metas):
+                g.bit_generator.state = m["generators"][name]
+        loop.update(
+            obs=np.array([m["obs"] for m in metas], dtype=np.float64),
+            noise=np.array([m["noise"] for m in metas], dtype=np.float64),
+            sigma_e=np.array([m["sigma_e"] for m in metas], dtype=np.float64),
+            episode=np.array([m["episode"] for m in metas], dtype=np.int64),
+            eval_episode=np.array([m["eval_episode"] for m in metas], dtype=np.int64),
+            first_goal={seed: m["first_goal"] for seed, m in zip(self.seeds, metas)},
+            steps=int(m0["steps"]), last_yield=int(m0["last_yield"]), elapsed=float(m0["elapsed"]),
+        )  # fmt: skip
+        self.loop = loop
 
     def _eval_record(self, b: int, ev: dict, episode: int, steps: int, now: float) -> dict:
         return self._record(b, episode, "eval", steps, now, ev["length"][b], ev["episode_return"][b], ev["discounted_return"][b],

@@ -1,0 +1,378 @@
+"""Checkpoints: one file per unfinished run, holding only arrays and JSON that acvsdps wrote.
+
+A checkpoint is ``seed=N/_checkpoint.npz`` in the run's folder: a NumPy ``.npz`` archive (read with
+``allow_pickle=False``, so nothing in it can run code) whose entry ``__meta__`` is UTF-8 JSON and whose
+other entries are the arrays the JSON refers to.  It holds everything a seed needs to go on exactly
+where it stopped - networks, optimiser moments, replay buffer, noise, random-stream states and
+unread blocks, the environment, episode counters, pycma's state, and the log records not yet written -
+and it is written atomically (temporary file, fsync, rename), so a kill at any moment leaves either the
+previous checkpoint or the new one, never a mix.
+
+Each checkpoint names the code and configuration that wrote it; :func:`load` refuses (one line) a
+checkpoint of another configuration, engine, code fingerprint or numeric library version.
+
+State trees
+    :func:`pack` turns a tree of dicts, lists, tuples, scalars (Python and NumPy), ``None`` and arrays
+    into JSON plus arrays; :func:`unpack` reverses it exactly (NumPy scalar types and array dtypes are
+    kept).  :func:`capture_object` / :func:`restore_object` do the same for the attribute graph of a
+    pycma optimiser (the only objects captured: instances of classes from the ``cma`` package).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import ConfigError
+
+FILE = "_checkpoint.npz"
+FORMAT = 1
+_META = "__meta__"
+
+
+class CheckpointError(ConfigError):
+    """A checkpoint that cannot be used (another revision, configuration, engine, or damaged): one line, exit 2."""
+
+
+# -- identity of the code that writes a checkpoint -----------------------------------------------
+_FINGERPRINT: str | None = None
+
+
+def code_fingerprint() -> str:
+    """SHA-256 (16 hex digits) of the package's Python sources: changes with any edit, committed or not."""
+    global _FINGERPRINT
+    if _FINGERPRINT is None:
+        root = Path(__file__).resolve().parent
+        h = hashlib.sha256()
+        for f in sorted(root.rglob("*.py")):
+            h.update(str(f.relative_to(root)).encode())
+            h.update(b"\0")
+            h.update(f.read_bytes())
+            h.update(b"\0")
+        _FINGERPRINT = h.hexdigest()[:16]
+    return _FINGERPRINT
+
+
+def numeric_versions() -> dict[str, str]:
+    """The versions whose change could change a run's numbers."""
+    import platform
+
+    import cma
+    import numba
+    import torch
+
+    return {"python": platform.python_version(), "numpy": np.__version__, "torch": torch.__version__, "numba": numba.__version__, "cma": cma.__version__}
+
+
+# -- trees of plain values and arrays ---------------------------------------------------------------
+_NP_SCALARS = {"float64": np.float64, "float32": np.float32, "int64": np.int64, "int32": np.int32, "bool": np.bool_, "uint64": np.uint64}
+
+
+class _Packer:
+    def __init__(self, arrays: dict[str, np.ndarray], prefix: str):
+        self.arrays, self.prefix = arrays, prefix
+
+    def array(self, a: np.ndarray) -> dict:
+        if a.dtype == object:
+            raise TypeError("object arrays are not checkpointed")
+        key = f"{self.prefix}{len(self.arrays)}"
+        self.arrays[key] = a
+        return {"__array__": key}
+
+    def __call__(self, x: Any) -> Any:
+        if x is None or isinstance(x, (bool, str)) or type(x) in (int, float):
+            return x
+        if isinstance(x, np.ndarray):
+            return self.array(x)
+        if isinstance(x, np.generic):
+            name = x.dtype.name
+            if name not in _NP_SCALARS:
+                raise TypeError(f"numpy scalar {name} is not checkpointed")
+            return {"__np__": name, "v": x.item()}
+        if isinstance(x, int):  # int subclasses other than bool
+            return int(x)
+        if isinstance(x, float):
+            return float(x)
+        if isinstance(x, list):
+            return [self(v) for v in x]
+        if isinstance(x, tuple):
+            return {"__tuple__": [self(v) for v in x]}
+        if isinstance(x, dict):
+            if all(type(k) is str for k in x) and not any(k.startswith("__") for k in x):
+                return {k: self(v) for k, v in x.items()}
+            return {"__items__": [[self(k), self(v)] for k, v in x.items()]}
+        raise TypeError(f"{type(x).__name__} is not checkpointed")
+
+
+def pack(tree: Any, arrays: dict[str, np.ndarray], prefix: str = "a") -> Any:
+    """JSON-able form of ``tree``; its arrays are added to ``arrays`` under keys starting with ``prefix``."""
+    return _Packer(arrays, prefix)(tree)
+
+
+def unpack(x: Any, arrays: dict[str, np.ndarray]) -> Any:
+    """The tree :func:`pack` was given (arrays copied out of the archive)."""
+    if isinstance(x, list):
+        return [unpack(v, arrays) for v in x]
+    if isinstance(x, dict):
+        if "__array__" in x:
+            return np.array(arrays[x["__array__"]])
+        if "__np__" in x:
+            return _NP_SCALARS[x["__np__"]](x["v"])
+        if "__tuple__" in x:
+            return tuple(unpack(v, arrays) for v in x["__tuple__"])
+        if "__items__" in x:
+            return {unpack(k, arrays): unpack(v, arrays) for k, v in x["__items__"]}
+        return {k: unpack(v, arrays) for k, v in x.items()}
+    return x
+
+
+# -- random generators -------------------------------------------------------------------------------
+def generator_state(g: np.random.Generator) -> dict:
+    return g.bit_generator.state
+
+
+def set_generator_state(g: np.random.Generator, state: dict) -> None:
+    g.bit_generator.state = state
+
+
+# -- pycma's optimiser: its attribute graph -----------------------------------------------------------
+def _is_cma_object(x: Any) -> bool:
+    return type(x).__module__.split(".")[0] == "cma" and hasattr(x, "__dict__")
+
+
+class _Capture:
+    """Encode an object graph rooted at a pycma object: cma objects by their attributes, shared objects
+    and cycles as references to the first path where they were met, functions as "keep the fresh one's".
+    An array is stored once however often it is met; an array that is a view of another one met in the
+    graph (pycma's ``dC`` is the diagonal of ``C``) is stored as that view, so it stays one after restoring."""
+
+    def __init__(self, arrays: dict[str, np.ndarray], prefix: str, bases: set[int] | None = None):
+        self.arrays, self.prefix, self.seen = arrays, prefix, {}
+        self.keys: dict[int, str] = {}
+        self.bases = bases  # ids of every array in the graph (None: this is the pass that collects them)
+        self.met: set[int] = set()
+        self.pack = _Packer(arrays, prefix)
+
+    def _key(self, a: np.ndarray) -> str:
+        if id(a) not in self.keys:
+            self.keys[id(a)] = self.pack.array(a)["__array__"]
+        return self.keys[id(a)]
+
+    def _array(self, x: np.ndarray) -> dict:
+        self.met.add(id(x))
+        if self.bases is None:
+            return {}
+        root = x
+        while isinstance(root.base, np.ndarray):
+            root = root.base
+        if root is not x and id(root) in self.bases and root.flags.c_contiguous:
+            offset = x.__array_interface__["data"][0] - root.__array_interface__["data"][0]
+            return {"__view__": self._key(root), "offset": offset, "shape": list(x.shape), "strides": list(x.strides), "dtype": x.dtype.str}
+        return {"__array__": self._key(x)}
+
+    def __call__(self, x: Any, path: str) -> Any:
+        if isinstance(x, np.ndarray):
+            return self._array(x)
+        if isinstance(x, (list, dict, tuple)) or _is_cma_object(x):
+            if id(x) in self.seen:
+                return {"__ref__": self.seen[id(x)]}
+            self.seen[id(x)] = path
+        if _is_cma_object(x):
+            cls = type(x)
+            enc = {"__obj__": cls.__qualname__, "module": cls.__module__, "attrs": {k: self(v, f"{path}.{k}") for k, v in vars(x).items()}}
+            if isinstance(x, list):  # e.g. RecombinationWeights: a list with attributes
+                enc["list"] = [self(v, f"{path}[{i}]") for i, v in enumerate(x)]
+            elif isinstance(x, dict):  # e.g. CMAOptions
+                enc["dict"] = [[self.pack(k), self(v, f"{path}[{k!r}]")] for k, v in x.items()]
+            return enc
+        if isinstance(x, list):
+            return [self(v, f"{path}[{i}]") for i, v in enumerate(x)]
+        if isinstance(x, tuple):
+            return {"__tuple__": [self(v, f"{path}[{i}]") for i, v in enumerate(x)]}
+        if isinstance(x, dict):
+            return {"__items__": [[self.pack(k), self(v, f"{path}[{k!r}]")] for k, v in x.items()]}
+        if callable(x):
+            return {"__keep__": getattr(x, "__qualname__", type(x).__qualname__)}
+        return self.pack(x)
+
+
+def capture_object(obj: Any, arrays: dict[str, np.ndarray], prefix: str = "o") -> Any:
+    """The state of a pycma optimiser (``obj``) as JSON plus ``arrays``."""
+    first = _Capture({}, prefix)
+    first(obj, "")
+    return _Capture(arrays, prefix, bases=first.met)(obj, "")
+
+
+class StateMismatch(Exception):
+    pass
+
+
+_MISSING = object()
+
+
+def _new_cma_object(enc: dict, path: str) -> Any:
+    """An empty instance (no ``__init__`` run) of a class of the already imported ``cma`` package, by name."""
+    import sys
+
+    mod = sys.modules.get(str(enc.get("module")))
+    if mod is None or mod.__name__.split(".")[0] != "cma":
+        raise StateMismatch(f"{path}: {enc.get('module')}.{enc['__obj__']} is not a class of the loaded pycma")
+    cls: Any = mod
+    for part in str(enc["__obj__"]).split("."):
+        cls = getattr(cls, part, None)
+    if not isinstance(cls, type) or cls.__module__ != mod.__name__:
+        raise StateMismatch(f"{path}: {enc.get('module')}.{enc['__obj__']} is not a class of the loaded pycma")
+    return object.__new__(cls)
+
+
+class _Restore:
+    def __init__(self, arrays: dict[str, np.ndarray]):
+        self.arrays, self.done = arrays, {}
+        self.made: dict[str, np.ndarray] = {}  # one array per stored key, so shared arrays stay shared
+
+    def _array(self, key: str) -> np.ndarray:
+        if key not in self.made:
+            self.made[key] = np.array(self.arrays[key])
+        return self.made[key]
+
+    def __call__(self, enc: Any, fresh: Any, path: str) -> Any:
+        if isinstance(enc, dict) and "__ref__" in enc:
+            if enc["__ref__"] not in self.done:
+                raise StateMismatch(f"{path}: reference to {enc['__ref__']} before it")
+            return self.done[enc["__ref__"]]
+        if isinstance(enc, dict) and "__keep__" in enc:
+            if fresh is _MISSING:
+                raise StateMismatch(f"{path}: {enc['__keep__']} missing in a fresh optimiser")
+            self.done[path] = fresh
+            return fresh
+        if isinstance(enc, dict) and "__obj__" in enc:
+            if fresh is _MISSING or not _is_cma_object(fresh) or type(fresh).__qualname__ != enc["__obj__"]:
+                fresh = _new_cma_object(enc, path)  # made lazily by pycma after its first iterations
+            self.done[path] = fresh
+            for k, v in enc["attrs"].items():
+                object.__setattr__(fresh, k, self(v, getattr(fresh, k, _MISSING), f"{path}.{k}"))
+            for k in [k for k in vars(fresh) if k not in enc["attrs"]]:
+                object.__delattr__(fresh, k)
+            if "list" in enc:
+                base = list(fresh) if isinstance(fresh, list) else []
+                items = [self(v, base[i] if i < len(base) else _MISSING, f"{path}[{i}]") for i, v in enumerate(enc["list"])]
+                list.__setitem__(fresh, slice(None), items)
+            if "dict" in enc:
+                base = dict(fresh) if isinstance(fresh, dict) else {}
+                items = {}
+                for k_enc, v in enc["dict"]:
+                    k = unpack(k_enc, self.arrays)
+                    items[k] = self(v, base.get(k, _MISSING), f"{path}[{k!r}]")
+                dict.clear(fresh)
+                dict.update(fresh, items)
+            return fresh
+        if isinstance(enc, dict) and "__array__" in enc:
+            return self._array(enc["__array__"])
+        if isinstance(enc, dict) and "__view__" in enc:
+            base = self._array(enc["__view__"])
+            return np.ndarray(tuple(enc["shape"]), np.dtype(enc["dtype"]), buffer=base, offset=enc["offset"], strides=tuple(enc["strides"]))
+        if isinstance(enc, list):
+            out = []
+            self.done[path] = out
+            base = fresh if isinstance(fresh, list) else []
+            out.extend(self(v, base[i] if i < len(base) else _MISSING, f"{path}[{i}]") for i, v in enumerate(enc))
+            return out
+        elif isinstance(enc, dict) and "__tuple__" in enc:
+            base = fresh if isinstance(fresh, tuple) else ()
+            out = tuple(self(v, base[i] if i < len(base) else _MISSING, f"{path}[{i}]") for i, v in enumerate(enc["__tuple__"]))
+        elif isinstance(enc, dict) and "__items__" in enc:
+            out = {}
+            self.done[path] = out
+            base = fresh if isinstance(fresh, dict) else {}
+            for k_enc, v in enc["__items__"]:
+                k = unpack(k_enc, self.arrays)
+                out[k] = self(v, base.get(k, _MISSING), f"{path}[{k!r}]")
+            return out
+        else:
+            return unpack(enc, self.arrays)
+        self.done[path] = out
+        return out
+
+
+def restore_object(fresh: Any, enc: Any, arrays: dict[str, np.ndarray]) -> Any:
+    """Write a state from :func:`capture_object` into ``fresh``, an optimiser made with the same
+    arguments and options (its functions, e.g. the random number source, are kept).  Raises
+    :class:`StateMismatch` if the two do not have the same structure (another pycma version)."""
+    return _Restore(arrays)(enc, fresh, "")
+
+
+# -- files ---------------------------------------------------------------------------------------------
+def path_of(run_dir: Path) -> Path:
+    return Path(run_dir) / FILE
+
+
+def save(run_dir: Path, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> Path:
+    """Write ``meta`` (JSON) and ``arrays`` as the run's checkpoint, atomically."""
+    path = path_of(run_dir)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    meta = {"format": FORMAT, "written_at": time.time(), **meta}
+    # keys in their order (not sorted): a restored object graph refers back to paths met before
+    blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    buf = io.BytesIO()
+    np.savez(buf, **{_META: blob}, **arrays)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(buf.getbuffer())
+        f.flush()
+        pause = float(os.environ.get("ACVSDPS_TEST_CHECKPOINT_PAUSE", "0") or 0)
+        if pause > 0:  # tests only: widen the window in which a kill lands during the write
+            time.sleep(pause)
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    return path
+
+
+def read(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The meta and arrays of a checkpoint file; CheckpointError (one line naming it) if it cannot be read."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(bytes(arrays.pop(_META)).decode())
+    except (OSError, ValueError, KeyError, EOFError) as e:
+        raise CheckpointError(f"damaged checkpoint {str(path)!r}: {' '.join(str(e).split())[:160]} (--restart discards it)") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise CheckpointError(f"checkpoint {str(path)!r} has format {meta.get('format') if isinstance(meta, dict) else '?'}, this acvsdps reads {FORMAT} (--restart discards it)")
+    return meta, arrays
+
+
+def check(path: Path, meta: dict[str, Any], expect: dict[str, Any]) -> None:
+    """Refuse (CheckpointError, one line) a checkpoint written by other code or for another run."""
+    for key, what in (("config_id", "configuration"), ("config", "configuration"), ("seed", "seed"), ("engine", "engine"), ("device", "device")):
+        if meta.get(key) != expect.get(key):
+            got, want = meta.get(key), expect.get(key)
+            if key == "config":
+                diff = sorted(k for k in set(got or {}) | set(want or {}) if (got or {}).get(k) != (want or {}).get(k))
+                got, want = "differs in " + ", ".join(diff), ""
+            raise CheckpointError(
+                f"checkpoint {str(path)!r} is of another {what} ({got}{' vs ' + str(want) if want != '' else ''}): "
+                "run the command that wrote it, or pass --restart to discard it"
+            )
+    if meta.get("code_fingerprint") != expect["code_fingerprint"]:
+        raise CheckpointError(
+            f"checkpoint {str(path)!r} was written by other code (revision {meta.get('code_revision')}, sources {meta.get('code_fingerprint')}; "
+            f"this is {expect.get('code_revision')}, {expect['code_fingerprint']}): resume with that code, or pass --restart to discard it"
+        )
+    if meta.get("versions") != expect["versions"]:
+        got, want = meta.get("versions") or {}, expect["versions"]
+        diff = ", ".join(f"{k} {got.get(k)} vs {want[k]}" for k in want if got.get(k) != want[k])
+        raise CheckpointError(f"checkpoint {str(path)!r} was written with other library versions ({diff}): resume with those, or pass --restart to discard it")
+
+
+def remove(run_dir: Path) -> None:
+    """Delete the run's checkpoint and any temporary file a killed writer left."""
+    run_dir = Path(run_dir)
+    path_of(run_dir).unlink(missing_ok=True)
+    for tmp in run_dir.glob(f".{FILE}.tmp*"):
+        tmp.unlink(missing_ok=True)
