@@ -25,6 +25,7 @@ import io
 import json
 import os
 import time
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -340,7 +341,7 @@ def read(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
         meta = json.loads(bytes(arrays.pop(_META)).decode())
-    except (OSError, ValueError, KeyError, EOFError) as e:
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
         raise CheckpointError(f"damaged checkpoint {str(path)!r}: {' '.join(str(e).split())[:160]} (--restart discards it)") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise CheckpointError(f"checkpoint {str(path)!r} has format {meta.get('format') if isinstance(meta, dict) else '?'}, this acvsdps reads {FORMAT} (--restart discards it)")

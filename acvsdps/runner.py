@@ -277,7 +277,7 @@ class _Signals:
         return False
 
 
-def _save_checkpoints(spec: TrainSpec, out: Path, backend, records: dict[int, list[dict]], done: dict) -> None:
+def _save_checkpoints(spec: TrainSpec, out: Path, backend, records: dict[int, list[dict]], done: dict, resumed: dict[int, list[int]]) -> None:
     for seed, (state, arrays) in backend.checkpoint().items():
         if seed in done:
             continue
@@ -287,6 +287,7 @@ def _save_checkpoints(spec: TrainSpec, out: Path, backend, records: dict[int, li
             "env_steps": int(state.get("steps", state.get("env_steps", 0))),
             "state": checkpoint.pack(state, arrays, prefix="state/"),
             "records": json.loads(json.dumps(records[seed], default=logs._json_default)),
+            "resumed_at_env_steps": resumed.get(seed, []),
         }
         checkpoint.save(logs.run_dir(out, spec, seed), meta, arrays)
 
@@ -295,9 +296,11 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
                checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY, states: dict[int, tuple] | None = None) -> dict[int, RunSummary]:  # fmt: skip
     backend = get_backend(spec.algo)(spec, env_factory)
     records: dict[int, list[dict]] = {s: [] for s in spec.seeds}
+    resumed: dict[int, list[int]] = {}  # per seed: the interactions at which it was resumed (provenance)
     if states:
         backend.restore([(states[s][1], states[s][2]) for s in spec.seeds])
         records = {s: list(states[s][0]["records"]) for s in spec.seeds}
+        resumed = {s: [*states[s][0].get("resumed_at_env_steps", []), int(states[s][0]["env_steps"])] for s in spec.seeds}
     started, t0 = logs.now_iso(), time.perf_counter()
     prov = _provenance()
     recent: dict[int, deque] = {s: deque([r for r in records[s] if r["phase"] == "train"][-20:], maxlen=20) for s in spec.seeds}
@@ -327,9 +330,9 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
                         recent[r["seed"]].append(r)
                         n_eps += 1
                 for res in ev.finished:
-                    done[res.seed] = _finish(spec, out, res, records.pop(res.seed), started, t0, prov)
+                    done[res.seed] = _finish(spec, out, res, records.pop(res.seed), started, t0, prov, resumed.get(res.seed))
                 if signals.signum is not None or (checkpoint_every and time.monotonic() - last_checkpoint >= checkpoint_every):
-                    _save_checkpoints(spec, out, backend, records, done)
+                    _save_checkpoints(spec, out, backend, records, done, resumed)
                     last_checkpoint = time.monotonic()
                     if signals.signum is not None:
                         raise Interrupted(signals.signum)
@@ -357,10 +360,12 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
     return done
 
 
-def _finish(spec: TrainSpec, out: Path, res, recs: list[dict], started: str, t0: float, prov: dict[str, Any]) -> RunSummary:
+def _finish(spec: TrainSpec, out: Path, res, recs: list[dict], started: str, t0: float, prov: dict[str, Any], resumed: list[int] | None = None) -> RunSummary:
     path = logs.run_dir(out, spec, res.seed)
     meta = _meta(spec, res.seed, res.status, started, t0, prov)
     meta.update({"env_steps": res.env_steps, "final_params": res.final_params.tolist(), **res.extra})
+    if resumed:
+        meta["resumed_at_env_steps"] = resumed  # went on from checkpoints taken after these interactions
     logs.write_run(path, recs, meta, spec.n_params)
     checkpoint.remove(path)  # a finished run keeps no checkpoint
     train = [r for r in recs if r["phase"] == "train"]

@@ -226,12 +226,13 @@ class DDPG:
                     eval_episode[b] += 1
 
             finished = []
-            if steps - last_yield >= 1000:  # every parameter, not only the action, checked now and then
+            if steps % 1000 == 0:  # every parameter and Adam moment, not only the action, now and then
                 diverged |= active & ~self.engine.finite_rows()
             ended = active & diverged
             if budget is not None and steps >= budget and done.any():
                 ended |= active & done
             if ended.any():
+                diverged |= ended & ~self.engine.finite_rows()  # and at the end of every run
                 vecs = self.actor_vectors()
                 for b in np.flatnonzero(ended):
                     active[b] = False

@@ -1,0 +1,74 @@
+"""Issue 7: real ``acvsdps train`` processes killed at random moments - at least 20 trials across DDPG and
+CMA-ES, some during a checkpoint write - each resumed by the same command and compared with an
+uninterrupted run (slow: about four minutes; ``make test-slow``).
+
+Set ``ACVSDPS_KILL_TRIALS_JSON=path`` to keep what each trial did (docs/reliability.md quotes it).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+
+import pytest
+
+from acvsdps.runner import train
+from acvsdps.testing import kill_trial, leftovers, logged_results
+from test_reliability import assert_same_results, spec_of_config
+
+pytestmark = pytest.mark.slow
+
+#: long enough (about 3-6 s of work after a 2-3 s start) for a random moment to land inside the run
+CONFIGS = {
+    "ddpg-x1": dict(algo="ddpg", size="5x5", seeds="0-2", budget=15000, eval_every=2000),
+    "ddpg-x4-20x10": dict(algo="ddpg", size="20x10", seeds="0-1", budget=4000, minibatches=4),
+    "cmaes-20x10": dict(algo="cmaes", size="20x10", seeds="0-2", generations=150),
+    "cmaes-5x5-gym": dict(algo="cmaes", size="5x5", seeds="0-3", generations=150, env="gymnasium"),
+}
+SIGNALS = [signal.SIGKILL, signal.SIGTERM, signal.SIGINT]
+N_TRIALS = 24
+RESULTS: list[dict] = []
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    root = tmp_path_factory.mktemp("reference")
+    for name, c in CONFIGS.items():
+        train(spec_of_config(c), out=root / name, quiet=True)
+    yield root
+    path = os.environ.get("ACVSDPS_KILL_TRIALS_JSON")
+    if path:
+        with open(path, "w") as f:
+            json.dump(RESULTS, f, indent=1)
+
+
+@pytest.mark.parametrize("trial", range(N_TRIALS))
+def test_killed_at_a_random_moment_then_resumed(trial, reference, tmp_path):
+    rnd = random.Random(trial)
+    name = list(CONFIGS)[trial % len(CONFIGS)]
+    sig = SIGNALS[(trial // len(CONFIGS)) % len(SIGNALS)]
+    out = tmp_path / "runs"
+    if trial % 4 == 3:  # during a checkpoint write (the writer pauses 0.3 s before committing)
+        res = kill_trial(CONFIGS[name], out, sig=sig, during_write=True, pause=0.3, every=0.5)
+        mode = "during a checkpoint write"
+    else:
+        res = kill_trial(CONFIGS[name], out, sig=sig, delay=rnd.uniform(2.0, 7.0), every=rnd.choice([0.05, 0.3, 1.0]))
+        mode = "random moment"
+    assert res["resume_returncode"] == 0, res["resume_stderr"]
+    assert_same_results(reference / name, out)
+    assert leftovers(out) == []
+    if trial % 4 == 3:
+        assert res["killed"] and res["during_write"]
+    RESULTS.append({"trial": trial, "config": name, "signal": signal.Signals(sig).name, "mode": mode,
+                    **{k: res[k] for k in ("killed", "returncode", "during_write", "checkpoints", "temporary_files", "seconds")}})  # fmt: skip
+
+
+def test_most_trials_landed_inside_the_run():
+    """The trials above are only worth something if the signal found the job running: at least 20."""
+    if len(RESULTS) < N_TRIALS:
+        pytest.skip("run with the trials")
+    assert sum(r["killed"] for r in RESULTS) >= 20
+    assert sum(r["during_write"] for r in RESULTS) >= N_TRIALS // 4
+    assert all(r["returncode"] in (-9, 130, 143) for r in RESULTS if r["killed"])
