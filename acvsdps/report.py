@@ -229,6 +229,10 @@ def _warnings(df: pd.DataFrame, metas: list[dict[str, Any]], sc: pd.DataFrame, o
         if lab is None:
             w.append(f"{want}: missing (a configuration of the paper's grid)")
     for m in metas:
+        if m.get("status") == "diverged" and m.get("complete", False):
+            w.append(f"{A.meta_label(m)} seed {m.get('seed')}: diverged (a NaN or inf in the learner) at interaction "
+                     f"{m.get('diverged_at_env_steps', '?'):,}; its log up to there is kept, and it counts as a run that stopped there: {m.get('path')}")
+            continue
         if m.get("status") != "complete" or not m.get("complete", False):
             w.append(f"{A.meta_label(m)} seed {m.get('seed')}: run did not finish (status {m.get('status', '?')}, "
                      f"{'episodes file present' if m.get('complete') else 'no episodes file'}) - left out of every table: {m.get('path')}")
@@ -266,6 +270,7 @@ def _setup_table(df: pd.DataFrame, metas: list[dict[str, Any]]) -> pd.DataFrame:
             "parameters": int(r["n_params"].iloc[0]), "activation / output": f"{s.get('activation', '?')} / {s.get('actor_output', '?')}",
             "budget": budget, "seeds": format_seeds([int(x) for x in r["seed"]]), "runs": len(r),
             "interactions per run": f"{r['end'].min():,}-{r['end'].max():,}" if r["end"].min() != r["end"].max() else f"{r['end'].min():,}",
+            "diverged": sum(1 for m in metas if m.get("config_id") == cfg and m.get("complete") and m.get("status") == "diverged"),
             "wall time": _dur(float(wrow["wall_time_s"].sum())) if len(wrow) else "-", "cfg": cfg,
         })
     return pd.DataFrame(rows)

@@ -302,6 +302,8 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
         records = {s: list(states[s][0]["records"]) for s in spec.seeds}
         resumed = {s: [*states[s][0].get("resumed_at_env_steps", []), int(states[s][0]["env_steps"])] for s in spec.seeds}
     started, t0 = logs.now_iso(), time.perf_counter()
+    if states:  # a run's wall time counts the earlier processes' time up to the checkpoint (not what was lost after it)
+        t0 -= float(states[spec.seeds[0]][1].get("elapsed", 0.0))
     prov = _provenance()
     recent: dict[int, deque] = {s: deque([r for r in records[s] if r["phase"] == "train"][-20:], maxlen=20) for s in spec.seeds}
     done: dict[int, RunSummary] = {}

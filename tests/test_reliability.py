@@ -313,6 +313,17 @@ def test_a_nan_in_one_ddpg_learner_stops_that_seed_only(reference, tmp_path, mon
     pd.testing.assert_frame_equal(keep(df_ref), keep(df_new), check_exact=True)
     run0 = next(r for r in m_ref if "seed=0" in r)
     assert m_ref[run0] == m_new[run0]
+    # the report counts and lists them
+    from acvsdps.report import write_report
+
+    md, _ = write_report(tmp_path, tmp_path / "report", n_resamples=50)
+    text = md.read_text()
+    assert "seed 1: diverged (a NaN or inf in the learner) at interaction 601" in text
+    assert "seed 2: diverged (a NaN or inf in the learner) at interaction 1,000" in text
+    header = next(line for line in text.splitlines() if line.startswith("| configuration") and "diverged" in line)
+    col = [c.strip() for c in header.split("|")].index("diverged")
+    row = next(line for line in text.splitlines() if line.startswith("| DDPG"))
+    assert [c.strip() for c in row.split("|")][col] == "2"
 
 
 def test_a_nan_fitness_in_one_cmaes_seed_stops_that_seed_only(reference, tmp_path, monkeypatch):
