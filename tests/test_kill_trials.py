@@ -72,3 +72,32 @@ def test_most_trials_landed_inside_the_run():
     assert sum(r["killed"] for r in RESULTS) >= 20
     assert sum(r["during_write"] for r in RESULTS) >= N_TRIALS // 4
     assert all(r["returncode"] in (-9, 130, 143) for r in RESULTS if r["killed"])
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_sweep_stopped_by_a_signal_checkpoints_every_job_and_resumes(sig, tmp_path):
+    """SIGTERM or SIGINT to ``sweep``: each worker gets one SIGTERM and checkpoints its job; the same
+    sweep again gives the logs of an uninterrupted one."""
+    import glob
+    import subprocess
+    import sys
+    import time
+
+    from acvsdps.sweep import expand_grid, run_sweep
+
+    grid = dict(algos="ddpg,cmaes", sizes="5x5", seeds="0-2", budget_ddpg=15000, generations=150)
+    run_sweep(expand_grid(**grid), tmp_path / "reference", workers=2, quiet=True)
+    out = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "acvsdps", "sweep", "--algos", "ddpg,cmaes", "--sizes", "5x5", "--seeds", "0-2", "--budget-ddpg", "15000",
+           "--generations", "150", "--workers", "2", "-q", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd + ["--checkpoint-every", "0.5"], stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while len(glob.glob(f"{out}/**/_checkpoint.npz", recursive=True)) < 6 and time.time() - t0 < 120:
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + sig, err
+    assert len(glob.glob(f"{out}/**/episodes.parquet", recursive=True)) < 6  # stopped before the end
+    assert subprocess.run(cmd, capture_output=True, text=True).returncode == 0
+    assert_same_results(tmp_path / "reference", out)
+    assert leftovers(out) == []

@@ -38,11 +38,13 @@ CONFIGS = {
     "ddpg-x4-gym": dict(algo="ddpg", size="5x5", seeds="3-4", budget=1500, minibatches=4, env="gymnasium"),
     "cmaes": dict(algo="cmaes", size="5x5", seeds="0-2", generations=12),
     "cmaes-diag-20x10": dict(algo="cmaes", size="20x10", seeds="1-2", generations=6, diagonal=True),
+    "ddpg-torch": dict(algo="ddpg", size="5x5", seeds="0-1", budget=1200, engine="torch"),
 }
 #: what a crash is raised in: an update or a rollout (mid-step), or the commit of a file (mid-write)
 TARGETS = {
-    "ddpg": [(engines.NumbaDDPG, "update"), (os, "replace")],
-    "cmaes": [(CMAES, "_rollout"), (os, "replace")],
+    ("ddpg", "numba"): [(engines.NumbaDDPG, "update"), (os, "replace")],
+    ("ddpg", "torch"): [(engines.TorchDDPG, "update"), (os, "replace")],
+    ("cmaes", "numba"): [(CMAES, "_rollout"), (os, "replace")],
 }
 
 
@@ -103,7 +105,7 @@ def crash_on_call(monkeypatch, owner, name: str, n: int) -> dict:
     return calls
 
 
-@pytest.mark.parametrize("trial", range(8))
+@pytest.mark.parametrize("trial", range(10))
 def test_crash_at_a_random_moment_then_resume_gives_the_uninterrupted_logs(trial, reference, tmp_path, monkeypatch):
     rnd = random.Random(1000 + trial)
     name = list(CONFIGS)[trial % len(CONFIGS)]
@@ -113,7 +115,7 @@ def test_crash_at_a_random_moment_then_resume_gives_the_uninterrupted_logs(trial
     for attempt in range(1 + rnd.randint(1, 3)):  # one to three crashes, then a run to the end
         last = attempt == 0 or crashes == 0 or rnd.random() < 0.3
         if attempt < 3 and not (attempt > 0 and last):
-            owner, fn = rnd.choice(TARGETS[spec.algo])
+            owner, fn = rnd.choice(TARGETS[spec.algo, spec.engine])
             n = rnd.randint(1, 40 if fn == "replace" else (3000 if spec.algo == "ddpg" else 12))
             with monkeypatch.context() as m:
                 crash_on_call(m, owner, fn, n)
