@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import os
 import sys
+from pathlib import Path
 from typing import Optional
 
 import typer
@@ -78,7 +82,62 @@ def train(
         raise ConfigError(f"--threads must be at least 1, got {threads}")
     from .runner import train as run_train
 
-    run_train(spec, out=out, quiet=quiet, threads=threads, overwrite=overwrite)
+    before = _Before(out, spec)
+    try:
+        run_train(spec, out=out, quiet=quiet, threads=threads, overwrite=overwrite)
+    except OSError as e:
+        if e.errno not in WRITE_ERRNOS:
+            raise
+        before.clean_failed_write()
+        raise write_error(e, out) from None
+
+
+class _Before:
+    """What of ``spec``'s run folders under ``out`` existed before ``train`` (one ``listdir``, not a
+    look-up per seed), so that a failed write can be cleaned up after."""
+
+    def __init__(self, out: str, spec) -> None:
+        from . import logs
+
+        self.spec = spec
+        self.cfg_dir = logs.run_dir(out, spec, 0).parent  # every seed's folder is cfg_dir / "seed=N"
+        self.new_parents: list[Path] = []  # folders above the seeds' that this command will create
+        p = self.cfg_dir
+        while not p.exists() and p != p.parent:
+            self.new_parents.append(p)
+            if p == Path(out):
+                break
+            p = p.parent
+        try:
+            self.seed_dirs = set(os.listdir(self.cfg_dir)) if self.cfg_dir.is_dir() else set()
+        except OSError:
+            self.seed_dirs = set()
+
+    def clean_failed_write(self) -> None:
+        """After a write failed (a full disk): remove this process's temporary files from the seeds' run
+        folders (named ``.<file>.tmp<pid>`` by the log writer), the ``_run.json`` of an unfinished run
+        in a folder this command created, and the folders it created and left empty: a failed command
+        leaves no trace beside the runs already there (runs it completed before the failure are kept)."""
+        from . import logs
+
+        if not self.cfg_dir.is_dir():
+            return
+        for seed in self.spec.seeds:
+            d = self.cfg_dir / f"seed={seed}"
+            if not d.is_dir():
+                continue
+            doomed = list(d.glob(f".*.tmp{os.getpid()}"))
+            if d.name not in self.seed_dirs and not logs.is_complete(d):  # made by this command, run unfinished
+                doomed.append(d / logs.META)
+            for f in doomed:
+                with contextlib.suppress(OSError):
+                    f.unlink()
+            if d.name not in self.seed_dirs:
+                with contextlib.suppress(OSError):
+                    d.rmdir()  # only if empty
+        for p in self.new_parents:  # deepest first
+            with contextlib.suppress(OSError):
+                p.rmdir()
 
 
 SWEEP_EPILOG = """\b
@@ -91,7 +150,7 @@ Examples:
 @app.command(epilog=SWEEP_EPILOG)
 def sweep(
     algos: str = typer.Option("ddpg,cmaes", "--algos", help="Comma list of algorithms."),
-    minibatches: str = typer.Option("1", "--minibatches", "-m", help="Comma list of DDPG minibatches per step (DDPG only), e.g. 1,4."),
+    minibatches: Optional[str] = typer.Option(None, "--minibatches", "-m", help="Comma list of DDPG minibatches per step (DDPG only), e.g. 1,4. [default: 1]"),
     sizes: str = typer.Option("5x5", "--sizes", help="Comma list of controller sizes, e.g. 5x5,20x10."),
     seeds: str = typer.Option("0-9", "--seeds", "-s", help="Seeds of every configuration: N, A-B or a list; run together as one batched job."),
     budget_ddpg: Optional[int] = typer.Option(None, "--budget-ddpg", help=f"DDPG interactions per seed. [default: {DEFAULT_DDPG_BUDGET}]"),
@@ -114,11 +173,18 @@ def sweep(
 
     if workers < 0:
         raise ConfigError(f"--workers must be >= 0, got {workers}")
+    if retries < 0:
+        raise ConfigError(f"--retries must be >= 0, got {retries}")
     specs = expand_grid(
         algos, minibatches, sizes, seeds, budget_ddpg, budget_cmaes, generations, protocol, env, eval_every, engine, device,
         diagonal=True if cma_diagonal else None,
     )  # fmt: skip
-    jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet)
+    try:
+        jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet)
+    except OSError as e:
+        if e.errno not in WRITE_ERRNOS:
+            raise
+        raise write_error(e, out) from None
     failed = [j for j in jobs if j.state == "failed"]
     if failed:
         for j in failed:
@@ -142,11 +208,11 @@ def bench(
     json_path: Optional[str] = typer.Option(None, "--json", help="Also write the rows as a JSON list (comparison: name, acvsdps_steps_per_s, peer, peer_steps_per_s, ratio, peak_rss_mib)."),
     only: Optional[str] = typer.Option(None, "--only", help="Comma list of configurations or prefixes: ddpg-5x5-x1, ddpg-5x5-x4, ddpg-20x10-x1, ddpg-20x10-x4, cmaes-5x5, cmaes-20x10, ddpg, cmaes. [default: all]"),
     cma_scaling: bool = typer.Option(False, "--cma-scaling", help="Instead of the comparison: CMA-ES time per generation and peak memory for actors of 51 to 20k parameters, full and diagonal covariance."),
-    time_limit: float = typer.Option(60.0, "--time-limit", help="--cma-scaling: seconds each measurement may run before it is reported as too slow."),
-    mem_limit: float = typer.Option(4.0, "--mem-limit-gib", help="--cma-scaling: GiB each measurement may allocate beyond its imports before it is reported as out of memory."),
+    time_limit: Optional[float] = typer.Option(None, "--time-limit", help="--cma-scaling: seconds each measurement may run before it is reported as too slow. [default: 60]"),
+    mem_limit: Optional[float] = typer.Option(None, "--mem-limit-gib", help="--cma-scaling: GiB each measurement may allocate beyond its imports before it is reported as out of memory. [default: 4]"),
     budget_scale: float = typer.Option(1.0, "--budget-scale", hidden=True, help="Multiply every budget (tests)."),
     sizes: Optional[str] = typer.Option(None, "--sizes", hidden=True, help="--cma-scaling: comma list of sizes (tests)."),
-    generations: int = typer.Option(10, "--generations", help="--cma-scaling: generations per measurement (fewer when the time limit comes first)."),
+    generations: Optional[int] = typer.Option(None, "--generations", help="--cma-scaling: generations per measurement (fewer when the time limit comes first). [default: 10]"),
 ) -> None:
     """Speed of acvsdps beside Stable-Baselines3 (DDPG) and pycma (CMA-ES): interactions/s, one core each, and peak memory."""
     from .bench import run_bench, run_cma_scaling
@@ -157,10 +223,19 @@ def bench(
         if quick or repeat is not None or only is not None or budget_scale != 1.0:
             raise ConfigError("--quick, --repeat and --only apply to the comparison, not to --cma-scaling")
         size_list = [x.strip() for x in sizes.split(",") if x.strip()] if sizes else None
-        rows = run_cma_scaling(sizes=size_list, generations=generations, time_limit=time_limit, mem_limit_gib=mem_limit, json_path=json_path)
+        rows = run_cma_scaling(
+            sizes=size_list,
+            generations=10 if generations is None else generations,
+            time_limit=60.0 if time_limit is None else time_limit,
+            mem_limit_gib=4.0 if mem_limit is None else mem_limit,
+            json_path=json_path,
+        )
         if any(r["asktell_status"].startswith("failed") or r["rollout_status"].startswith("failed") for r in rows):
             raise typer.Exit(1)
         return
+    for value, name in ((time_limit, "--time-limit"), (mem_limit, "--mem-limit-gib"), (generations, "--generations"), (sizes, "--sizes")):
+        if value is not None:
+            raise ConfigError(f"{name} applies to --cma-scaling only, not to the comparison")
     rows = run_bench(quick=quick, repeat=repeat, only=only, budget_scale=budget_scale, json_path=json_path)
     if any(r.errors() for r in rows):
         raise typer.Exit(1)
@@ -171,6 +246,18 @@ from .cli_analysis import register as _register_analysis  # noqa: E402  (plot, r
 _register_analysis(app)
 
 
+#: errno values of a write the user can fix (a full disk or quota, a read-only or forbidden output):
+#: one line naming the file and exit code 2, not a traceback.
+WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EFBIG}
+
+
+def write_error(e: OSError, out: str | None = None, verb: str = "write") -> ConfigError:
+    """The one-line error for a failed write: the file (or, when the OS did not say which, the output
+    folder) and the reason."""
+    what = f"{str(e.filename)!r}" if e.filename else (f"into output folder {str(out)!r}" if out else "a file (the system did not say which)")
+    return ConfigError(f"cannot {verb} {what}: {e.strerror or e} [{errno.errorcode.get(e.errno, e.errno)}]")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: every user error is one line on stderr and a non-zero exit."""
     cmd = typer.main.get_command(app)
@@ -178,6 +265,12 @@ def main(argv: list[str] | None = None) -> int:
         rc = cmd.main(args=argv, prog_name="acvsdps", standalone_mode=False)
     except ConfigError as e:
         print(f"acvsdps: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:  # a full disk or a read-only output met while writing (commands map it first where they can)
+        if e.errno not in WRITE_ERRNOS:
+            raise
+        verb = "access" if e.errno in (errno.EACCES, errno.EPERM) else "write"  # a permission error may be a read
+        print(f"acvsdps: error: {write_error(e, verb=verb)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("acvsdps: interrupted; complete runs are kept, unfinished ones are marked interrupted and will be re-run", file=sys.stderr)

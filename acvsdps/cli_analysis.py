@@ -7,6 +7,8 @@ or empty runs folder, unknown statistic, episode view or view) raises
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, Optional
 
@@ -44,7 +46,7 @@ _SEED = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the ru
 _WINDOW = typer.Option(50, "--window", help="Sliding-window size (episodes) of the pooled view.")
 _N_RESAMPLES = typer.Option(1000, "--resamples", help="Bootstrap resamples.")
 _BOOT_SEED = typer.Option(0, "--boot-seed", help="Seed of the bootstrap generator.")
-_SKIP_BAD = typer.Option(False, "--skip-bad", help="Leave out runs whose log is damaged (truncated or not Parquet) and list them, instead of stopping with an error.")
+_SKIP_BAD = typer.Option(False, "--skip-bad", help="Leave out runs whose files cannot be read (a truncated or foreign log, a damaged _run.json, another schema version, a run in another configuration's folder) and list them, instead of stopping with an error.")
 
 
 def _common(
@@ -90,8 +92,9 @@ def register(app: typer.Typer) -> None:
 
         df, metas = load_runs(runs_dir, skip_bad)
         _list_skipped(df)
-        out_dir = _writable(out)
-        for p in plots.make_figures(df, metas, out_dir, **o):
+        with _output_folder(out) as out_dir:
+            paths = plots.make_figures(df, metas, out_dir, **o)
+        for p in paths:
             print(p)
 
     @app.command("report", epilog=REPORT_EPILOG)
@@ -117,8 +120,8 @@ def register(app: typer.Typer) -> None:
         from .report import load_runs, write_report
 
         _list_skipped(load_runs(runs_dir, skip_bad)[0])  # fail early, before creating the output folder
-        _writable(out)
-        md, html = write_report(runs_dir, out, skip_bad=skip_bad, **o)
+        with _output_folder(out):
+            md, html = write_report(runs_dir, out, skip_bad=skip_bad, **o)
         print(md)
         print(html)
 
@@ -127,12 +130,29 @@ def _list_skipped(df) -> None:
     """With --skip-bad, say on stderr which runs were left out and why."""
     import sys
 
-    for f, why in df.attrs.get("skipped", {}).items():
-        print(f"acvsdps: skipped damaged log {f}: {why}", file=sys.stderr)
+    for why in df.attrs.get("skipped", {}).values():
+        print(f"acvsdps: skipped {why}", file=sys.stderr)
 
 
-def _writable(out: str) -> Path:
-    """The output folder, created; ConfigError (one line) if it cannot be written."""
+@contextlib.contextmanager
+def _output_folder(out: str) -> Iterator[Path]:
+    """The output folder, created; ConfigError (one line) if it cannot be written.  If the block fails,
+    the folders this created (and left empty) are removed again: a failed command creates nothing."""
     from .runner import ensure_writable
 
-    return ensure_writable(out)
+    path = Path(out)
+    new = []
+    p = path
+    while not p.exists() and p.parent != p:
+        new.append(p)
+        p = p.parent
+    out_dir = ensure_writable(out)
+    try:
+        yield out_dir
+    except BaseException:
+        for d in new:  # innermost first; stops at the first that is not empty
+            try:
+                d.rmdir()
+            except OSError:
+                break
+        raise

@@ -71,12 +71,22 @@ def default_popsize(n: int) -> int:
     return int(4 + 3 * math.log(n))
 
 
+#: Most seeds one command may name (far beyond any job that fits in memory: the list of seeds alone
+#: would take about a GiB), so that ``--seeds 0-99999999999`` is refused before it is listed.
+MAX_SEEDS = 10_000_000
+#: Largest seed: seeds are logged as 64-bit integers (the ``seed=`` partition, read back as int64).
+MAX_SEED = 2**63 - 1
+
+
 def parse_seeds(text: str | int) -> list[int]:
-    """Parse ``"0"``, ``"0-9"``, ``"0,2,5"`` or ``"0-3,7"`` into a sorted list of distinct seeds."""
+    """Parse ``"0"``, ``"0-9"``, ``"0,2,5"`` or ``"0-3,7"`` into a sorted list of distinct seeds.
+
+    Refuses (one-line :class:`ConfigError`) empty items, negative numbers, ranges that end before they
+    start, seeds above :data:`MAX_SEED` and more than :data:`MAX_SEEDS` seeds (counted before listing)."""
     s = str(text).strip()
     if not s:
         raise ConfigError("malformed seeds '': expected N, A-B or a comma list such as 0-3,7")
-    out: set[int] = set()
+    ranges: list[tuple[int, int]] = []
     for part in s.split(","):
         part = part.strip()
         m = re.fullmatch(r"(\d+)(?:-(\d+))?", part)
@@ -86,6 +96,17 @@ def parse_seeds(text: str | int) -> list[int]:
         b = int(m.group(2)) if m.group(2) is not None else a
         if b < a:
             raise ConfigError(f"malformed seeds {s!r}: range {part} is empty (end before start)")
+        if b > MAX_SEED:
+            raise ConfigError(f"malformed seeds {s!r}: seed {b} is too large (at most 2**63 - 1 = {MAX_SEED})")
+        ranges.append((a, b))
+    count = sum(b - a + 1 for a, b in ranges)
+    if count > MAX_SEEDS:
+        raise ConfigError(
+            f"too many seeds in {s!r}: {count:,}, more than the {MAX_SEEDS:,} one command may run (the list alone would "
+            f"need about {count * 100 / 2**30:,.1f} GiB, each learner's arrays on top): run fewer seeds per command"
+        )
+    out: set[int] = set()
+    for a, b in ranges:
         out.update(range(a, b + 1))
     return sorted(out)
 

@@ -34,6 +34,11 @@ from .config import ConfigError, TrainSpec
 
 EPISODES = "episodes.parquet"
 META = "_run.json"
+#: Version of the log format (the columns below, the layout, the metadata).  ``write_run`` records it as
+#: ``schema_version`` in the JSON metadata (the Parquet footer's ``acvsdps`` key and ``_run.json``);
+#: ``read_runs`` refuses a log of another version.  Logs of acvsdps before the field have none and
+#: count as version 1 when their columns are :data:`SCHEMA` (the format did not change).
+SCHEMA_VERSION = 1
 PARTITIONS = ("algo", "minibatches", "size", "protocol", "env", "cfg", "seed")
 PARTITION_TYPES = {"algo": str, "minibatches": int, "size": str, "protocol": str, "env": str, "cfg": str, "seed": int}
 
@@ -115,6 +120,7 @@ def write_run(path: Path, records: list[dict[str, Any]], meta: dict[str, Any], n
     path.mkdir(parents=True, exist_ok=True)
     records = sorted(records, key=lambda r: (r["env_steps"], r["phase"] != "train", r["episode"]))
     table = records_table(records, n_params)
+    meta = {**meta, "schema_version": SCHEMA_VERSION}
     blob = json.dumps(meta, sort_keys=True, default=_json_default)
     table = table.replace_schema_metadata({b"acvsdps": blob.encode()})
     _atomic_write_bytes(path / META, blob.encode())
@@ -144,35 +150,92 @@ def _json_default(x: Any) -> Any:
 
 
 class RunsError(ConfigError):
-    """A runs folder that cannot be read (a damaged file); one line naming the file, exit code 2."""
+    """A runs folder that cannot be read (a damaged, foreign or misplaced file, or one of another schema
+    version); one line naming the file, exit code 2."""
 
 
-def _damage(f: Path) -> str | None:
-    """Why the Parquet footer of ``f`` cannot be read (truncated by a full disk or an interrupted copy,
-    or not Parquet at all), or None if it can."""
+_SKIP_HINT = " (--skip-bad leaves such runs out and lists them)"
+
+
+def _version_problem(version: Any) -> str | None:
+    if version == SCHEMA_VERSION and type(version) is int:
+        return None
+    return f"schema version {version!r}, this acvsdps reads version {SCHEMA_VERSION} only" + (
+        " (written by a newer acvsdps?)" if isinstance(version, int) and version > SCHEMA_VERSION else ""
+    )
+
+
+def _damage(f: Path, base: Path) -> str | None:
+    """Why the log ``f`` cannot be read as one of this acvsdps's runs, as ``"<what> <file>: <why>"``,
+    or None.  Checks, from the Parquet footer alone (no row is read): the footer is readable (else
+    *damaged log*); it carries acvsdps's metadata (else *foreign file*, e.g. a table of someone
+    else's saved under our name); its schema version is :data:`SCHEMA_VERSION` (none: version 1);
+    its columns and types are :data:`SCHEMA`; and the folder it lies in (``algo=``, ..., ``cfg=``,
+    ``seed=``) is its own configuration and seed: a run copied or moved into another configuration's
+    folder would otherwise be pooled with runs of a different configuration under one label."""
     try:
-        pq.read_schema(f)
+        schema = pq.read_schema(f)
     except (OSError, pa.ArrowException) as e:
-        return " ".join(str(e).split())[:200]
+        return f"damaged log {f}: {' '.join(str(e).split())[:200]}"
+    raw = (schema.metadata or {}).get(b"acvsdps")
+    if raw is None:
+        return f"foreign file {f}: not an acvsdps log (no 'acvsdps' metadata in its Parquet footer)"
+    try:
+        meta = json.loads(raw)
+    except ValueError:
+        meta = None
+    if not isinstance(meta, dict):
+        return f"damaged log {f}: the 'acvsdps' metadata in its Parquet footer is not a JSON object"
+    version = meta.get("schema_version", 1)
+    why = _version_problem(version)
+    if why is not None:
+        return f"log of another schema version {f}: {why}"
+    have = {x.name: x.type for x in schema}
+    want = {x.name: x.type for x in SCHEMA}
+    diff = [f"missing {', '.join(k for k in want if k not in have)}"] if set(want) - set(have) else []
+    diff += [f"unexpected {', '.join(k for k in have if k not in want)}"] if set(have) - set(want) else []
+    diff += [f"{k} is {have[k]}, not {t}" for k, t in want.items() if k in have and have[k] != t]
+    if diff:
+        old = "" if "schema_version" in meta else " (no schema version: read as version 1)"
+        return f"foreign file {f}: its columns are not those of acvsdps schema version {SCHEMA_VERSION}{old}: {'; '.join(diff)}"
+    config = meta.get("config") if isinstance(meta.get("config"), dict) else {}
+    own = {"cfg": meta.get("config_id"), "seed": meta.get("seed"), **{k: config.get(k) for k in ("algo", "minibatches", "size", "protocol", "env")}}
+    try:
+        rel = f.parent.relative_to(base).parts
+    except ValueError:
+        rel = ()
+    for part in rel:
+        k, eq, v = part.partition("=")
+        if eq and k in own and own[k] is not None and str(own[k]) != v:
+            if k == "cfg":
+                return (f"misplaced run {f}: it is a run of configuration {own[k]} but lies under cfg={v}, "
+                        f"so runs of two configurations ({own[k]} and {v}) would be pooled under one label")
+            return f"misplaced run {f}: its metadata says {k}={own[k]} but it lies under {k}={v}"
     return None
 
 
 def read_runs(path: str | Path, skip_bad: bool = False) -> pd.DataFrame:
     """Every complete run under ``path`` as one tidy table (partition columns with plain dtypes).
 
-    A damaged log raises :class:`RunsError` naming it; with ``skip_bad`` it is left out instead, and
-    listed in ``df.attrs["skipped"]`` as ``{file: reason}``.
+    A log that cannot be read as one of ours (damaged, foreign, of another schema version, or lying
+    in another configuration's folder: :func:`_damage`), or whose ``_run.json`` beside it is
+    damaged (:func:`_checked_meta`), raises :class:`RunsError` naming the file; with ``skip_bad`` the
+    run is left out instead, and listed in ``df.attrs["skipped"]`` as ``{file: "<what> <file>: <why>"}``.
     """
     path = Path(path)
     files, skipped = [], {}
     for f in sorted(path.rglob(EPISODES)):
-        why = _damage(f)
+        why = _damage(f, path)
+        f_bad = f
+        if why is None and (f.parent / META).exists():
+            why = _checked_meta(f.parent / META)[1]
+            f_bad = f.parent / META
         if why is None:
             files.append(f)
         elif skip_bad:
-            skipped[str(f)] = why
+            skipped[str(f_bad)] = why
         else:  # one line naming the file, not a reader's traceback
-            raise RunsError(f"damaged log {str(f)!r}: {why} (--skip-bad leaves such runs out and lists them)")
+            raise RunsError(why + _SKIP_HINT)
     if not files:
         df = pd.DataFrame(columns=list(PARTITIONS) + SCHEMA.names)
         df.attrs["skipped"] = skipped
@@ -190,15 +253,42 @@ def read_runs(path: str | Path, skip_bad: bool = False) -> pd.DataFrame:
     return df
 
 
-def read_run_metas(path: str | Path) -> list[dict[str, Any]]:
-    """The ``_run.json`` of every run folder under ``path`` (complete or not), with its folder."""
+def _checked_meta(m: Path) -> tuple[dict[str, Any] | None, str | None]:
+    """The ``_run.json`` ``m`` and None, or None and why it cannot be read (``"<what> <file>: <why>"``):
+    not valid JSON (truncated, say), not an acvsdps run's metadata, or of another schema version
+    (none: version 1)."""
+    try:
+        meta = json.loads(m.read_text())
+    except OSError as e:
+        return None, f"unreadable metadata {m}: {e.strerror or e}"
+    except ValueError as e:  # invalid JSON, e.g. truncated, or not UTF-8
+        return None, f"damaged metadata {m}: not valid JSON ({' '.join(str(e).split())[:120]})"
+    if not isinstance(meta, dict) or not isinstance(meta.get("config"), dict):
+        return None, f"foreign file {m}: not an acvsdps run's metadata (no 'config' object)"
+    why = _version_problem(meta.get("schema_version", 1))
+    if why is not None:
+        return None, f"metadata of another schema version {m}: {why}"
+    return meta, None
+
+
+def read_run_metas(path: str | Path, skip_bad: bool = False, skipped: dict[str, str] | None = None) -> list[dict[str, Any]]:
+    """The ``_run.json`` of every run folder under ``path`` (complete or not), with its folder.
+
+    A damaged, foreign or other-version ``_run.json`` (:func:`_checked_meta`) raises
+    :class:`RunsError` naming it; with ``skip_bad`` it is left out, and added to ``skipped``
+    (``{file: "<what> <file>: <why>"}``) when given."""
     out = []
     for m in sorted(Path(path).rglob(META)):
-        meta = read_meta(m.parent)
-        if meta is not None:
-            meta["path"] = str(m.parent)
-            meta["complete"] = is_complete(m.parent)
-            out.append(meta)
+        meta, why = _checked_meta(m)
+        if meta is None:
+            if not skip_bad:
+                raise RunsError(f"{why}{_SKIP_HINT}")
+            if skipped is not None:
+                skipped[str(m)] = str(why)
+            continue
+        meta["path"] = str(m.parent)
+        meta["complete"] = is_complete(m.parent)
+        out.append(meta)
     return out
 
 

@@ -9,7 +9,14 @@ A figure whose configurations are partly missing still draws what exists and say
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import io
 import math
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
@@ -23,6 +30,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
 from . import analysis as A
+from .config import ConfigError
 
 VIEWS = ("per-run", "pooled")
 
@@ -71,6 +79,8 @@ def options(**kw: Any) -> dict[str, Any]:
         raise A.AnalysisError(f"stay window must be at least 1 episode, got {o['stay_window']}")
     if not (0.0 < float(o["stay_frac"]) <= 1.0):
         raise A.AnalysisError(f"stay fraction must be in (0, 1], got {o['stay_frac']}")
+    if int(o["boot_seed"]) < 0:
+        raise A.AnalysisError(f"--boot-seed must be >= 0, got {o['boot_seed']}")
     return o
 
 
@@ -281,14 +291,75 @@ class FigureInfo:
         return next(p for p in self.paths if p.suffix == ".png")
 
 
+def write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically: a temporary ``.``-file beside it, then a rename, so a
+    failed write (a full disk) never leaves a partial file in place of a good one; the temporary file
+    is removed on failure.  An OSError names ``path``."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except OSError as e:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        if not e.filename or str(e.filename) == str(tmp):
+            e.filename = str(path)
+        raise
+
+
 def _save(fig: Figure, out_dir: Path, name: str) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for ext in ("png", "pdf"):
         path = out_dir / f"{name}.{ext}"
-        fig.savefig(path, dpi=130 if ext == "png" else None, metadata=None if ext == "png" else {"Creator": "acvsdps"})
+        buf = io.BytesIO()
+        fig.savefig(buf, format=ext, dpi=130 if ext == "png" else None, metadata=None if ext == "png" else {"Creator": "acvsdps"})
+        write_bytes(path, buf.getvalue())
         paths.append(path)
     return paths
+
+
+@contextlib.contextmanager
+def staged_output(out_dir: str | Path) -> Iterator[Path]:
+    """Write a command's outputs all or nothing: yields a hidden staging folder inside ``out_dir``;
+    when the block ends, every file written there is renamed into place (renames within one file
+    system need no space), and the staging folder is removed whatever happens.
+
+    A failed write (a full disk, a read-only folder) or any error in the block leaves ``out_dir`` as
+    it was: no partial file replaces a good one, and no earlier figure is replaced by a new one while
+    others stay old.  (Only a rename failing after every target was checked, say the folder made
+    read-only meanwhile, could leave some files new.)  An OSError becomes a one-line
+    :class:`ConfigError` naming the file in ``out_dir`` it was meant for."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=".acvsdps-staging-", dir=out_dir))
+    except OSError as e:
+        raise ConfigError(f"cannot write into output folder {str(out_dir)!r}: {e.strerror or e}") from None
+    renamed = 0
+    try:
+        yield stage
+        moves = [(src, out_dir / src.relative_to(stage)) for src in sorted(stage.rglob("*")) if src.is_file()]
+        for _, dst in moves:  # check every target before the first rename: a failure here changes nothing
+            if dst.is_dir():
+                raise ConfigError(f"cannot write {str(dst)!r}: a folder of that name is in the way (nothing in {str(out_dir)!r} was changed)")
+            dst.parent.mkdir(parents=True, exist_ok=True)
+        for src, dst in moves:
+            os.replace(src, dst)
+            renamed += 1
+    except OSError as e:
+        name = str(e.filename) if e.filename else str(out_dir)
+        if name.startswith(str(stage)):
+            name = str(out_dir / Path(name).relative_to(stage))
+        code = f" [{errno.errorcode[e.errno]}]" if e.errno in errno.errorcode else ""
+        what = f"{renamed} file(s) in {str(out_dir)!r} were already replaced" if renamed else f"nothing in {str(out_dir)!r} was changed"
+        raise ConfigError(f"cannot write {name!r}: {e.strerror or e}{code} ({what})") from None
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def _figure(ncols: int, width: float = 6.0, height: float = 4.4) -> tuple[Figure, list[Axes]]:
@@ -529,5 +600,9 @@ def make_figures(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: str | P
     """Write Figs. 1-4, the sample-complexity figure and the outcome figure (PNG and PDF each) to
     ``out_dir``; returns the paths.  ``options``: see :data:`DEFAULTS` (``episodes, stat, threshold,
     min_after, stay_frac, stay_window, measure, log_x, seed, view, window, n_resamples, boot_seed, confidence,
-    n_points, min_frac, show_runs, protocol, env``)."""
-    return [p for info in build_figures(df, metas, out_dir, **options) for p in info.paths]
+    n_points, min_frac, show_runs, protocol, env``).  All or nothing (:func:`staged_output`): a failed
+    write leaves ``out_dir`` as it was."""
+    out_dir = Path(out_dir)
+    with staged_output(out_dir) as stage:
+        paths = [p for info in build_figures(df, metas, stage, **options) for p in info.paths]
+    return [out_dir / p.relative_to(stage) for p in paths]

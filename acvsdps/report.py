@@ -30,19 +30,29 @@ MIN_RUNS = 5
 
 def load_runs(runs_dir: str | Path, skip_bad: bool = False) -> tuple[pd.DataFrame, list[dict[str, Any]]]:
     """The episodes table and the run metas of ``runs_dir``; ConfigError (one line) if the folder is
-    missing, not a folder, holds no complete run, or holds a damaged log (unless ``skip_bad``: then
-    damaged runs are left out, and listed in ``df.attrs["skipped"]`` as ``{file: reason}``)."""
+    missing, not a folder, holds no complete run, or holds a file that cannot be read as one of our
+    runs (:func:`acvsdps.logs.read_runs`: damaged, foreign, of another schema version, misplaced; a
+    damaged ``_run.json``), unless ``skip_bad``: then those runs are left out, and listed in
+    ``df.attrs["skipped"]`` as ``{file: "<what> <file>: <why>"}``."""
     p = Path(runs_dir)
     if not p.exists():
         raise ConfigError(f"runs folder {str(p)!r} does not exist")
     if not p.is_dir():
         raise ConfigError(f"runs folder {str(p)!r} is not a directory")
     df = logs.read_runs(p, skip_bad)
-    bad = df.attrs["skipped"]
-    metas = [m for m in logs.read_run_metas(p) if str(Path(m["path"]) / logs.EPISODES) not in bad]
+    skipped = dict(df.attrs["skipped"])
+    metas = logs.read_run_metas(p, skip_bad, skipped)
+    bad_runs = {Path(f).parent for f in skipped}
+    metas = [m for m in metas if Path(m["path"]) not in bad_runs]
+    df.attrs["skipped"] = skipped
     if df.empty:
-        extra = f" ({len(metas)} unfinished run(s))" if metas else ""
-        raise ConfigError(f"runs folder {str(p)!r} holds no complete run{extra}: train some first (acvsdps train --out {p})")
+        extra = [f"{len(metas)} unfinished run(s)"] if metas else []
+        extra += [f"{len(skipped)} left out (--skip-bad)"] if skipped else []
+        others = [f for f in p.rglob("*") if f.is_file() and not f.name.startswith((".", "_"))]
+        if others and not metas and not skipped:
+            extra.append(f"{len(others)} other file(s), none an acvsdps log ({logs.EPISODES}), e.g. {str(others[0])!r}")
+        extra_text = f" ({'; '.join(extra)})" if extra else ""
+        raise ConfigError(f"runs folder {str(p)!r} holds no complete run{extra_text}: train some first (acvsdps train --out {p})")
     return df, metas
 
 
@@ -314,15 +324,20 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", skip_bad:
     """Write ``out_dir/report.md`` (figures in ``out_dir/figures/``) and a self-contained
     ``out_dir/report.html``; returns both paths.  ``options`` as :data:`acvsdps.plots.DEFAULTS`.
     Raises ConfigError for a missing or empty runs folder, a damaged log (unless ``skip_bad``: then
-    it is left out and listed under Warnings) or a bad option."""
+    it is left out and listed under Warnings), a bad option, or a failed write (a full disk, a
+    read-only folder): all or nothing (:func:`acvsdps.plots.staged_output`), so a failure leaves
+    ``out_dir`` as it was."""
     o = plots.options(**options)
     df, metas = load_runs(runs_dir, skip_bad)
-    skipped = dict(df.attrs.get("skipped", {}))
     out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ConfigError(f"cannot create report folder {str(out_dir)!r}: {e.strerror or e}") from None
+    with plots.staged_output(out_dir) as stage:
+        _write_report(df, metas, runs_dir, stage, o, options)
+    return out_dir / "report.md", out_dir / "report.html"
+
+
+def _write_report(df: pd.DataFrame, metas: list[dict[str, Any]], runs_dir: str | Path, out_dir: Path, o: dict[str, Any],
+                  options: dict[str, Any]) -> None:  # fmt: skip
+    skipped = dict(df.attrs.get("skipped", {}))
     df = A.with_labels(df)
     sc = A.sample_complexity(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
     infos = plots.build_figures(df, metas, out_dir / "figures", **options)
@@ -335,7 +350,7 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", skip_bad:
                            min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"], sc=sc, stay_window=int(o["stay_window"]))
     outcomes = A.outcome_labels(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
     counts = A.outcome_counts(outcomes).reset_index().rename(columns={"label": "configuration"})
-    warns = [f"left out (--skip-bad): damaged log {f}: {why}" for f, why in skipped.items()] + _warnings(df, metas, sc, o)
+    warns = [f"left out (--skip-bad): {why}" for why in skipped.values()] + _warnings(df, metas, sc, o)
     wall = A.wall_time_table(metas)
     revs = Counter(str(m.get("code_revision", "unknown")) for m in metas)
 
@@ -400,8 +415,5 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", skip_bad:
         "final mean |a|": [f"{x:.2f}" for x in per_run["final_abs_action"]],
     })))
 
-    md_path = out_dir / "report.md"
-    html_path = out_dir / "report.html"
-    md_path.write_text(_render_md(B), encoding="utf-8")
-    html_path.write_text(_render_html(B, title), encoding="utf-8")
-    return md_path, html_path
+    plots.write_bytes(out_dir / "report.md", _render_md(B).encode("utf-8"))
+    plots.write_bytes(out_dir / "report.html", _render_html(B, title).encode("utf-8"))

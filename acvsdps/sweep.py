@@ -44,16 +44,19 @@ class Job:
         return f"{el * (1 - self.fraction) / self.fraction:,.0f}s"
 
 
-def _split(text: str, what: str) -> list[str]:
-    items = [x.strip() for x in str(text).split(",") if x.strip()]
-    if not items:
+def _split(text: str, what: str, example: str) -> list[str]:
+    """A comma list's items; an empty list or an empty item (``5x5,,``) is a one-line ConfigError."""
+    raw = [x.strip() for x in str(text).split(",")]
+    if not any(raw):
         raise ConfigError(f"--{what} is empty")
-    return items
+    if not all(raw):
+        raise ConfigError(f"malformed --{what} {text!r}: empty item (expected a comma list such as {example})")
+    return raw
 
 
 def expand_grid(
     algos: str = "ddpg,cmaes",
-    minibatches: str = "1",
+    minibatches: str | None = None,
     sizes: str = "5x5",
     seeds: str = "0",
     budget_ddpg: int | None = None,
@@ -66,18 +69,31 @@ def expand_grid(
     device: str = "cpu",
     diagonal: bool | None = None,
 ) -> list[TrainSpec]:
-    """The grid's configurations as TrainSpecs (all seeds in each).  ``minibatches`` applies to DDPG
-    only; ``generations``, ``budget_cmaes`` and ``diagonal`` to CMA-ES only."""
-    algo_list = _split(algos, "algos")
+    """The grid's configurations as TrainSpecs (all seeds in each).  ``minibatches`` (default ``"1"``),
+    ``budget_ddpg`` and ``eval_every`` apply to DDPG only; ``generations``, ``budget_cmaes`` and
+    ``diagonal`` to CMA-ES only: giving one to a grid without that algorithm is a ConfigError (it would
+    be silently ignored)."""
+    algo_list = _split(algos, "algos", "ddpg,cmaes")
     for a in algo_list:
         if a not in ALGOS:
             raise ConfigError(f"unknown algorithm {a!r} in --algos: choose from {', '.join(ALGOS)}")
+    for given, name, algo in (
+        (minibatches is not None, "--minibatches", "ddpg"),
+        (budget_ddpg is not None, "--budget-ddpg", "ddpg"),
+        (eval_every is not None, "--eval-every", "ddpg"),
+        (generations is not None, "--generations", "cmaes"),
+        (budget_cmaes is not None, "--budget-cmaes", "cmaes"),
+        (diagonal is not None, "--cma-diagonal", "cmaes"),
+    ):
+        if given and algo not in algo_list:
+            who = "DDPG" if algo == "ddpg" else "CMA-ES"
+            raise ConfigError(f"{name} applies to {who} only, and --algos {algos!r} has no {algo}")
     mbs = []
-    for m in _split(minibatches, "minibatches"):
+    for m in _split("1" if minibatches is None else minibatches, "minibatches", "1,4"):
         if not m.isdigit() or int(m) <= 0:
             raise ConfigError(f"malformed --minibatches {minibatches!r}: expected positive integers such as 1,4")
         mbs.append(int(m))
-    size_list = _split(sizes, "sizes")
+    size_list = _split(sizes, "sizes", "5x5,20x10")
     seed_list = parse_seeds(seeds)
     specs = []
     for a in dict.fromkeys(algo_list):
@@ -176,13 +192,15 @@ def run_sweep(
 
     from .config import check_memory
 
+    if retries < 0:
+        raise ConfigError(f"--retries must be >= 0, got {retries}")
+    if workers is not None and workers < 0:
+        raise ConfigError(f"--workers must be >= 0, got {workers}")
     for spec in specs:
         check_memory(spec)  # each job, before anything is written (jobs run at most `workers` at a time)
     out = ensure_writable(out)
     console = console or Console(stderr=True, quiet=quiet)
     workers = max(1, workers or os.cpu_count() or 1)
-    if retries < 0:
-        raise ConfigError(f"--retries must be >= 0, got {retries}")
     split = len({(s.algo, s.config_id()) for s in specs}) < len(specs)  # several jobs per configuration
     jobs = [Job(s, job_label(s, with_seeds=split)) for s in specs]
     todo: list[int] = []
