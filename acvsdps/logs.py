@@ -91,13 +91,26 @@ def read_meta(path: Path) -> dict[str, Any] | None:
         return None
 
 
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
+def _write_temporary(path: Path, data: bytes) -> Path:
+    """``data`` in a hidden temporary file beside ``path``, on disk (fsync); removed again if the write
+    fails (a full disk), so a failed write leaves nothing behind."""
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise OSError(e.errno, e.strerror, str(path)) from None  # name the file the user knows
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return tmp
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    os.replace(_write_temporary(path, data), path)
 
 
 def records_table(records: list[dict[str, Any]], n_params: int) -> pa.Table:
@@ -115,7 +128,8 @@ def records_table(records: list[dict[str, Any]], n_params: int) -> pa.Table:
 
 
 def write_run(path: Path, records: list[dict[str, Any]], meta: dict[str, Any], n_params: int) -> None:
-    """Write one complete run atomically: the sidecar first, then the Parquet file by rename."""
+    """Write one complete run atomically: both files to temporary files first (so a full disk leaves
+    what was there as it was), then the sidecar and, last, the Parquet file (the commit point) by rename."""
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     records = sorted(records, key=lambda r: (r["env_steps"], r["phase"] != "train", r["episode"]))
@@ -123,10 +137,16 @@ def write_run(path: Path, records: list[dict[str, Any]], meta: dict[str, Any], n
     meta = {**meta, "schema_version": SCHEMA_VERSION}
     blob = json.dumps(meta, sort_keys=True, default=_json_default)
     table = table.replace_schema_metadata({b"acvsdps": blob.encode()})
-    _atomic_write_bytes(path / META, blob.encode())
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
-    _atomic_write_bytes(path / EPISODES, sink.getvalue().to_pybytes())
+    tmp_meta = _write_temporary(path / META, blob.encode())
+    try:
+        tmp_log = _write_temporary(path / EPISODES, sink.getvalue().to_pybytes())
+    except BaseException:
+        tmp_meta.unlink(missing_ok=True)
+        raise
+    os.replace(tmp_meta, path / META)
+    os.replace(tmp_log, path / EPISODES)
 
 
 def write_status(path: Path, meta: dict[str, Any]) -> None:

@@ -7,6 +7,7 @@ on the number of workers or on the order in which jobs run.
 
 from __future__ import annotations
 
+import errno
 import multiprocessing as mp
 import os
 import queue as queue_mod
@@ -22,6 +23,9 @@ from rich.table import Table
 
 from . import logs
 from .config import ALGOS, DEFAULT_CHECKPOINT_EVERY, ConfigError, TrainSpec, format_seeds, make_spec, parse_seeds
+
+#: A worker's write failed because the output is full (not retried; the sweep stops with one line)
+DISK_FULL_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG}
 
 
 @dataclass
@@ -235,6 +239,7 @@ def run_sweep(
     q = manager.Queue()
     running: dict[Future, int] = {}
     noted: set[str] = set()
+    write_failure: OSError | None = None
     with ProcessPoolExecutor(max_workers=min(workers, max(len(todo), 1)), mp_context=ctx, initializer=_init_worker) as pool, _StopOnSignals(
         pool
     ), Live(_table(jobs), console=console, refresh_per_second=2, transient=False) if not quiet else _NullLive() as live:
@@ -264,6 +269,12 @@ def run_sweep(
                     j.elapsed = time.time() - (j.started or time.time())
                 except Exception as e:  # noqa: BLE001 - a failed job must not stop the others
                     j.error = "".join(traceback.format_exception_only(type(e), e)).strip()
+                    if isinstance(e, OSError) and e.errno in DISK_FULL_ERRNOS:
+                        # the output cannot take more: retrying or starting other jobs would fail alike
+                        j.state, j.elapsed = "failed", time.time() - (j.started or time.time())
+                        write_failure = write_failure or e
+                        pending.clear()
+                        continue
                     if j.attempts <= retries:
                         missing = _missing_seeds(j.spec, out)
                         if missing:
@@ -279,6 +290,9 @@ def run_sweep(
         live.update(_table(jobs))
     if not quiet and not console.is_terminal:
         console.print()  # a non-terminal Live leaves the cursor after the table
+    if write_failure is not None:
+        manager.shutdown()
+        raise write_failure  # the command's one-line error (full disk, quota), exit 2; complete runs are kept
     manager.shutdown()
     return jobs
 

@@ -405,3 +405,31 @@ def test_a_killed_process_resumes_to_the_uninterrupted_logs(sig, name, reference
     if sig != signal.SIGKILL:
         assert res["returncode"] == 128 + sig and "checkpointed" in res["stderr"]
     assert_same_results(reference / name, tmp_path / "runs")
+
+
+# -- a full disk, for real: a file-size limit (RLIMIT_FSIZE) makes every write beyond it fail (EFBIG) ---
+def _small_files():
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_FSIZE, (30_000, 30_000))
+
+
+@pytest.mark.parametrize("command", ["train", "sweep"])
+def test_a_full_disk_mid_job_is_one_line_naming_the_file_and_keeps_what_was_written(command, reference, tmp_path):
+    """The CMA-ES logs (over 30 KB) cannot be written; what was there before stays exactly as it was,
+    and no temporary file is left (train: checkpoints are small enough to be written before)."""
+    out = tmp_path / "runs"
+    shutil.copytree(reference / "ddpg", out)
+    before = snapshot(out)
+    if command == "train":
+        args = ["train", *train_args(CONFIGS["cmaes"]), "--checkpoint-every", "0.01"]
+    else:
+        args = ["sweep", "--algos", "ddpg,cmaes", "--sizes", "5x5", "--seeds", "0-2", "--budget-ddpg", "2500", "--generations", "60", "--workers", "2"]
+        args += ["--eval-every", "700"]
+    proc = subprocess.run([sys.executable, "-m", "acvsdps", *args, "--out", str(out), "-q"], capture_output=True, text=True, preexec_fn=_small_files)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+    assert lines[0].startswith("acvsdps: error: cannot write '") and "algo=cmaes" in lines[0] and "[EFBIG]" in lines[0]
+    after = snapshot(out)
+    assert {k: v for k, v in after.items() if k in before} == before  # the DDPG runs as they were
+    assert not [k for k in after if ".tmp" in k]
