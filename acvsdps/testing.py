@@ -77,11 +77,12 @@ def kill_trial(config: dict, out, sig: int, delay: float | None = None, after_ch
     """Start ``acvsdps train`` on ``config`` in a subprocess (checkpoints every ``every`` s), send it ``sig``,
     then run the same command again to the end.
 
-    When to send it: ``delay`` seconds after the start (a random moment), or else once ``after_checkpoints``
-    checkpoint files exist, or (``during_write``, with the checkpoint writer pausing ``pause`` s before
-    committing) while a checkpoint is being written.  Returns what happened: whether the signal found the
-    job running (``killed``), its exit code and stderr, whether a checkpoint write was under way, and the
-    resumed command's exit code.
+    When to send it: ``delay`` seconds after the job started (its first run lock appeared: a random
+    moment of the job), or else once ``after_checkpoints`` checkpoint files exist, or (``during_write``,
+    with the checkpoint writer pausing ``pause`` s before committing) while a checkpoint is being written
+    after at least one was.  Returns what happened: whether the signal found the job running (``killed``),
+    its exit code and stderr, whether a checkpoint write was under way, the interactions the checkpoints
+    left behind had done (``checkpoint_env_steps``), and the resumed command's exit code.
     """
     import os
     import subprocess
@@ -103,12 +104,15 @@ def kill_trial(config: dict, out, sig: int, delay: float | None = None, after_ch
     def temps():
         return list(out.rglob("._checkpoint.npz.tmp*")) if out.exists() else []
 
+    started = None
     while proc.poll() is None and time.time() - t0 < timeout:
         if delay is not None:
-            if time.time() - t0 >= delay:
+            if started is None and out.exists() and any(out.rglob("_lock")):
+                started = time.time()
+            if started is not None and time.time() - started >= delay:
                 break
         elif during_write:
-            if temps():
+            if ckpts() and temps():
                 break
         elif len(ckpts()) >= after_checkpoints:
             break
@@ -119,7 +123,10 @@ def kill_trial(config: dict, out, sig: int, delay: float | None = None, after_ch
         proc.send_signal(sig)
     _, err = proc.communicate(timeout=timeout)
     killed = running and proc.returncode != 0
-    at_kill = {"checkpoints": len(ckpts()), "temporary_files": len(temps())}
+    from . import checkpoint
+
+    steps = sorted(int(checkpoint.read(f)[0]["env_steps"]) for f in ckpts())
+    at_kill = {"checkpoints": len(steps), "checkpoint_env_steps": steps, "temporary_files": len(temps())}
     resumed = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     return {"killed": killed, "returncode": proc.returncode, "stderr": err, "during_write": writing and killed, **at_kill,
             "resume_returncode": resumed.returncode, "resume_stderr": resumed.stderr, "seconds": time.time() - t0}  # fmt: skip

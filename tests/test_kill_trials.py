@@ -54,7 +54,7 @@ def test_killed_at_a_random_moment_then_resumed(trial, reference, tmp_path):
         res = kill_trial(CONFIGS[name], out, sig=sig, during_write=True, pause=0.3, every=0.5)
         mode = "during a checkpoint write"
     else:
-        res = kill_trial(CONFIGS[name], out, sig=sig, delay=rnd.uniform(2.0, 7.0), every=rnd.choice([0.05, 0.3, 1.0]))
+        res = kill_trial(CONFIGS[name], out, sig=sig, delay=rnd.uniform(0.3, 2.5), every=rnd.choice([0.05, 0.2, 0.5]))
         mode = "random moment"
     assert res["resume_returncode"] == 0, res["resume_stderr"]
     assert_same_results(reference / name, out)
@@ -62,15 +62,17 @@ def test_killed_at_a_random_moment_then_resumed(trial, reference, tmp_path):
     if trial % 4 == 3:
         assert res["killed"] and res["during_write"]
     RESULTS.append({"trial": trial, "config": name, "signal": signal.Signals(sig).name, "mode": mode,
-                    **{k: res[k] for k in ("killed", "returncode", "during_write", "checkpoints", "temporary_files", "seconds")}})  # fmt: skip
+                    **{k: res[k] for k in ("killed", "returncode", "during_write", "checkpoints", "checkpoint_env_steps", "temporary_files", "seconds")}})  # fmt: skip
 
 
 def test_most_trials_landed_inside_the_run():
-    """The trials above are only worth something if the signal found the job running: at least 20."""
+    """The trials above are only worth something if the signal found the job running and a checkpoint to
+    resume from: at least 20 of them, a quarter during a checkpoint write."""
     if len(RESULTS) < N_TRIALS:
         pytest.skip("run with the trials")
-    assert sum(r["killed"] for r in RESULTS) >= 20
-    assert sum(r["during_write"] for r in RESULTS) >= N_TRIALS // 4
+    resumed = [r for r in RESULTS if r["killed"] and r["checkpoints"] > 0]  # killed mid-job, with a checkpoint to go on from
+    assert len(resumed) >= 20
+    assert sum(r["during_write"] for r in resumed) >= N_TRIALS // 4
     assert all(r["returncode"] in (-9, 130, 143) for r in RESULTS if r["killed"])
 
 
