@@ -137,6 +137,7 @@ def train(
     if summaries and not quiet:
         console.print(f"[dim]skipping {len(summaries)} complete run(s) already in {out}[/dim]")
     locks = {seed: RunLock(logs.run_dir(out, spec, seed)) for seed in todo}
+    signals = _Signals().__enter__()
     try:
         mine = [seed for seed in todo if locks[seed].acquire()]
         busy = [seed for seed in todo if seed not in mine]
@@ -145,14 +146,15 @@ def train(
         mine_todo = [seed for seed in mine if not _complete(out, spec, seed, overwrite)]  # another process may have just finished it
         summaries.update({seed: _skipped(out, spec, seed) for seed in mine if seed not in mine_todo})
         if mine_todo:
-            summaries.update(_run_seeds(spec, mine_todo, out, quiet, console, env_factory, on_progress, checkpoint_every, restart))
+            summaries.update(_run_seeds(spec, mine_todo, out, quiet, console, env_factory, on_progress, checkpoint_every, restart, signals))
         for seed in busy:
             locks[seed].acquire(blocking=True)
         late = [seed for seed in busy if not _complete(out, spec, seed, overwrite=False)]  # not completed by the other process
         summaries.update({seed: _skipped(out, spec, seed) for seed in busy if seed not in late})
         if late:
-            summaries.update(_run_seeds(spec, late, out, quiet, console, env_factory, on_progress, checkpoint_every, restart))
+            summaries.update(_run_seeds(spec, late, out, quiet, console, env_factory, on_progress, checkpoint_every, restart, signals))
     finally:
+        signals.__exit__()
         for lock in locks.values():
             lock.release()
     result = [summaries[s] for s in spec.seeds]
@@ -223,7 +225,7 @@ def _load_checkpoints(spec: TrainSpec, seeds: list[int], out: Path, restart: boo
     return found
 
 
-def _run_seeds(spec, seeds, out, quiet, console, env_factory, on_progress, checkpoint_every, restart) -> dict[int, RunSummary]:
+def _run_seeds(spec, seeds, out, quiet, console, env_factory, on_progress, checkpoint_every, restart, signals=None) -> dict[int, RunSummary]:
     """Run ``seeds`` of ``spec``: those with a checkpoint go on from it (one batch per point they stopped
     at), the others start together from interaction 0."""
     found = _load_checkpoints(spec, seeds, out, restart)  # all read and checked before anything runs
@@ -242,9 +244,9 @@ def _run_seeds(spec, seeds, out, quiet, console, env_factory, on_progress, check
             steps = found[group[0]][0].get("env_steps", 0)
             console.print(f"[dim]resuming {len(group)} run(s) from their checkpoint ({steps:,} interactions done)[/dim]")
         done.update(_run_batch(spec.with_seeds(group), out, quiet, console, env_factory, on_progress, checkpoint_every,
-                               states={seed: found[seed] for seed in group}))  # fmt: skip
+                               states={seed: found[seed] for seed in group}, signals=signals))  # fmt: skip
     if fresh:
-        done.update(_run_batch(spec.with_seeds(fresh), out, quiet, console, env_factory, on_progress, checkpoint_every))
+        done.update(_run_batch(spec.with_seeds(fresh), out, quiet, console, env_factory, on_progress, checkpoint_every, signals=signals))
     return done
 
 
@@ -253,15 +255,19 @@ STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)
 
 
 class _Signals:
-    """SIGINT and SIGTERM set a flag that the job reads between two events (to checkpoint, then stop);
-    a second one stops at once.  Only in the main thread (where Python delivers signals)."""
+    """While a job computes, SIGINT and SIGTERM set a flag that it reads between two events (to
+    checkpoint, then stop); a second one stops at once, and so does one that arrives while nothing is
+    being computed (setting up, waiting for another process's lock).  Installed for the whole of
+    :func:`train`, so a signal during set-up is not the default (a silent kill).  Only in the main thread
+    (where Python delivers signals)."""
 
     def __init__(self):
         self.signum: int | None = None
+        self.in_job = False
         self.old: dict[int, Any] = {}
 
     def _handler(self, signum, frame):
-        if self.signum is not None:
+        if self.signum is not None or not self.in_job:
             raise Interrupted(signum)
         self.signum = signum
 
@@ -293,7 +299,7 @@ def _save_checkpoints(spec: TrainSpec, out: Path, backend, records: dict[int, li
 
 
 def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_factory, on_progress=None,
-               checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY, states: dict[int, tuple] | None = None) -> dict[int, RunSummary]:  # fmt: skip
+               checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY, states: dict[int, tuple] | None = None, signals=None) -> dict[int, RunSummary]:  # fmt: skip
     backend = get_backend(spec.algo)(spec, env_factory)
     records: dict[int, list[dict]] = {s: [] for s in spec.seeds}
     resumed: dict[int, list[int]] = {}  # per seed: the interactions at which it was resumed (provenance)
@@ -324,7 +330,11 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
     last_checkpoint = time.monotonic()
     n_eps = sum(len(d) for d in records.values())
     try:
-        with _Signals() as signals, progress:
+        own = signals is None
+        if own:
+            signals = _Signals().__enter__()
+        signals.in_job = True
+        with progress:
             for ev in backend.run():
                 for r in ev.records:
                     records[r["seed"]].append(r)
@@ -359,6 +369,11 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
             if seed not in done:
                 logs.write_status(logs.run_dir(out, spec, seed), _meta(spec, seed, "interrupted", started, t0, prov))
         raise
+    finally:
+        if signals is not None:
+            signals.in_job = False
+            if own:
+                signals.__exit__()
     return done
 
 

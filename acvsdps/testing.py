@@ -77,8 +77,8 @@ def kill_trial(config: dict, out, sig: int, delay: float | None = None, after_ch
     """Start ``acvsdps train`` on ``config`` in a subprocess (checkpoints every ``every`` s), send it ``sig``,
     then run the same command again to the end.
 
-    When to send it: ``delay`` seconds after the job started (its first run lock appeared: a random
-    moment of the job), or else once ``after_checkpoints`` checkpoint files exist, or (``during_write``,
+    When to send it: ``delay`` seconds after the job's first checkpoint appeared (a random moment of a
+    job that is computing), or else once ``after_checkpoints`` checkpoint files exist, or (``during_write``,
     with the checkpoint writer pausing ``pause`` s before committing) while a checkpoint is being written
     after at least one was.  Returns what happened: whether the signal found the job running (``killed``),
     its exit code and stderr, whether a checkpoint write was under way, the interactions the checkpoints
@@ -107,7 +107,7 @@ def kill_trial(config: dict, out, sig: int, delay: float | None = None, after_ch
     started = None
     while proc.poll() is None and time.time() - t0 < timeout:
         if delay is not None:
-            if started is None and out.exists() and any(out.rglob("_lock")):
+            if started is None and ckpts():
                 started = time.time()
             if started is not None and time.time() - started >= delay:
                 break

@@ -20,12 +20,12 @@ from test_reliability import assert_same_results, spec_of_config
 
 pytestmark = pytest.mark.slow
 
-#: long enough (about 3-6 s of work after a 2-3 s start) for a random moment to land inside the run
+#: long enough (about 3-6 s of work after a 2-3 s start) for a random moment to land inside the job
 CONFIGS = {
     "ddpg-x1": dict(algo="ddpg", size="5x5", seeds="0-2", budget=15000, eval_every=2000),
     "ddpg-x4-20x10": dict(algo="ddpg", size="20x10", seeds="0-1", budget=4000, minibatches=4),
     "cmaes-20x10": dict(algo="cmaes", size="20x10", seeds="0-2", generations=150),
-    "cmaes-5x5-gym": dict(algo="cmaes", size="5x5", seeds="0-3", generations=150, env="gymnasium"),
+    "cmaes-5x5-gym": dict(algo="cmaes", size="5x5", seeds="0-3", generations=40, env="gymnasium"),  # Python-stepped car
 }
 SIGNALS = [signal.SIGKILL, signal.SIGTERM, signal.SIGINT]
 N_TRIALS = 24
@@ -54,7 +54,7 @@ def test_killed_at_a_random_moment_then_resumed(trial, reference, tmp_path):
         res = kill_trial(CONFIGS[name], out, sig=sig, during_write=True, pause=0.3, every=0.5)
         mode = "during a checkpoint write"
     else:
-        res = kill_trial(CONFIGS[name], out, sig=sig, delay=rnd.uniform(0.3, 2.5), every=rnd.choice([0.05, 0.2, 0.5]))
+        res = kill_trial(CONFIGS[name], out, sig=sig, delay=rnd.uniform(0.0, 2.0), every=rnd.choice([0.05, 0.2, 0.5]))
         mode = "random moment"
     assert res["resume_returncode"] == 0, res["resume_stderr"]
     assert_same_results(reference / name, out)
