@@ -90,6 +90,8 @@ def kill_trial(config: dict, out, sig: int, delay: float | None = None, after_ch
     import time
     from pathlib import Path
 
+    from .config import parse_seeds
+
     out = Path(out)
     cmd = [sys.executable, "-m", "acvsdps", "train", *train_args(config), "--out", str(out), "--checkpoint-every", str(every), "-q"]
     env = dict(os.environ)
@@ -122,11 +124,14 @@ def kill_trial(config: dict, out, sig: int, delay: float | None = None, after_ch
     if running:
         proc.send_signal(sig)
     _, err = proc.communicate(timeout=timeout)
-    killed = running and proc.returncode != 0
     from . import checkpoint
 
+    n_seeds = len(parse_seeds(str(config["seeds"])))
+    complete = len(list(out.rglob("episodes.parquet"))) if out.exists() else 0
+    killed = running and proc.returncode != 0 and complete < n_seeds  # the signal found the job unfinished
+
     steps = sorted(int(checkpoint.read(f)[0]["env_steps"]) for f in ckpts())
-    at_kill = {"checkpoints": len(steps), "checkpoint_env_steps": steps, "temporary_files": len(temps())}
+    at_kill = {"checkpoints": len(steps), "checkpoint_env_steps": steps, "temporary_files": len(temps()), "complete_runs": complete}
     resumed = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
     return {"killed": killed, "returncode": proc.returncode, "stderr": err, "during_write": writing and killed, **at_kill,
             "resume_returncode": resumed.returncode, "resume_stderr": resumed.stderr, "seconds": time.time() - t0}  # fmt: skip

@@ -1,6 +1,7 @@
-"""Issue 7: real ``acvsdps train`` processes killed at random moments - at least 20 trials across DDPG and
-CMA-ES, some during a checkpoint write - each resumed by the same command and compared with an
-uninterrupted run (slow: about four minutes; ``make test-slow``).
+"""Issue 7: real ``acvsdps train`` processes killed at random moments - 28 trials across DDPG and CMA-ES (at
+least 20 must find the job unfinished with a checkpoint to go on from), a quarter during a checkpoint
+write - each resumed by the same command and compared with an uninterrupted run (slow: about six
+minutes; ``make test-slow``).
 
 Set ``ACVSDPS_KILL_TRIALS_JSON=path`` to keep what each trial did (docs/reliability.md quotes it).
 """
@@ -28,7 +29,7 @@ CONFIGS = {
     "cmaes-5x5-gym": dict(algo="cmaes", size="5x5", seeds="0-3", generations=40, env="gymnasium"),  # Python-stepped car
 }
 SIGNALS = [signal.SIGKILL, signal.SIGTERM, signal.SIGINT]
-N_TRIALS = 24
+N_TRIALS = 28
 RESULTS: list[dict] = []
 
 
@@ -54,7 +55,7 @@ def test_killed_at_a_random_moment_then_resumed(trial, reference, tmp_path):
         res = kill_trial(CONFIGS[name], out, sig=sig, during_write=True, pause=0.3, every=0.5)
         mode = "during a checkpoint write"
     else:
-        res = kill_trial(CONFIGS[name], out, sig=sig, delay=rnd.uniform(0.0, 2.0), every=rnd.choice([0.05, 0.2, 0.5]))
+        res = kill_trial(CONFIGS[name], out, sig=sig, delay=rnd.uniform(0.0, 1.5), every=rnd.choice([0.05, 0.2, 0.5]))
         mode = "random moment"
     assert res["resume_returncode"] == 0, res["resume_stderr"]
     assert_same_results(reference / name, out)
@@ -62,7 +63,7 @@ def test_killed_at_a_random_moment_then_resumed(trial, reference, tmp_path):
     if trial % 4 == 3:
         assert res["killed"] and res["during_write"]
     RESULTS.append({"trial": trial, "config": name, "signal": signal.Signals(sig).name, "mode": mode,
-                    **{k: res[k] for k in ("killed", "returncode", "during_write", "checkpoints", "checkpoint_env_steps", "temporary_files", "seconds")}})  # fmt: skip
+                    **{k: res[k] for k in ("killed", "returncode", "during_write", "checkpoints", "checkpoint_env_steps", "temporary_files", "complete_runs", "seconds")}})  # fmt: skip
 
 
 def test_most_trials_landed_inside_the_run():
