@@ -284,6 +284,8 @@ class _Signals:
 
 
 def _save_checkpoints(spec: TrainSpec, out: Path, backend, records: dict[int, list[dict]], done: dict, resumed: dict[int, list[int]]) -> None:
+    if not hasattr(backend, "checkpoint"):  # a backend without checkpoints: its runs start over after an interruption
+        return
     for seed, (state, arrays) in backend.checkpoint().items():
         if seed in done:
             continue
