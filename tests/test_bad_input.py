@@ -548,12 +548,14 @@ def test_train_into_a_read_only_runs_folder(runs, tmp_path, capsys, monkeypatch)
 @pytest.mark.parametrize("whole", [0, 1], ids=["sidecar-does-not-fit", "sidecar-fits-log-does-not"])
 def test_train_on_a_full_disk(whole, runs, tmp_path, capsys, monkeypatch):
     """The disk fills while a new run is written (a seed beside the runs already there): one line naming
-    the output folder (a failed write(2) does not say which file), exit 2, the runs already there
-    untouched, and the failed run leaves nothing (no temporary file, no _run.json, no empty folder)."""
+    the file that did not fit (the writer knows which; a failed write(2) does not say), exit 2, the runs
+    already there untouched, and the failed run leaves nothing (no temporary file, no _run.json, no
+    empty folder)."""
     disk = FullDisk(runs, whole=whole)
     monkeypatch.setattr(logs, "open", disk.open, raising=False)
+    target = logs.run_dir(runs, make_spec("cmaes", generations=1, seeds="5"), 5) / (logs.META if whole == 0 else logs.EPISODES)
     refused(capsys, ["train", "--algo", "cmaes", "--generations", "1", "--seeds", "5", "--quiet", "--out", runs],
-            ["cannot write into output folder", "No space left on device", "[ENOSPC]"], named=(runs,), watch=(tmp_path,))  # fmt: skip
+            [f"cannot write {str(target)!r}", "No space left on device", "[ENOSPC]"], named=(runs,), watch=(tmp_path,))  # fmt: skip
     assert disk.done == whole and disk.full
 
 
