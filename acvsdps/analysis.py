@@ -24,8 +24,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from .config import ConfigError
-from .env import GOAL_POSITION, MAX_STEPS, PAPER_OBS_SHIFT, PAPER_OBS_VSCALE, PAPER_START, make_env
+from . import controller
+from .config import ConfigError, cmaes_options, default_popsize, parse_size
+from .env import GOAL_POSITION, MAX_STEPS, OBSERVATIONS, PAPER_START, make_env
 
 # ---------------------------------------------------------------------------------------------------
 # configurations: keys, labels, colours, order
@@ -72,10 +73,10 @@ def config_color(label: str) -> str:
 
 
 def _size_params(size: str) -> int:
+    """Parameters of an ``AxB`` controller (0 for a size that does not parse): orders sizes."""
     try:
-        h1, h2 = (int(x) for x in str(size).lower().split("x"))
-        return 3 * h1 + (h1 + 1) * h2 + h2 + 1
-    except ValueError:
+        return controller.n_params(parse_size(size))
+    except ConfigError:
         return 0
 
 
@@ -802,17 +803,15 @@ SUPPORTED, NOT_SUPPORTED, INCONCLUSIVE = "supported", "not supported", "inconclu
 
 
 def cmaes_memory_bytes(n: int, popsize: int | None = None) -> int:
-    """Bytes that a silent pycma ``CMAEvolutionStrategy`` in ``n`` dimensions holds after one
-    ask/tell (``tracemalloc``; numpy reports its buffers to it).  Its covariance matrix alone is
-    ``n^2`` float64 = ``8 n^2`` bytes."""
+    """Bytes that a pycma ``CMAEvolutionStrategy`` in ``n`` dimensions, made with training's options
+    (:func:`acvsdps.config.cmaes_options`, full covariance, pycma's default population unless
+    ``popsize``), holds after one ask/tell (``tracemalloc``; numpy reports its buffers to it).  Its
+    covariance matrix alone is ``n^2`` float64 = ``8 n^2`` bytes."""
     import tracemalloc
 
     import cma
 
-    rng = np.random.default_rng(0)
-    opts = {"randn": lambda *shape: rng.standard_normal(shape), "seed": float("nan"), "verbose": -9, "verb_log": 0, "verb_disp": 0}
-    if popsize:
-        opts["popsize"] = popsize
+    opts = cmaes_options(popsize or default_popsize(n), False, np.random.default_rng(0))  # training's options
     tracemalloc.start()
     try:
         with warnings.catch_warnings():
@@ -1127,49 +1126,8 @@ def _stability(df: pd.DataFrame, episodes: str) -> pd.Series:
 
 
 # ---------------------------------------------------------------------------------------------------
-# the final policy (Fig. 1): a numpy forward, the action over the state plane, the trajectory
+# the final policy (Fig. 1): the action over the state plane, the trajectory (acvsdps.controller.forward)
 # ---------------------------------------------------------------------------------------------------
-
-_NP_ACT = {
-    "relu": lambda x: np.maximum(x, 0.0),
-    "softplus": lambda x: np.logaddexp(0.0, x),
-    "tanh": np.tanh,
-    "linear": lambda x: x,
-}
-
-
-def policy_forward(params: np.ndarray, hidden: Sequence[int], obs: np.ndarray, activation: str = "relu", output: str = "tanh") -> np.ndarray:
-    """The controller (spec §2) in numpy: ``obs [N, 2] -> action [N]``.
-
-    ``params`` is the flat vector in ``torch.nn.Linear`` layout (``W1 [h1, 2], b1, W2 [h2, h1], b2,
-    W3 [1, h2], b3``); ``act1(W1 x + b1) -> tanh(W2 h + b2) -> out(W3 h + b3)``.  float64.
-    """
-    h1, h2 = int(hidden[0]), int(hidden[1])
-    p = np.asarray(params, dtype=np.float64).ravel()
-    shapes = [(h1, 2), (h1,), (h2, h1), (h2,), (1, h2), (1,)]
-    need = sum(int(np.prod(s)) for s in shapes)
-    if p.size != need:
-        raise AnalysisError(f"parameter vector has {p.size} entries, a {h1}x{h2} controller needs {need}")
-    mats, k = [], 0
-    for s in shapes:
-        sz = int(np.prod(s))
-        mats.append(p[k : k + sz].reshape(s))
-        k += sz
-    W1, b1, W2, b2, W3, b3 = mats
-    x = np.asarray(obs, dtype=np.float64).reshape(-1, 2)
-    h = _NP_ACT[activation](x @ W1.T + b1)
-    h = np.tanh(h @ W2.T + b2)
-    return _NP_ACT[output](h @ W3.T + b3)[:, 0]
-
-
-def observation(p: np.ndarray, v: np.ndarray, env: str = "mountaincar") -> np.ndarray:
-    """What the controller sees in state ``(p, v)``: ``(p + 0.5, v * 100/7)`` for ``mountaincar``
-    (spec §1), the raw ``(p, v)`` for ``gymnasium``.  ``[N, 2]``."""
-    p, v = np.broadcast_arrays(np.asarray(p, float), np.asarray(v, float))
-    if env == "gymnasium":
-        return np.stack([p.ravel(), v.ravel()], axis=1)
-    return np.stack([p.ravel() + PAPER_OBS_SHIFT, v.ravel() * PAPER_OBS_VSCALE], axis=1)
-
 
 def _meta_policy(meta: dict[str, Any], which: str = "final") -> tuple[np.ndarray, tuple[int, int], str, str, str]:
     c = meta["config"]
@@ -1177,18 +1135,23 @@ def _meta_policy(meta: dict[str, Any], which: str = "final") -> tuple[np.ndarray
     params = meta.get("best_params") if which == "best" else meta.get("final_params")
     if params is None:
         raise AnalysisError(f"run {meta.get('path', '?')} has no {which}_params")
-    return np.asarray(params, float), tuple(c["hidden"]), s.get("activation", "relu"), s.get("actor_output", "tanh"), c.get("env", "mountaincar")
+    params, hidden = np.asarray(params, float).ravel(), tuple(c["hidden"])
+    if params.size != controller.n_params(hidden):
+        raise AnalysisError(f"run {meta.get('path', '?')}: {which}_params has {params.size} entries, a {hidden[0]}x{hidden[1]} controller needs {controller.n_params(hidden)}")
+    return params, hidden, s.get("activation", "relu"), s.get("actor_output", "tanh"), c.get("env", "mountaincar")
 
 
 def policy_map(meta: dict[str, Any], n_pos: int = 201, n_vel: int = 141, which: str = "final",
                positions: tuple[float, float] = (-1.4, 0.6), velocities: tuple[float, float] = (-0.07, 0.07)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A run's policy over the (position, velocity) plane: ``(p [n_pos], v [n_vel], action [n_vel, n_pos])``
-    on a grid of positions [-1.4, 0.6] x velocities [-0.07, 0.07] (through :func:`observation`)."""
+    on a grid of positions [-1.4, 0.6] x velocities [-0.07, 0.07], through the run's environment's
+    observation (:data:`acvsdps.env.OBSERVATIONS`, what its ``observe()`` returns) and the NumPy
+    controller (:func:`acvsdps.controller.forward`)."""
     params, hidden, act, out, env = _meta_policy(meta, which)
     p = np.linspace(*positions, n_pos)
     v = np.linspace(*velocities, n_vel)
     P, V = np.meshgrid(p, v)
-    a = policy_forward(params, hidden, observation(P, V, env), act, out).reshape(n_vel, n_pos)
+    a = controller.forward(params, hidden, OBSERVATIONS[env](P.ravel(), V.ravel()), act, out).reshape(n_vel, n_pos)
     return p, v, a
 
 
@@ -1204,7 +1167,7 @@ def policy_trajectory(meta: dict[str, Any], which: str = "final", max_steps: int
     ps, vs, acts = [float(env.p[0])], [float(env.v[0])], []
     goal = False
     while True:
-        a = policy_forward(params, hidden, env.observe(), act, out)
+        a = controller.forward(params, hidden, env.observe(), act, out)
         _, _, term, trunc = env.step(a)
         acts.append(float(a[0]))
         ps.append(float(env.p[0]))

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from . import controller
 from .env import MountainCar
 
 #: the paper's DDPG settings that the SB3 peer receives (spec §3)
@@ -152,19 +153,11 @@ def measure_sb3_ddpg(hidden: tuple[int, int], minibatches: int, steps: int, warm
 
 class NumpyPolicy:
     """The spec §2 controller (paper protocol): relu, tanh, tanh output, from a flat vector in
-    ``nn.Linear`` layout ``W1 [h1, 2], b1, W2 [h2, h1], b2, W3 [1, h2], b3``."""
+    ``nn.Linear`` layout (:func:`acvsdps.controller.unpack`), one observation ``[2]`` at a time as a
+    plain Python loop calls it (the batched :func:`acvsdps.controller.forward` is not what is timed)."""
 
     def __init__(self, x: np.ndarray, hidden: tuple[int, int]) -> None:
-        h1, h2 = hidden
-        x = np.asarray(x, dtype=np.float64)
-        k = 0
-        parts = []
-        for shape in ((h1, 2), (h1,), (h2, h1), (h2,), (1, h2), (1,)):
-            n = int(np.prod(shape))
-            parts.append(x[k : k + n].reshape(shape))
-            k += n
-        assert k == len(x), (k, len(x))
-        self.W1, self.b1, self.W2, self.b2, self.W3, self.b3 = parts
+        self.W1, self.b1, self.W2, self.b2, self.W3, self.b3 = controller.unpack(np.asarray(x, dtype=np.float64), hidden)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         h = np.maximum(self.W1 @ obs + self.b1, 0.0)

@@ -17,6 +17,8 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
+from .controller import critic_n_params, n_params  # noqa: F401  (re-exported: the one parameter counter)
+
 #: Network-size presets (spec §2).  Any ``AxB`` string is accepted as well.
 SIZE_PRESETS: dict[str, tuple[int, int]] = {"5x5": (5, 5), "20x10": (20, 10)}
 
@@ -55,21 +57,26 @@ def size_name(hidden: tuple[int, int]) -> str:
     return f"{hidden[0]}x{hidden[1]}"
 
 
-def n_params(hidden: tuple[int, int], n_in: int = 2, n_out: int = 1) -> int:
-    """Weights plus biases of the 2-h1-h2-1 controller (spec §2): 5x5 -> 51, 20x10 -> 281."""
-    h1, h2 = hidden
-    return (n_in + 1) * h1 + (h1 + 1) * h2 + (h2 + 1) * n_out
-
-
-def critic_n_params(hidden: tuple[int, int] = (20, 10), n_state: int = 2, n_action: int = 1) -> int:
-    """Weights plus biases of the critic (spec §3; the action joins the second layer): 20x10 -> 291."""
-    c1, c2 = hidden
-    return (n_state + 1) * c1 + (c1 + n_action + 1) * c2 + (c2 + 1)
-
-
 def default_popsize(n: int) -> int:
     """pycma's default population size floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
     return int(4 + 3 * math.log(n))
+
+
+def cmaes_options(popsize: int, diagonal: bool, rng: Any) -> dict[str, Any]:
+    """The options of every pycma ``CMAEvolutionStrategy`` acvsdps makes (training, and the memory
+    measurement of claim 5): silent, and random only through ``rng`` (a ``numpy.random.Generator``:
+    no clock, no global NumPy state).  ``diagonal``: pycma's separable variant (``CMA_diagonal``,
+    linear memory) instead of the full covariance.  Plain data: this module does not import pycma."""
+    return {
+        "popsize": popsize,
+        "CMA_diagonal": bool(diagonal),
+        "randn": lambda *shape: rng.standard_normal(shape),
+        "seed": float("nan"),  # nan: pycma does not seed (or touch) numpy's global generator
+        "verbose": -9,
+        "verb_log": 0,
+        "verb_disp": 0,
+        "maxiter": float("inf"),  # the paper runs a fixed number of generations (spec §4), no pycma stop
+    }
 
 
 #: Most seeds one command may name (far beyond any job that fits in memory: the list of seeds alone

@@ -49,6 +49,24 @@ GYM_START_LOW, GYM_START_HIGH = -0.6, -0.4
 GYM_GOAL_VELOCITY = 0.0
 
 
+def _f32(x):
+    return np.asarray(x, dtype=np.float64).astype(np.float32).astype(np.float64)
+
+
+# -- observations: pure functions of the state, shared by observe() and the figures' policy map ------
+def paper_observation(p: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """What the controller sees on the paper's car (spec §1): ``(p + 0.5, v * 100/7)``, float64.
+    ``p``, ``v`` of one shape ``[...]`` -> ``[..., 2]``."""
+    p, v = np.asarray(p, dtype=np.float64), np.asarray(v, dtype=np.float64)
+    return np.stack([p + PAPER_OBS_SHIFT, v * PAPER_OBS_VSCALE], axis=-1)
+
+
+def gym_observation(p: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """What the controller sees on Gymnasium's car (spec §1b): the raw state, rounded to float32 (as
+    Gymnasium's float32 state), held as float64.  ``[...]`` -> ``[..., 2]``."""
+    return _f32(np.stack([np.asarray(p, dtype=np.float64), np.asarray(v, dtype=np.float64)], axis=-1))
+
+
 class BatchedEnv:
     """``n`` independent mountain-car episodes.  Arrays are float64 of shape ``[n]``.
 
@@ -125,7 +143,7 @@ class MountainCar(BatchedEnv):
         return np.full(k, PAPER_START[0])
 
     def observe(self):
-        return np.stack([self.p + PAPER_OBS_SHIFT, self.v * PAPER_OBS_VSCALE], axis=1)
+        return paper_observation(self.p, self.v)
 
     def _dynamics(self, a):
         # compiled, row by row: acvsdps.kernels.mc_dynamics (also what compiled rollouts step with)
@@ -136,10 +154,6 @@ class MountainCar(BatchedEnv):
         goal = np.empty(self.n, dtype=bool)
         mc_step_rows(self.p, self.v, np.ascontiguousarray(a, dtype=np.float64), goal)
         return goal
-
-
-def _f32(x):
-    return np.asarray(x, dtype=np.float64).astype(np.float32).astype(np.float64)
 
 
 class GymMountainCar(BatchedEnv):
@@ -168,7 +182,7 @@ class GymMountainCar(BatchedEnv):
         self.fresh[slice(None) if rows is None else rows] = True
 
     def observe(self):
-        return _f32(np.stack([self.p, self.v], axis=1))
+        return gym_observation(self.p, self.v)
 
     def _action_cost(self, a):
         # Gymnasium: math.pow(a, 2) * 0.1; libm's pow(a, 2) is not always a * a (1 ulp apart)
@@ -202,6 +216,8 @@ class GymMountainCar(BatchedEnv):
 
 
 ENV_CLASSES: dict[str, type[BatchedEnv]] = {"mountaincar": MountainCar, "gymnasium": GymMountainCar}
+#: Each environment's observation of a state ``(p, v)``: what its ``observe()`` returns for its rows.
+OBSERVATIONS = {"mountaincar": paper_observation, "gymnasium": gym_observation}
 
 
 def make_env(name: str, n: int, max_steps: int = MAX_STEPS) -> BatchedEnv:

@@ -11,6 +11,8 @@ Weights are held as ``[L, fan_in, fan_out]`` so that ``baddbmm`` does a layer fo
 The *flat parameter vector* (CMA-ES, saved final policies) uses ``torch.nn.Linear``'s layout,
 ``W1 [h1, 2], b1, W2 [h2, h1], b2, W3 [1, h2], b3`` flattened in that order (spec §2), so that
 ``torch.nn.utils.parameters_to_vector`` of the equivalent ``nn.Sequential`` gives the same vector.
+That layout, the parameter counts and the critic's shapes are defined once, without torch, in
+:mod:`acvsdps.controller` (which also has the NumPy forward pass the figures use).
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ import math
 
 import numpy as np
 import torch
+
+from . import controller as C
 
 def softplus(x: torch.Tensor) -> torch.Tensor:
     """log(1 + e^x) (linear above 20, as torch's softplus).  Written with exp/log1p because torch's
@@ -86,9 +90,8 @@ class Controller:
         self.activation, self.output = activation, output
         self.act1 = ACTIVATIONS[activation]
         self.out = ACTIVATIONS[output]
-        h1, h2 = self.hidden
-        self.layer_shapes = [(n_in, h1), (h1, h2), (h2, 1)]
-        self.n_params = sum((i + 1) * o for i, o in self.layer_shapes)
+        self.layer_shapes = C.layers(self.hidden, n_in)
+        self.n_params = C.n_params(self.hidden, n_in)
         #: internal (batched) shapes of W1, b1, W2, b2, W3, b3 for :func:`views`
         self.shapes = [s for i, o in self.layer_shapes for s in ((i, o), (1, o))]
 
@@ -122,14 +125,10 @@ class Controller:
         if v.ndim == 1:
             v = v[None]
         L = v.shape[0]
-        out, k = [], 0
-        for i, o in self.layer_shapes:
-            W = v[:, k : k + i * o].reshape(L, o, i).transpose(1, 2).contiguous()
-            k += i * o
-            b = v[:, k : k + o].reshape(L, 1, o).contiguous()
-            k += o
-            out += [W, b]
-        assert k == self.n_params, (k, self.n_params)
+        blocks = C.unpack(v, self.hidden, self.n_in)  # W [L, o, i], b [L, o] (nn.Linear layout)
+        out = []
+        for W, b in zip(blocks[0::2], blocks[1::2]):
+            out += [W.transpose(1, 2).contiguous(), b.reshape(L, 1, -1).contiguous()]
         return out
 
     def to_vectors(self, params: list[torch.Tensor]) -> torch.Tensor:
@@ -153,9 +152,9 @@ class Critic:
         self.activation = activation
         self.act1 = ACTIVATIONS[activation]
         self.n_state, self.n_action = n_state, n_action
-        c1, c2 = self.hidden
         #: internal shapes of W1, b1, W2, Wa, b2, W3, b3 for :func:`views`
-        self.shapes = [(n_state, c1), (1, c1), (c1, c2), (n_action, c2), (1, c2), (c2, 1), (1, 1)]
+        self.shapes = C.critic_shapes(self.hidden, n_state, n_action)
+        self.n_params = C.critic_n_params(self.hidden, n_state, n_action)
 
     def init(self, gens: list[torch.Generator]) -> list[torch.Tensor]:
         """U(±1/sqrt(fan_in)) per layer, the action joining layer 2 (fan_in = c1 + action); output U(±3e-4)."""

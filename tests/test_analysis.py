@@ -410,17 +410,27 @@ def test_claim_5_memory_measurement_is_quadratic():
 # -- policies -------------------------------------------------------------------------------------
 
 
-def test_observation_scaling_and_policy_map():
-    np.testing.assert_allclose(A.observation(-0.5, 0.07), [[0.0, 1.0]])
-    np.testing.assert_allclose(A.observation(0.3, -0.07, "gymnasium"), [[0.3, -0.07]])
+@pytest.mark.parametrize("env_name", ["mountaincar", "gymnasium"])
+def test_policy_map_sees_what_the_env_observes(env_name):
+    """The map goes through the env's own observation (on Gymnasium's car: rounded to float32)."""
+    from acvsdps import controller
+    from acvsdps.env import make_env
+
     rng = np.random.default_rng(0)
     params = rng.normal(size=51)
-    meta = {"config": {"hidden": [5, 5], "env": "mountaincar", "settings": {"activation": "relu", "actor_output": "tanh"}},
+    meta = {"config": {"hidden": [5, 5], "env": env_name, "settings": {"activation": "relu", "actor_output": "linear"}},
             "final_params": params.tolist()}
     p, v, a = A.policy_map(meta, n_pos=11, n_vel=7)
     assert a.shape == (7, 11) and p[0] == -1.4 and p[-1] == 0.6 and v[0] == -0.07 and v[-1] == 0.07
-    want = A.policy_forward(params, (5, 5), [[p[3] + 0.5, v[2] * 100 / 7]])[0]
-    assert a[2, 3] == pytest.approx(want)
+    env = make_env(env_name, 1)
+    env.p[:], env.v[:] = p[3], v[2]
+    want = controller.forward(params, (5, 5), env.observe(), "relu", "linear")[0]
+    assert a[2, 3] == pytest.approx(want, rel=1e-12, abs=1e-14)
+    if env_name == "mountaincar":
+        assert a[2, 3] == pytest.approx(controller.forward(params, (5, 5), [[p[3] + 0.5, v[2] * 100 / 7]], "relu", "linear")[0], rel=1e-12)
+    meta["final_params"] = params[:-1].tolist()
+    with pytest.raises(A.AnalysisError, match="needs 51"):
+        A.policy_map(meta)
 
 
 def _bang_bang_params():

@@ -313,3 +313,34 @@ def test_logged_discounted_return_by_hand(algo):
     if algo == "cmaes":  # the original code's fitness is 100 - sum_t r_t, undiscounted
         recs_o, _ = run(make_spec("cmaes", seeds="0", generations=1, protocol="original"), factory)
         assert all(r["fitness"] == pytest.approx(100.0 - 110.0, abs=1e-12) for r in recs_o)
+
+
+def test_make_es_and_the_memory_measurement_pass_pycma_the_same_options(monkeypatch):
+    """One set of pycma options (config.cmaes_options): training's make_es and claim 5's memory measurement."""
+    import math
+
+    import cma
+
+    from acvsdps import analysis as A
+    from acvsdps.config import cmaes_options
+
+    seen = []
+    real = cma.CMAEvolutionStrategy
+
+    def spy(x0, sigma0, opts):
+        seen.append(dict(opts))
+        return real(x0, sigma0, opts)
+
+    monkeypatch.setattr(cma, "CMAEvolutionStrategy", spy)
+    make_es(np.zeros(51), 0.5, 15, np.random.default_rng(0))
+    A.cmaes_memory_bytes(51)  # pycma's default population for 51 parameters is 15
+
+    def plain(d):  # nan != nan, and each randn is its own closure: compare what they are
+        return {k: ("nan" if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items() if k != "randn"}
+
+    assert len(seen) == 2
+    assert plain(seen[0]) == plain(seen[1]) == plain(cmaes_options(15, False, None))
+    assert set(seen[0]) == set(seen[1]) == set(cmaes_options(15, False, None))
+    assert all(opts["randn"](2, 3).shape == (2, 3) for opts in seen)
+    randn = cmaes_options(15, False, np.random.default_rng(5))["randn"]  # pycma's N(0, 1) is the generator's
+    np.testing.assert_array_equal(randn(2, 3), np.random.default_rng(5).standard_normal((2, 3)))

@@ -214,3 +214,28 @@ def test_gymnasium_parity_many_rows_reset_at_different_times():
     # rows really were reset at different times: no two rows share their reset steps
     assert all(len(s) >= 2 for s in reset_steps)
     assert len({tuple(s) for s in reset_steps}) == n
+
+
+@pytest.mark.parametrize("name", ["mountaincar", "gymnasium"])
+def test_observation_functions_are_what_observe_returns(name):
+    """env.OBSERVATIONS[name] (a pure function of (p, v), also what Fig. 1's map uses) equals observe(),
+    right after a reset (Gymnasium's state is still float64 then) and along random episodes."""
+    env = make_env(name, 16)
+    rng = np.random.default_rng(3)
+    env.reset(None, env.start_positions(rng, 16))
+    obs_fn = E.OBSERVATIONS[name]
+    for t in range(300):
+        np.testing.assert_array_equal(obs_fn(env.p, env.v), env.observe())
+        env.step(rng.uniform(-1.5, 1.5, 16))
+        done = env.t >= 50 + t % 7
+        if done.any():
+            env.reset(done, env.start_positions(rng, int(done.sum())))
+    assert E.OBSERVATIONS[name] is {"mountaincar": E.paper_observation, "gymnasium": E.gym_observation}[name]
+
+
+def test_observation_functions_on_a_grid():
+    np.testing.assert_array_equal(E.paper_observation(-0.5, 0.07), [0.0, 0.07 * 100 / 7])
+    np.testing.assert_allclose(E.paper_observation(np.array([-0.5, 0.1]), np.array([0.07, -0.035])), [[0.0, 1.0], [0.6, -0.5]])
+    g = E.gym_observation(np.full((3, 4), 0.3), np.full((3, 4), -0.07))
+    assert g.shape == (3, 4, 2) and g.dtype == np.float64
+    assert g[0, 0, 0] == float(np.float32(0.3)) != 0.3 and g[0, 0, 1] == float(np.float32(-0.07))

@@ -1,14 +1,17 @@
-"""Controllers (spec §2), the protocol settings (spec §3, §4) and option parsing."""
+"""Controllers (spec §2): the layout, the one parameter counter and the NumPy forward against torch and
+numba; the protocol settings (spec §3, §4) and option parsing."""
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 import torch
 import torch.nn as nn
 
 from acvsdps import config as C
+from acvsdps import controller
 from acvsdps.nets import Controller, Critic, flatten, softplus, sigmoid, views
 from acvsdps.rng import torch_generator
 
@@ -16,10 +19,67 @@ from acvsdps.rng import torch_generator
 @pytest.mark.parametrize("size,n", [("5x5", 51), ("20x10", 281), ("3x7", 3 * 3 + 4 * 7 + 8)])
 def test_parameter_counts(size, n):
     hidden = C.parse_size(size)
+    assert C.n_params is controller.n_params  # one counter, re-exported by config
     assert C.n_params(hidden) == n
     assert Controller(hidden).n_params == n
     seq = nn.Sequential(nn.Linear(2, hidden[0]), nn.ReLU(), nn.Linear(*hidden), nn.Tanh(), nn.Linear(hidden[1], 1))
     assert sum(p.numel() for p in seq.parameters()) == n
+
+
+@pytest.mark.parametrize("hidden", [(5, 5), (20, 10), (3, 7)])
+def test_the_one_counter_and_layout_are_the_real_arrays(hidden):
+    """controller.n_params / layout / critic_n_params against the arrays nn.Linear, Controller and Critic hold."""
+    from acvsdps.analysis import _size_params
+
+    n = controller.n_params(hidden)
+    seq = nn.Sequential(nn.Linear(2, hidden[0]), nn.ReLU(), nn.Linear(*hidden), nn.Tanh(), nn.Linear(hidden[1], 1))
+    lay = controller.layout(hidden)
+    assert [name for name, _, _ in lay] == list(controller.NAMES)
+    assert [shape for _, shape, _ in lay] == [tuple(p.shape) for p in seq.parameters()]
+    assert [k for _, _, k in lay] == list(np.cumsum([0] + [p.numel() for p in seq.parameters()])[:-1])
+    vec = nn.utils.parameters_to_vector(seq.parameters()).detach()
+    assert vec.numel() == n
+    for block, p in zip(controller.unpack(vec, hidden), seq.parameters()):  # torch tensors
+        assert torch.equal(block, p.detach())
+    for block, p in zip(controller.unpack(vec.numpy(), hidden), seq.parameters()):  # numpy arrays
+        np.testing.assert_array_equal(block, p.detach().numpy())
+    ctrl = Controller(hidden)
+    params = ctrl.init([torch_generator(s, "init") for s in range(2)])
+    assert sum(p[0].numel() for p in params) == n == ctrl.to_vectors(params).shape[1] == flatten(params).shape[1]
+    assert _size_params(C.size_name(hidden)) == n  # the labels' sort key counts with the same counter
+    crit = Critic(hidden)
+    cp = crit.init([torch_generator(0, "init")])
+    assert sum(p[0].numel() for p in cp) == controller.critic_n_params(hidden) == C.critic_n_params(hidden) == crit.n_params
+    assert [tuple(p.shape[1:]) for p in cp] == crit.shapes == controller.critic_shapes(hidden)
+    assert controller.critic_n_params() == 291
+    with pytest.raises(ValueError, match="needs"):
+        controller.unpack(np.zeros(n + 1), hidden)
+
+
+@pytest.mark.parametrize("hidden", [(5, 5), (20, 10), (3, 7)])
+@pytest.mark.parametrize("activation", ["relu", "softplus"])
+@pytest.mark.parametrize("output", ["tanh", "linear"])
+def test_numpy_forward_equals_torch_controller_and_numba_policy(hidden, activation, output):
+    """controller.forward (float64) against the torch Controller and the numba policy (both float32):
+    equal to float32 rounding, rtol 1e-4 / atol 1e-5 (the inputs and weights are O(1), pre-activations
+    up to O(10), so float32 arithmetic is good to about 1e-6 relative)."""
+    from acvsdps.engines import make_policy
+
+    ctrl = Controller(hidden, activation, output)
+    rng = np.random.default_rng(1)
+    vecs = rng.normal(scale=1.5, size=(4, ctrl.n_params)).astype(np.float32).astype(np.float64)  # exact in float32
+    obs = rng.normal(scale=2.0, size=(50, 2)).astype(np.float32).astype(np.float64)
+    with torch.no_grad():
+        want = ctrl(ctrl.from_vectors(vecs), torch.as_tensor(np.broadcast_to(obs, (4, 50, 2)).copy(), dtype=torch.float32))[..., 0].numpy()
+    numba = make_policy("numba", ctrl, np.repeat(vecs, 50, axis=0))(np.tile(obs, (4, 1))).reshape(4, 50)
+    for k in range(4):
+        got = controller.forward(vecs[k], hidden, obs, activation, output)
+        assert got.dtype == np.float64 and got.shape == (50,)
+        np.testing.assert_allclose(got, want[k], rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(got, numba[k], rtol=1e-4, atol=1e-5)
+    assert not np.allclose(want[0], want[1])  # the parameters matter
+    with pytest.raises(ValueError, match="needs"):
+        controller.forward(vecs[0][:-1], hidden, obs)
 
 
 @pytest.mark.parametrize("activation,output", [("relu", "tanh"), ("softplus", "linear")])

@@ -1,4 +1,5 @@
-"""Figures, report and the plot/report commands, from real tiny runs; the numpy policy against acvsdps.nets."""
+"""Figures, report and the plot/report commands, from real tiny runs (the NumPy policy the figures use is
+tested against acvsdps.nets and the numba engine in tests/test_nets_config.py)."""
 
 from __future__ import annotations
 
@@ -26,25 +27,6 @@ def runs(tmp_path_factory):
     spec = make_spec("cmaes", seeds="7", generations=3)
     logs.write_status(logs.run_dir(out, spec, 7), {"status": "interrupted", "seed": 7, "config": spec.config_dict(), "config_id": spec.config_id()})
     return out
-
-
-@pytest.mark.parametrize("hidden,activation,output", [((5, 5), "relu", "tanh"), ((20, 10), "softplus", "linear"), ((3, 4), "relu", "linear")])
-def test_numpy_policy_equals_the_torch_controller(hidden, activation, output):
-    import torch
-
-    from acvsdps.nets import Controller
-
-    ctrl = Controller(hidden, activation, output)
-    rng = np.random.default_rng(1)
-    vecs = rng.normal(scale=1.5, size=(3, ctrl.n_params))
-    obs = rng.normal(scale=2.0, size=(50, 2))
-    with torch.no_grad():
-        want = ctrl(ctrl.from_vectors(vecs), torch.as_tensor(np.broadcast_to(obs, (3, 50, 2)).copy(), dtype=torch.float32))[..., 0].numpy()
-    for k in range(3):
-        got = A.policy_forward(vecs[k], hidden, obs, activation, output)
-        np.testing.assert_allclose(got, want[k], rtol=1e-4, atol=1e-5)
-    with pytest.raises(A.AnalysisError):
-        A.policy_forward(vecs[0][:-1], hidden, obs)
 
 
 def _png_ok(path):

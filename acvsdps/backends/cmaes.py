@@ -26,28 +26,19 @@ import numpy as np
 
 from .. import checkpoint, engines
 from .. import rng as rngs
-from ..config import CMAESSettings, TrainSpec, default_popsize  # noqa: F401  (default_popsize: re-exported)
+from ..config import CMAESSettings, TrainSpec, cmaes_options, default_popsize  # noqa: F401  (default_popsize: re-exported)
 from ..nets import Controller
 from . import EnvFactory, Event, SeedResult, default_env_factory
 
 
 def make_es(x0: np.ndarray, sigma0: float, popsize: int, rng: np.random.Generator, diagonal: bool = False) -> cma.CMAEvolutionStrategy:
-    """A silent pycma instance whose randomness comes from ``rng`` alone (no clock, no global numpy RNG).
+    """A silent pycma instance whose randomness comes from ``rng`` alone (no clock, no global numpy RNG),
+    with :func:`acvsdps.config.cmaes_options` (the options the memory measurement uses as well).
 
     ``diagonal``: pycma's separable variant (``CMA_diagonal=True``, linear memory) instead of the full covariance."""
-    opts = {
-        "popsize": popsize,
-        "CMA_diagonal": bool(diagonal),
-        "randn": lambda *shape: rng.standard_normal(shape),
-        "seed": float("nan"),  # nan: pycma does not seed (or touch) numpy's global generator
-        "verbose": -9,
-        "verb_log": 0,
-        "verb_disp": 0,
-        "maxiter": float("inf"),
-    }
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return cma.CMAEvolutionStrategy(x0, sigma0, opts)
+        return cma.CMAEvolutionStrategy(x0, sigma0, cmaes_options(popsize, diagonal, rng))
 
 
 class CMAES:
