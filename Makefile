@@ -13,7 +13,7 @@ DEMO_SEEDS ?= 0-4
 help:
 	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 4 minutes)"
 	@echo "make test       set up and run the default test suite (a few minutes)"
-	@echo "make test-slow  the long learning checks (pytest -m slow)"
+	@echo "make test-slow  the long checks (pytest -m slow): learning, 28 real kill trials, sweeps stopped by signals (about 10 minutes)"
 	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
 	@echo "make bench      acvsdps beside Stable-Baselines3 and pycma, same settings (installs the bench extra; ~8 min)"
 	@echo "make clean      remove the virtualenv and demo outputs"
