@@ -22,6 +22,7 @@ compiled per-learner kernels (``numba``, default) or batched torch tensors (``to
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Iterator
 
@@ -183,10 +184,13 @@ class DDPG:
         pending: list[dict] = []
         diverged = np.zeros(self.L, dtype=bool)
 
+        any_diverged = False
         while active.any():
             mu = self.act(obs)
-            if not np.isfinite(mu).all():  # NaN or inf in an actor: that learner stops here (issue 7)
-                diverged |= active & ~np.isfinite(mu)
+            if not math.isfinite(mu @ mu):  # a NaN or inf in an actor (a cheap test first): that learner stops here
+                bad = active & ~np.isfinite(mu)
+                diverged |= bad
+                any_diverged |= bool(bad.any())
             noise = s.noise_theta * noise + s.noise_scale * sigma_e * self.noise_eps.take(1)[:, 0]
             action = mu + noise  # sent unclipped: the env clips for dynamics, the reward uses it raw
             obs2, r, term, trunc = env.step(action)
@@ -197,7 +201,8 @@ class DDPG:
             stats.add(r, mu)
 
             done = term | trunc
-            if done.any():
+            done_any = bool(done.any())
+            if done_any:
                 now = time.perf_counter() - t0
                 for b in np.flatnonzero(done):
                     if active[b] and not diverged[b]:
@@ -227,11 +232,12 @@ class DDPG:
 
             finished = []
             if steps % 1000 == 0:  # every parameter and Adam moment, not only the action, now and then
-                diverged |= active & ~self.engine.finite_rows()
-            ended = active & diverged
-            if budget is not None and steps >= budget and done.any():
-                ended |= active & done
-            if ended.any():
+                bad = active & ~self.engine.finite_rows()
+                diverged |= bad
+                any_diverged |= bool(bad.any())
+            at_end = budget is not None and steps >= budget and done_any
+            ended = (active & diverged) | (active & done if at_end else False) if (any_diverged or at_end) else None
+            if ended is not None and ended.any():
                 diverged |= ended & ~self.engine.finite_rows()  # and at the end of every run
                 vecs = self.actor_vectors()
                 for b in np.flatnonzero(ended):
