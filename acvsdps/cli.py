@@ -37,7 +37,7 @@ Examples:
 
 @app.command(epilog=TRAIN_EPILOG)
 def train(
-    algo: str = typer.Option("ddpg", "--algo", "-a", help="Algorithm backend: ddpg or cmaes."),
+    algo: str = typer.Option("ddpg", "--algo", "-a", help="Algorithm backend (acvsdps.algorithms): ddpg or cmaes."),
     size: str = typer.Option("5x5", "--size", help="Controller hidden sizes: 5x5 (51 parameters), 20x10 (281) or any AxB."),
     minibatches: Optional[int] = typer.Option(None, "--minibatches", "-m", help="DDPG only: full updates per environment step (the paper: 1 or 4). [default: 1]"),
     seeds: str = typer.Option("0", "--seeds", "--seed", "-s", help="Seeds run together as independent learners: N, A-B, or a list such as 0-3,7."),
@@ -61,6 +61,7 @@ def train(
     engine: str = typer.Option("numba", "--engine", help="Numeric kernels: numba (compiled, CPU; fastest here) or torch (CPU or GPU)."),
     device: str = typer.Option("cpu", "--device", help="cpu, or cuda with --engine torch (large seed batches)."),
     threads: int = typer.Option(1, "--threads", help="Torch intra-op threads (1 is fastest for these small networks)."),
+    set_: Optional[list[str]] = typer.Option(None, "--set", help="Any other setting of the algorithm, NAME=VALUE (repeatable), e.g. --set sigma0=0.3 or --set batch_size=32 (the fields of DDPGSettings / CMAESSettings; docs/usage.md). A name that is not one of its settings is refused."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary table."),
 ) -> None:
     """Train one configuration on one or more seeds; write one per-episode Parquet log per seed."""
@@ -79,6 +80,7 @@ def train(
         engine=engine,
         device=device,
         diagonal=True if cma_diagonal else None,
+        **parse_set(set_, [algo]),
     )
     if threads < 1:
         raise ConfigError(f"--threads must be at least 1, got {threads}")
@@ -155,8 +157,9 @@ def sweep(
     minibatches: Optional[str] = typer.Option(None, "--minibatches", "-m", help="Comma list of DDPG minibatches per step (DDPG only), e.g. 1,4. [default: 1]"),
     sizes: str = typer.Option("5x5", "--sizes", help="Comma list of controller sizes, e.g. 5x5,20x10."),
     seeds: str = typer.Option("0-9", "--seeds", "-s", help="Seeds of every configuration: N, A-B or a list; run together as one batched job."),
-    budget_ddpg: Optional[int] = typer.Option(None, "--budget-ddpg", help=f"DDPG interactions per seed. [default: {DEFAULT_DDPG_BUDGET}]"),
-    budget_cmaes: Optional[int] = typer.Option(None, "--budget-cmaes", help="CMA-ES interactions per seed (ends at the first generation boundary at or after it). [default: none]"),
+    budget: Optional[str] = typer.Option(None, "--budget", "-b", help=f"Interactions per seed: one number for every algorithm, or algo=N pairs such as ddpg=200000,cmaes=500000 (CMA-ES ends at the first generation boundary at or after it). [default: DDPG {DEFAULT_DDPG_BUDGET}; CMA-ES none]"),
+    budget_ddpg: Optional[int] = typer.Option(None, "--budget-ddpg", help="Same as --budget ddpg=N."),
+    budget_cmaes: Optional[int] = typer.Option(None, "--budget-cmaes", help="Same as --budget cmaes=N."),
     generations: Optional[int] = typer.Option(None, "--generations", help=f"CMA-ES generations. [default: {DEFAULT_CMAES_GENERATIONS}]"),
     cma_diagonal: bool = typer.Option(False, "--cma-diagonal", help="CMA-ES jobs: pycma's separable CMA-ES (diagonal covariance). [default: full covariance]"),
     protocol: str = typer.Option("paper", "--protocol", help="paper or original, for the whole grid."),
@@ -170,6 +173,7 @@ def sweep(
     retries: int = typer.Option(1, "--retries", help="Times a failed job is retried before it is reported (it goes on from its checkpoint)."),
     checkpoint_every: float = typer.Option(DEFAULT_CHECKPOINT_EVERY, "--checkpoint-every", help="Seconds between checkpoints of each job's unfinished runs (also on SIGINT/SIGTERM); the same command resumes. 0: only on signals."),
     restart: bool = typer.Option(False, "--restart", help="Discard the checkpoints of the runs to do and start them from interaction 0."),
+    set_: Optional[list[str]] = typer.Option(None, "--set", help="Any setting of the grid's algorithms, NAME=VALUE (repeatable): e.g. --set sigma0=0.3 --set batch_size=32. A name no algorithm of the grid has is refused."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No live table."),
 ) -> None:
     """Run a grid of configurations (each configuration's seeds as one batched job) over worker processes."""
@@ -181,7 +185,7 @@ def sweep(
         raise ConfigError(f"--retries must be >= 0, got {retries}")
     specs = expand_grid(
         algos, minibatches, sizes, seeds, budget_ddpg, budget_cmaes, generations, protocol, env, eval_every, engine, device,
-        diagonal=True if cma_diagonal else None,
+        diagonal=True if cma_diagonal else None, budget=budget, settings=parse_set(set_, algos.split(",")),
     )  # fmt: skip
     try:
         jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet, checkpoint_every=checkpoint_every, restart=restart)
@@ -252,6 +256,25 @@ _register_analysis(app)
 
 #: errno values of a write the user can fix (a full disk or quota, a read-only or forbidden output):
 #: one line naming the file and exit code 2, not a traceback.
+def parse_set(items: list[str] | None, algos: list[str]) -> dict:
+    """``--set NAME=VALUE`` options as settings by name, each VALUE read as the type of that setting's
+    default in the first of ``algos`` that has it (a number, true/false, text, or a comma list for a
+    tuple).  ConfigError for a malformed item or a name none of them has."""
+    from . import algorithms
+
+    out: dict = {}
+    for item in items or ():
+        name, eq, text = item.partition("=")
+        name = name.strip()
+        if not eq or not name:
+            raise ConfigError(f"malformed --set {item!r}: expected NAME=VALUE, e.g. --set sigma0=0.3")
+        have = [a for a in algorithms.owners(name) if a.name in algos]
+        if not have:
+            raise ConfigError(f"--set {name}: not a setting of {', '.join(algos)}" + (f" (it is one of {', '.join(a.display for a in algorithms.owners(name))})" if algorithms.owners(name) else ""))
+        out[name] = have[0].parse_setting(name, text.strip())
+    return out
+
+
 WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EFBIG}
 
 

@@ -22,7 +22,6 @@ from .controller import critic_n_params, n_params  # noqa: F401  (re-exported: t
 #: Network-size presets (spec §2).  Any ``AxB`` string is accepted as well.
 SIZE_PRESETS: dict[str, tuple[int, int]] = {"5x5": (5, 5), "20x10": (20, 10)}
 
-ALGOS = ("ddpg", "cmaes")
 PROTOCOLS = ("paper", "original")
 ENVS = ("mountaincar", "gymnasium")
 ENGINES = ("numba", "torch")  # acvsdps.engines: the numeric kernels (the algorithm is the same)
@@ -177,6 +176,12 @@ class DDPGSettings:
     eval_every: int = 0
     """Noise-free evaluation episode every this many interactions (0 = none).  Logged, not counted."""
 
+    def __post_init__(self):
+        if not (isinstance(self.minibatches, int) and self.minibatches > 0):
+            raise ConfigError(f"--minibatches must be a positive integer, got {self.minibatches}")
+        if self.eval_every < 0:
+            raise ConfigError(f"--eval-every must be >= 0, got {self.eval_every}")
+
 
 @dataclass(frozen=True)
 class CMAESSettings:
@@ -200,6 +205,12 @@ class CMAESSettings:
     memory in the parameter count, instead of the full ``n x n`` matrix (the paper: full).  Not a
     protocol difference; for large actors, where the full matrix does not fit (``acvsdps bench --cma-scaling``)."""
 
+    def __post_init__(self):
+        if self.generations <= 0:
+            raise ConfigError(f"--generations must be positive, got {self.generations}")
+        if self.popsize is not None and self.popsize < 2:
+            raise ConfigError(f"--popsize must be at least 2, got {self.popsize}")
+
 
 #: Settings added after runs were published, with the value that leaves a configuration's hash
 #: (:meth:`TrainSpec.config_id`, the ``cfg=`` folder) as it was before the setting existed.
@@ -208,38 +219,16 @@ _ID_NEUTRAL: dict[str, Any] = {"diagonal": False}
 
 def ddpg_settings(protocol: str, **overrides: Any) -> DDPGSettings:
     """The DDPG settings of a protocol (spec §3), with optional overrides (unknown names raise)."""
-    if protocol == "paper":
-        base = DDPGSettings()
-    elif protocol == "original":
-        base = DDPGSettings(
-            activation="softplus",
-            actor_output="linear",
-            inverting_gradients=True,
-            critic_lr=0.01,
-            actor_lr=0.005,
-        )
-    else:
-        raise ConfigError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
-    return _replace(base, overrides)
+    from .algorithms import get
+
+    return get("ddpg").make_settings(protocol, overrides)
 
 
 def cmaes_settings(protocol: str, **overrides: Any) -> CMAESSettings:
     """The CMA-ES settings of a protocol (spec §4)."""
-    if protocol == "paper":
-        base = CMAESSettings()
-    elif protocol == "original":
-        base = CMAESSettings(fitness="undiscounted", activation="softplus", actor_output="linear")
-    else:
-        raise ConfigError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
-    return _replace(base, overrides)
+    from .algorithms import get
 
-
-def _replace(base: Any, overrides: dict[str, Any]) -> Any:
-    names = {f.name for f in dataclasses.fields(base)}
-    unknown = set(overrides) - names
-    if unknown:
-        raise ConfigError(f"unknown setting(s) for {type(base).__name__}: {', '.join(sorted(unknown))}")
-    return dataclasses.replace(base, **overrides)
+    return get("cmaes").make_settings(protocol, overrides)
 
 
 @dataclass(frozen=True)
@@ -273,8 +262,9 @@ class TrainSpec:
 
     @property
     def minibatches(self) -> int:
-        """Updates per step for DDPG; 0 means 'not applicable' (CMA-ES), as in the log partitions."""
-        return self.settings.minibatches if isinstance(self.settings, DDPGSettings) else 0
+        """Updates per step (DDPG); 0 means 'not applicable' (an algorithm without that setting), as in the
+        log partitions."""
+        return int(getattr(self.settings, "minibatches", 0))
 
     def config_dict(self) -> dict[str, Any]:
         """The resolved configuration without the seeds (what identifies a configuration)."""
@@ -306,23 +296,30 @@ class TrainSpec:
 
 def memory_estimate(spec: TrainSpec) -> int:
     """Bytes the arrays of one job of ``spec`` grow to, roughly (what scales with seeds and sizes; the
-    interpreter and its libraries, about 300 MiB, come on top).  Used to refuse a job before allocating.
+    interpreter and its libraries, about 300 MiB, come on top): the seeds times the algorithm's
+    estimate per seed (:attr:`acvsdps.algorithms.Algorithm.memory`; 0 if it has none).  Used to refuse a
+    job before allocating."""
+    from .algorithms import get
 
-    DDPG, per learner: the replay buffer (``min(M, budget + 1000)`` rows of 7 float32), the blocks of its
+    per = get(spec.algo).memory
+    return len(spec.seeds) * (per(spec) if per is not None else 0)
+
+
+def ddpg_memory(spec: TrainSpec) -> int:
+    """One DDPG learner: the replay buffer (``min(M, budget + 1000)`` rows of 7 float32), the blocks of its
     lockstep random streams (8,192 + 8,192 + 65,536 doubles), and actor and critic with their targets and
-    Adam moments (8 float32 copies).  CMA-ES, per seed: pycma's ``n x n`` float64 matrices (C, B and two
-    temporaries of their size in ``tell``) and a population of vectors.
-    """
-    L = len(spec.seeds)
+    Adam moments (8 float32 copies)."""
+    s, n = spec.settings, spec.n_params
+    cap = s.buffer_size if spec.budget is None else min(s.buffer_size, spec.budget + 1000)
+    return cap * 7 * 4 + (8192 + 8192 + 65536) * 8 + 8 * (n + critic_n_params(s.critic_hidden)) * 4
+
+
+def cmaes_memory(spec: TrainSpec) -> int:
+    """One CMA-ES seed: pycma's ``n x n`` float64 matrices (C, B and two temporaries of their size in
+    ``tell``; ``n`` with the diagonal variant) and a population of vectors."""
     n = spec.n_params
-    if isinstance(spec.settings, DDPGSettings):
-        s = spec.settings
-        cap = s.buffer_size if spec.budget is None else min(s.buffer_size, spec.budget + 1000)
-        per = cap * 7 * 4 + (8192 + 8192 + 65536) * 8 + 8 * (n + critic_n_params(s.critic_hidden)) * 4
-    else:
-        popsize = spec.settings.popsize or default_popsize(n)
-        per = (n if spec.settings.diagonal else 4 * n * n) * 8 + 4 * popsize * n * 8
-    return L * per
+    popsize = spec.settings.popsize or default_popsize(n)
+    return (n if spec.settings.diagonal else 4 * n * n) * 8 + 4 * popsize * n * 8
 
 
 def available_memory() -> int | None:
@@ -360,6 +357,14 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
+#: CLI spellings of settings whose option is not ``--`` + the name with dashes.
+SETTING_FLAGS = {"diagonal": "--cma-diagonal"}
+
+
+def setting_flag(name: str) -> str:
+    return SETTING_FLAGS.get(name, "--" + name.replace("_", "-"))
+
+
 def make_spec(
     algo: str,
     size: str = "5x5",
@@ -367,18 +372,18 @@ def make_spec(
     env: str = "mountaincar",
     seeds: str | list[int] = "0",
     budget: int | None = None,
-    minibatches: int | None = None,
-    generations: int | None = None,
-    eval_every: int | None = None,
-    terminal_mask: bool | None = None,
-    popsize: int | None = None,
     engine: str = "numba",
     device: str = "cpu",
-    diagonal: bool | None = None,
+    **settings: Any,
 ) -> TrainSpec:
-    """Validate user-level options and build a :class:`TrainSpec`.  Raises :class:`ConfigError`."""
-    if algo not in ALGOS:
-        raise ConfigError(f"unknown algorithm {algo!r}: choose one of {', '.join(ALGOS)}")
+    """Validate user-level options and build a :class:`TrainSpec`.  Raises :class:`ConfigError`.
+
+    ``settings``: the algorithm's settings by field name (``minibatches=4``, ``generations=50``,
+    ``diagonal=True``...); ``None`` means "not given".  A name that is not a field of the algorithm's
+    settings dataclass is refused, naming the algorithms it applies to."""
+    from .algorithms import get, owners
+
+    entry = get(algo)
     if protocol not in PROTOCOLS:
         raise ConfigError(f"unknown protocol {protocol!r}: choose one of {', '.join(PROTOCOLS)}")
     if env not in ENVS:
@@ -393,45 +398,18 @@ def make_spec(
     seed_list = parse_seeds(seeds) if not isinstance(seeds, list) else sorted(set(seeds))
     if budget is not None and budget <= 0:
         raise ConfigError(f"budget must be a positive number of interactions, got {budget}")
-    if algo == "ddpg":
-        if generations is not None:
-            raise ConfigError("--generations applies to CMA-ES only")
-        if popsize is not None:
-            raise ConfigError("--popsize applies to CMA-ES only")
-        if diagonal is not None:
-            raise ConfigError("--cma-diagonal applies to CMA-ES only")
-        mb = 1 if minibatches is None else minibatches
-        if mb <= 0:
-            raise ConfigError(f"--minibatches must be a positive integer, got {mb}")
-        ov: dict[str, Any] = {"minibatches": mb}
-        if eval_every is not None:
-            if eval_every < 0:
-                raise ConfigError(f"--eval-every must be >= 0, got {eval_every}")
-            ov["eval_every"] = eval_every
-        if terminal_mask is not None:
-            ov["terminal_mask"] = terminal_mask
-        settings: DDPGSettings | CMAESSettings = ddpg_settings(protocol, **ov)
-        budget = DEFAULT_DDPG_BUDGET if budget is None else budget
-    else:
-        if minibatches is not None:
-            raise ConfigError("--minibatches applies to DDPG only (CMA-ES has no minibatches)")
-        if eval_every is not None:
-            raise ConfigError("--eval-every applies to DDPG only (CMA-ES evaluates its mean every generation)")
-        if terminal_mask is not None:
-            raise ConfigError("--terminal-mask applies to DDPG only")
-        ov = {}
-        if generations is not None:
-            if generations <= 0:
-                raise ConfigError(f"--generations must be positive, got {generations}")
-            ov["generations"] = generations
-        if popsize is not None:
-            if popsize < 2:
-                raise ConfigError(f"--popsize must be at least 2, got {popsize}")
-            ov["popsize"] = popsize
-        if diagonal is not None:
-            ov["diagonal"] = bool(diagonal)
-        settings = cmaes_settings(protocol, **ov)
+    given = {k: v for k, v in settings.items() if v is not None}
+    fields = {f.name for f in dataclasses.fields(entry.settings)}
+    for name in given:
+        if name not in fields:
+            who = [a.display for a in owners(name)]
+            if who:
+                raise ConfigError(f"{setting_flag(name)} applies to {' and '.join(who)} only")
+            raise ConfigError(f"{name}: not a setting of {entry.display} (its settings: {', '.join(sorted(fields))})")
+    settings_obj = entry.make_settings(protocol, given)
+    if budget is None:
+        budget = entry.default_budget
     return TrainSpec(
-        algo=algo, hidden=hidden, protocol=protocol, env=env, seeds=tuple(seed_list), budget=budget, settings=settings,
+        algo=algo, hidden=hidden, protocol=protocol, env=env, seeds=tuple(seed_list), budget=budget, settings=settings_obj,
         engine=engine, device=device,
     )  # fmt: skip

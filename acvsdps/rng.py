@@ -9,6 +9,8 @@ sequence a learner sees is the same as drawing its values one at a time.
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import torch
 
@@ -25,12 +27,20 @@ STREAMS = {
 }
 
 
+def stream_id(stream: str) -> int:
+    """The stream's id: fixed for the streams above; any other name (a new algorithm's) gets a stable id
+    from its name (CRC-32, above 2**32 so it never meets the fixed ones), with no edit here."""
+    if stream in STREAMS:
+        return STREAMS[stream]
+    return (1 << 32) + zlib.crc32(stream.encode())
+
+
 def generator(seed: int, stream: str) -> np.random.Generator:
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), STREAMS[stream]])))
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), stream_id(stream)])))
 
 
 def torch_generator(seed: int, stream: str) -> torch.Generator:
-    state = np.random.SeedSequence([int(seed), STREAMS[stream]]).generate_state(1, np.uint64)[0]
+    state = np.random.SeedSequence([int(seed), stream_id(stream)]).generate_state(1, np.uint64)[0]
     g = torch.Generator()
     g.manual_seed(int(state) & 0x7FFF_FFFF_FFFF_FFFF)
     return g

@@ -20,6 +20,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, Ti
 from rich.table import Table
 
 from . import checkpoint, logs
+from .algorithms import get as get_algorithm
 from .backends import EnvFactory, get_backend
 from .config import DEFAULT_CHECKPOINT_EVERY, ConfigError, TrainSpec
 from .locks import RunLock
@@ -315,7 +316,7 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
     prov = _provenance()
     recent: dict[int, deque] = {s: deque([r for r in records[s] if r["phase"] == "train"][-20:], maxlen=20) for s in spec.seeds}
     done: dict[int, RunSummary] = {}
-    label = f"{spec.algo}" + (f" x{spec.minibatches}" if spec.algo == "ddpg" else "") + f" {spec.size} {spec.protocol}/{spec.env}"
+    label = " ".join(x for x in (spec.algo, get_algorithm(spec.algo).label(spec.settings), spec.size) if x) + f" {spec.protocol}/{spec.env}"
     progress = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -389,7 +390,7 @@ def _finish(spec: TrainSpec, out: Path, res, recs: list[dict], started: str, t0:
     checkpoint.remove(path)  # a finished run keeps no checkpoint
     train = [r for r in recs if r["phase"] == "train"]
     tail = train[-20:]
-    lengths = [r["length"] for r in recs if r["phase"] == ("eval" if spec.algo == "cmaes" else "train")]
+    lengths = [r["length"] for r in recs if r["phase"] == get_algorithm(spec.algo).paper_phase]
     return RunSummary(
         seed=res.seed,
         path=str(path),
@@ -405,7 +406,7 @@ def _finish(spec: TrainSpec, out: Path, res, recs: list[dict], started: str, t0:
 
 
 def summary_table(spec: TrainSpec, rows: list[RunSummary]) -> Table:
-    last_what = "mean's last length" if spec.algo == "cmaes" else "last length"
+    last_what = "last eval length" if get_algorithm(spec.algo).paper_phase == "eval" else "last length"
     t = Table(title=f"{spec.algo} {spec.size} ({spec.n_params} params) {spec.protocol}/{spec.env}")
     for col in ("seed", "status", "interactions", "train episodes", "first goal at", "success (last 20)", last_what, "wall s"):
         t.add_column(col, justify="right")

@@ -7,7 +7,9 @@ on the number of workers or on the order in which jobs run.
 
 from __future__ import annotations
 
+import dataclasses
 import errno
+import itertools
 import multiprocessing as mp
 import os
 import queue as queue_mod
@@ -16,13 +18,16 @@ import traceback
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from rich.console import Console
 from rich.live import Live
 from rich.table import Table
 
 from . import logs
-from .config import ALGOS, DEFAULT_CHECKPOINT_EVERY, ConfigError, TrainSpec, format_seeds, make_spec, parse_seeds
+from .algorithms import get as get_algorithm
+from .algorithms import names, owners
+from .config import DEFAULT_CHECKPOINT_EVERY, ConfigError, TrainSpec, format_seeds, make_spec, parse_seeds, setting_flag
 
 #: A worker's write failed because the output is full (not retried; the sweep stops with one line)
 DISK_FULL_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG}
@@ -59,6 +64,32 @@ def _split(text: str, what: str, example: str) -> list[str]:
     return raw
 
 
+def parse_budgets(text: str | int | None, algos: list[str]) -> dict[str, int]:
+    """``--budget``: one number for every algorithm of the grid, or ``algo=N`` pairs (``ddpg=200000,cmaes=500000``)."""
+    if text is None or text == "":
+        return {}
+    text = str(text).strip()
+    if "=" not in text:
+        try:
+            n = int(text)
+        except ValueError:
+            raise ConfigError(f"malformed --budget {text!r}: a number, or algo=N pairs such as ddpg=200000,cmaes=500000") from None
+        return {a: n for a in algos}
+    out: dict[str, int] = {}
+    for item in _split(text, "budget", "ddpg=200000,cmaes=500000"):
+        name, _, value = item.partition("=")
+        name = name.strip()
+        if name not in names():
+            raise ConfigError(f"unknown algorithm {name!r} in --budget {text!r}: choose from {', '.join(names())}")
+        if name not in algos:
+            raise ConfigError(f"--budget {item!r}: --algos has no {name}")
+        try:
+            out[name] = int(value)
+        except ValueError:
+            raise ConfigError(f"malformed --budget {item!r}: expected {name}=N with N a number of interactions") from None
+    return out
+
+
 def expand_grid(
     algos: str = "ddpg,cmaes",
     minibatches: str | None = None,
@@ -73,53 +104,71 @@ def expand_grid(
     engine: str = "numba",
     device: str = "cpu",
     diagonal: bool | None = None,
+    budget: str | int | None = None,
+    settings: dict[str, Any] | None = None,
 ) -> list[TrainSpec]:
-    """The grid's configurations as TrainSpecs (all seeds in each).  ``minibatches`` (default ``"1"``),
-    ``budget_ddpg`` and ``eval_every`` apply to DDPG only; ``generations``, ``budget_cmaes`` and
-    ``diagonal`` to CMA-ES only: giving one to a grid without that algorithm is a ConfigError (it would
-    be silently ignored)."""
+    """The grid's configurations as TrainSpecs (all seeds in each).
+
+    Settings apply to the algorithms of the grid that have them (:mod:`acvsdps.algorithms`), and giving
+    one that none of them has is a ConfigError (it would be silently ignored).  An algorithm's grid
+    settings (DDPG's ``minibatches``, a comma list: ``1,4``) make one configuration per value.
+    ``budget``: one number or ``algo=N`` pairs; ``budget_ddpg`` / ``budget_cmaes`` are its older
+    spellings.  ``generations``, ``eval_every``, ``diagonal`` and ``settings`` (name -> value, from
+    ``--set``) are settings by name."""
     algo_list = _split(algos, "algos", "ddpg,cmaes")
     for a in algo_list:
-        if a not in ALGOS:
-            raise ConfigError(f"unknown algorithm {a!r} in --algos: choose from {', '.join(ALGOS)}")
-    for given, name, algo in (
-        (minibatches is not None, "--minibatches", "ddpg"),
-        (budget_ddpg is not None, "--budget-ddpg", "ddpg"),
-        (eval_every is not None, "--eval-every", "ddpg"),
-        (generations is not None, "--generations", "cmaes"),
-        (budget_cmaes is not None, "--budget-cmaes", "cmaes"),
-        (diagonal is not None, "--cma-diagonal", "cmaes"),
-    ):
-        if given and algo not in algo_list:
-            who = "DDPG" if algo == "ddpg" else "CMA-ES"
-            raise ConfigError(f"{name} applies to {who} only, and --algos {algos!r} has no {algo}")
-    mbs = []
-    for m in _split("1" if minibatches is None else minibatches, "minibatches", "1,4"):
-        if not m.isdigit() or int(m) <= 0:
-            raise ConfigError(f"malformed --minibatches {minibatches!r}: expected positive integers such as 1,4")
-        mbs.append(int(m))
+        if a not in names():
+            raise ConfigError(f"unknown algorithm {a!r} in --algos: choose from {', '.join(names())}")
+    budgets = parse_budgets(budget, algo_list)
+    for name, value in (("ddpg", budget_ddpg), ("cmaes", budget_cmaes)):  # the older per-algorithm flags
+        if value is None:
+            continue
+        flag = f"--budget-{name}"
+        if name not in algo_list:
+            raise ConfigError(f"{flag} applies to {get_algorithm(name).display} only, and --algos {algos!r} has no {name}")
+        if name in budgets:
+            raise ConfigError(f"{flag} and --budget both give {name}'s budget: give one")
+        budgets[name] = value
+    given: dict[str, Any] = {**(settings or {})}
+    for name, value in (("minibatches", minibatches), ("generations", generations), ("eval_every", eval_every), ("diagonal", diagonal)):
+        if value is not None:
+            given[name] = value
+    for name in given:
+        have = [a for a in owners(name) if a.name in algo_list]
+        if not have:
+            who = " and ".join(a.display for a in owners(name)) or "no algorithm"
+            missing = ", ".join(a.name for a in owners(name)) or name
+            raise ConfigError(f"{setting_flag(name)} applies to {who} only, and --algos {algos!r} has no {missing}")
     size_list = _split(sizes, "sizes", "5x5,20x10")
     seed_list = parse_seeds(seeds)
     specs = []
     for a in dict.fromkeys(algo_list):
+        entry = get_algorithm(a)
+        mine = {k: v for k, v in given.items() if k in {f.name for f in dataclasses.fields(entry.settings)}}
+        axes = [[(k, v) for v in _grid_values(k, mine.pop(k))] for k in entry.grid_settings if k in mine]
         for size in dict.fromkeys(size_list):
-            if a == "ddpg":
-                for mb in dict.fromkeys(mbs):
-                    specs.append(
-                        make_spec("ddpg", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_ddpg, minibatches=mb, eval_every=eval_every, engine=engine, device=device)
-                    )
-            else:
-                specs.append(
-                    make_spec("cmaes", size=size, protocol=protocol, env=env, seeds=seed_list, budget=budget_cmaes, generations=generations,
-                              diagonal=diagonal, engine=engine, device=device)
-                )  # fmt: skip
+            for combo in itertools.product(*axes):
+                specs.append(make_spec(a, size=size, protocol=protocol, env=env, seeds=seed_list, budget=budgets.get(a),
+                                       engine=engine, device=device, **mine, **dict(combo)))  # fmt: skip
     return specs
 
 
+def _grid_values(name: str, value: Any) -> list[Any]:
+    """The values of a grid setting: a comma list of positive integers (``--minibatches 1,4``) or one value."""
+    if not isinstance(value, str):
+        return [value]
+    out = []
+    for m in _split(value, name.replace("_", "-"), "1,4"):
+        if not m.isdigit() or int(m) <= 0:
+            raise ConfigError(f"malformed {setting_flag(name)} {value!r}: expected positive integers such as 1,4")
+        out.append(int(m))
+    return list(dict.fromkeys(out))
+
+
 def job_label(spec: TrainSpec, with_seeds: bool = False) -> str:
-    mb = f" x{spec.minibatches}" if spec.algo == "ddpg" else ""
+    part = get_algorithm(spec.algo).label(spec.settings)
     seeds = f" seeds {format_seeds(list(spec.seeds))}" if with_seeds else ""
-    return f"{spec.algo}{mb} {spec.size}{seeds}"
+    return f"{spec.algo}{' ' + part if part else ''} {spec.size}{seeds}"
 
 
 def _worker(spec: TrainSpec, out: str, q, key: int, checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY, restart: bool = False) -> int:
@@ -143,8 +192,10 @@ def _cost(spec: TrainSpec) -> float:
     if spec.algo == "ddpg":
         per_update = 15.0 + 0.035 * (spec.n_params - 51)  # measured: 5x5 about 15 us, 20x10 about 23 us
         return (spec.budget or 0) * n * (4.0 + spec.minibatches * per_update)
-    gens = spec.settings.generations
-    return gens * n * (1000.0 + 0.06 * spec.n_params**2)  # pycma's O(n^2) tell and decomposition dominate
+    if spec.algo == "cmaes":
+        gens = spec.settings.generations
+        return gens * n * (1000.0 + 0.06 * spec.n_params**2)  # pycma's O(n^2) tell and decomposition dominate
+    return (spec.budget or 100_000) * n * 10.0  # another algorithm: by its budget
 
 
 def split_jobs(specs: list[TrainSpec], seeds_per_job: int) -> list[TrainSpec]:

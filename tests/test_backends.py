@@ -35,7 +35,8 @@ def fixed(length, goal=True):
 
 
 def test_registry_lists_both_backends():
-    assert set(BACKENDS) == {"ddpg", "cmaes"}
+    assert {"ddpg", "cmaes"} <= set(BACKENDS)  # (tests/test_registry.py registers a toy beside them)
+    assert BACKENDS["ddpg"] == "acvsdps.backends.ddpg:DDPG" and BACKENDS["cmaes"] == "acvsdps.backends.cmaes:CMAES"
     with pytest.raises(ValueError):
         get_backend("sac")
 

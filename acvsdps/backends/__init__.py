@@ -17,12 +17,11 @@ Backends that can be checkpointed also have, between two events of ``run()``::
 
 A backend never prints, never writes files and never touches global random state: the runner
 (:mod:`acvsdps.runner`) owns logging, progress bars and Parquet files.  Adding an algorithm means
-adding one module with such a class and one line in :data:`BACKENDS`.
+adding one module with such a class and its entry in the registry (:mod:`acvsdps.algorithms`).
 """
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -30,11 +29,13 @@ import numpy as np
 
 from ..env import BatchedEnv, make_env
 
-#: name -> "module:Class".  Imported lazily so that analysis code never imports torch.
-BACKENDS: dict[str, str] = {
-    "ddpg": "acvsdps.backends.ddpg:DDPG",
-    "cmaes": "acvsdps.backends.cmaes:CMAES",
-}
+def __getattr__(name: str):
+    if name == "BACKENDS":  # name -> "module:Class", read from the registry (acvsdps.algorithms)
+        from ..algorithms import ALGORITHMS
+
+        return {k: a.backend for k, a in ALGORITHMS.items()}
+    raise AttributeError(name)
+
 
 EnvFactory = Callable[[int], BatchedEnv]
 
@@ -63,13 +64,14 @@ class Event:
 
 
 def get_backend(name: str):
-    """The backend class registered under ``name``."""
+    """The backend class of the algorithm registered under ``name`` (:mod:`acvsdps.algorithms`)."""
+    from ..algorithms import ALGORITHMS
+
     try:
-        target = BACKENDS[name]
+        entry = ALGORITHMS[name]
     except KeyError:
-        raise ValueError(f"unknown algorithm {name!r}: choose one of {', '.join(BACKENDS)}") from None
-    mod, cls = target.split(":")
-    return getattr(importlib.import_module(mod), cls)
+        raise ValueError(f"unknown algorithm {name!r}: choose one of {', '.join(ALGORITHMS)}") from None
+    return entry.backend_class()
 
 
 def default_env_factory(env_name: str) -> EnvFactory:

@@ -1,0 +1,83 @@
+"""Issue 8 part 1: an algorithm is one module and one registry entry.  ``tests/toy_algorithm.py`` is
+registered from outside the package and runs through ``train`` and ``sweep`` (in worker processes, and
+from the command line as a plug-in) with no edit of acvsdps; its settings are validated from its
+dataclass."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import toy_algorithm  # noqa: F401  (registers "toy")
+from acvsdps import algorithms, logs, rng
+from acvsdps.cli import main
+from acvsdps.config import ConfigError, make_spec
+from acvsdps.runner import train
+from acvsdps.sweep import expand_grid, run_sweep
+
+TESTS = str(Path(__file__).parent)
+
+
+def test_the_toy_is_registered_with_its_settings_and_a_stream_of_its_own():
+    assert "toy" in algorithms.names() and algorithms.get("toy").display == "Toy"
+    spec = make_spec("toy", seeds="0-1", rounds=3, step=0.2)
+    assert spec.settings.rounds == 3 and spec.settings.step == 0.2 and spec.minibatches == 0 and spec.budget is None
+    assert rng.stream_id("toy_search") > 2**32 and rng.stream_id("toy_search") == rng.stream_id("toy_search")
+    assert rng.stream_id("noise") == rng.STREAMS["noise"]  # the fixed streams keep their ids
+    with pytest.raises(ConfigError, match="--minibatches applies to DDPG only"):
+        make_spec("toy", minibatches=4)
+    with pytest.raises(ConfigError, match="--rounds must be positive"):
+        make_spec("toy", rounds=0)
+    with pytest.raises(ConfigError, match="--rounds applies to Toy only"):
+        make_spec("ddpg", rounds=2)
+
+
+def test_the_toy_runs_through_train_and_sweep_with_workers(tmp_path):
+    res = train(make_spec("toy", seeds="0-2", rounds=3), out=tmp_path / "train", quiet=True)
+    assert [r.status for r in res] == ["complete"] * 3
+    df = logs.read_runs(tmp_path / "train")
+    assert set(df.algo) == {"toy"} and len(df) == 3 * 3 * 3 and set(df.minibatches) == {0}
+    assert (df.groupby("seed").env_steps.max() == [r.env_steps for r in res]).all()
+    # sweep: spawned workers import the toy's module when they unpickle its settings
+    jobs = run_sweep(expand_grid(algos="toy,cmaes", sizes="5x5", seeds="0-2", generations=2, settings={"rounds": 3}), tmp_path / "sweep", workers=2, quiet=True)
+    assert [j.state for j in jobs] == ["done", "done"]
+    swept = logs.read_runs(tmp_path / "sweep")
+    cols = ["seed", "episode", "env_steps", "length", "episode_return"]
+    toy = swept[swept.algo == "toy"].sort_values(["seed", "episode"])[cols].reset_index(drop=True)
+    assert toy.equals(df.sort_values(["seed", "episode"])[cols].reset_index(drop=True))  # the same seed, the same run
+
+
+def test_the_toy_is_a_plugin_of_the_command_line(tmp_path):
+    env = {**os.environ, "ACVSDPS_PLUGINS": "toy_algorithm", "PYTHONPATH": TESTS + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    cmd = [sys.executable, "-m", "acvsdps"]
+    ok = subprocess.run(cmd + ["train", "--algo", "toy", "--seeds", "0-1", "--set", "rounds=2", "--set", "step=0.3", "--out", str(tmp_path), "-q"],
+                        capture_output=True, text=True, env=env)  # fmt: skip
+    assert ok.returncode == 0, ok.stderr
+    meta = logs.read_run_metas(tmp_path)[0]
+    assert meta["config"]["algo"] == "toy" and meta["config"]["settings"]["rounds"] == 2 and meta["config"]["settings"]["step"] == 0.3
+    bad = subprocess.run(cmd + ["train", "--algo", "toy", "--set", "batch_size=3", "--out", str(tmp_path / "x")], capture_output=True, text=True, env=env)
+    assert bad.returncode == 2 and "--set batch_size: not a setting of toy (it is one of DDPG)" in bad.stderr and not (tmp_path / "x").exists()
+    sw = subprocess.run(cmd + ["sweep", "--algos", "toy", "--sizes", "5x5", "--seeds", "0", "--set", "rounds=2", "--out", str(tmp_path / "s"), "-q"],
+                        capture_output=True, text=True, env=env)  # fmt: skip
+    assert sw.returncode == 0, sw.stderr
+
+
+def test_per_algorithm_budgets_are_one_option():
+    specs = expand_grid(algos="ddpg,cmaes", sizes="5x5", seeds="0", budget="ddpg=5000,cmaes=70000")
+    assert {s.algo: s.budget for s in specs} == {"ddpg": 5000, "cmaes": 70000}
+    assert {s.budget for s in expand_grid(algos="ddpg,cmaes", seeds="0", budget="9000")} == {9000}
+    assert expand_grid(algos="ddpg", seeds="0", budget_ddpg=3000)[0].budget == 3000  # the older flag
+    for bad, msg in (("ddpg=x", "malformed --budget"), ("sac=10", "unknown algorithm 'sac'"), ("toy=10", "--algos has no toy"), ("ten", "malformed --budget")):
+        with pytest.raises(ConfigError, match=msg):
+            expand_grid(algos="ddpg,cmaes", seeds="0", budget=bad)
+    with pytest.raises(ConfigError, match="--budget-ddpg and --budget both"):
+        expand_grid(algos="ddpg,cmaes", seeds="0", budget="ddpg=10", budget_ddpg=20)
+
+
+def test_cli_sweep_budget_option(tmp_path, capsys):
+    rc = main(["sweep", "--algos", "ddpg", "--seeds", "0", "--budget", "cmaes=10", "--out", str(tmp_path / "o")])
+    assert rc == 2 and "--algos has no cmaes" in capsys.readouterr().err and not (tmp_path / "o").exists()
