@@ -148,6 +148,13 @@ def get(name: str) -> Algorithm:
         raise ConfigError(f"unknown algorithm {name!r}: choose one of {', '.join(ALGORITHMS)}") from None
 
 
+def find(name: str) -> Algorithm | None:
+    """The entry of ``name`` (after loading the plug-ins), or None: for reading logs of any algorithm."""
+    if name not in ALGORITHMS:
+        load_plugins()
+    return ALGORITHMS.get(name)
+
+
 def names() -> tuple[str, ...]:
     load_plugins()
     return tuple(ALGORITHMS)

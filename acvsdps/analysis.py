@@ -57,9 +57,21 @@ def config_label(algo: str, minibatches: int = 0, size: str = "5x5", protocol: s
     """A configuration's stable label: ``"DDPG x1 5x5"``, ``"DDPG x4 20x10"``, ``"CMA-ES 5x5"``;
     ``" (original)"``, ``" (gymnasium)"`` or ``" (original, gymnasium)"`` is appended when the
     protocol is not ``paper`` or the env not ``mountaincar``."""
-    base = f"DDPG x{int(minibatches)} {size}" if algo == "ddpg" else ("CMA-ES" if algo == "cmaes" else str(algo)) + f" {size}"
+    base = " ".join(x for x in (*_algo_label(algo, minibatches), size) if x)
     extra = [x for x, d in ((protocol, "paper"), (env, "mountaincar")) if x != d]
     return base + (f" ({', '.join(extra)})" if extra else "")
+
+
+def _algo_label(algo: str, minibatches: int) -> tuple[str, str]:
+    """The registry's display name and label settings (:mod:`acvsdps.algorithms`; only those that are
+    partition columns of the logs, i.e. ``minibatches``); the bare name of an unregistered algorithm."""
+    from .algorithms import find
+
+    entry = find(str(algo))
+    if entry is None:
+        return str(algo), ""
+    parts = [fmt.format(int(minibatches)) for name, fmt in entry.label_settings if name == "minibatches"]
+    return entry.display, " ".join(parts)
 
 
 def config_color(label: str) -> str:
@@ -167,9 +179,21 @@ def check_stat(stat: str) -> str:
     return stat
 
 
+def _generic_view(algo: str, episodes: str) -> str:
+    from .algorithms import find
+
+    if episodes == "paper":
+        entry = find(algo)
+        return entry.paper_phase if entry is not None else "train"
+    return "eval" if episodes in ("eval", "mean") else "train"
+
+
 def select_episodes(df: pd.DataFrame, episodes: str = "paper") -> pd.DataFrame:
     """The episodes a curve or a sample-complexity measure uses (see :data:`EPISODE_VIEWS`)."""
-    view = EPISODE_VIEWS[check_episodes(episodes)]
+    view = dict(EPISODE_VIEWS[check_episodes(episodes)])
+    for algo in df["algo"].unique() if len(df) else ():
+        if algo not in view:  # another registered algorithm: its paper phase, or the phase the view names
+            view[algo] = _generic_view(str(algo), episodes)
     masks = []
     for algo, kind in view.items():
         a = df["algo"] == algo
