@@ -270,10 +270,8 @@ def _setup_table(df: pd.DataFrame, metas: list[dict[str, Any]]) -> pd.DataFrame:
         m = meta_by_cfg.get(cfg, {})
         c = m.get("config", {})
         s = c.get("settings", {}) or {}
-        if c.get("algo") == "cmaes":
-            budget = f"{s.get('generations')} generations" + (f" or {c['budget']:,} interactions" if c.get("budget") else "")
-        else:
-            budget = f"{c.get('budget'):,} interactions" if c.get("budget") else "-"
+        ends = ([f"{s['generations']} generations"] if "generations" in s else []) + ([f"{c['budget']:,} interactions"] if c.get("budget") else [])
+        budget = " or ".join(ends) or "-"  # CMA-ES: its generations (or a budget); DDPG: its budget
         wrow = wall[wall["config_id"] == cfg]
         rows.append({
             "configuration": label, "algo": r["algo"].iloc[0], "protocol": r["protocol"].iloc[0], "env": r["env"].iloc[0],
