@@ -798,6 +798,7 @@ CLAIMS = {
     3: "DDPG with 4 minibatches per step needs fewer interactions than with 1.",
     4: "The 281-parameter actor changes nothing for DDPG, and is slightly worse for CMA-ES in convergence and stability.",
     5: "CMA-ES is slower to converge with larger actors and its memory grows quadratically with the parameter count.",
+    6: "The policy found with DDPG shows a better generalization outside the illustrated trajectory than the one found with CMA-ES (Fig. 1).",
 }
 SUPPORTED, NOT_SUPPORTED, INCONCLUSIVE = "supported", "not supported", "inconclusive"
 
@@ -877,10 +878,11 @@ def test_claims(
     memory: bool = True,
     sc: pd.DataFrame | None = None,
     stay_window: int = 20,
+    gen: pd.DataFrame | None = None,
 ) -> pd.DataFrame:
-    """Test the paper's five claims (spec §6) on the data; one row per claim.
+    """Test the paper's six claims (spec §6; the sixth is its reading of Fig. 1) on the data; one row per claim.
 
-    Columns: ``claim`` (1-5), ``text``, ``verdict`` (``supported`` / ``not supported`` /
+    Columns: ``claim`` (1-6), ``text``, ``verdict`` (``supported`` / ``not supported`` /
     ``inconclusive``), ``statistic`` (the numbers behind the verdict), ``n`` (runs per configuration
     used), ``explanation`` (one line).  A claim is ``inconclusive`` when a configuration it needs is
     missing or has fewer than ``min_runs`` runs, or its statistic cannot be computed.  "Converges"
@@ -905,6 +907,11 @@ def test_claims(
        (b) memory: the log-log slope of pycma's retained memory (:func:`cmaes_memory_bytes`) between
        281 and 1000 parameters is >= 1.8 (quadratic); with ``memory=False`` the covariance's known
        ``8 n^2`` bytes is used (slope 2).  Supported iff (a) and (b).
+    6. ``gen``: every final policy run from a grid of start states over the whole state plane
+       (:func:`acvsdps.generalization.policy_generalization`; without it the claim is inconclusive).
+       DDPG x1 5x5 vs CMA-ES 5x5 on ``success_frac``, the fraction of the grid's starts from which the
+       policy reaches the goal (:func:`compare_generalization`): supported iff PoI(s_DDPG > s_CMA) > 0.5
+       and p < alpha; inconclusive when fewer than ``min_runs`` runs of either have a final policy.
     """
     _check_measure(measure)
     df = with_labels(df)
@@ -1104,6 +1111,33 @@ def test_claims(
             add(5, NOT_SUPPORTED, stat, n, f"memory grows ~quadratically, but the larger actor {why} (p={_p(p)})")
         else:
             add(5, NOT_SUPPORTED, stat, n, f"measured memory does not grow quadratically (slope {slope:.2f})")
+
+    # -- claim 6 ---------------------------------------------------------------------------------
+    (f, n, problems) = need("DDPG x1 5x5", "CMA-ES 5x5")
+    if problems:
+        thin(6, n, problems)
+    elif gen is None:
+        add(6, INCONCLUSIVE, "", n, "the final policies were not run from the start grid (no run metadata)")
+    else:
+        (ld, d), (lc, c) = f
+        r = compare_generalization(gen, d, c, "success_frac")
+        verdict, why = generalization_verdict(r, alpha, min_runs)
+        r_len = compare_generalization(gen, d, c, "mean_length")
+        grid = gen.attrs.get("grid", {})
+        starts = f"{grid['n_pos'] * grid['n_vel']} starts ({grid['n_pos']} x {grid['n_vel']})" if grid else "the grid's starts"
+        stat = (f"fraction of {starts} over the whole plane from which the final policy reaches the goal: median {ld} "
+                f"{r['median_a']:.0%} (mean {r['mean_a']:.0%}; {r['full_a']}/{r['n_a']} from every start) vs {lc} {r['median_b']:.0%} "
+                f"(mean {r['mean_b']:.0%}; {r['full_b']}/{r['n_b']}); PoI(DDPG>CMA-ES)={r['poi']:.2f}, MWU p={_p(r['p'])}; "
+                f"mean episode length over the grid (a failure counts 999): median {r_len['median_a']:.0f} vs {r_len['median_b']:.0f} steps")
+        poi, p = r["poi"], r["p"]
+        explanation = {
+            "thin": f"only {r['n_a']} {ld} / {r['n_b']} {lc} runs have a final policy to run (< {min_runs})",
+            "better": "DDPG's final policies reach the goal from significantly more of the plane than CMA-ES's",
+            "not significantly": f"DDPG's final policies tend to reach the goal from more of the plane, but not significantly (p={_p(p)})",
+            "worse": f"CMA-ES's final policies reach the goal from significantly more of the plane than DDPG's (PoI={poi:.2f}, p={_p(p)})",
+            "not better": f"DDPG's final policies do not reach the goal from more of the plane than CMA-ES's (PoI={poi:.2f}, p={_p(p)})",
+        }[why]
+        add(6, verdict, stat if why != "thin" or min(r["n_a"], r["n_b"]) else "", n, explanation)
     return pd.DataFrame(rows, columns=["claim", "text", "verdict", "statistic", "n", "explanation"])
 
 
@@ -1123,6 +1157,99 @@ def _stability(df: pd.DataFrame, episodes: str) -> pd.Series:
     if len(s):
         s.index = pd.MultiIndex.from_tuples(list(out), names=list(RUN_KEYS))
     return s
+
+
+# ---------------------------------------------------------------------------------------------------
+# claim 6: generalization of the final policies over the state plane (acvsdps.generalization)
+# ---------------------------------------------------------------------------------------------------
+
+#: Per-policy measures of :func:`acvsdps.generalization.policy_generalization` that claim 6 compares,
+#: and whether a larger value is better.
+GEN_MEASURES = {"success_frac": True, "mean_length": False}
+
+
+def generalization_values(gen: pd.DataFrame, runs: pd.DataFrame, column: str = "success_frac") -> np.ndarray:
+    """``column`` of ``gen`` (one row per run) for the runs of ``runs`` (rows with the run keys, e.g.
+    of :func:`sample_complexity`) that have a row there, in ``runs``' order."""
+    if runs.empty or gen.empty:
+        return np.zeros(0)
+    g = gen.drop_duplicates(list(RUN_KEYS)).set_index(list(RUN_KEYS))[column]
+    x = g.reindex(pd.MultiIndex.from_frame(runs[list(RUN_KEYS)])).to_numpy(dtype=float)
+    return x[~np.isnan(x)]
+
+
+def compare_generalization(gen: pd.DataFrame, a: pd.DataFrame, b: pd.DataFrame, column: str = "success_frac") -> dict[str, Any]:
+    """Runs ``a`` vs runs ``b`` on a per-policy generalization measure (:data:`GEN_MEASURES`), with the
+    comparison every claim uses: ``poi`` = P(A better) + 0.5 P(tie) over all pairs of one policy of each
+    (:func:`probability_of_improvement`; better = larger ``success_frac``, smaller ``mean_length``),
+    ``p`` = two-sided Mann-Whitney U (:func:`mann_whitney_p`).  Also ``n``, ``median``, ``mean`` and
+    ``full`` (policies that reach the goal from every start) of each, suffixed ``_a`` / ``_b``."""
+    higher = GEN_MEASURES[column]
+    xa, xb = generalization_values(gen, a, column), generalization_values(gen, b, column)
+    out: dict[str, Any] = {"column": column}
+    for k, x in (("a", xa), ("b", xb)):
+        out.update({f"n_{k}": len(x), f"median_{k}": float(np.median(x)) if len(x) else float("nan"),
+                    f"mean_{k}": float(np.mean(x)) if len(x) else float("nan"),
+                    f"full_{k}": int(np.sum(x >= 1.0)) if column == "success_frac" else 0})
+    out["poi"] = probability_of_improvement(-xa, -xb) if higher else probability_of_improvement(xa, xb)
+    out["p"] = mann_whitney_p(xa, xb)
+    return out
+
+
+def generalization_verdict(r: dict[str, Any], alpha: float = 0.05, min_runs: int = 5) -> tuple[str, str]:
+    """Claim 6's verdict on :func:`compare_generalization` of DDPG (A) vs CMA-ES (B), and why:
+    ``(inconclusive, thin)`` with fewer than ``min_runs`` policies on a side; ``(supported, better)`` iff
+    PoI > 0.5 and p < alpha; else not supported: ``not significantly`` (PoI > 0.5), ``worse`` (PoI < 0.5
+    and p < alpha: B significantly better), ``not better``."""
+    if min(r["n_a"], r["n_b"]) < min_runs:
+        return INCONCLUSIVE, "thin"
+    if r["poi"] > 0.5 and r["p"] < alpha:
+        return SUPPORTED, "better"
+    if r["poi"] > 0.5:
+        return NOT_SUPPORTED, "not significantly"
+    if r["poi"] < 0.5 and r["p"] < alpha:
+        return NOT_SUPPORTED, "worse"
+    return NOT_SUPPORTED, "not better"
+
+
+#: Claim 6's sensitivity variants: (key, DDPG configuration, CMA-ES configuration, measure, only runs that learned).
+GEN_VARIANTS = (
+    ("claim", "DDPG x1 5x5", "CMA-ES 5x5", "success_frac", False),
+    ("steps", "DDPG x1 5x5", "CMA-ES 5x5", "mean_length", False),
+    ("learned", "DDPG x1 5x5", "CMA-ES 5x5", "success_frac", True),
+    ("20x10", "DDPG x1 20x10", "CMA-ES 20x10", "success_frac", False),
+)
+
+
+def generalization_sensitivity(
+    gen: pd.DataFrame, sc: pd.DataFrame, measure: str = "stay", alpha: float = 0.05, min_runs: int = 5,
+    protocol: str = "paper", env: str = "mountaincar",
+) -> pd.DataFrame:
+    """Claim 6's test (:func:`test_claims`) and its variants (:data:`GEN_VARIANTS`): the mean episode
+    length over the grid instead of the success fraction; only the runs that learned (``measure``
+    observed in ``sc``, e.g. the run stays at or under the threshold); the 20x10 actors.  One row per
+    variant: ``variant, a, b, column, learned_only`` and the numbers of :func:`compare_generalization`
+    (NaN when a configuration is missing), ``verdict`` and ``why`` (:func:`generalization_verdict`;
+    ``missing`` when a configuration is)."""
+    _check_measure(measure)
+    sc = sc[sc["n_episodes"] > 0]
+    rows = []
+    for key, base_a, base_b, column, learned in GEN_VARIANTS:
+        la, want_a = _find(sc, base_a, protocol, env)
+        lb, want_b = _find(sc, base_b, protocol, env)
+        row: dict[str, Any] = {"variant": key, "a": la or want_a, "b": lb or want_b, "column": column, "learned_only": learned}
+        if la is None or lb is None:
+            rows.append({**row, "verdict": INCONCLUSIVE, "why": "missing"})
+            continue
+        a, b = sc[sc["label"] == la], sc[sc["label"] == lb]
+        if learned:
+            a, b = a[a[f"{measure}_observed"].astype(bool)], b[b[f"{measure}_observed"].astype(bool)]
+        r = compare_generalization(gen, a, b, column)
+        verdict, why = generalization_verdict(r, alpha, min_runs)
+        rows.append({**row, **{k: v for k, v in r.items() if k != "column"}, "verdict": verdict, "why": why})
+    cols = ["variant", "a", "b", "column", "learned_only", "n_a", "n_b", "median_a", "median_b", "mean_a", "mean_b",
+            "full_a", "full_b", "poi", "p", "verdict", "why"]
+    return pd.DataFrame(rows).reindex(columns=cols)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -1181,16 +1308,21 @@ def policy_trajectory(meta: dict[str, Any], which: str = "final", max_steps: int
     return t
 
 
-def representative_seed(sc: pd.DataFrame, label: str, measure: str = "stay", seed: int | None = None) -> int | None:
+def representative_seed(sc: pd.DataFrame, label: str, measure: str = "stay", seed: int | None = None, learned_only: bool = False) -> int | None:
     """The seed shown for a configuration in Fig. 1: ``seed`` if given (and present), else the run with
     the median sample complexity: runs sorted by ``measure`` (censored = +inf), ties broken by the other
     measure (``first_success`` <-> ``stay``, censored = +inf), then by seed; the element at index
-    ``(n - 1) // 2`` (the lower median).  ``None`` if the configuration has no runs."""
+    ``(n - 1) // 2`` (the lower median).  ``learned_only``: the median among the runs whose ``measure``
+    was observed (those that learned, see :func:`learned_runs`) when there is one, so that a
+    configuration where fewer than half the runs learn is shown by a run that learned, not by a stuck
+    one.  ``None`` if the configuration has no runs."""
     s = sc[sc["label"] == label]
     if s.empty:
         return None
     if seed is not None:
         return int(seed) if (s["seed"] == seed).any() else None
+    if learned_only and s[f"{measure}_observed"].astype(bool).any():
+        s = s[s[f"{measure}_observed"].astype(bool)]
     other = "first_success" if measure == "stay" else "stay"
     key = censored_values(s[measure].to_numpy(float), s[f"{measure}_observed"].to_numpy(bool))
     if other in s.columns and f"{other}_observed" in s.columns:
@@ -1199,6 +1331,13 @@ def representative_seed(sc: pd.DataFrame, label: str, measure: str = "stay", see
         key2 = np.zeros(len(s))
     order = np.lexsort((s["seed"].to_numpy(), key2, key))
     return int(s["seed"].to_numpy()[order[(len(order) - 1) // 2]])
+
+
+def learned_runs(sc: pd.DataFrame, label: str, measure: str = "stay") -> tuple[int, int]:
+    """``(runs that learned, runs)`` of a configuration: runs with at least one chosen episode, and
+    among them those whose ``measure`` was observed (``stay``: the run stays at or under the threshold)."""
+    s = sc[(sc["label"] == label) & (sc["n_episodes"] > 0)] if "n_episodes" in sc.columns else sc[sc["label"] == label]
+    return int(s[f"{measure}_observed"].astype(bool).sum()), len(s)
 
 
 # ---------------------------------------------------------------------------------------------------

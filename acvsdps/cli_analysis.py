@@ -42,7 +42,7 @@ _MIN_AFTER = typer.Option(5, "--min-after", help="A run 'stays' only over a fina
 _STAY_WINDOW = typer.Option(20, "--stay-window", help="'Stays': from then on, in every this many consecutive chosen episodes ...")
 _STAY_FRAC = typer.Option(0.5, "--stay-frac", help="... at least this fraction are within the threshold (--stay-window 1: every episode, the strict rule).")
 _LOG_X = typer.Option(False, "--log-x", help="Interactions on a log scale.")
-_SEED = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the run with the median sample complexity).")
+_SEED = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the run with the median sample complexity among the runs that learned).")
 _WINDOW = typer.Option(50, "--window", help="Sliding-window size (episodes) of the pooled view.")
 _N_RESAMPLES = typer.Option(1000, "--resamples", help="Bootstrap resamples.")
 _BOOT_SEED = typer.Option(0, "--boot-seed", help="Seed of the bootstrap generator.")

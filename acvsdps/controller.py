@@ -85,12 +85,16 @@ def forward(params: Any, hidden: Sequence[int], obs: Any, activation: str = "rel
     """The controller in NumPy, float64: one flat vector ``params [n_params]`` and ``obs [N, 2]`` ->
     actions ``[N]``.  ``act1(W1 x + b1) -> tanh(W2 h + b2) -> out(W3 h + b3)``.
 
+    Batched: ``params [L, n_params]`` (``L`` controllers) and ``obs [L, N, 2]`` (each controller's own
+    ``N`` observations) -> ``[L, N]``; any leading dimensions of ``params`` work the same way.
+
     The engines compute in float32 (the numba one with a rational tanh); this agrees with them to
     float32 rounding (``tests/test_nets_config.py``)."""
     import numpy as np
 
-    W1, b1, W2, b2, W3, b3 = unpack(np.asarray(params, dtype=np.float64).ravel(), hidden)
-    x = np.asarray(obs, dtype=np.float64).reshape(-1, 2)
-    h = _activation(activation)(x @ W1.T + b1)
-    h = np.tanh(h @ W2.T + b2)
-    return _activation(output)(h @ W3.T + b3)[:, 0]
+    W1, b1, W2, b2, W3, b3 = unpack(np.asarray(params, dtype=np.float64), hidden)
+    lead = W1.shape[:-2]
+    x = np.asarray(obs, dtype=np.float64).reshape(*lead, -1, 2)
+    h = _activation(activation)(x @ np.swapaxes(W1, -1, -2) + b1[..., None, :])
+    h = np.tanh(h @ np.swapaxes(W2, -1, -2) + b2[..., None, :])
+    return _activation(output)(h @ np.swapaxes(W3, -1, -2) + b3[..., None, :])[..., 0]

@@ -30,6 +30,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
 from . import analysis as A
+from . import generalization as G
 from .config import ConfigError
 
 VIEWS = ("per-run", "pooled")
@@ -181,11 +182,13 @@ def plot_pooled(
 
 def plot_policy(
     meta: dict[str, Any], ax: Axes | None = None, title: str | None = None, which: str = "final",
-    colorbar: bool = True, n_pos: int = 201, n_vel: int = 141,
+    colorbar: bool = True, n_pos: int = 201, n_vel: int = 141, starts: bool = True,
 ) -> Axes:
     """Fig. 1 panel: a run's policy as the action over the (position, velocity) plane (diverging colour
     scale, -1 blue .. +1 red; outputs beyond +-1 saturate the colour), with the noise-free trajectory
-    from the start state (-0.5, 0) drawn on top."""
+    from the start state (-0.5, 0) drawn on top.  ``starts`` (final policy only): the policy is also run
+    from every start of claim 6's grid (:func:`acvsdps.generalization.policy_on_grid`) and the starts
+    from which it does not reach the goal are marked."""
     ax = _new_ax(ax, figsize=(5.5, 4.2))
     p, v, a = A.policy_map(meta, n_pos=n_pos, n_vel=n_vel, which=which)
     im = ax.imshow(a, origin="lower", extent=(p[0], p[-1], v[0], v[-1]), aspect="auto", cmap="RdBu_r",
@@ -197,6 +200,15 @@ def plot_policy(
     end_marker = "*" if traj.attrs["reached_goal"] else "x"
     ax.plot(traj["p"].iloc[-1], traj["v"].iloc[-1], end_marker, color="black", mec="white", ms=10,
             label="goal reached" if traj.attrs["reached_goal"] else "end (time limit)")
+    reach = ""
+    if starts and which == "final":
+        g = G.policy_on_grid(meta)
+        fail = ~g["reached_goal"]
+        n_fail, n_all = int(fail.sum()), int(fail.size)
+        if n_fail:
+            ax.plot(g["p"][fail], g["v"][fail], "x", color="black", ms=4.5, mew=1.1, label=f"grid start it fails from ({n_fail})",
+                    path_effects=[pe.Stroke(linewidth=2.6, foreground="white"), pe.Normal()])
+        reach = f"; goal from {n_all - n_fail} of {n_all} grid starts"
     ax.axvline(A.GOAL_POSITION, color="k", ls="--", lw=0.8)
     ax.text(A.GOAL_POSITION, v[-1], " goal", va="top", ha="left", fontsize=8)
     ax.set_xlim(p[0], max(p[-1], float(traj["p"].max())))
@@ -209,7 +221,7 @@ def plot_policy(
     if colorbar:
         cb = ax.figure.colorbar(im, ax=ax, extend="both" if np.nanmax(np.abs(a)) > 1 else "neither")
         cb.set_label("action (acceleration)")
-    ax._acvsdps_outcome = outcome  # for captions
+    ax._acvsdps_outcome = outcome + reach  # for captions
     return ax
 
 
@@ -447,8 +459,10 @@ def _missing_text(missing: list[str]) -> list[str]:
 
 
 def figure_policies(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: Path, o: dict[str, Any], sc: pd.DataFrame) -> FigureInfo:
-    """Fig. 1: final policies of CMA-ES (a) and DDPG (b), the run with the median sample complexity
-    (or ``o['seed']``)."""
+    """Fig. 1: final policies of CMA-ES (a) and DDPG (b): ``o['seed']``, or else the run with the median
+    sample complexity among the runs that learned (``o['measure']`` observed: by default, the run stays
+    at or under the threshold), as the paper's figure shows what each algorithm learns; the panel
+    says how many of the runs learned (all runs when none did)."""
     fig, axes = _figure(2, width=5.6, height=4.6)
     by_label_seed = {(A.meta_label(m), m.get("seed")): m for m in metas if m.get("complete") and m.get("final_params") is not None}
     # the metas' labels have no [cfg] suffix: map each df label to its cfg
@@ -469,7 +483,7 @@ def figure_policies(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: Path
             ax.set_axis_off()
             continue
         label = present[0]
-        seed = A.representative_seed(sc, label, o["measure"], o["seed"])
+        seed = A.representative_seed(sc, label, o["measure"], o["seed"], learned_only=True)
         meta = by_cfg_seed.get((cfg_of.get(label), seed)) or by_label_seed.get((label, seed))
         if meta is None:
             why = f"seed {o['seed']} not found" if o["seed"] is not None else "no final parameters in _run.json"
@@ -477,14 +491,23 @@ def figure_policies(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: Path
             ax.set_axis_off()
             notes.append(f"{label}: {why}")
             continue
-        how = f"seed {seed} (chosen)" if o["seed"] is not None else f"seed {seed}: median run by {_measure_text(o)}"
+        k, n = A.learned_runs(sc, label, o["measure"])
+        learned = f"{k} of {n} runs learned" if k else f"none of the {n} runs learned"
+        if o["seed"] is not None:
+            how, what = "(chosen)", f"seed {seed} (chosen; {learned})"
+        elif k:
+            how, what = "- median of the runs that learned", f"seed {seed}, the median by {_measure_text(o)} of the {k} of {n} runs that learned"
+        else:
+            how, what = "- median of all runs", f"seed {seed}, the median by {_measure_text(o)} of all {n} runs (none learned)"
         plot_policy(meta, ax=ax, title=None, colorbar=(letter == "b"))
-        ax.set_title(f"({letter}) {label}, {how}\n{'final distribution mean' if label.startswith('CMA') else 'final actor'}; "
-                     f"{ax._acvsdps_outcome}", fontsize=9)
-        shown.append(f"{label} seed {seed}")
+        ax.set_title(f"({letter}) {label}, seed {seed} {how}\n{learned} ({_learned_text(o)}); "
+                     f"{'final distribution mean' if label.startswith('CMA') else 'final actor'}\n{ax._acvsdps_outcome}", fontsize=9)
+        shown.append(f"{label} {what}")
     fig.suptitle("Fig. 1 - final policies: action over the (position, velocity) plane, trajectory from the start state", fontsize=11)
-    lines = [f"shown: {'; '.join(shown) or 'nothing'}; colour: action in [-1, 1] (blue: push left, red: push right), "
-             "noise-free policy evaluated on a 201x141 grid of states through the env's observation scaling"]
+    lines = [f"shown: {'; '.join(shown) or 'nothing'}", f"a run learned when {_learned_rule(o)}",
+             "colour: action in [-1, 1] (blue: push left, red: push right), "
+             "noise-free policy evaluated on a 201x141 grid of states through the env's observation scaling; "
+             f"x: the starts of claim 6's {G.N_POS}x{G.N_VEL} grid from which the policy does not reach the goal within {A.MAX_STEPS} steps"]
     lines += _missing_text(missing) + notes
     _footer(fig, lines)
     info = FigureInfo("fig1_policies", "Fig. 1 - final policies", ". ".join(lines), missing=missing)
@@ -502,6 +525,16 @@ def stay_rule_text(o: dict[str, Any], short: bool = False) -> str:
     if short:
         return f"{frac} of every {W} episodes"
     return f"at least {frac} of every {W} consecutive chosen episodes <= {L:g} steps, over >= {need} episodes to the end"
+
+
+def _learned_text(o: dict[str, Any]) -> str:
+    """What "learned" means under the options' measure, as a verb phrase ("stay <= 200 steps")."""
+    return f"stay <= {o['threshold']:g} steps" if o["measure"] == "stay" else "reached the goal"
+
+
+def _learned_rule(o: dict[str, Any]) -> str:
+    """When a run counts as learned under the options' measure, as a clause."""
+    return f"it stays: {stay_rule_text(o)}" if o["measure"] == "stay" else "one of its chosen episodes reached the goal"
 
 
 def _measure_text(o: dict[str, Any]) -> str:

@@ -20,6 +20,7 @@ from typing import Any
 import pandas as pd
 
 from . import analysis as A
+from . import generalization as G
 from . import logs
 from . import plots
 from .config import ConfigError, format_seeds
@@ -307,22 +308,63 @@ def _options_text(o: dict[str, Any]) -> list[str]:
     ]
 
 
-def _sensitivity(df: pd.DataFrame, o: dict[str, Any], claims: pd.DataFrame) -> pd.DataFrame:
+def _sensitivity(df: pd.DataFrame, o: dict[str, Any], claims: pd.DataFrame, gen: pd.DataFrame | None = None) -> pd.DataFrame:
     """Verdicts of the claims under the report's rule and two alternatives: the time to first success,
     and the strict stay rule (every episode within the threshold)."""
     variants = [("as above", claims)]
     if o["measure"] != "first_success":
         variants.append(("first success", A.test_claims(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], "first_success",
                                                         min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"], memory=False,
-                                                        stay_window=int(o["stay_window"]))))
+                                                        stay_window=int(o["stay_window"]), gen=gen)))
     if int(o["stay_window"]) != 1:
         variants.append((f"strict stay (every episode <= {o['threshold']:g})",
                          A.test_claims(df, o["episodes"], o["threshold"], int(o["min_after"]), 1.0, "stay", min_runs=MIN_RUNS,
-                                       protocol=o["protocol"], env=o["env"], memory=False, stay_window=1)))
+                                       protocol=o["protocol"], env=o["env"], memory=False, stay_window=1, gen=gen)))
     out = pd.DataFrame({"#": claims["claim"]})
     for name, t in variants:
         out[name] = t["verdict"].to_numpy()
     return out
+
+
+def _generalization_configs(sc: pd.DataFrame, o: dict[str, Any]) -> set[str]:
+    """The configuration hashes whose final policies claim 6 and its variants compare."""
+    out = set()
+    for _, *bases, _, _ in A.GEN_VARIANTS:
+        for b in bases:
+            lab, _ = A.find_label(sc["label"].unique(), b, o["protocol"], o["env"], sc)
+            if lab is not None:
+                out.update(sc.loc[sc["label"] == lab, "cfg"].astype(str))
+    return out
+
+
+_GEN_VARIANT_TEXT = {
+    "claim": "as in the claim: share of the grid's starts from which the policy reaches the goal; every final policy",
+    "steps": "mean episode length over the grid's starts (a failure counts as its 999 steps); every final policy",
+    "learned": "share of the grid's starts; only the runs that learned ({learned})",
+    "20x10": "share of the grid's starts; the 20x10 actors (281 parameters)",
+}
+
+
+def generalization_display(t: pd.DataFrame, o: dict[str, Any]) -> pd.DataFrame:
+    """Claim 6's variants (:func:`acvsdps.analysis.generalization_sensitivity`) formatted for reading."""
+    learned = f"stay <= {o['threshold']:g} steps" if o["measure"] == "stay" else "reached the goal"
+
+    def med(x: float, column: str) -> str:
+        if x is None or (isinstance(x, float) and math.isnan(x)):
+            return "-"
+        return _pct(x) if column == "success_frac" else f"{x:.0f} steps"
+
+    notes = {"thin": f"fewer than {MIN_RUNS} policies on a side", "missing": "a configuration is missing"}
+    return pd.DataFrame({
+        "variant": [_GEN_VARIANT_TEXT[v].format(learned=learned) for v in t["variant"]],
+        "DDPG vs CMA-ES": [f"{a} vs {b}" for a, b in zip(t["a"], t["b"])],
+        "policies": ["-" if pd.isna(a) or pd.isna(b) else f"{int(a)} / {int(b)}" for a, b in zip(t["n_a"], t["n_b"])],
+        "median": [f"{med(a, c)} vs {med(b, c)}" for a, b, c in zip(t["median_a"], t["median_b"], t["column"])],
+        "P(DDPG better)": ["-" if math.isnan(x) else f"{x:.2f}" for x in t["poi"].astype(float)],
+        "Mann-Whitney p": [_p(x) for x in t["p"].astype(float)],
+        "verdict": t["verdict"],
+        "why inconclusive": [notes.get(w, "") for w in t["why"]],
+    })
 
 
 def write_report(runs_dir: str | Path, out_dir: str | Path = "report", skip_bad: bool = False, **options: Any) -> tuple[Path, Path]:
@@ -351,8 +393,10 @@ def _write_report(df: pd.DataFrame, metas: list[dict[str, Any]], runs_dir: str |
     t_first = A.sample_complexity_table(sc, "first_success", **kw)
     c_stay = A.compare_configs(sc, "stay")
     c_first = A.compare_configs(sc, "first_success")
+    gen = G.policy_generalization(metas, configs=_generalization_configs(sc, o))
     claims = A.test_claims(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], o["measure"],
-                           min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"], sc=sc, stay_window=int(o["stay_window"]))
+                           min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"], sc=sc, stay_window=int(o["stay_window"]), gen=gen)
+    gen_sens = A.generalization_sensitivity(gen, sc, o["measure"], min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"])
     outcomes = A.outcome_labels(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
     counts = A.outcome_counts(outcomes).reset_index().rename(columns={"label": "configuration"})
     warns = [f"left out (--skip-bad): {why}" for why in skipped.values()] + _warnings(df, metas, sc, o)
@@ -368,9 +412,17 @@ def _write_report(df: pd.DataFrame, metas: list[dict[str, Any]], runs_dir: str |
     B.append(("h2", "Claims of the paper, tested on these runs"))
     B.append(("table", claims.rename(columns={"claim": "#", "text": "claim"})[["#", "claim", "verdict", "statistic", "n", "explanation"]]))
     B.append(("h3", "Sensitivity of the verdicts"))
-    B.append(("p", "The same tests with another measure of convergence (claims 1 and 3-5; claim 2 does not use it). "
+    B.append(("p", "The same tests with another measure of convergence (claims 1 and 3-5; claims 2 and 6 do not use it). "
                    "Memory is not re-measured here (claim 5 uses the covariance's n^2 size)."))
-    B.append(("table", _sensitivity(df, o, claims)))
+    B.append(("table", _sensitivity(df, o, claims, gen)))
+    B.append(("h3", "Claim 6: other measures and runs"))
+    B.append(("p", f"Every final policy (CMA-ES: the distribution mean; DDPG: the actor) is run without noise from each of the "
+                   f"{G.N_POS} x {G.N_VEL} start states at the centres of equal cells over the whole plane the policy can be in "
+                   "(position from the left wall to the goal, velocity over its clip range; docs/analysis.md), to the goal or the "
+                   "999-step limit. Claim 6 compares the share of starts from which each policy reaches the goal; below, the same "
+                   "comparison on the mean episode length over the grid, on the runs that learned only, and on the 20x10 actors. "
+                   "P(DDPG better) = P(x_DDPG better than x_CMA-ES) + 0.5 P(tie) over all pairs of policies; two-sided Mann-Whitney U."))
+    B.append(("table", generalization_display(gen_sens, o)))
     B.append(("h2", "Setup"))
     B.append(("table", _setup_table(df, metas)))
     B.append(("p", f"Total wall time: {_dur(float(wall['wall_time_s'].sum()) if len(wall) else float('nan'))} "

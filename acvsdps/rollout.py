@@ -58,16 +58,21 @@ def rollout(
     env: BatchedEnv,
     positions: np.ndarray | None,
     gamma: float,
+    velocities: np.ndarray | float | None = None,
 ) -> dict[str, np.ndarray]:
     """Run one noise-free episode per row (``env.n`` rows, one parameter set each) to its end.
 
     ``policy(obs [n, 2]) -> actions [n]`` (float64); engines provide it (:func:`acvsdps.engines.make_policy`).
+    Each row starts at ``positions`` (see ``env.reset``) with velocity ``velocities`` (default 0, the
+    env's own start; any other start state is for the analysis, :mod:`acvsdps.generalization`).
 
     Returns arrays ``[n]``: ``length, episode_return, discounted_return, reached_goal,
     action_abs_mean, saturated_frac``.
     """
     n = env.n
     env.reset(None, positions)
+    if velocities is not None:
+        env.v[:] = velocities
     stats = EpisodeStats(n, gamma)
     alive = np.ones(n, dtype=bool)
     length = np.zeros(n, dtype=np.int64)

@@ -407,6 +407,66 @@ def test_claim_5_memory_measurement_is_quadratic():
     assert big > 8 * 1000 * 1000  # at least the covariance matrix
 
 
+def _gen_table(d1=(1.0, 0.98, 0.99, 1.0, 0.97), c5=(0.5, 0.6, 0.4, 0.55, 0.7), d20=None, c20=None):
+    """A per-run generalization table (as acvsdps.generalization.policy_generalization) for the runs of
+    claims_df: success fractions per seed; mean_length = 999 - 900 * success (more success, fewer steps)."""
+    rows = []
+    for algo, mb, size, vals in (("ddpg", 1, "5x5", d1), ("cmaes", 0, "5x5", c5), ("ddpg", 1, "20x10", d20), ("cmaes", 0, "20x10", c20)):
+        for seed, x in enumerate(vals or ()):
+            rows.append({"algo": algo, "minibatches": mb, "size": size, "protocol": "paper", "env": "mountaincar", "cfg": f"{algo}{mb}{size}",
+                         "seed": seed, "n_starts": 315, "success_frac": x, "mean_length": 999 - 900 * x})
+    t = pd.DataFrame(rows)
+    t.attrs["grid"] = {"n_pos": 21, "n_vel": 15}
+    return t
+
+
+def test_claim_6_follows_the_generalization_of_the_final_policies():
+    df = claims_df()
+    # DDPG reaches the goal from (nearly) every start, CMA-ES from about half: PoI = 1, p = 0.008
+    v, t = _verdicts(df, gen=_gen_table())
+    row = t[t["claim"] == 6].iloc[0]
+    assert v[6] == A.SUPPORTED, row["explanation"]
+    assert "PoI(DDPG>CMA-ES)=1.00" in row["statistic"] and "315 starts (21 x 15)" in row["statistic"]
+    assert "median DDPG x1 5x5 99%" in row["statistic"] and "2/5 from every start" in row["statistic"]
+    # reversed: CMA-ES's policies generalise significantly better -> not supported, and it says so
+    v, t = _verdicts(df, gen=_gen_table(d1=(0.5, 0.6, 0.4, 0.55, 0.7), c5=(1.0, 0.98, 0.99, 1.0, 0.97)))
+    assert v[6] == A.NOT_SUPPORTED and "CMA-ES's final policies reach the goal from significantly more" in t.loc[t["claim"] == 6, "explanation"].iloc[0]
+    # DDPG slightly better, overlapping: not significantly -> not supported; all equal -> not better
+    v, t = _verdicts(df, gen=_gen_table(d1=(0.9, 0.7, 0.85, 0.6, 0.95), c5=(0.8, 0.65, 0.9, 0.55, 0.75)))
+    assert v[6] == A.NOT_SUPPORTED and "not significantly" in t.loc[t["claim"] == 6, "explanation"].iloc[0]
+    v, t = _verdicts(df, gen=_gen_table(d1=(1.0,) * 5, c5=(1.0,) * 5))
+    assert v[6] == A.NOT_SUPPORTED and "do not reach the goal from more" in t.loc[t["claim"] == 6, "explanation"].iloc[0]
+
+
+def test_claim_6_inconclusive_when_thin_or_not_run():
+    v, t = _verdicts(claims_df(d1=(1, 2, 3)), gen=_gen_table())  # 3 DDPG runs
+    assert v[6] == A.INCONCLUSIVE and "3 runs" in t.loc[t["claim"] == 6, "explanation"].iloc[0]
+    v, t = _verdicts(claims_df(), gen=_gen_table(d1=(1.0, 1.0, 1.0)))  # 5 runs, only 3 with a final policy
+    assert v[6] == A.INCONCLUSIVE and "only 3 DDPG x1 5x5" in t.loc[t["claim"] == 6, "explanation"].iloc[0]
+    v, t = _verdicts(claims_df())  # no generalization table at all
+    assert v[6] == A.INCONCLUSIVE and "not run from the start grid" in t.loc[t["claim"] == 6, "explanation"].iloc[0]
+    assert v[1] == A.SUPPORTED  # the other claims do not depend on it
+
+
+def test_claim_6_sensitivity_variants():
+    df = claims_df(d20=None)
+    sc = A.sample_complexity(df, stay_frac=1.0, stay_window=1)  # the strict rule, as _verdicts
+    # DDPG seeds 3, 4 never stay: the "learned" variant leaves them out
+    sc.loc[(sc["label"] == "DDPG x1 5x5") & sc["seed"].isin([3, 4]), "stay_observed"] = False
+    t = A.generalization_sensitivity(_gen_table(), sc)
+    assert t["variant"].tolist() == ["claim", "steps", "learned", "20x10"]
+    r = t.set_index("variant")
+    assert r.loc["claim", "verdict"] == A.SUPPORTED and r.loc["claim", "poi"] == 1.0
+    # mean episode length: smaller is better, and DDPG's is smaller
+    assert r.loc["steps", "verdict"] == A.SUPPORTED and r.loc["steps", "median_a"] == pytest.approx(999 - 900 * 0.99)
+    assert r.loc["learned", "n_a"] == 3 and r.loc["learned", "n_b"] == 5
+    assert r.loc["learned", "verdict"] == A.INCONCLUSIVE and r.loc["learned", "why"] == "thin" and r.loc["learned", "poi"] == 1.0
+    assert r.loc["20x10", "verdict"] == A.INCONCLUSIVE and r.loc["20x10", "why"] == "missing" and r.loc["20x10", "a"] == "DDPG x1 20x10"
+    # the claim's own row is test_claims' verdict
+    v, _ = _verdicts(df, gen=_gen_table())
+    assert v[6] == r.loc["claim", "verdict"]
+
+
 # -- policies -------------------------------------------------------------------------------------
 
 
@@ -468,6 +528,21 @@ def test_representative_seed_is_the_median_run():
     sc2 = pd.DataFrame({"label": "X", "seed": [0, 1, 2], "stay": [900.0, 900, 100], "stay_observed": [False, False, True],
                         "first_success": [800.0, 50, 10], "first_success_observed": [True, True, True]})
     assert A.representative_seed(sc2, "X") == 1  # sorted: 2 (stays at 100), 1 (censored, first success 50), 0
+
+
+def test_representative_seed_among_the_runs_that_learned():
+    """Fig. 1 shows what an algorithm learns: with fewer than half the runs learning, the median of all
+    runs is a run that did not; ``learned_only`` takes the median of those that did."""
+    sc = pd.DataFrame({"label": "X", "seed": [0, 1, 2, 3, 4], "n_episodes": 10, "stay": [900.0, 100, 900, 300, 900],
+                       "stay_observed": [False, True, False, True, False], "first_success": [5.0, 1, 7, 2, 6],
+                       "first_success_observed": True})
+    assert A.representative_seed(sc, "X") == 0  # sorted: 1, 3, then the censored 0 (5), 4 (6), 2 (7): index 2
+    assert A.representative_seed(sc, "X", learned_only=True) == 1  # among 1 (100), 3 (300): index 0
+    assert A.learned_runs(sc, "X") == (2, 5) and A.learned_runs(sc, "X", "first_success") == (5, 5)
+    none = sc.assign(stay_observed=False)
+    assert A.representative_seed(none, "X", learned_only=True) == A.representative_seed(none, "X") == 0  # none learned: all runs
+    assert A.learned_runs(none, "X") == (0, 5)
+    assert A.representative_seed(sc, "X", seed=2, learned_only=True) == 2  # a chosen seed is shown as chosen
 
 
 def test_wall_time_counts_a_job_once():

@@ -61,6 +61,29 @@ def test_figures_png_pdf_n_band_and_missing(runs, tmp_path):
     assert "CMA-ES 5x5 seed 1" in infos["fig1_policies"].caption and "DDPG x1 5x5 seed 1" in infos["fig1_policies"].caption
 
 
+def test_fig1_shows_a_run_that_learned_and_says_how_many_did(runs, tmp_path):
+    """Fig. 1 (b) used to show the median of all runs, a stuck one when fewer than half learn; it shows
+    the median of the runs that learned, and says how many of how many did (all runs when none did)."""
+    import pandas as pd
+
+    df, metas = A.with_labels(logs.read_runs(runs)), logs.read_run_metas(runs)
+    sc = A.sample_complexity(df)
+    d = sc["label"] == "DDPG x1 5x5"
+    sc = pd.concat([sc, sc[d].iloc[[0]].assign(seed=2)], ignore_index=True)  # a third DDPG run (no policy needed: not shown)
+    d = sc["label"] == "DDPG x1 5x5"
+    sc.loc[d, "stay_observed"] = sc.loc[d, "seed"] == 1  # only seed 1 learned
+    sc.loc[d & (sc["seed"] == 1), "stay"] = 500.0
+    sc.loc[sc["label"] == "CMA-ES 5x5", "stay_observed"] = False  # no CMA-ES run learned
+    assert A.representative_seed(sc, "DDPG x1 5x5") == 0  # the old pick: the median of all three, one that did not learn
+    info = plots.figure_policies(df, metas, tmp_path, plots.options(**FAST), sc)
+    assert "DDPG x1 5x5 seed 1, the median by time to stay <= 200 steps of the 1 of 3 runs that learned" in info.caption
+    assert "of all 2 runs (none learned)" in info.caption and "a run learned when it stays" in info.caption
+    assert "21x15 grid from which the policy does not reach the goal" in info.caption
+    _png_ok(info.png)
+    chosen = plots.figure_policies(df, metas, tmp_path, plots.options(**FAST, seed=0), sc)
+    assert "DDPG x1 5x5 seed 0 (chosen; 1 of 3 runs learned)" in chosen.caption
+
+
 def test_plot_functions_take_ax_and_return_it(runs):
     from matplotlib.figure import Figure
 
@@ -126,10 +149,12 @@ def test_report_through_the_cli(runs, tmp_path, capsys):
     md = md_path.read_text()
     for section in ("## Warnings", "## Claims of the paper", "## Setup", "## Figures", "## Sample complexity", "## Pairwise comparisons", "## Run outcomes"):
         assert section in md
-    # the claims table: five rows, each with a verdict; thin data (2 runs) makes every claim inconclusive
-    claim_rows = [l for l in md.splitlines() if re.match(r"\| [1-5] \| [A-Z]", l)]  # the sensitivity rows start with a verdict
-    assert len(claim_rows) == 5 and all("| inconclusive |" in l for l in claim_rows)
+    # the claims table: six rows, each with a verdict; thin data (2 runs) makes every claim inconclusive
+    claim_rows = [l for l in md.splitlines() if re.match(r"\| [1-6] \| [A-Z]", l)]  # the sensitivity rows start with a verdict
+    assert len(claim_rows) == 6 and all("| inconclusive |" in l for l in claim_rows)
     assert "### Sensitivity of the verdicts" in md and "| first success |" in md
+    assert "### Claim 6: other measures and runs" in md and "| 2 / 2 |" in md  # policies run from the grid: 2 per side
+    assert "| inconclusive | a configuration is missing |" in md  # the 20x10 pair
     assert "only 2 run(s)" in md and "DDPG x4 5x5 (a configuration" not in md
     assert "DDPG x4 5x5: missing" in md and "CMA-ES 20x10: missing" in md
     assert "seed 7: run did not finish (status interrupted" in md
