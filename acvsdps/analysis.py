@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import warnings
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
@@ -417,7 +417,58 @@ def pooled_curve(df: pd.DataFrame, metric: str = "length", episodes: str = "pape
 # ---------------------------------------------------------------------------------------------------
 
 
-def _stretches(lengths: np.ndarray, threshold: float, min_after: int, stay_window: int, stay_frac: float) -> tuple[int | None, bool]:
+@dataclass(frozen=True)
+class StayRule:
+    """When a run "stays" at or under a threshold (see :func:`stay_index`); validated on creation
+    (bad values raise AnalysisError), numbers normalised (``threshold``, ``stay_frac`` float;
+    ``min_after``, ``stay_window`` int).  ``StayRule()`` is the report's default rule;
+    :meth:`strict` the strict one."""
+
+    threshold: float = 200
+    """Episode length (steps) a chosen episode must be at or under to be *ok*."""
+    min_after: int = 5
+    """A run stays only over a final stretch of at least this many chosen episodes (and at least ``stay_window``)."""
+    stay_frac: float = 0.5
+    """A window is good when at least this fraction of its episodes are ok, in (0, 1]."""
+    stay_window: int = 20
+    """Episodes per window, >= 1 (1: every episode must be ok, the strict rule)."""
+
+    def __post_init__(self) -> None:
+        if not (float(self.threshold) > 0):
+            raise AnalysisError(f"threshold must be a positive number of steps, got {self.threshold}")
+        if int(self.min_after) < 1:
+            raise AnalysisError(f"min_after must be at least 1, got {self.min_after}")
+        if int(self.stay_window) < 1:
+            raise AnalysisError(f"stay window must be at least 1 episode, got {self.stay_window}")
+        if not (0.0 < float(self.stay_frac) <= 1.0):
+            raise AnalysisError(f"stay fraction must be in (0, 1], got {self.stay_frac}")
+        for name, kind in (("threshold", float), ("min_after", int), ("stay_frac", float), ("stay_window", int)):
+            object.__setattr__(self, name, kind(getattr(self, name)))
+
+    @property
+    def need(self) -> int:
+        """The fewest episodes a good stretch holds: ``max(min_after, stay_window)``."""
+        return max(self.min_after, self.stay_window)
+
+    def strict(self) -> StayRule:
+        """The strict variant: every episode of the final stretch (of at least ``min_after``) is ok."""
+        return replace(self, stay_window=1, stay_frac=1.0)
+
+    def describe(self, short: bool = False, to_end: bool = True) -> str:
+        """The rule in words: "at least half of every 20 consecutive chosen episodes <= 200 steps, over >=
+        20 episodes to the end"; ``short``: "half of every 20 episodes"; ``to_end=False``: a good
+        stretch, without " to the end"."""
+        W, q, L = self.stay_window, self.stay_frac, self.threshold
+        end = " to the end" if to_end else ""
+        if W == 1:  # a one-episode window is good only if that episode is ok, whatever the fraction
+            return "every episode" if short else f"every chosen episode <= {L:g} steps, over >= {self.need} episodes{end}"
+        frac = "half" if abs(q - 0.5) < 1e-9 else ("all" if q >= 1 else f"{q:.0%}")
+        if short:
+            return f"{frac} of every {W} episodes"
+        return f"at least {frac} of every {W} consecutive chosen episodes <= {L:g} steps, over >= {self.need} episodes{end}"
+
+
+def _stretches(lengths: np.ndarray, rule: StayRule) -> tuple[int | None, bool]:
     """The core of the "stay" rule (see :func:`stay_index`): ``(stay index or None, learned)``.
 
     ``ok_j = length_j <= threshold``; a window is ``stay_window`` consecutive episodes, *good* when at
@@ -428,13 +479,13 @@ def _stretches(lengths: np.ndarray, threshold: float, min_after: int, stay_windo
     """
     L = np.asarray(lengths, dtype=float)
     m = len(L)
-    W = max(1, int(stay_window))
-    need = max(int(min_after), W)
+    W = rule.stay_window
+    need = rule.need
     if m < need:
         return None, False
-    ok = L <= threshold
+    ok = L <= rule.threshold
     counts = np.convolve(ok.astype(np.int64), np.ones(W, dtype=np.int64), "valid")  # window starts 0 .. m-W
-    good = counts >= stay_frac * W - 1e-9
+    good = counts >= rule.stay_frac * W - 1e-9
     # next_bad[i]: the first bad window start >= i (m - W + 1 if none), by a reverse scan
     starts = len(good)
     next_bad = np.full(m + 1, starts, dtype=np.int64)
@@ -450,8 +501,8 @@ def _stretches(lengths: np.ndarray, threshold: float, min_after: int, stay_windo
     return (int(np.argmax(stays)) if stays.any() else None), bool(fits.any())
 
 
-def stay_index(lengths: np.ndarray, threshold: float = 200, min_after: int = 5, stay_frac: float = 0.5, stay_window: int = 20) -> int | None:
-    """Index ``i`` of the episode from which a run "stays" at or under ``threshold``, or ``None``.
+def stay_index(lengths: np.ndarray, rule: StayRule = StayRule()) -> int | None:
+    """Index ``i`` of the episode from which a run "stays" at or under ``rule.threshold``, or ``None``.
 
     With ``m`` episodes in the order they finished, ``i`` is the smallest index such that
       1. episode ``i`` has length ``<= threshold``,
@@ -461,24 +512,21 @@ def stay_index(lengths: np.ndarray, threshold: float = 200, min_after: int = 5, 
     Default (20, 0.5): from ``i`` on, at least half of every 20 consecutive episodes are within the
     threshold (the typical episode is), so that rare failing episodes - DDPG's training episodes carry
     exploration noise - do not decide the result.  ``stay_window=1, stay_frac=1``: every episode
-    from ``i`` on, at least ``min_after`` of them (the strict rule).
+    from ``i`` on, at least ``min_after`` of them (the strict rule, :meth:`StayRule.strict`).
     """
-    return _stretches(lengths, threshold, min_after, stay_window, stay_frac)[0]
+    return _stretches(lengths, rule)[0]
 
 
 def sample_complexity(
     df: pd.DataFrame,
     episodes: str = "paper",
-    threshold: float = 200,
-    min_after: int = 5,
-    stay_frac: float = 0.5,
-    stay_window: int = 20,
+    stay: StayRule = StayRule(),
 ) -> pd.DataFrame:
     """Per run: interactions until the first success and until the chosen episodes stay under a threshold.
 
     * ``first_success``: ``env_steps`` (counted interactions at the end of the episode) of the run's
       first chosen episode that reached the goal.
-    * ``stay``: ``env_steps`` of episode ``i`` from :func:`stay_index` - the first episode (itself
+    * ``stay``: ``env_steps`` of episode ``i`` from :func:`stay_index` with the rule ``stay`` - the first episode (itself
       within ``threshold``) of the final stretch of at least ``max(min_after, stay_window)`` chosen
       episodes in which every ``stay_window`` consecutive episodes have at least a fraction
       ``stay_frac`` within ``threshold`` (default: half of every 20).
@@ -507,7 +555,7 @@ def sample_complexity(
         x = g["env_steps"].to_numpy()
         goal = g["reached_goal"].to_numpy(dtype=bool)
         i_goal = int(np.argmax(goal)) if goal.any() else None
-        i_stay = stay_index(g["length"].to_numpy(), threshold, min_after, stay_frac, stay_window)
+        i_stay = stay_index(g["length"].to_numpy(), stay)
         row.update(
             n_episodes=len(g),
             first_success=float(x[i_goal]) if i_goal is not None else float(r.end),
@@ -738,16 +786,13 @@ OUTCOMES = (STAYED, COLLAPSED, STUCK, REACHED, NEVER)
 def outcome_labels(
     df: pd.DataFrame,
     episodes: str = "paper",
-    threshold: float = 200,
-    min_after: int = 5,
-    stay_frac: float = 0.5,
-    stay_window: int = 20,
+    stay: StayRule = StayRule(),
     saturated: float = 0.9,
     still: float = 0.05,
 ) -> pd.DataFrame:
     """Label every run's outcome from its chosen episodes (in the order they finished), with
-    ``L = threshold``, a *good stretch* as in :func:`stay_index` (``min_after``, ``stay_window``,
-    ``stay_frac``) and ``k = max(min_after, stay_window)``.  The first rule that applies is the label:
+    ``L = stay.threshold``, a *good stretch* as in :func:`stay_index` (the :class:`StayRule` ``stay``)
+    and ``k = stay.need = max(min_after, stay_window)``.  The first rule that applies is the label:
 
     1. ``learned and stayed``: the run stays (:func:`stay_index` finds an index: a good stretch
        reaches its last episode).
@@ -762,7 +807,7 @@ def outcome_labels(
        a good stretch.
     5. ``never reached the goal``: no chosen episode reached the goal.
 
-    With ``stay_window=1, stay_frac=1`` a good stretch is ``min_after`` consecutive episodes all
+    With ``stay.strict()`` (``stay_window=1, stay_frac=1``) a good stretch is ``min_after`` consecutive episodes all
     within ``L``.  Runs with no chosen episode get ``outcome = NaN``.  Returns ``label, <config
     keys>, seed, outcome, final_length`` (mean length of the last ``k`` chosen episodes),
     ``final_saturated``, ``final_abs_action``.
@@ -781,10 +826,10 @@ def outcome_labels(
             rows.append(row)
             continue
         L = g["length"].to_numpy(dtype=float)
-        tail = g.iloc[-max(min_after, stay_window):]
+        tail = g.iloc[-stay.need:]
         sat = float(tail["saturated_frac"].mean())
         act = float(tail["action_abs_mean"].mean())
-        i_stay, learned = _stretches(L, threshold, min_after, stay_window, stay_frac)
+        i_stay, learned = _stretches(L, stay)
         if i_stay is not None:
             out = STAYED
         elif learned:
@@ -891,9 +936,7 @@ def _p(x: float) -> str:
 def test_claims(
     df: pd.DataFrame,
     episodes: str = "paper",
-    threshold: float = 200,
-    min_after: int = 5,
-    stay_frac: float = 0.5,
+    stay: StayRule = StayRule(),
     measure: str = "stay",
     alpha: float = 0.05,
     min_runs: int = 5,
@@ -901,7 +944,6 @@ def test_claims(
     env: str = "mountaincar",
     memory: bool = True,
     sc: pd.DataFrame | None = None,
-    stay_window: int = 20,
     gen: pd.DataFrame | None = None,
 ) -> pd.DataFrame:
     """Test the paper's six claims (spec §6; the sixth is its reading of Fig. 1) on the data; one row per claim.
@@ -911,7 +953,7 @@ def test_claims(
     used), ``explanation`` (one line).  A claim is ``inconclusive`` when a configuration it needs is
     missing or has fewer than ``min_runs`` runs, or its statistic cannot be computed.  "Converges"
     means the sample-complexity ``measure`` (default ``stay``: time until the chosen episodes stay at
-    or under ``threshold`` steps), both configurations censored at their common horizon (the shorter
+    or under ``stay.threshold`` steps, :class:`StayRule`), both configurations censored at their common horizon (the shorter
     of their shortest runs, see :func:`compare_configs`), censored runs ranked last; "significant" means a two-sided
     Mann-Whitney U p-value < ``alpha``; PoI is the probability of improvement.  The exact tests:
 
@@ -940,7 +982,7 @@ def test_claims(
     _check_measure(measure)
     df = with_labels(df)
     if sc is None:
-        sc = sample_complexity(df, episodes, threshold, min_after, stay_frac, stay_window)
+        sc = sample_complexity(df, episodes, stay)
     sc = sc[sc["n_episodes"] > 0]
     rows: list[dict[str, Any]] = []
 
@@ -969,7 +1011,7 @@ def test_claims(
     def km_of(s):
         return kaplan_meier(s[measure].to_numpy(float), s[f"{measure}_observed"].to_numpy(bool))
 
-    what = "time to stay <= %g steps" % threshold if measure == "stay" else "time to first success"
+    what = "time to stay <= %g steps" % stay.threshold if measure == "stay" else "time to first success"
 
     def add(claim, verdict, statistic, n, explanation):
         rows.append({"claim": claim, "text": CLAIMS[claim], "verdict": verdict, "statistic": statistic, "n": n, "explanation": explanation})

@@ -49,18 +49,14 @@ _BOOT_SEED = typer.Option(0, "--boot-seed", help="Seed of the bootstrap generato
 _SKIP_BAD = typer.Option(False, "--skip-bad", help="Leave out runs whose files cannot be read (a truncated or foreign log, a damaged _run.json, another schema version, a run in another configuration's folder) and list them, instead of stopping with an error.")
 
 
-def _common(
-    episodes: str, stat: str, threshold: float, min_after: int, stay_window: int, stay_frac: float, log_x: bool,
-    seed: Optional[int], view: str, window: int, n_resamples: int, boot_seed: int,
-) -> dict[str, Any]:
+def _common(n_resamples: int, **kw: Any) -> dict[str, Any]:
+    """The validated analysis options (:func:`acvsdps.plots.options`) from the shared flags, given by
+    name; the stay rule's four flags become one :class:`acvsdps.analysis.StayRule` (``o["stay"]``)."""
     from . import plots
 
-    o = dict(episodes=episodes, stat=stat, threshold=threshold, min_after=min_after, stay_window=stay_window, stay_frac=stay_frac,
-             log_x=log_x, seed=seed, view=view, window=window, n_resamples=n_resamples, boot_seed=boot_seed)
     if n_resamples < 10:
         raise ConfigError(f"--resamples must be at least 10, got {n_resamples}")
-    plots.options(**o)  # validates; raises AnalysisError (a ConfigError)
-    return o
+    return plots.options(n_resamples=n_resamples, **kw)  # validates; raises AnalysisError (a ConfigError)
 
 
 def register(app: typer.Typer) -> None:
@@ -86,7 +82,8 @@ def register(app: typer.Typer) -> None:
         skip_bad: bool = _SKIP_BAD,
     ) -> None:
         """Draw the paper's figures (and the sample-complexity and outcome figures) from a runs folder."""
-        o = _common(episodes, stat, threshold, min_after, stay_window, stay_frac, log_x, seed, view, window, n_resamples, boot_seed)
+        o = _common(episodes=episodes, stat=stat, threshold=threshold, min_after=min_after, stay_frac=stay_frac, stay_window=stay_window,
+                    log_x=log_x, seed=seed, view=view, window=window, n_resamples=n_resamples, boot_seed=boot_seed)
         from . import plots
         from .report import load_runs
 
@@ -116,7 +113,8 @@ def register(app: typer.Typer) -> None:
         skip_bad: bool = _SKIP_BAD,
     ) -> None:
         """Write report.md and a self-contained report.html: setup, figures, sample complexity, comparisons, claims, outcomes."""
-        o = _common(episodes, stat, threshold, min_after, stay_window, stay_frac, log_x, seed, view, window, n_resamples, boot_seed)
+        o = _common(episodes=episodes, stat=stat, threshold=threshold, min_after=min_after, stay_frac=stay_frac, stay_window=stay_window,
+                    log_x=log_x, seed=seed, view=view, window=window, n_resamples=n_resamples, boot_seed=boot_seed)
         from .report import load_runs, write_report
 
         _list_skipped(load_runs(runs_dir, skip_bad)[0])  # fail early, before creating the output folder

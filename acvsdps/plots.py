@@ -10,6 +10,7 @@ A figure whose configurations are partly missing still draws what exists and say
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import errno
 import io
 import math
@@ -35,14 +36,13 @@ from .config import ConfigError
 
 VIEWS = ("per-run", "pooled")
 
-#: Default analysis options shared by the figures, the report and the CLI.
+#: Default analysis options shared by the figures, the report and the CLI.  ``stay``: the stay rule
+#: (:class:`acvsdps.analysis.StayRule`); :func:`options` also takes its fields (``threshold``,
+#: ``min_after``, ``stay_frac``, ``stay_window``) one by one, as the CLI gives them.
 DEFAULTS: dict[str, Any] = {
     "episodes": "paper",
     "stat": "mean",
-    "threshold": 200,
-    "min_after": 5,
-    "stay_frac": 0.5,
-    "stay_window": 20,
+    "stay": A.StayRule(),
     "measure": "stay",
     "log_x": False,
     "seed": None,
@@ -59,12 +59,22 @@ DEFAULTS: dict[str, Any] = {
 }
 
 
+#: The :class:`~acvsdps.analysis.StayRule` fields :func:`options` takes one by one.
+STAY_FIELDS = tuple(f.name for f in dataclasses.fields(A.StayRule))
+
+
 def options(**kw: Any) -> dict[str, Any]:
-    """:data:`DEFAULTS` updated with ``kw`` (unknown names and bad values raise AnalysisError)."""
-    unknown = set(kw) - set(DEFAULTS)
+    """:data:`DEFAULTS` updated with ``kw`` (unknown names and bad values raise AnalysisError).  The stay
+    rule comes as ``stay`` (a StayRule) or as its fields (``threshold=150``: the default rule with
+    that threshold), not both; the result holds it as ``o["stay"]`` only."""
+    unknown = set(kw) - set(DEFAULTS) - set(STAY_FIELDS)
     if unknown:
         raise A.AnalysisError(f"unknown option(s): {', '.join(sorted(unknown))}")
-    o = {**DEFAULTS, **{k: v for k, v in kw.items() if v is not None or k == "seed"}}
+    given = {k: v for k, v in kw.items() if v is not None or k == "seed"}
+    fields = {k: given.pop(k) for k in STAY_FIELDS if k in given}
+    if fields and "stay" in given:
+        raise A.AnalysisError(f"give the stay rule as stay= or as {', '.join(sorted(fields))}, not both")
+    o = {**DEFAULTS, **given}
     A.check_episodes(o["episodes"])
     A.check_stat(o["stat"])
     A._check_measure(o["measure"])
@@ -72,14 +82,10 @@ def options(**kw: Any) -> dict[str, Any]:
         raise A.AnalysisError(f"unknown view {o['view']!r}: choose one of {', '.join(VIEWS)}")
     if int(o["window"]) < 1:
         raise A.AnalysisError(f"window must be a positive number of episodes, got {o['window']}")
-    if not (float(o["threshold"]) > 0):
-        raise A.AnalysisError(f"threshold must be a positive number of steps, got {o['threshold']}")
-    if int(o["min_after"]) < 1:
-        raise A.AnalysisError(f"min_after must be at least 1, got {o['min_after']}")
-    if int(o["stay_window"]) < 1:
-        raise A.AnalysisError(f"stay window must be at least 1 episode, got {o['stay_window']}")
-    if not (0.0 < float(o["stay_frac"]) <= 1.0):
-        raise A.AnalysisError(f"stay fraction must be in (0, 1], got {o['stay_frac']}")
+    if fields:
+        o["stay"] = A.StayRule(**fields)  # validates (AnalysisError); unnamed fields keep their defaults
+    elif not isinstance(o["stay"], A.StayRule):
+        raise A.AnalysisError(f"stay must be a StayRule, got {type(o['stay']).__name__}")
     if int(o["boot_seed"]) < 0:
         raise A.AnalysisError(f"--boot-seed must be >= 0, got {o['boot_seed']}")
     return o
@@ -444,8 +450,8 @@ def _curves_panel(ax: Axes, df: pd.DataFrame, labels: list[str], metric: str, o:
     agg = A.aggregate_curves(curves, o["stat"], o["confidence"], int(o["n_resamples"]), int(o["boot_seed"]))
     plot_curves(agg, labels, ax=ax, curves=curves if o["show_runs"] else None, log_x=o["log_x"], min_frac=o["min_frac"], ylabel=ylabel)
     if metric == "length":
-        ax.axhline(o["threshold"], color="k", ls=":", lw=0.8)
-        ax.text(ax.get_xlim()[0], o["threshold"], f" threshold {o['threshold']:g}", ha="left", va="bottom", fontsize=7,
+        ax.axhline(o["stay"].threshold, color="k", ls=":", lw=0.8)
+        ax.text(ax.get_xlim()[0], o["stay"].threshold, f" threshold {o['stay'].threshold:g}", ha="left", va="bottom", fontsize=7,
                 bbox=dict(facecolor="white", alpha=0.75, lw=0, pad=0.5), zorder=5)
 
 
@@ -515,31 +521,19 @@ def figure_policies(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: Path
     return info
 
 
-def stay_rule_text(o: dict[str, Any], short: bool = False) -> str:
-    """The stay rule of the options in words (see :func:`acvsdps.analysis.stay_index`)."""
-    W, q, k, L = int(o["stay_window"]), float(o["stay_frac"]), int(o["min_after"]), o["threshold"]
-    need = max(k, W)
-    if W == 1:  # a one-episode window is good only if that episode is ok, whatever the fraction
-        return "every episode" if short else f"every chosen episode <= {L:g} steps, over >= {need} episodes to the end"
-    frac = "half" if abs(q - 0.5) < 1e-9 else ("all" if q >= 1 else f"{q:.0%}")
-    if short:
-        return f"{frac} of every {W} episodes"
-    return f"at least {frac} of every {W} consecutive chosen episodes <= {L:g} steps, over >= {need} episodes to the end"
-
-
 def _learned_text(o: dict[str, Any]) -> str:
     """What "learned" means under the options' measure, as a verb phrase ("stay <= 200 steps")."""
-    return f"stay <= {o['threshold']:g} steps" if o["measure"] == "stay" else "reached the goal"
+    return f"stay <= {o['stay'].threshold:g} steps" if o["measure"] == "stay" else "reached the goal"
 
 
 def _learned_rule(o: dict[str, Any]) -> str:
     """When a run counts as learned under the options' measure, as a clause."""
-    return f"it stays: {stay_rule_text(o)}" if o["measure"] == "stay" else "one of its chosen episodes reached the goal"
+    return f"it stays: {o['stay'].describe()}" if o["measure"] == "stay" else "one of its chosen episodes reached the goal"
 
 
 def _measure_text(o: dict[str, Any]) -> str:
     if o["measure"] == "stay":
-        return f"time to stay <= {o['threshold']:g} steps"
+        return f"time to stay <= {o['stay'].threshold:g} steps"
     return "time to first success"
 
 
@@ -574,11 +568,11 @@ def figure_sample_complexity(df: pd.DataFrame, out_dir: Path, o: dict[str, Any],
     plot_km(sc, "first_success", labels, ax=axes[0], log_x=o["log_x"])
     axes[0].set_title("(a) first success: first chosen episode that reaches the goal", fontsize=10)
     plot_km(sc, "stay", labels, ax=axes[1], log_x=o["log_x"])
-    axes[1].set_title(f"(b) stays at or under {o['threshold']:g} steps ({stay_rule_text(o, short=True)})", fontsize=10)
+    axes[1].set_title(f"(b) stays at or under {o['stay'].threshold:g} steps ({o['stay'].describe(short=True)})", fontsize=10)
     present, missing = _resolve(df, A.PAPER_GRID, o)
     title = "Sample complexity - fraction of runs that got there, over interactions"
     lines = ["step: Kaplan-Meier estimate (runs that never got there are right-censored at their last interaction, ticks |); "
-             "band: 95% pointwise CI (Greenwood, log-log)", f"stays: from the first episode of the final stretch with {stay_rule_text(o)}",
+             "band: 95% pointwise CI (Greenwood, log-log)", f"stays: from the first episode of the final stretch with {o['stay'].describe()}",
              _episodes_text(o), "n = runs per configuration: " + (_n_text(df, labels) or "none")]
     lines += _missing_text(missing)
     fig.suptitle(title, fontsize=11)
@@ -590,11 +584,11 @@ def figure_sample_complexity(df: pd.DataFrame, out_dir: Path, o: dict[str, Any],
 
 def figure_outcomes(df: pd.DataFrame, out_dir: Path, o: dict[str, Any]) -> FigureInfo:
     fig, axes = _figure(1, width=8.0, height=3.2 + 0.25 * max(1, df["label"].nunique() if len(df) else 1))
-    outcomes = A.outcome_labels(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
+    outcomes = A.outcome_labels(df, o["episodes"], o["stay"])
     plot_outcomes(outcomes, ax=axes[0])
     title = "Run outcomes per configuration"
     fig.suptitle(title, fontsize=11)
-    lines = [f"labels from the chosen episodes; learned = {stay_rule_text(o)} (docs/analysis.md)", _episodes_text(o)]
+    lines = [f"labels from the chosen episodes; learned = {o['stay'].describe()} (docs/analysis.md)", _episodes_text(o)]
     _footer(fig, lines)
     info = FigureInfo("fig6_outcomes", title, ". ".join(lines))
     info.paths = _save(fig, out_dir, info.name)
@@ -606,7 +600,7 @@ def build_figures(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: str | 
     o = options(**kw)
     out_dir = Path(out_dir)
     df = A.with_labels(df)
-    sc = A.sample_complexity(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
+    sc = A.sample_complexity(df, o["episodes"], o["stay"])
     infos = [figure_policies(df, metas, out_dir, o, sc)]
     view = "pooled view" if o["view"] == "pooled" else A.STAT_NAMES[o["stat"]]
     infos.append(_curve_figure(
@@ -631,8 +625,8 @@ def _has(df: pd.DataFrame, base: str, o: dict[str, Any]) -> bool:
 
 def make_figures(df: pd.DataFrame, metas: list[dict[str, Any]], out_dir: str | Path, **options: Any) -> list[Path]:
     """Write Figs. 1-4, the sample-complexity figure and the outcome figure (PNG and PDF each) to
-    ``out_dir``; returns the paths.  ``options``: see :data:`DEFAULTS` (``episodes, stat, threshold,
-    min_after, stay_frac, stay_window, measure, log_x, seed, view, window, n_resamples, boot_seed, confidence,
+    ``out_dir``; returns the paths.  ``options``: see :data:`DEFAULTS` (``episodes, stat, stay`` or its fields
+    ``threshold, min_after, stay_frac, stay_window``, ``measure, log_x, seed, view, window, n_resamples, boot_seed, confidence,
     n_points, min_frac, show_runs, protocol, env``).  All or nothing (:func:`staged_output`): a failed
     write leaves ``out_dir`` as it was."""
     out_dir = Path(out_dir)

@@ -300,7 +300,7 @@ def _options_text(o: dict[str, Any]) -> list[str]:
         f"curve statistic: {A.STAT_NAMES[o['stat']]}, {int(o['confidence'] * 100)}% percentile bootstrap over runs, "
         f"{o['n_resamples']} resamples, seed {o['boot_seed']}; view: {o['view']}" + (f" (window {o['window']} episodes)" if o["view"] == "pooled" else ""),
         f"sample complexity: first success = first chosen episode reaching the goal; stay = first episode (within the threshold) "
-        f"of the final stretch with {plots.stay_rule_text(o)}; runs that never get there are right-censored at their last interaction",
+        f"of the final stretch with {o['stay'].describe()}; runs that never get there are right-censored at their last interaction",
         f"claims: measure {o['measure']}, significance: two-sided Mann-Whitney U p < 0.05, inconclusive below {MIN_RUNS} runs per configuration",
         "definitions: docs/analysis.md",
     ]
@@ -311,13 +311,12 @@ def _sensitivity(df: pd.DataFrame, o: dict[str, Any], claims: pd.DataFrame, gen:
     and the strict stay rule (every episode within the threshold)."""
     variants = [("as above", claims)]
     if o["measure"] != "first_success":
-        variants.append(("first success", A.test_claims(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], "first_success",
-                                                        min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"], memory=False,
-                                                        stay_window=int(o["stay_window"]), gen=gen)))
-    if int(o["stay_window"]) != 1:
-        variants.append((f"strict stay (every episode <= {o['threshold']:g})",
-                         A.test_claims(df, o["episodes"], o["threshold"], int(o["min_after"]), 1.0, "stay", min_runs=MIN_RUNS,
-                                       protocol=o["protocol"], env=o["env"], memory=False, stay_window=1, gen=gen)))
+        variants.append(("first success", A.test_claims(df, o["episodes"], o["stay"], "first_success", min_runs=MIN_RUNS,
+                                                        protocol=o["protocol"], env=o["env"], memory=False, gen=gen)))
+    if o["stay"].stay_window != 1:
+        variants.append((f"strict stay (every episode <= {o['stay'].threshold:g})",
+                         A.test_claims(df, o["episodes"], o["stay"].strict(), "stay", min_runs=MIN_RUNS,
+                                       protocol=o["protocol"], env=o["env"], memory=False, gen=gen)))
     out = pd.DataFrame({"#": claims["claim"]})
     for name, t in variants:
         out[name] = t["verdict"].to_numpy()
@@ -345,7 +344,7 @@ _GEN_VARIANT_TEXT = {
 
 def generalization_display(t: pd.DataFrame, o: dict[str, Any]) -> pd.DataFrame:
     """Claim 6's variants (:func:`acvsdps.analysis.generalization_sensitivity`) formatted for reading."""
-    learned = f"stay <= {o['threshold']:g} steps" if o["measure"] == "stay" else "reached the goal"
+    learned = f"stay <= {o['stay'].threshold:g} steps" if o["measure"] == "stay" else "reached the goal"
 
     def med(x: float, column: str) -> str:
         if x is None or (isinstance(x, float) and math.isnan(x)):
@@ -384,7 +383,7 @@ def _write_report(df: pd.DataFrame, metas: list[dict[str, Any]], runs_dir: str |
                   options: dict[str, Any]) -> None:  # fmt: skip
     skipped = dict(df.attrs.get("skipped", {}))
     df = A.with_labels(df)
-    sc = A.sample_complexity(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
+    sc = A.sample_complexity(df, o["episodes"], o["stay"])
     infos = plots.build_figures(df, metas, out_dir / "figures", **options)
     kw = dict(confidence=o["confidence"], n_resamples=int(o["n_resamples"]), seed=int(o["boot_seed"]))
     t_stay = A.sample_complexity_table(sc, "stay", **kw)
@@ -392,10 +391,10 @@ def _write_report(df: pd.DataFrame, metas: list[dict[str, Any]], runs_dir: str |
     c_stay = A.compare_configs(sc, "stay")
     c_first = A.compare_configs(sc, "first_success")
     gen = G.policy_generalization(metas, configs=_generalization_configs(sc, o))
-    claims = A.test_claims(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], o["measure"],
-                           min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"], sc=sc, stay_window=int(o["stay_window"]), gen=gen)
+    claims = A.test_claims(df, o["episodes"], o["stay"], o["measure"], min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"],
+                           sc=sc, gen=gen)
     gen_sens = A.generalization_sensitivity(gen, sc, o["measure"], min_runs=MIN_RUNS, protocol=o["protocol"], env=o["env"])
-    outcomes = A.outcome_labels(df, o["episodes"], o["threshold"], int(o["min_after"]), o["stay_frac"], int(o["stay_window"]))
+    outcomes = A.outcome_labels(df, o["episodes"], o["stay"])
     counts = A.outcome_counts(outcomes).reset_index().rename(columns={"label": "configuration"})
     warns = [f"left out (--skip-bad): {why}" for why in skipped.values()] + _warnings(df, metas, sc, o)
     wall = A.wall_time_table(metas)
@@ -434,7 +433,7 @@ def _write_report(df: pd.DataFrame, metas: list[dict[str, Any]], runs_dir: str |
     for info in infos:
         B.append(("img", info.png, f"figures/{info.png.name}", info.title, f"{info.title}. {info.caption}"))
     B.append(("h2", "Sample complexity"))
-    B.append(("h3", f"Interactions until the chosen episodes stay at or under {o['threshold']:g} steps"))
+    B.append(("h3", f"Interactions until the chosen episodes stay at or under {o['stay'].threshold:g} steps"))
     B.append(("table", sc_display(t_stay)))
     B.append(("h3", "Interactions until the first success"))
     B.append(("table", sc_display(t_first)))
@@ -446,14 +445,14 @@ def _write_report(df: pd.DataFrame, metas: list[dict[str, Any]], runs_dir: str |
                    "budget does not win by itself. P(A needs fewer) = P(T_A < T_B) + 0.5 P(T_A = T_B) over all pairs of runs, "
                    "censored runs ranked after every observed one; Mann-Whitney U two-sided p-value; median B / median A = how many times the interactions of A "
                    "that B needs ('>' when only B's median is not reached: a lower bound)."))
-    B.append(("h3", f"Time to stay at or under {o['threshold']:g} steps"))
+    B.append(("h3", f"Time to stay at or under {o['stay'].threshold:g} steps"))
     B.append(("table", compare_display(c_stay)))
     B.append(("h3", "Time to first success"))
     B.append(("table", compare_display(c_first)))
     B.append(("h2", "Run outcomes"))
     B.append(("table", counts))
-    k = max(int(o["min_after"]), int(o["stay_window"]))
-    B.append(("p", f"Labels (the first that applies). A good stretch: {plots.stay_rule_text(o)[: -len(' to the end')]}, starting with an "
+    k = o["stay"].need
+    B.append(("p", f"Labels (the first that applies). A good stretch: {o['stay'].describe(to_end=False)}, starting with an "
                    f"episode within the threshold. Learned and stayed - a good stretch reaches the run's last episode; learned then "
                    f"collapsed - otherwise, a good stretch existed earlier; stuck - otherwise (never learned), over the last {k} chosen "
                    "episodes the policy output is saturated (|a| >= 0.99) on >= 90% of steps or |a| averages <= 0.05; reached the "

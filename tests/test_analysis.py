@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -144,14 +146,53 @@ def test_pooled_view_sorts_cuts_and_smooths():
 # -- sample complexity ----------------------------------------------------------------------------
 
 
+def test_stay_rule_defaults_validation_and_wording():
+    rule = A.StayRule()
+    assert (rule.threshold, rule.min_after, rule.stay_frac, rule.stay_window) == (200, 5, 0.5, 20)
+    assert rule.need == 20 and rule == A.StayRule(200.0, 5, 0.5, 20)
+    assert isinstance(A.StayRule(threshold=150).threshold, float) and isinstance(A.StayRule(min_after=3.0).min_after, int)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        rule.threshold = 100  # frozen: one rule, passed around, never changed
+    for bad, msg in [(dict(threshold=0), "threshold must be a positive number of steps, got 0"),
+                     (dict(min_after=0), "min_after must be at least 1, got 0"),
+                     (dict(stay_window=0), "stay window must be at least 1 episode, got 0"),
+                     (dict(stay_frac=0.0), r"stay fraction must be in \(0, 1\], got 0.0"),
+                     (dict(stay_frac=1.5), r"stay fraction must be in \(0, 1\], got 1.5")]:  # fmt: skip
+        with pytest.raises(A.AnalysisError, match=msg):
+            A.StayRule(**bad)
+    assert rule.describe() == "at least half of every 20 consecutive chosen episodes <= 200 steps, over >= 20 episodes to the end"
+    assert rule.describe(short=True) == "half of every 20 episodes"
+    assert rule.describe(to_end=False) == "at least half of every 20 consecutive chosen episodes <= 200 steps, over >= 20 episodes"
+    strict = rule.strict()
+    assert strict == A.StayRule(stay_window=1, stay_frac=1.0) and strict.need == 5
+    assert strict.describe() == "every chosen episode <= 200 steps, over >= 5 episodes to the end"
+    assert strict.describe(short=True) == "every episode"
+    assert A.StayRule(threshold=150, stay_frac=0.75, stay_window=4).describe() == (
+        "at least 75% of every 4 consecutive chosen episodes <= 150 steps, over >= 5 episodes to the end")
+
+
+def test_stay_rule_gives_the_old_keyword_calls_stay_index():
+    # the expected indices are what the former call form, stay_index(L, threshold, min_after, stay_frac,
+    # stay_window) with these keywords, returned on this series (before StayRule replaced it)
+    L = [999] * 5 + [150, 999, 120, 180, 999, 999, 130] * 4 + [100, 210, 190, 999] * 7 + [160] * 5
+    cases = [(dict(), 5), (dict(stay_window=1, stay_frac=1.0), 61), (dict(min_after=4, stay_window=4, stay_frac=0.5), 5),
+             (dict(min_after=1, stay_window=4, stay_frac=0.75), 59), (dict(threshold=180), None),
+             (dict(threshold=200.0, min_after=30, stay_window=10, stay_frac=0.4), 5),
+             (dict(threshold=150, stay_window=1, stay_frac=1.0, min_after=3), None),
+             (dict(threshold=180, stay_window=1, stay_frac=1.0), 61), (dict(threshold=220, stay_window=8, stay_frac=0.7, min_after=10), 32)]  # fmt: skip
+    for kw, want in cases:
+        assert A.stay_index(L, A.StayRule(**kw)) == want, kw
+    assert A.stay_index(L) == A.stay_index(L, A.StayRule()) == 5  # the default rule
+
+
 def test_stay_index_strict_rule():
-    strict = dict(stay_window=1, stay_frac=1.0)
+    strict = A.StayRule(threshold=200).strict()
     L = [999, 150, 999, 150, 100, 120, 90, 80]
-    assert A.stay_index(L, 200, min_after=5, **strict) == 3  # from index 3 on: 5 episodes, all <= 200
-    assert A.stay_index(L, 200, min_after=6, **strict) is None  # the final stretch has only 5
-    assert A.stay_index([], 200, **strict) is None
-    assert A.stay_index([200, 200], 200, min_after=2, **strict) == 0  # "at or under"
-    assert A.stay_index([999, 100, 100, 100, 999], 200, min_after=2, **strict) is None  # the last one fails
+    assert A.stay_index(L, replace(strict, min_after=5)) == 3  # from index 3 on: 5 episodes, all <= 200
+    assert A.stay_index(L, replace(strict, min_after=6)) is None  # the final stretch has only 5
+    assert A.stay_index([], strict) is None
+    assert A.stay_index([200, 200], replace(strict, min_after=2)) == 0  # "at or under"
+    assert A.stay_index([999, 100, 100, 100, 999], replace(strict, min_after=2)) is None  # the last one fails
 
 
 def test_stay_index_window_rule():
@@ -160,19 +201,19 @@ def test_stay_index_window_rule():
     #    0    1    2    3    4    5    6    7    8    9    10   11
     # window starts 0..8; window 0 = [999, 999, 999, 100] has 1 ok < 2: bad; window 1 = [999, 999, 100, 999]: bad;
     # window 2 = [999, 100, 999, 100]: good, and so are 3..8 -> the first ok episode at or after 2 is 3
-    assert A.stay_index(L, 200, min_after=4, stay_window=4, stay_frac=0.5) == 3
+    assert A.stay_index(L, A.StayRule(min_after=4, stay_window=4, stay_frac=0.5)) == 3
     # the strict rule sees the failure at index 10 and starts after it
-    assert A.stay_index(L, 200, min_after=1, stay_window=1, stay_frac=1.0) == 11
+    assert A.stay_index(L, A.StayRule(min_after=1, stay_window=1, stay_frac=1.0)) == 11
     # two failures in a row at the end: the last window [100, 100, 999, 999] is still half within: good
-    assert A.stay_index([100] * 6 + [999, 999], 200, min_after=4, stay_window=4, stay_frac=0.5) == 0
+    assert A.stay_index([100] * 6 + [999, 999], A.StayRule(min_after=4, stay_window=4, stay_frac=0.5)) == 0
     # three in a row: the last window [100, 999, 999, 999] has 1 of 4: no stay
-    assert A.stay_index([100] * 6 + [999, 999, 999], 200, min_after=4, stay_window=4, stay_frac=0.5) is None
+    assert A.stay_index([100] * 6 + [999, 999, 999], A.StayRule(min_after=4, stay_window=4, stay_frac=0.5)) is None
     # the stretch must hold at least max(min_after, stay_window) episodes
-    assert A.stay_index([100] * 5, 200, min_after=1, stay_window=6) is None
-    assert A.stay_index([100] * 6, 200, min_after=1, stay_window=6) == 0
+    assert A.stay_index([100] * 5, A.StayRule(min_after=1, stay_window=6)) is None
+    assert A.stay_index([100] * 6, A.StayRule(min_after=1, stay_window=6)) == 0
     # and the stay time is counted at an episode that is itself within the threshold
-    assert A.stay_index([999, 100, 100, 100], 200, min_after=1, stay_window=4, stay_frac=0.75) is None
-    assert A.stay_index([999, 100, 100, 100, 100], 200, min_after=1, stay_window=4, stay_frac=0.75) == 1
+    assert A.stay_index([999, 100, 100, 100], A.StayRule(min_after=1, stay_window=4, stay_frac=0.75)) is None
+    assert A.stay_index([999, 100, 100, 100, 100], A.StayRule(min_after=1, stay_window=4, stay_frac=0.75)) == 1
 
 
 def _first_success_config(label_algo="ddpg"):
@@ -187,14 +228,14 @@ def _first_success_config(label_algo="ddpg"):
 
 
 def test_sample_complexity_censors_runs_that_never_get_there():
-    sc = A.sample_complexity(_first_success_config(), threshold=200, min_after=1)
+    sc = A.sample_complexity(_first_success_config(), stay=A.StayRule(min_after=1))
     np.testing.assert_array_equal(sc["first_success"], [100, 200, 300, 400])
     np.testing.assert_array_equal(sc["first_success_observed"], [True, True, False, True])
     assert len(sc) == 4  # the censored run is kept
 
 
 def test_sample_complexity_table_kaplan_meier_hand_computed():
-    sc = A.sample_complexity(_first_success_config(), threshold=200, min_after=1)
+    sc = A.sample_complexity(_first_success_config(), stay=A.StayRule(min_after=1))
     t = A.sample_complexity_table(sc, "first_success", n_resamples=200)
     row = t.iloc[0]
     assert row["n"] == 4 and row["n_reached"] == 3
@@ -246,7 +287,7 @@ def test_compare_configs_censored_are_worst_and_ratio_of_medians():
             for s, t in enumerate([1000, 2000])]
     never = episodes("cmaes", seed=9, lengths=[999], env_steps=[150], goal=[False], phase="eval")  # censored at 150 < every time
     df = pd.concat(fast + slow + [never], ignore_index=True)
-    sc = A.sample_complexity(df, threshold=200, min_after=1)
+    sc = A.sample_complexity(df, stay=A.StayRule(min_after=1))
     row = A.compare_configs(sc, "first_success", common_horizon=False).iloc[0]
     assert (row["a"], row["b"]) == ("DDPG x1 5x5", "CMA-ES 5x5")
     assert row["p_a_better"] == pytest.approx(1.0)  # the censored run at 150 still counts as slower than 100..300
@@ -262,7 +303,7 @@ def test_compare_configs_common_horizon():
     a += [_ending_at(episodes(seed=2, lengths=[999], env_steps=[400], goal=[False]), 500)]
     b = [_ending_at(episodes("cmaes", seed=s, lengths=[100], env_steps=[t], goal=[True], phase="eval"), 3000) for s, t in enumerate([1000, 2000])]
     b += [_ending_at(episodes("cmaes", seed=2, lengths=[999], env_steps=[2500], goal=[False], phase="eval"), 3000)]
-    sc = A.sample_complexity(pd.concat(a + b, ignore_index=True), threshold=200, min_after=1)
+    sc = A.sample_complexity(pd.concat(a + b, ignore_index=True), stay=A.StayRule(min_after=1))
     free = A.compare_configs(sc, "first_success", common_horizon=False).iloc[0]
     assert free["p_a_better"] == pytest.approx(6.5 / 9)  # A's censored run loses to B's 1000 and 2000
     same = A.compare_configs(sc, "first_success").iloc[0]
@@ -284,16 +325,16 @@ def test_outcome_labels_on_hand_made_logs():
         episodes(seed=6, lengths=[999, 150, 120, 100, 999, 999], saturated=0.95),  # learned, collapsed into saturation
     ]
     df = pd.concat(runs, ignore_index=True)
-    o = A.outcome_labels(df, threshold=200, min_after=3, stay_window=1, stay_frac=1.0)  # strict: 3 in a row
+    o = A.outcome_labels(df, stay=A.StayRule(min_after=3).strict())  # strict: 3 in a row
     got = dict(zip(o["seed"], o["outcome"]))
     assert got == {0: A.STAYED, 1: A.COLLAPSED, 2: A.STUCK, 3: A.STUCK, 4: A.REACHED, 5: A.NEVER, 6: A.COLLAPSED}
     # windows of 4, half within 200: every window of [999, 999, 150, 120, 999, 100, 100] is good, so it
     # stays from index 2 (strict, 3 in a row: never learned); [999, 150, 120, 100, 999, 999, 999] has a
     # good stretch from index 1 to 5, but its last window [100, 999, 999, 999] is bad: collapsed
     df2 = pd.concat([episodes(seed=0, lengths=[999, 999, 150, 120, 999, 100, 100]), runs[1]], ignore_index=True)
-    o2 = A.outcome_labels(df2, threshold=200, min_after=1, stay_window=4, stay_frac=0.5)
+    o2 = A.outcome_labels(df2, stay=A.StayRule(min_after=1, stay_window=4, stay_frac=0.5))
     assert dict(zip(o2["seed"], o2["outcome"])) == {0: A.STAYED, 1: A.COLLAPSED}
-    o2 = A.outcome_labels(df2, threshold=200, min_after=3, stay_window=1, stay_frac=1.0)
+    o2 = A.outcome_labels(df2, stay=A.StayRule(min_after=3).strict())
     assert dict(zip(o2["seed"], o2["outcome"])) == {0: A.REACHED, 1: A.COLLAPSED}
     counts = A.outcome_counts(o)
     assert counts.loc["DDPG x1 5x5", A.STUCK] == 2 and counts.loc["DDPG x1 5x5", A.COLLAPSED] == 2 and counts.loc["DDPG x1 5x5", "total"] == 7
@@ -334,7 +375,7 @@ def claims_df(*, d1=(1, 2, 3, 4, 5), d4=(0, 0, 1, 1, 0), d20=(1, 2, 3, 4, 5), c5
 
 
 def _verdicts(df, **kw):
-    t = A.test_claims(df, memory=False, stay_window=1, stay_frac=1.0, **kw)  # strict rule: hand-made tails of 6 episodes
+    t = A.test_claims(df, stay=A.StayRule().strict(), memory=False, **kw)  # strict rule: hand-made tails of 6 episodes
     return dict(zip(t["claim"], t["verdict"])), t
 
 
@@ -450,7 +491,7 @@ def test_claim_6_inconclusive_when_thin_or_not_run():
 
 def test_claim_6_sensitivity_variants():
     df = claims_df(d20=None)
-    sc = A.sample_complexity(df, stay_frac=1.0, stay_window=1)  # the strict rule, as _verdicts
+    sc = A.sample_complexity(df, stay=A.StayRule().strict())  # the strict rule, as _verdicts
     # DDPG seeds 3, 4 never stay: the "learned" variant leaves them out
     sc.loc[(sc["label"] == "DDPG x1 5x5") & sc["seed"].isin([3, 4]), "stay_observed"] = False
     t = A.generalization_sensitivity(_gen_table(), sc)

@@ -604,7 +604,7 @@ def test_two_configurations_under_one_label_are_kept_apart(tiny_runs):
     assert list(labels[a]) == [f"DDPG x1 5x5 [{a}]"] and list(labels[b]) == [f"DDPG x1 5x5 [{b}]"]
     per_label = A.run_table(df).groupby("label").size().to_dict()
     assert per_label == {f"DDPG x1 5x5 [{a}]": 2, f"DDPG x1 5x5 [{b}]": 2, "CMA-ES 5x5": 2}
-    sc = A.sample_complexity(df, "paper", 200, 5, 0.5, 20)
+    sc = A.sample_complexity(df, "paper", A.StayRule())
     assert sc.groupby("label").size().to_dict() == per_label  # and so is every statistic
 
 

@@ -176,3 +176,16 @@ def test_plot_through_the_cli(runs, tmp_path, capsys):
     printed = capsys.readouterr().out.split()
     assert len(printed) == 12 and all(p.endswith((".png", ".pdf")) for p in printed)
     _png_ok(out / "fig2_ddpg_vs_cmaes.png")
+
+
+def test_options_hold_one_stay_rule():
+    o = plots.options(threshold=150, stay_window=1)  # the CLI's loose flags become one StayRule
+    assert o["stay"] == A.StayRule(threshold=150, stay_window=1) and not set(plots.STAY_FIELDS) & set(o)
+    assert plots.options()["stay"] == A.StayRule() and plots.options(**o)["stay"] == o["stay"]
+    assert plots.options(stay=A.StayRule().strict())["stay"].stay_window == 1
+    with pytest.raises(A.AnalysisError, match="not both"):
+        plots.options(stay=A.StayRule(), threshold=150)
+    with pytest.raises(A.AnalysisError, match="must be a StayRule"):
+        plots.options(stay=200)
+    with pytest.raises(A.AnalysisError, match="stay window must be at least 1 episode, got 0"):
+        plots.options(stay_window=0)
