@@ -189,3 +189,14 @@ def test_options_hold_one_stay_rule():
         plots.options(stay=200)
     with pytest.raises(A.AnalysisError, match="stay window must be at least 1 episode, got 0"):
         plots.options(stay_window=0)
+
+
+def test_the_cli_defaults_of_the_stay_rule_are_stay_rules_defaults():
+    """cli_analysis writes the defaults out (importing analysis at CLI start-up would load pandas and
+    scipy); they must be StayRule's."""
+    from acvsdps import cli_analysis
+    from acvsdps.analysis import StayRule
+
+    rule = StayRule()
+    got = {k: getattr(cli_analysis, f"_{k.upper()}").default for k in ("threshold", "min_after", "stay_window", "stay_frac")}
+    assert got == {"threshold": rule.threshold, "min_after": rule.min_after, "stay_window": rule.stay_window, "stay_frac": rule.stay_frac}
