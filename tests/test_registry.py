@@ -61,9 +61,7 @@ def test_the_toy_is_a_plugin_of_the_command_line(tmp_path):
     assert meta["config"]["algo"] == "toy" and meta["config"]["settings"]["rounds"] == 2 and meta["config"]["settings"]["step"] == 0.3
     bad = subprocess.run(cmd + ["train", "--algo", "toy", "--set", "batch_size=3", "--out", str(tmp_path / "x")], capture_output=True, text=True, env=env)
     assert bad.returncode == 2 and "--set batch_size: not a setting of toy (it is one of DDPG)" in bad.stderr and not (tmp_path / "x").exists()
-    sw = subprocess.run(cmd + ["sweep", "--algos", "toy", "--sizes", "5x5", "--seeds", "0", "--set", "rounds=2", "--out", str(tmp_path / "s"), "-q"],
-                        capture_output=True, text=True, env=env)  # fmt: skip
-    assert sw.returncode == 0, sw.stderr
+    # (sweep's spawned workers find the toy by themselves: test_the_toy_runs_through_train_and_sweep_with_workers)
 
 
 def test_per_algorithm_budgets_are_one_option():
