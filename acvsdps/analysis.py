@@ -921,12 +921,24 @@ def _parse_base(base: str) -> tuple[str, int, str]:
     return "cmaes", 0, w[1]
 
 
-def _fmt_int(x: float) -> str:
-    if x is None or (isinstance(x, float) and math.isnan(x)):
+def format_count(x: Any, none: str = "not reached") -> str:
+    """An interaction or step count as the reports print it - ``12,345``; NaN: "not reached"; +inf:
+    "unbounded" (e.g. a confidence interval's open end); ``None``: ``none`` - the one formatter of
+    counts (claims, tables and report)."""
+    if x is None:
+        return none
+    try:
+        xf = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    if math.isnan(xf):
         return "not reached"
-    if math.isinf(x):
-        return "inf"
-    return f"{x:,.0f}"
+    if math.isinf(xf):
+        return "unbounded"
+    return f"{xf:,.0f}"
+
+
+
 
 
 def _p(x: float) -> str:
@@ -1057,8 +1069,8 @@ def test_claims(
         else:
             less_var = None
         fast = poi > 0.5 and p < alpha
-        stat = (f"{what}: KM median {ld} {_fmt_int(md)} vs {lc} {_fmt_int(mc)}; PoI(DDPG<CMA-ES)={poi:.2f}, MWU p={_p(p)} (within {_fmt_int(hz[-1])}); "
-                f"KM IQR {_fmt_int(vd)}{' (>=)' if kd == 'lower bound' else ''} vs {_fmt_int(vc)}{' (>=)' if kc == 'lower bound' else ''}")
+        stat = (f"{what}: KM median {ld} {format_count(md)} vs {lc} {format_count(mc)}; PoI(DDPG<CMA-ES)={poi:.2f}, MWU p={_p(p)} (within {format_count(hz[-1])}); "
+                f"KM IQR {format_count(vd)}{' (>=)' if kd == 'lower bound' else ''} vs {format_count(vc)}{' (>=)' if kc == 'lower bound' else ''}")
         if not fast:
             why = "DDPG is not significantly faster" if poi > 0.5 else "DDPG is not faster"
             add(1, NOT_SUPPORTED, stat, n, f"{why} (PoI={poi:.2f}, p={_p(p)})")
@@ -1100,7 +1112,7 @@ def test_claims(
     else:
         (l4, d4), (l1, d1) = f
         poi, p, m4, m1 = faster(d4, d1)
-        stat = f"{what}: KM median {l4} {_fmt_int(m4)} vs {l1} {_fmt_int(m1)}; PoI(x4<x1)={poi:.2f}, MWU p={_p(p)} (within {_fmt_int(hz[-1])})"
+        stat = f"{what}: KM median {l4} {format_count(m4)} vs {l1} {format_count(m1)}; PoI(x4<x1)={poi:.2f}, MWU p={_p(p)} (within {format_count(hz[-1])})"
         if poi > 0.5 and p < alpha:
             add(3, SUPPORTED, stat, n, "4 minibatches per step need significantly fewer interactions than 1")
         elif poi > 0.5:
@@ -1131,8 +1143,8 @@ def test_claims(
         a_ok = p_d >= alpha
         b_conv = poi_c > 0.5
         b_stab = poi_s > 0.5
-        stat = (f"DDPG {what}: KM median 5x5 {_fmt_int(md5)} vs 20x10 {_fmt_int(md20)}, PoI(5x5<20x10)={poi_d:.2f}, p={_p(p_d)} (within {_fmt_int(hz_d)}); "
-                f"CMA-ES: KM median 5x5 {_fmt_int(mc5)} vs 20x10 {_fmt_int(mc20)}, PoI(5x5<20x10)={poi_c:.2f}, p={_p(p_c)} (within {_fmt_int(hz_c)}); "
+        stat = (f"DDPG {what}: KM median 5x5 {format_count(md5)} vs 20x10 {format_count(md20)}, PoI(5x5<20x10)={poi_d:.2f}, p={_p(p_d)} (within {format_count(hz_d)}); "
+                f"CMA-ES: KM median 5x5 {format_count(mc5)} vs 20x10 {format_count(mc20)}, PoI(5x5<20x10)={poi_c:.2f}, p={_p(p_c)} (within {format_count(hz_c)}); "
                 f"CMA-ES long-run length SD: median 5x5 {np.median(s5) if len(s5) else float('nan'):.0f} vs 20x10 "
                 f"{np.median(s20) if len(s20) else float('nan'):.0f}, PoI(5x5<20x10)={poi_s:.2f}, p={_p(p_s)}")
         failed = []
@@ -1166,7 +1178,7 @@ def test_claims(
         else:
             slope = 2.0
             mem = "memory not measured: covariance n^2 float64 (slope 2 by construction)"
-        stat = (f"CMA-ES {what}: KM median {lc5} {_fmt_int(m5)} vs {lc20} {_fmt_int(m20)}, PoI(5x5<20x10)={poi:.2f}, MWU p={_p(p)} (within {_fmt_int(hz[-1])}); "
+        stat = (f"CMA-ES {what}: KM median {lc5} {format_count(m5)} vs {lc20} {format_count(m20)}, PoI(5x5<20x10)={poi:.2f}, MWU p={_p(p)} (within {format_count(hz[-1])}); "
                 f"covariance {cov5 / 1e3:.1f} kB (n={n5}) vs {cov20 / 1e3:.1f} kB (n={n20}); {mem}")
         slower = poi > 0.5 and p < alpha
         quad = slope >= 1.8

@@ -147,17 +147,7 @@ def _render_html(blocks: list[tuple], title: str) -> str:
 
 
 def _n(x: Any) -> str:
-    if x is None:
-        return "-"
-    try:
-        xf = float(x)
-    except (TypeError, ValueError):
-        return str(x)
-    if math.isnan(xf):
-        return "not reached"
-    if math.isinf(xf):
-        return "unbounded"
-    return f"{xf:,.0f}"
+    return A.format_count(x, none="-")
 
 
 def _ci(lo: float, hi: float) -> str:
@@ -165,7 +155,7 @@ def _ci(lo: float, hi: float) -> str:
         return "-"
     if math.isinf(lo):
         return "[not reached in >= 97.5% of resamples]"
-    return f"[{_n(lo)}, {_n(hi) if not math.isinf(hi) else 'unbounded'}]"
+    return f"[{_n(lo)}, {_n(hi)}]"
 
 
 def _pct(x: float) -> str:

@@ -594,3 +594,12 @@ def test_wall_time_counts_a_job_once():
           "config_id": "c", "started_at": "t1", "wall_time_s": 5.0}]
     w = A.wall_time_table(metas)
     assert w.loc[0, "wall_time_s"] == pytest.approx(17.0) and w.loc[0, "jobs"] == 2 and w.loc[0, "runs"] == 4
+
+
+def test_one_formatter_of_counts():
+    """Claims, tables and the report print an unbounded value the same way (issue 8: it was "inf" in
+    one place and "unbounded" in another)."""
+    from acvsdps.analysis import format_count
+
+    assert format_count(12345.4) == "12,345" and format_count(float("inf")) == "unbounded"
+    assert format_count(float("nan")) == "not reached" and format_count(None) == "not reached" and format_count(None, none="-") == "-"
