@@ -117,9 +117,10 @@ def register(app: typer.Typer) -> None:
                     log_x=log_x, seed=seed, view=view, window=window, n_resamples=n_resamples, boot_seed=boot_seed)
         from .report import load_runs, write_report
 
-        _list_skipped(load_runs(runs_dir, skip_bad)[0])  # fail early, before creating the output folder
+        loaded = load_runs(runs_dir, skip_bad)  # read once; fail early, before creating the output folder
+        _list_skipped(loaded[0])
         with _output_folder(out):
-            md, html = write_report(runs_dir, out, skip_bad=skip_bad, **o)
+            md, html = write_report(runs_dir, out, skip_bad=skip_bad, loaded=loaded, **o)
         print(md)
         print(html)
 

@@ -354,7 +354,8 @@ def generalization_display(t: pd.DataFrame, o: dict[str, Any]) -> pd.DataFrame:
     })
 
 
-def write_report(runs_dir: str | Path, out_dir: str | Path = "report", skip_bad: bool = False, **options: Any) -> tuple[Path, Path]:
+def write_report(runs_dir: str | Path, out_dir: str | Path = "report", skip_bad: bool = False, loaded: tuple | None = None,
+                 **options: Any) -> tuple[Path, Path]:  # fmt: skip
     """Write ``out_dir/report.md`` (figures in ``out_dir/figures/``) and a self-contained
     ``out_dir/report.html``; returns both paths.  ``options`` as :data:`acvsdps.plots.DEFAULTS`.
     Raises ConfigError for a missing or empty runs folder, a damaged log (unless ``skip_bad``: then
@@ -362,7 +363,7 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", skip_bad:
     read-only folder): all or nothing (:func:`acvsdps.plots.staged_output`), so a failure leaves
     ``out_dir`` as it was."""
     o = plots.options(**options)
-    df, metas = load_runs(runs_dir, skip_bad)
+    df, metas = load_runs(runs_dir, skip_bad) if loaded is None else loaded  # ``loaded``: what load_runs returned (read once)
     out_dir = Path(out_dir)
     with plots.staged_output(out_dir) as stage:
         _write_report(df, metas, runs_dir, stage, o, options)
