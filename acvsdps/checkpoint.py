@@ -323,21 +323,12 @@ def save(run_dir: Path, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> 
     blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     buf = io.BytesIO()
     np.savez(buf, **{_META: blob}, **arrays)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            f.write(buf.getbuffer())
-            f.flush()
-            pause = float(os.environ.get("ACVSDPS_TEST_CHECKPOINT_PAUSE", "0") or 0)
-            if pause > 0:  # tests only: widen the window in which a kill lands during the write
-                time.sleep(pause)
-            os.fsync(f.fileno())
-    except OSError as e:  # a full disk: the previous checkpoint stays as it was, and no temporary file
-        tmp.unlink(missing_ok=True)
-        raise OSError(e.errno, e.strerror, str(path)) from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    from .logs import write_temporary
+
+    tmp = write_temporary(path, buf.getbuffer())  # a full disk: the previous checkpoint stays, no temporary file
+    pause = float(os.environ.get("ACVSDPS_TEST_CHECKPOINT_PAUSE", "0") or 0)
+    if pause > 0:  # tests only: widen the window in which a kill lands during the write (before the commit)
+        time.sleep(pause)
     os.replace(tmp, path)
     return path
 

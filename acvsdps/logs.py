@@ -91,7 +91,7 @@ def read_meta(path: Path) -> dict[str, Any] | None:
         return None
 
 
-def _write_temporary(path: Path, data: bytes) -> Path:
+def write_temporary(path: Path, data: bytes) -> Path:
     """``data`` in a hidden temporary file beside ``path``, on disk (fsync); removed again if the write
     fails (a full disk), so a failed write leaves nothing behind."""
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
@@ -109,8 +109,16 @@ def _write_temporary(path: Path, data: bytes) -> Path:
     return tmp
 
 
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    os.replace(_write_temporary(path, data), path)
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (a temporary ``.``-file beside it, fsync, rename): a failed
+    write (a full disk) never leaves a partial file in place of a good one, nor a temporary file; an
+    OSError names ``path``.  The one atomic writer of logs, checkpoints, figures and reports."""
+    tmp = write_temporary(path, data)
+    try:
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def records_table(records: list[dict[str, Any]], n_params: int) -> pa.Table:
@@ -139,9 +147,9 @@ def write_run(path: Path, records: list[dict[str, Any]], meta: dict[str, Any], n
     table = table.replace_schema_metadata({b"acvsdps": blob.encode()})
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
-    tmp_meta = _write_temporary(path / META, blob.encode())
+    tmp_meta = write_temporary(path / META, blob.encode())
     try:
-        tmp_log = _write_temporary(path / EPISODES, sink.getvalue().to_pybytes())
+        tmp_log = write_temporary(path / EPISODES, sink.getvalue().to_pybytes())
     except BaseException:
         tmp_meta.unlink(missing_ok=True)
         raise
@@ -154,7 +162,7 @@ def write_status(path: Path, meta: dict[str, Any]) -> None:
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
     (path / EPISODES).unlink(missing_ok=True)
-    _atomic_write_bytes(path / META, json.dumps(meta, sort_keys=True, default=_json_default).encode())
+    atomic_write_bytes(path / META, json.dumps(meta, sort_keys=True, default=_json_default).encode())
 
 
 def _json_default(x: Any) -> Any:

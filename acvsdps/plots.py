@@ -310,23 +310,10 @@ class FigureInfo:
 
 
 def write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically: a temporary ``.``-file beside it, then a rename, so a
-    failed write (a full disk) never leaves a partial file in place of a good one; the temporary file
-    is removed on failure.  An OSError names ``path``."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as e:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        if not e.filename or str(e.filename) == str(tmp):
-            e.filename = str(path)
-        raise
+    """Write ``data`` to ``path`` atomically (:func:`acvsdps.logs.atomic_write_bytes`)."""
+    from .logs import atomic_write_bytes
+
+    atomic_write_bytes(Path(path), data)
 
 
 def _save(fig: Figure, out_dir: Path, name: str) -> list[Path]:

@@ -5,6 +5,7 @@ The runner owns everything with side effects (files, terminal output); backends 
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
@@ -196,9 +197,15 @@ def _say_waiting(spec, busy, locks, console, quiet, on_wait, later: bool) -> Non
 
 def _identity(spec: TrainSpec, seed: int) -> dict[str, Any]:
     """What a checkpoint must match to be used: configuration, seed, engine, code and numeric libraries."""
+    return {**_job_identity(spec.with_seeds(())), "seed": seed}
+
+
+@functools.lru_cache(maxsize=16)
+def _job_identity(spec: TrainSpec) -> dict[str, Any]:
+    """The seed-free part of :func:`_identity`, made once per configuration and process (it runs git
+    and reads every library's version; checkpoints are written for every seed, again and again)."""
     return {
         "algo": spec.algo,
-        "seed": seed,
         "config_id": spec.config_id(),
         "config": json.loads(json.dumps(spec.config_dict(), default=logs._json_default)),
         "engine": spec.engine,

@@ -516,7 +516,7 @@ def test_full_disk_while_writing_figures(cmd, runs, tmp_path, capsys, monkeypatc
     out = tmp_path / "out"
     old_outputs(out)
     disk = FullDisk(out, whole=2)  # fig1's PNG and PDF are written whole, fig2's PNG only in part
-    monkeypatch.setattr(plots, "open", disk.open, raising=False)
+    monkeypatch.setattr(logs, "open", disk.open, raising=False)  # figures are written by logs.atomic_write_bytes
     sub = out / "figures" if cmd == "report" else out
     refused(capsys, analyse(cmd, runs, out), ["cannot write", "fig2_ddpg_vs_cmaes.png", "No space left on device", "[ENOSPC]", "nothing in"],
             named=(sub / "fig2_ddpg_vs_cmaes.png",), watch=(tmp_path,))  # fmt: skip
@@ -526,7 +526,7 @@ def test_full_disk_while_writing_figures(cmd, runs, tmp_path, capsys, monkeypatc
 @pytest.mark.parametrize("cmd", CMDS)
 def test_full_disk_into_a_new_output_folder_leaves_no_folder(cmd, runs, tmp_path, capsys, monkeypatch):
     out = tmp_path / "new" / "out"
-    monkeypatch.setattr(plots, "open", FullDisk(tmp_path, whole=0).open, raising=False)
+    monkeypatch.setattr(logs, "open", FullDisk(tmp_path, whole=0).open, raising=False)
     refused(capsys, analyse(cmd, runs, out), "No space left on device", named=(out,), watch=(tmp_path,))
 
 
