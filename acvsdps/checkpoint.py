@@ -333,10 +333,11 @@ def save(run_dir: Path, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> 
     return path
 
 
-def read(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """The meta and arrays of a checkpoint file; CheckpointError (one line naming it) if it cannot be read."""
+def read(path: Path, data: bytes | None = None) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """The meta and arrays of a checkpoint file (or of ``data``, that file's bytes sent from elsewhere:
+    the Ray executor's workers); CheckpointError (one line naming the file) if it cannot be read."""
     try:
-        with np.load(path, allow_pickle=False) as z:
+        with np.load(path if data is None else io.BytesIO(data), allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
         meta = json.loads(bytes(arrays.pop(_META)).decode())
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:

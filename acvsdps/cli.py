@@ -149,6 +149,7 @@ SWEEP_EPILOG = """\b
 Examples:
   acvsdps sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds 0-9 --out runs/
   acvsdps sweep --algos ddpg,cmaes --sizes 5x5 --seeds 0-2 --budget-ddpg 20000 --budget-cmaes 200000
+  acvsdps sweep --sizes 5x5,20x10 --seeds 0-29 --seeds-per-job 5 --executor ray --address auto
 """
 
 
@@ -175,9 +176,11 @@ def sweep(
     checkpoint_every: float = typer.Option(DEFAULT_CHECKPOINT_EVERY, "--checkpoint-every", help="Seconds between checkpoints of each job's unfinished runs (also on SIGINT/SIGTERM); the same command resumes. 0: only on signals."),
     restart: bool = typer.Option(False, "--restart", help="Discard the checkpoints of the runs to do and start them from interaction 0."),
     set_: Optional[list[str]] = typer.Option(None, "--set", help="Any setting of the grid's algorithms, NAME=VALUE (repeatable): e.g. --set sigma0=0.3 --set batch_size=32. A name no algorithm of the grid has is refused."),
+    executor: str = typer.Option("local", "--executor", help="Where the jobs run: local (worker processes on this machine) or ray (one Ray task per job, on a Ray cluster or a local Ray instance; pip install 'acvsdps[ray]'; docs/distributed.md)."),
+    address: Optional[str] = typer.Option(None, "--address", help="--executor ray: the cluster to use, auto or HOST:PORT (ray start --head prints it). [default: start a local Ray instance with --workers CPUs]"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No live table."),
 ) -> None:
-    """Run a grid of configurations (each configuration's seeds as one batched job) over worker processes."""
+    """Run a grid of configurations (each configuration's seeds as one batched job) over worker processes or a Ray cluster."""
     from .sweep import expand_grid, run_sweep, split_jobs
 
     if workers < 0:
@@ -189,7 +192,8 @@ def sweep(
         diagonal=True if cma_diagonal else None, budget=budget, settings=parse_set(set_, algos.split(",")),
     )  # fmt: skip
     try:
-        jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet, checkpoint_every=checkpoint_every, restart=restart)
+        jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet, checkpoint_every=checkpoint_every,
+                         restart=restart, executor=executor, address=address)  # fmt: skip
     except OSError as e:
         if e.errno not in WRITE_ERRNOS:
             raise

@@ -65,9 +65,65 @@ def ensure_writable(out: str | Path) -> Path:
     return out
 
 
-def _provenance() -> dict[str, Any]:
+class RunStore:
+    """Where a job's runs live and what it may write there: the run folders under ``out`` on this machine.
+
+    Every effect a job has outside its own memory goes through these methods: a finished run's logs, a
+    checkpoint, an interrupted run's status, and the locks.  A job on another machine (the Ray executor,
+    :mod:`acvsdps.ray_executor`) runs with a store that answers reads from what the driver sent it and
+    forwards each write to the driver, which applies it with this same class, so both write the same files.
+    """
+
+    def __init__(self, out: str | Path):
+        self.out = Path(out)
+
+    def path(self, spec: TrainSpec, seed: int) -> Path:
+        return logs.run_dir(self.out, spec, seed)
+
+    def command(self) -> str:
+        """The command line recorded in each run's ``_run.json``."""
+        return logs.command_line()
+
+    def complete(self, spec: TrainSpec, seed: int, overwrite: bool = False) -> bool:
+        path = self.path(spec, seed)
+        if logs.is_complete(path) and not overwrite:
+            if checkpoint.path_of(path).exists() or any(path.glob(f".{checkpoint.FILE}.tmp*")):
+                checkpoint.remove(path)  # left by a process killed between writing the run and removing it
+            return True
+        return False
+
+    def completed_steps(self, spec: TrainSpec, seed: int) -> int:
+        meta = logs.read_meta(self.path(spec, seed)) or {}
+        return int(meta.get("env_steps", 0))
+
+    def lock(self, spec: TrainSpec, seed: int) -> RunLock:
+        return RunLock(self.path(spec, seed))
+
+    def read_checkpoint(self, spec: TrainSpec, seed: int) -> tuple[str, dict, dict] | None:
+        """The run's checkpoint as (its file's name, meta, arrays), or None if it has none."""
+        f = checkpoint.path_of(self.path(spec, seed))
+        if not f.exists():
+            return None
+        return (str(f), *checkpoint.read(f))
+
+    def discard_checkpoint(self, spec: TrainSpec, seed: int) -> None:
+        checkpoint.remove(self.path(spec, seed))
+
+    def save_checkpoint(self, spec: TrainSpec, seed: int, meta: dict[str, Any], arrays: dict[str, Any]) -> None:
+        checkpoint.save(self.path(spec, seed), meta, arrays)
+
+    def write_run(self, spec: TrainSpec, seed: int, records: list[dict], meta: dict[str, Any]) -> None:
+        path = self.path(spec, seed)
+        logs.write_run(path, records, meta, spec.n_params)
+        checkpoint.remove(path)  # a finished run keeps no checkpoint
+
+    def write_status(self, spec: TrainSpec, seed: int, meta: dict[str, Any]) -> None:
+        logs.write_status(self.path(spec, seed), meta)
+
+
+def _provenance(store: RunStore) -> dict[str, Any]:
     """Versions, code revision and command line, read once when a job starts (the code that runs)."""
-    return {"versions": logs.versions(), "code_revision": logs.code_revision(), "command": logs.command_line()}
+    return {"versions": logs.versions(), "code_revision": logs.code_revision(), "command": store.command()}
 
 
 def _meta(spec: TrainSpec, seed: int, status: str, started: str, t0: float, prov: dict[str, Any]) -> dict[str, Any]:
@@ -107,6 +163,7 @@ def train(
     checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY,
     restart: bool = False,
     on_wait: Callable[[str], None] | None = None,
+    store: RunStore | None = None,
 ) -> list[RunSummary]:
     """Run ``spec`` (all its seeds together) and write one run folder per seed under ``out``.
 
@@ -116,6 +173,7 @@ def train(
     while this process runs it: a run another process holds is waited for, then skipped if that process
     completed it.  Returns one :class:`RunSummary` per seed.
     ``on_progress(fraction, interactions)`` is called as the job advances (used by ``sweep``).
+    ``store``: where the runs are read and written (default: the run folders under ``out``).
     """
     import torch
 
@@ -126,35 +184,37 @@ def train(
         raise ConfigError(f"--checkpoint-every must be >= 0 seconds (0: only on SIGINT/SIGTERM), got {checkpoint_every}")
     check_device(spec.device)
     check_memory(spec)  # before anything is allocated or written
-    out = ensure_writable(out)
+    if store is None:
+        store = RunStore(ensure_writable(out))
+    out = store.out
     console = console or Console(stderr=True, quiet=quiet)
     torch.set_num_threads(max(1, threads))
     summaries: dict[int, RunSummary] = {}
     todo = []
     for seed in spec.seeds:
-        if _complete(out, spec, seed, overwrite):
-            summaries[seed] = _skipped(out, spec, seed)
+        if store.complete(spec, seed, overwrite):
+            summaries[seed] = _skipped(store, spec, seed)
         else:
             todo.append(seed)
     if summaries and not quiet:
         console.print(f"[dim]skipping {len(summaries)} complete run(s) already in {out}[/dim]")
-    locks = {seed: RunLock(logs.run_dir(out, spec, seed)) for seed in todo}
+    locks = {seed: store.lock(spec, seed) for seed in todo}
     signals = _Signals().__enter__()
     try:
         mine = [seed for seed in todo if locks[seed].acquire()]
         busy = [seed for seed in todo if seed not in mine]
         if busy:
             _say_waiting(spec, busy, locks, console, quiet, on_wait, later=bool(mine))
-        mine_todo = [seed for seed in mine if not _complete(out, spec, seed, overwrite)]  # another process may have just finished it
-        summaries.update({seed: _skipped(out, spec, seed) for seed in mine if seed not in mine_todo})
+        mine_todo = [seed for seed in mine if not store.complete(spec, seed, overwrite)]  # another process may have just finished it
+        summaries.update({seed: _skipped(store, spec, seed) for seed in mine if seed not in mine_todo})
         if mine_todo:
-            summaries.update(_run_seeds(spec, mine_todo, out, quiet, console, env_factory, on_progress, checkpoint_every, restart, signals))
+            summaries.update(_run_seeds(spec, mine_todo, store, quiet, console, env_factory, on_progress, checkpoint_every, restart, signals))
         for seed in busy:
             locks[seed].acquire(blocking=True)
-        late = [seed for seed in busy if not _complete(out, spec, seed, overwrite=False)]  # not completed by the other process
-        summaries.update({seed: _skipped(out, spec, seed) for seed in busy if seed not in late})
+        late = [seed for seed in busy if not store.complete(spec, seed, overwrite=False)]  # not completed by the other process
+        summaries.update({seed: _skipped(store, spec, seed) for seed in busy if seed not in late})
         if late:
-            summaries.update(_run_seeds(spec, late, out, quiet, console, env_factory, on_progress, checkpoint_every, restart, signals))
+            summaries.update(_run_seeds(spec, late, store, quiet, console, env_factory, on_progress, checkpoint_every, restart, signals))
     finally:
         signals.__exit__()
         for lock in locks.values():
@@ -165,19 +225,8 @@ def train(
     return result
 
 
-def _complete(out: Path, spec: TrainSpec, seed: int, overwrite: bool) -> bool:
-    path = logs.run_dir(out, spec, seed)
-    if logs.is_complete(path) and not overwrite:
-        if checkpoint.path_of(path).exists() or any(path.glob(f".{checkpoint.FILE}.tmp*")):
-            checkpoint.remove(path)  # left by a process killed between writing the run and removing it
-        return True
-    return False
-
-
-def _skipped(out: Path, spec: TrainSpec, seed: int) -> RunSummary:
-    path = logs.run_dir(out, spec, seed)
-    meta = logs.read_meta(path) or {}
-    return RunSummary(seed, str(path), "skipped", env_steps=int(meta.get("env_steps", 0)))
+def _skipped(store: RunStore, spec: TrainSpec, seed: int) -> RunSummary:
+    return RunSummary(seed, str(store.path(spec, seed)), "skipped", env_steps=store.completed_steps(spec, seed))
 
 
 def _say_waiting(spec, busy, locks, console, quiet, on_wait, later: bool) -> None:
@@ -216,27 +265,26 @@ def _job_identity(spec: TrainSpec) -> dict[str, Any]:
     }
 
 
-def _load_checkpoints(spec: TrainSpec, seeds: list[int], out: Path, restart: bool) -> dict[int, tuple[dict, dict]]:
+def _load_checkpoints(spec: TrainSpec, seeds: list[int], store: RunStore, restart: bool) -> dict[int, tuple[dict, dict]]:
     """The usable checkpoint of each seed that has one; refuses (CheckpointError) any that is not usable."""
     found = {}
     for seed in seeds:
-        path = logs.run_dir(out, spec, seed)
         if restart:
-            checkpoint.remove(path)
+            store.discard_checkpoint(spec, seed)
             continue
-        f = checkpoint.path_of(path)
-        if not f.exists():
+        got = store.read_checkpoint(spec, seed)
+        if got is None:
             continue
-        meta, arrays = checkpoint.read(f)
+        f, meta, arrays = got
         checkpoint.check(f, meta, _identity(spec, seed))
         found[seed] = (meta, arrays)
     return found
 
 
-def _run_seeds(spec, seeds, out, quiet, console, env_factory, on_progress, checkpoint_every, restart, signals=None) -> dict[int, RunSummary]:
+def _run_seeds(spec, seeds, store, quiet, console, env_factory, on_progress, checkpoint_every, restart, signals=None) -> dict[int, RunSummary]:
     """Run ``seeds`` of ``spec``: those with a checkpoint go on from it (one batch per point they stopped
     at), the others start together from interaction 0."""
-    found = _load_checkpoints(spec, seeds, out, restart)  # all read and checked before anything runs
+    found = _load_checkpoints(spec, seeds, store, restart)  # all read and checked before anything runs
     backend_cls = get_backend(spec.algo)
     groups: dict[tuple, list[int]] = {}
     for seed in seeds:
@@ -251,10 +299,10 @@ def _run_seeds(spec, seeds, out, quiet, console, env_factory, on_progress, check
         if not quiet:
             steps = found[group[0]][0].get("env_steps", 0)
             console.print(f"[dim]resuming {len(group)} run(s) from their checkpoint ({steps:,} interactions done)[/dim]")
-        done.update(_run_batch(spec.with_seeds(group), out, quiet, console, env_factory, on_progress, checkpoint_every,
+        done.update(_run_batch(spec.with_seeds(group), store, quiet, console, env_factory, on_progress, checkpoint_every,
                                states={seed: found[seed] for seed in group}, signals=signals))  # fmt: skip
     if fresh:
-        done.update(_run_batch(spec.with_seeds(fresh), out, quiet, console, env_factory, on_progress, checkpoint_every, signals=signals))
+        done.update(_run_batch(spec.with_seeds(fresh), store, quiet, console, env_factory, on_progress, checkpoint_every, signals=signals))
     return done
 
 
@@ -291,7 +339,7 @@ class _Signals:
         return False
 
 
-def _save_checkpoints(spec: TrainSpec, out: Path, backend, records: dict[int, list[dict]], done: dict, resumed: dict[int, list[int]]) -> None:
+def _save_checkpoints(spec: TrainSpec, store: RunStore, backend, records: dict[int, list[dict]], done: dict, resumed: dict[int, list[int]]) -> None:
     if not hasattr(backend, "checkpoint"):  # a backend without checkpoints: its runs start over after an interruption
         return
     for seed, (state, arrays) in backend.checkpoint().items():
@@ -305,10 +353,10 @@ def _save_checkpoints(spec: TrainSpec, out: Path, backend, records: dict[int, li
             "records": json.loads(json.dumps(records[seed], default=logs._json_default)),
             "resumed_at_env_steps": resumed.get(seed, []),
         }
-        checkpoint.save(logs.run_dir(out, spec, seed), meta, arrays)
+        store.save_checkpoint(spec, seed, meta, arrays)
 
 
-def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_factory, on_progress=None,
+def _run_batch(spec: TrainSpec, store: RunStore, quiet: bool, console: Console, env_factory, on_progress=None,
                checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY, states: dict[int, tuple] | None = None, signals=None) -> dict[int, RunSummary]:  # fmt: skip
     backend = get_backend(spec.algo)(spec, env_factory)
     records: dict[int, list[dict]] = {s: [] for s in spec.seeds}
@@ -320,7 +368,7 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
     started, t0 = logs.now_iso(), time.perf_counter()
     if states:  # a run's wall time counts the earlier processes' time up to the checkpoint (not what was lost after it)
         t0 -= float(states[spec.seeds[0]][1].get("elapsed", 0.0))
-    prov = _provenance()
+    prov = _provenance(store)
     recent: dict[int, deque] = {s: deque([r for r in records[s] if r["phase"] == "train"][-20:], maxlen=20) for s in spec.seeds}
     succeeded = success_test(spec.env)
     done: dict[int, RunSummary] = {}
@@ -353,9 +401,9 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
                         recent[r["seed"]].append(r)
                         n_eps += 1
                 for res in ev.finished:
-                    done[res.seed] = _finish(spec, out, res, records.pop(res.seed), started, t0, prov, resumed.get(res.seed))
+                    done[res.seed] = _finish(spec, store, res, records.pop(res.seed), started, t0, prov, resumed.get(res.seed))
                 if signals.signum is not None or (checkpoint_every and time.monotonic() - last_checkpoint >= checkpoint_every):
-                    _save_checkpoints(spec, out, backend, records, done, resumed)
+                    _save_checkpoints(spec, store, backend, records, done, resumed)
                     last_checkpoint = time.monotonic()
                     if signals.signum is not None:
                         raise Interrupted(signals.signum)
@@ -378,7 +426,7 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
     except KeyboardInterrupt:
         for seed in records:
             if seed not in done:
-                logs.write_status(logs.run_dir(out, spec, seed), _meta(spec, seed, "interrupted", started, t0, prov))
+                store.write_status(spec, seed, _meta(spec, seed, "interrupted", started, t0, prov))
         raise
     finally:
         if signals is not None:
@@ -388,14 +436,13 @@ def _run_batch(spec: TrainSpec, out: Path, quiet: bool, console: Console, env_fa
     return done
 
 
-def _finish(spec: TrainSpec, out: Path, res, recs: list[dict], started: str, t0: float, prov: dict[str, Any], resumed: list[int] | None = None) -> RunSummary:
-    path = logs.run_dir(out, spec, res.seed)
+def _finish(spec: TrainSpec, store: RunStore, res, recs: list[dict], started: str, t0: float, prov: dict[str, Any], resumed: list[int] | None = None) -> RunSummary:
+    path = store.path(spec, res.seed)
     meta = _meta(spec, res.seed, res.status, started, t0, prov)
     meta.update({"env_steps": res.env_steps, "final_params": res.final_params.tolist(), **res.extra})
     if resumed:
         meta["resumed_at_env_steps"] = resumed  # went on from checkpoints taken after these interactions
-    logs.write_run(path, recs, meta, spec.n_params)
-    checkpoint.remove(path)  # a finished run keeps no checkpoint
+    store.write_run(spec, res.seed, recs, meta)
     train = [r for r in recs if r["phase"] == "train"]
     tail = train[-20:]
     chosen = [r for r in recs if r["phase"] == get_algorithm(spec.algo).paper_phase]

@@ -222,8 +222,8 @@ def _missing_seeds(spec: TrainSpec, out: Path) -> list[int]:
     return [s for s in spec.seeds if not logs.is_complete(logs.run_dir(out, spec, s))]
 
 
-def _table(jobs: list[Job]) -> Table:
-    t = Table(title="acvsdps sweep")
+def _table(jobs: list[Job], title: str = "acvsdps sweep") -> Table:
+    t = Table(title=title)
     for c in ("job", "seeds", "state", "progress", "interactions (all seeds)", "elapsed", "ETA"):
         t.add_column(c, justify="right" if c not in ("job", "state") else "left")
     colours = {"done": "green", "skipped": "dim", "failed": "red", "running": "yellow", "pending": ""}
@@ -250,12 +250,21 @@ def run_sweep(
     console: Console | None = None,
     checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY,
     restart: bool = False,
+    executor: str = "local",
+    address: str | None = None,
+    inject_failure: str | None = None,
 ) -> list[Job]:
     """Run every job (configuration); returns the jobs with their final state.
 
     Each job checkpoints its unfinished runs every ``checkpoint_every`` seconds; a retried job, or the
     same sweep run again after an interruption, goes on from there.  SIGINT or SIGTERM to the sweep
-    reaches every worker, which checkpoints and stops."""
+    reaches every job, which checkpoints and stops.
+
+    ``executor``: ``local`` (worker processes on this machine) or ``ray`` (one Ray task per job on the
+    cluster at ``address``, or on a local Ray instance; :mod:`acvsdps.ray_executor`).  Both run the same
+    jobs through :func:`acvsdps.runner.train` and write the same files; only where the jobs run differs.
+    ``inject_failure`` (tests, Ray only): the first attempt of the job with this label dies, as a crashed
+    worker does, right after its first checkpoint reached the driver."""
     from .runner import ensure_writable
 
     from .config import check_memory
@@ -264,11 +273,20 @@ def run_sweep(
         raise ConfigError(f"--retries must be >= 0, got {retries}")
     if workers is not None and workers < 0:
         raise ConfigError(f"--workers must be >= 0, got {workers}")
+    if executor not in EXECUTORS:
+        raise ConfigError(f"unknown --executor {executor!r}: choose from {', '.join(EXECUTORS)}")
+    if address is not None and executor != "ray":
+        raise ConfigError("--address applies to --executor ray only")
+    if inject_failure is not None and executor != "ray":
+        raise ConfigError("inject_failure applies to the ray executor only")
+    if executor == "ray":
+        from .ray_executor import require_ray
+
+        require_ray()  # the one-line error naming the extra, before anything is written
     for spec in specs:
         check_memory(spec)  # each job, before anything is written (jobs run at most `workers` at a time)
     out = ensure_writable(out)
     console = console or Console(stderr=True, quiet=quiet)
-    workers = max(1, workers or os.cpu_count() or 1)
     split = len({(s.algo, s.config_id()) for s in specs}) < len(specs)  # several jobs per configuration
     jobs = [Job(s, job_label(s, with_seeds=split)) for s in specs]
     todo: list[int] = []
@@ -279,8 +297,18 @@ def run_sweep(
         else:
             j.spec = j.spec.with_seeds(missing)
             todo.append(i)
+    if not todo:
+        if not quiet:
+            console.print(_table(jobs))
+        return jobs
+    if executor == "ray":
+        from .ray_executor import RayExecutor
 
-    if todo and any(jobs[i].spec.engine == "numba" for i in todo):
+        ex: Any = RayExecutor(out, workers, checkpoint_every, console, quiet, address=address,
+                              inject_failure=None if inject_failure is None else [i for i in todo if jobs[i].label == inject_failure])  # fmt: skip
+    else:
+        ex = LocalExecutor(out, workers, len(todo), checkpoint_every)
+    if any(jobs[i].spec.engine == "numba" for i in todo):
         # compile the kernels (or load them from the on-disk cache) once here, not in every worker at once
         from . import kernels
 
@@ -288,40 +316,33 @@ def run_sweep(
         kernels.warm_up()
         if not quiet and time.perf_counter() - t0 > 2:
             console.print(f"[dim]compiled the numba kernels in {time.perf_counter() - t0:.0f} s (cached on disk for later runs)[/dim]")
-    ctx = mp.get_context("spawn")  # fresh interpreters: no inherited torch threads or RNG state
-    manager = ctx.Manager()
-    q = manager.Queue()
-    running: dict[Future, int] = {}
     noted: set[str] = set()
     write_failure: OSError | None = None
-    with ProcessPoolExecutor(max_workers=min(workers, max(len(todo), 1)), mp_context=ctx, initializer=_init_worker) as pool, _StopOnSignals(
-        pool
-    ), Live(_table(jobs), console=console, refresh_per_second=2, transient=False) if not quiet else _NullLive() as live:
+    with ex, Live(_table(jobs, ex.title), console=console, refresh_per_second=2, transient=False) if not quiet else _NullLive() as live:
 
         def submit(i: int) -> None:
             j = jobs[i]
             j.state, j.attempts, j.started = "running", j.attempts + 1, time.time()
-            running[pool.submit(_worker, j.spec, str(out), q, i, checkpoint_every, restart and j.attempts == 1)] = i
+            ex.submit(i, j.spec, restart and j.attempts == 1)
 
         pending = sorted(todo, key=lambda i: -_cost(jobs[i].spec))  # longest first: the grid ends sooner
-        while pending and len(running) < workers:
+        while pending and ex.free() > 0:
             submit(pending.pop(0))
-        while running:
-            done, _ = wait(list(running), timeout=0.5, return_when=FIRST_COMPLETED)
-            _drain(q, jobs)
-            for j in jobs:
-                if j.note and j.note not in noted:
-                    noted.add(j.note)
-                    if not quiet:
-                        live.console.print(f"[yellow]{j.label}: {j.note}[/yellow]")
-            for fut in done:
-                i = running.pop(fut)
+        while ex.busy():
+            for kind, i, value in ex.poll(0.5):
                 j = jobs[i]
-                try:
-                    j.env_steps = max(j.env_steps, fut.result())
+                if kind == "progress":
+                    if j.state == "running":
+                        j.fraction, j.env_steps, j.note = value[0], value[1], ""
+                elif kind == "note":
+                    if j.state == "running":
+                        j.note = value
+                elif kind == "done":
+                    j.env_steps = max(j.env_steps, value)
                     j.state, j.fraction = "done", 1.0
                     j.elapsed = time.time() - (j.started or time.time())
-                except Exception as e:  # noqa: BLE001 - a failed job must not stop the others
+                else:  # "error": a failed job must not stop the others
+                    e = value
                     j.error = "".join(traceback.format_exception_only(type(e), e)).strip()
                     if isinstance(e, OSError) and e.errno in DISK_FULL_ERRNOS:
                         # the output cannot take more: retrying or starting other jobs would fail alike
@@ -338,30 +359,85 @@ def run_sweep(
                     else:
                         j.state = "failed"
                         j.elapsed = time.time() - (j.started or time.time())
-            while pending and len(running) < workers:
+            for j in jobs:
+                if j.note and j.note not in noted:
+                    noted.add(j.note)
+                    if not quiet:
+                        live.console.print(f"[yellow]{j.label}: {j.note}[/yellow]")
+            while pending and ex.free() > 0:
                 submit(pending.pop(0))
-            live.update(_table(jobs))
-        live.update(_table(jobs))
+            live.update(_table(jobs, ex.title))
+        live.update(_table(jobs, ex.title))
     if not quiet and not console.is_terminal:
         console.print()  # a non-terminal Live leaves the cursor after the table
     if write_failure is not None:
-        manager.shutdown()
         raise write_failure  # the command's one-line error (full disk, quota), exit 2; complete runs are kept
-    manager.shutdown()
     return jobs
 
 
-def _drain(q, jobs: list[Job]) -> None:
+#: Where ``sweep`` runs its jobs (``--executor``)
+EXECUTORS = ("local", "ray")
+
+
+class LocalExecutor:
+    """Jobs in worker processes on this machine (a process pool of fresh interpreters); each job runs
+    :func:`acvsdps.runner.train` on the run folders itself and reports its progress through a queue."""
+
+    title = "acvsdps sweep"
+
+    def __init__(self, out: Path, workers: int | None, n_jobs: int, checkpoint_every: float):
+        self.out, self.checkpoint_every = out, checkpoint_every
+        self.workers = max(1, workers or os.cpu_count() or 1)
+        self.n_jobs = n_jobs
+        self.running: dict[Future, int] = {}
+
+    def __enter__(self):
+        ctx = mp.get_context("spawn")  # fresh interpreters: no inherited torch threads or RNG state
+        self.manager = ctx.Manager()
+        self.q = self.manager.Queue()
+        self.pool = ProcessPoolExecutor(max_workers=min(self.workers, max(self.n_jobs, 1)), mp_context=ctx, initializer=_init_worker)
+        self.signals = _StopOnSignals(self.pool).__enter__()
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        try:
+            self.signals.__exit__(exc_type, exc, tb)  # an interruption: every worker gets one SIGTERM
+            self.pool.__exit__(exc_type, exc, tb)  # and is waited for while it checkpoints
+        finally:
+            self.manager.shutdown()
+        return False
+
+    def free(self) -> int:
+        return self.workers - len(self.running)
+
+    def busy(self) -> bool:
+        return bool(self.running)
+
+    def submit(self, key: int, spec: TrainSpec, restart: bool) -> None:
+        self.running[self.pool.submit(_worker, spec, str(self.out), self.q, key, self.checkpoint_every, restart)] = key
+
+    def poll(self, timeout: float) -> list[tuple[str, int, Any]]:
+        """What happened since the last call (waiting up to ``timeout`` s for a job to end): progress,
+        notes, then each ended job's interactions ("done") or exception ("error")."""
+        done, _ = wait(list(self.running), timeout=timeout, return_when=FIRST_COMPLETED)
+        events = _drain(self.q)
+        for fut in done:
+            key = self.running.pop(fut)
+            try:
+                events.append(("done", key, fut.result()))
+            except Exception as e:  # noqa: BLE001 - reported as the job's failure
+                events.append(("error", key, e))
+        return events
+
+
+def _drain(q) -> list[tuple[str, int, Any]]:
+    events = []
     while True:
         try:
             i, frac, steps, note = q.get_nowait()
         except (queue_mod.Empty, EOFError, OSError):
-            return
-        if jobs[i].state == "running":
-            if note:
-                jobs[i].note = note
-            else:
-                jobs[i].fraction, jobs[i].env_steps, jobs[i].note = frac, steps, ""
+            return events
+        events.append(("note", i, note) if note else ("progress", i, (frac, steps)))
 
 
 def _init_worker() -> None:
