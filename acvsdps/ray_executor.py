@@ -55,7 +55,7 @@ def _nbytes(x: Any) -> int:
     return len(pickle.dumps(x, protocol=5))
 
 
-def _check_reachable(address: str, timeout: float = 5.0) -> None:
+def check_reachable(address: str, timeout: float = 5.0) -> None:
     """A ``HOST:PORT`` address that nothing answers at is one line now (``ray.init`` would retry for
     minutes); ``auto`` is left to Ray, which says at once when no instance runs here."""
     import socket
@@ -212,8 +212,6 @@ class RayExecutor:
 
         self._command = logs.command_line()
         if not ray.is_initialized():
-            if self.address is not None:
-                _check_reachable(self.address)
             kwargs: dict[str, Any] = dict(include_dashboard=False, logging_level="warning", log_to_driver=True)
             try:
                 if self.address is None:

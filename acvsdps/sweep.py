@@ -45,6 +45,7 @@ class Job:
     elapsed: float = 0.0
     error: str = ""
     note: str = ""  # what a running job waits for (another process holding some of its runs)
+    transfer: dict[str, int] = dataclasses.field(default_factory=dict)  # --executor ray: bytes to and from its tasks
 
     @property
     def eta(self) -> str:
@@ -280,9 +281,11 @@ def run_sweep(
     if inject_failure is not None and executor != "ray":
         raise ConfigError("inject_failure applies to the ray executor only")
     if executor == "ray":
-        from .ray_executor import require_ray
+        from .ray_executor import check_reachable, require_ray
 
         require_ray()  # the one-line error naming the extra, before anything is written
+        if address is not None:
+            check_reachable(address)
     for spec in specs:
         check_memory(spec)  # each job, before anything is written (jobs run at most `workers` at a time)
     out = ensure_writable(out)
@@ -368,6 +371,8 @@ def run_sweep(
                 submit(pending.pop(0))
             live.update(_table(jobs, ex.title))
         live.update(_table(jobs, ex.title))
+    for i, j in enumerate(jobs):
+        j.transfer = dict(getattr(ex, "stats", {}).get(i, {}))
     if not quiet and not console.is_terminal:
         console.print()  # a non-terminal Live leaves the cursor after the table
     if write_failure is not None:

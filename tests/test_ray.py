@@ -1,0 +1,179 @@
+"""``sweep --executor ray`` (issue 10) on a real local Ray instance started by these tests.
+
+The same jobs as the local executor, run as Ray tasks whose writes travel back to the driver: logs
+identical to a local sweep, complete runs skipped, an injected worker crash retried from the checkpoint
+that reached the driver, and (slow) a sweep stopped by a signal that resumes.  Skipped, with the reason,
+only where Ray is not installed (the test extra installs it); the refusals run everywhere.
+"""
+
+from __future__ import annotations
+
+import glob
+import io
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+from rich.console import Console
+
+from acvsdps import logs
+from acvsdps.sweep import expand_grid, run_sweep
+from acvsdps.testing import leftovers, logged_results
+
+TINY = dict(algos="ddpg,cmaes", minibatches="1,4", sizes="5x5", seeds="0-1", budget_ddpg=400, generations=2)
+#: long enough for a few checkpoints of both algorithms
+LONGER = dict(algos="ddpg,cmaes", sizes="5x5", seeds="0-1", budget_ddpg=3000, generations=12)
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray = pytest.importorskip("ray", reason="Ray is not installed: pip install 'acvsdps[ray]' (the test extra installs it)")
+    ray.init(num_cpus=2, include_dashboard=False, logging_level="warning")
+    yield ray
+    ray.shutdown()
+
+
+def assert_same_logs(a, b) -> None:
+    """Every logged number and every ``_run.json`` field but the clock's (acvsdps.testing.CLOCK_FIELDS)."""
+    df_a, meta_a = logged_results(a)
+    df_b, meta_b = logged_results(b)
+    assert len(df_a) > 0 and len(meta_a) > 0
+    pd.testing.assert_frame_equal(df_a, df_b, check_exact=True)
+    assert sorted(meta_a) == sorted(meta_b)
+    for run in meta_a:
+        assert meta_a[run] == meta_b[run], run
+
+
+def test_a_ray_sweep_writes_the_local_sweeps_logs_and_skips_complete_runs(local_ray, tmp_path):
+    jobs = run_sweep(expand_grid(**TINY), tmp_path / "ray", executor="ray", quiet=True)
+    assert [(j.label, j.state, j.attempts) for j in jobs] == [("ddpg x1 5x5", "done", 1), ("ddpg x4 5x5", "done", 1), ("cmaes 5x5", "done", 1)]
+    run_sweep(expand_grid(**TINY), tmp_path / "local", workers=2, quiet=True)
+    assert_same_logs(tmp_path / "ray", tmp_path / "local")
+    assert leftovers(tmp_path / "ray") == []  # no lock, checkpoint or temporary file
+    # what travelled: the records and metadata of each finished run came back to the driver
+    for j in jobs:
+        assert j.transfer["run_bytes"] > 1000 and j.transfer["from_task_bytes"] >= j.transfer["run_bytes"], j.transfer
+        assert j.transfer["attempts"] == 1
+    # the driver skips complete runs without submitting anything, and redoes only a lost one
+    again = run_sweep(expand_grid(**TINY), tmp_path / "ray", executor="ray", quiet=True)
+    assert [j.state for j in again] == ["skipped"] * 3 and all(not j.transfer for j in again)
+    (logs.run_dir(tmp_path / "ray", expand_grid(**TINY)[1], 1) / logs.EPISODES).unlink()
+    again = run_sweep(expand_grid(**TINY), tmp_path / "ray", executor="ray", quiet=True)
+    assert [j.state for j in again] == ["skipped", "done", "skipped"] and again[1].spec.seeds == (1,)
+    assert_same_logs(tmp_path / "ray", tmp_path / "local")
+
+
+def test_an_injected_worker_crash_is_retried_from_the_checkpoint_that_reached_the_driver(local_ray, tmp_path):
+    """The job's first attempt dies (os._exit in its Ray worker: Ray's WorkerCrashedError) right after its
+    first checkpoint was written on the driver's disk.  Without retries the job fails and that checkpoint
+    stays there; with one retry the job goes on from it, and the logs are those of an uninterrupted sweep."""
+    grid = expand_grid(**LONGER)
+    run_sweep(grid, tmp_path / "local", workers=2, quiet=True)
+
+    failed = run_sweep(grid, tmp_path / "ray0", executor="ray", retries=0, checkpoint_every=0.05, inject_failure="ddpg x1 5x5", quiet=True)
+    assert [(j.label, j.state, j.attempts) for j in failed] == [("ddpg x1 5x5", "failed", 1), ("cmaes 5x5", "done", 1)]
+    assert "WorkerCrashedError" in failed[0].error
+    kept = glob.glob(f"{tmp_path / 'ray0'}/algo=ddpg/**/_checkpoint.npz", recursive=True)
+    assert kept, "the checkpoint sent before the crash is on the driver's disk"
+    assert not glob.glob(f"{tmp_path / 'ray0'}/algo=ddpg/**/episodes.parquet", recursive=True)
+    assert not glob.glob(f"{tmp_path / 'ray0'}/**/_lock", recursive=True)  # the driver let go of the failed job's runs
+
+    retried = run_sweep(grid, tmp_path / "ray1", executor="ray", retries=1, checkpoint_every=0.05, inject_failure="ddpg x1 5x5", quiet=True)
+    assert [(j.label, j.state, j.attempts) for j in retried] == [("ddpg x1 5x5", "done", 2), ("cmaes 5x5", "done", 1)]
+    assert retried[0].transfer["attempts"] == 2 and retried[0].transfer["checkpoint_bytes"] > 0
+    resumed = [m for m in logs.read_run_metas(tmp_path / "ray1") if m.get("resumed_at_env_steps")]
+    assert resumed and all(m["config"]["algo"] == "ddpg" and m["resumed_at_env_steps"][0] > 0 for m in resumed)
+    assert_same_logs(tmp_path / "ray1", tmp_path / "local")
+    assert leftovers(tmp_path / "ray1") == []
+
+    # the failed sweep, run again, resumes from the checkpoint it kept, to the same logs
+    again = run_sweep(grid, tmp_path / "ray0", executor="ray", quiet=True)
+    assert [j.state for j in again] == ["done", "skipped"]
+    assert any(m.get("resumed_at_env_steps") for m in logs.read_run_metas(tmp_path / "ray0"))
+    assert_same_logs(tmp_path / "ray0", tmp_path / "local")
+
+
+def test_a_job_whose_runs_another_process_holds_waits_for_them(local_ray, tmp_path):
+    """The driver holds each run's lock while its job runs on the cluster: a run locked by another
+    process is waited for (noted in the table), and skipped if that process completed it."""
+    import threading
+
+    from acvsdps.locks import RunLock
+
+    grid = expand_grid(algos="cmaes", sizes="5x5", seeds="0-1", generations=2)
+    held = RunLock(logs.run_dir(tmp_path, grid[0], 1))
+    assert held.acquire()
+    threading.Timer(2.0, held.release).start()
+    t0 = time.monotonic()
+    said = io.StringIO()
+    jobs = run_sweep(grid, tmp_path, executor="ray", console=Console(file=said, width=300))
+    assert jobs[0].state == "done" and time.monotonic() - t0 >= 2.0
+    assert "cmaes 5x5: seed(s) 1 are being run by pid" in said.getvalue()
+    assert len(logs.read_run_metas(tmp_path)) == 2 and leftovers(tmp_path) == []
+
+
+def _cli(*args: str, block_ray: bool = False) -> subprocess.CompletedProcess:
+    code = "import sys\n" + ("sys.modules['ray'] = None  # as if Ray were not installed\n" if block_ray else "")
+    code += "from acvsdps.cli import main\nsys.exit(main(sys.argv[1:]))\n"
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=120)
+
+
+def test_the_ray_executors_refusals_are_one_line_and_write_nothing(tmp_path):
+    out = tmp_path / "runs"
+    base = ["sweep", "--algos", "cmaes", "--seeds", "0", "--generations", "1", "--out", str(out)]
+    proc = _cli(*base, "--executor", "ray", block_ray=True)
+    assert proc.returncode == 2 and proc.stderr.strip().splitlines() == ["acvsdps: error: --executor ray needs Ray, which is not installed: pip install 'acvsdps[ray]'"]
+    for extra, says in (
+        (["--executor", "dask"], "unknown --executor 'dask': choose from local, ray"),
+        (["--address", "auto"], "--address applies to --executor ray only"),
+    ):
+        proc = _cli(*base, *extra)
+        assert proc.returncode == 2 and proc.stderr.strip().splitlines() == [f"acvsdps: error: {says}"], proc.stderr
+    assert not out.exists()
+
+
+def test_an_address_where_no_cluster_answers_is_one_line(tmp_path):
+    pytest.importorskip("ray", reason="Ray is not installed: pip install 'acvsdps[ray]' (the test extra installs it)")
+    import socket
+
+    with socket.socket() as s:  # a port that nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    for address, says in ((f"127.0.0.1:{port}", f"no Ray cluster answers at '127.0.0.1:{port}'"), ("127.0.0.1:http", "malformed --address")):
+        proc = _cli("sweep", "--algos", "cmaes", "--seeds", "0", "--generations", "1", "--executor", "ray", "--address", address, "--out", str(tmp_path / "runs"))
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith(f"acvsdps: error: {says}"), proc.stderr
+    assert not (tmp_path / "runs").exists()  # refused before anything was written
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_ray_sweep_stopped_by_a_signal_checkpoints_on_the_driver_and_resumes(sig, tmp_path):
+    """Ctrl-C (or SIGTERM) to a ray sweep that started its own local Ray instance: every task is
+    cancelled (SIGINT in its worker), checkpoints and stops; the checkpoints reach the driver's disk;
+    the same command resumes them to the logs of an uninterrupted local sweep."""
+    pytest.importorskip("ray", reason="Ray is not installed: pip install 'acvsdps[ray]' (the test extra installs it)")
+    grid = dict(algos="ddpg,cmaes", sizes="5x5", seeds="0-1", budget_ddpg=40000, generations=120)
+    run_sweep(expand_grid(**grid), tmp_path / "reference", workers=2, quiet=True)
+    out = tmp_path / "runs"
+    cmd = [sys.executable, "-m", "acvsdps", "sweep", "--algos", "ddpg,cmaes", "--sizes", "5x5", "--seeds", "0-1", "--budget-ddpg", "40000",
+           "--generations", "120", "--executor", "ray", "--workers", "2", "-q", "--out", str(out)]  # fmt: skip
+    proc = subprocess.Popen(cmd + ["--checkpoint-every", "0.5"], stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while not glob.glob(f"{out}/algo=ddpg/**/_checkpoint.npz", recursive=True) and time.time() - t0 < 120:
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=180)
+    assert proc.returncode == 128 + sig, err
+    assert not glob.glob(f"{out}/algo=ddpg/**/episodes.parquet", recursive=True)  # stopped before DDPG's end
+    statuses = {m["config"]["algo"]: m["status"] for m in logs.read_run_metas(out) if m["config"]["algo"] == "ddpg"}
+    assert statuses == {"ddpg": "interrupted"}
+    assert len(glob.glob(f"{out}/algo=ddpg/**/_checkpoint.npz", recursive=True)) == 2  # every DDPG seed checkpointed when stopped
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert all(m.get("resumed_at_env_steps") for m in logs.read_run_metas(out) if m["config"]["algo"] == "ddpg")
+    assert_same_logs(out, tmp_path / "reference")
+    assert leftovers(out) == []
