@@ -8,7 +8,7 @@ TORCH  ?= torch==2.13.0
 DEMO   ?= demo
 DEMO_SEEDS ?= 0-4
 
-.PHONY: help setup test test-slow demo reproduce reproduce-tasks bench bench-quick clean
+.PHONY: help setup test test-slow demo reproduce reproduce-tasks bench bench-quick bench-ray clean
 
 help:
 	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 4 minutes)"
@@ -17,6 +17,7 @@ help:
 	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
 	@echo "make reproduce-tasks  DDPG and CMA-ES on gym:Pendulum-v1 (10 seeds) and gym:Swimmer-v5 (5 seeds), report into docs/results/tasks (installs the mujoco extra; ~10 min)"
 	@echo "make bench      acvsdps beside Stable-Baselines3 and pycma, same settings (installs the bench extra; ~8 min)"
+	@echo "make bench-ray  sweep's Ray executor beside the local one on this machine: wall time, bytes per job, identical logs (~8 min)"
 	@echo "make clean      remove the virtualenv and demo outputs"
 
 $(VENV)/.installed: pyproject.toml
@@ -77,6 +78,12 @@ bench: $(VENV)/.bench
 
 bench-quick: $(VENV)/.bench
 	$(ACV) bench --quick
+
+# sweep --executor ray beside the local executor: the paper's grid on 2 seeds at the paper's budgets, 3 sweeps
+# each, alternately; median wall times, bytes per job, identical logs (docs/distributed.md).  Ray comes with
+# the test extra (and the ray extra).
+bench-ray: setup
+	$(PY) -m acvsdps.bench_executors --repeat 3 --json bench-ray.json
 
 clean:
 	rm -rf $(VENV) $(DEMO)

@@ -164,6 +164,7 @@ def _run_job(spec: TrainSpec, key: int, inbox, out: str, command: str, checkpoin
         "wall_s": time.perf_counter() - t0,
         "code_fingerprint": checkpoint.code_fingerprint(),
         "host": os.uname().nodename,
+        "node": ray.get_runtime_context().get_node_id(),
     }
 
 
@@ -200,7 +201,7 @@ class RayExecutor:
         self.ready: list[tuple[str, int, Any]] = []  # events made outside a poll (a job found complete)
         self.failed_writes: dict[int, OSError] = {}
         self.owned = False
-        self.stats: dict[int, dict[str, int]] = {}  # per job: bytes sent to the task and received from it
+        self.stats: dict[int, dict[str, Any]] = {}  # per job: bytes sent to its tasks and received, attempts, node
         self.title = "acvsdps sweep (ray)"
         self._cpus, self._cpus_at = 0.0, 0.0
         self._command = ""
@@ -347,6 +348,7 @@ class RayExecutor:
             elif "interrupted" in result:
                 events.append(("error", key, RuntimeError(f"the Ray task was interrupted (signal {result['interrupted']})")))
             else:
+                self.stats[key]["node"] = result["node"]  # where it ran (the Ray node id)
                 events.append(("done", key, int(result["env_steps"])))
         return events
 

@@ -45,7 +45,7 @@ class Job:
     elapsed: float = 0.0
     error: str = ""
     note: str = ""  # what a running job waits for (another process holding some of its runs)
-    transfer: dict[str, int] = dataclasses.field(default_factory=dict)  # --executor ray: bytes to and from its tasks
+    transfer: dict[str, Any] = dataclasses.field(default_factory=dict)  # --executor ray: bytes to and from its tasks, attempts, node
 
     @property
     def eta(self) -> str:

@@ -177,3 +177,50 @@ def test_a_ray_sweep_stopped_by_a_signal_checkpoints_on_the_driver_and_resumes(s
     assert all(m.get("resumed_at_env_steps") for m in logs.read_run_metas(out) if m["config"]["algo"] == "ddpg")
     assert_same_logs(out, tmp_path / "reference")
     assert leftovers(out) == []
+
+
+def test_a_task_touches_no_file_of_the_output_and_its_writes_make_the_local_logs(tmp_path):
+    """No shared filesystem: a job run with a ShippedStore naming a folder that does not exist on its
+    machine creates nothing there; its forwarded writes, applied by the driver's RunStore, are the logs
+    a local job writes (here without Ray: the task's body, the driver's side by hand)."""
+    from acvsdps.ray_executor import ShippedStore
+    from acvsdps.runner import RunStore, train
+
+    spec = expand_grid(algos="ddpg", sizes="5x5", seeds="0-1", budget_ddpg=2000)[0]
+    elsewhere = tmp_path / "on-the-driver" / "runs"
+    sent: list = []
+    store = ShippedStore(str(elsewhere), "acvsdps sweep (driver)", {}, lambda method, args: sent.append((method, args)))
+    res = train(spec, quiet=True, store=store, checkpoint_every=0.01)
+    assert not (tmp_path / "on-the-driver").exists()
+    assert [r.status for r in res] == ["complete", "complete"] and all(str(elsewhere) in r.path for r in res)
+    methods = [m for m, _ in sent]
+    assert methods.count("write_run") == 2 and "save_checkpoint" in methods
+    driver = RunStore(elsewhere)
+    for method, args in sent:
+        getattr(driver, method)(*args)
+    train(spec, out=tmp_path / "local", quiet=True)
+    assert_same_logs(elsewhere, tmp_path / "local")
+    assert leftovers(elsewhere) == []  # the last write of each run removed its checkpoint
+    assert {m["command"] for m in logs.read_run_metas(elsewhere)} == {"acvsdps sweep (driver)"}
+
+
+@pytest.mark.slow
+def test_a_sweep_over_two_ray_nodes_writes_the_local_sweeps_logs(tmp_path):
+    """Two Ray nodes (ray.cluster_utils.Cluster: two raylets on this machine), one CPU each: the jobs run
+    on both, every file is written by the driver, and the logs are the local executor's."""
+    ray = pytest.importorskip("ray", reason="Ray is not installed: pip install 'acvsdps[ray]' (the test extra installs it)")
+    from ray.cluster_utils import Cluster
+
+    if ray.is_initialized():
+        ray.shutdown()
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False})
+    try:
+        cluster.add_node(num_cpus=1)
+        jobs = run_sweep(expand_grid(**TINY), tmp_path / "ray", executor="ray", address=cluster.address, quiet=True)
+        assert [j.state for j in jobs] == ["done"] * 3
+        assert len({j.transfer["node"] for j in jobs}) == 2  # both nodes ran jobs
+        assert not ray.is_initialized()  # the sweep connected to the cluster, and let go of it at the end
+    finally:
+        cluster.shutdown()
+    run_sweep(expand_grid(**TINY), tmp_path / "local", workers=2, quiet=True)
+    assert_same_logs(tmp_path / "ray", tmp_path / "local")
