@@ -216,7 +216,8 @@ class RayExecutor:
             kwargs: dict[str, Any] = dict(include_dashboard=False, logging_level="warning", log_to_driver=True)
             try:
                 if self.address is None:
-                    ray.init(num_cpus=self.workers or os.cpu_count() or 1, **kwargs)
+                    # "local": a new instance even where `ray start` runs one on this machine (ray.init() would join it)
+                    ray.init(address="local", num_cpus=self.workers or os.cpu_count() or 1, **kwargs)
                 else:
                     ray.init(address=self.address, **kwargs)
             except (ConnectionError, RuntimeError, ValueError) as e:

@@ -220,6 +220,9 @@ def test_a_sweep_over_two_ray_nodes_writes_the_local_sweeps_logs(tmp_path):
         assert [j.state for j in jobs] == ["done"] * 3
         assert len({j.transfer["node"] for j in jobs}) == 2  # both nodes ran jobs
         assert not ray.is_initialized()  # the sweep connected to the cluster, and let go of it at the end
+        # without --address, a sweep starts its own instance even while a cluster runs on this machine
+        alone = run_sweep(expand_grid(algos="cmaes", sizes="5x5", seeds="0", generations=1), tmp_path / "alone", executor="ray", quiet=True)
+        assert alone[0].state == "done" and alone[0].transfer["node"] not in {j.transfer["node"] for j in jobs}
     finally:
         cluster.shutdown()
     run_sweep(expand_grid(**TINY), tmp_path / "local", workers=2, quiet=True)
