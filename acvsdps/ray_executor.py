@@ -153,7 +153,6 @@ def _run_job(spec: TrainSpec, key: int, inbox, out: str, command: str, checkpoin
         inbox.put.remote(("progress", key, (frac, steps)))
 
     store = ShippedStore(out, command, checkpoints, send)
-    t0 = time.perf_counter()
     try:
         res = runner.train(spec, quiet=True, store=store, on_progress=progress, checkpoint_every=checkpoint_every, restart=restart)
     except runner.Interrupted as e:
@@ -161,9 +160,7 @@ def _run_job(spec: TrainSpec, key: int, inbox, out: str, command: str, checkpoin
     return {
         "env_steps": sum(r.env_steps for r in res),
         "sent_bytes": sent["bytes"],
-        "wall_s": time.perf_counter() - t0,
         "code_fingerprint": checkpoint.code_fingerprint(),
-        "host": os.uname().nodename,
         "node": ray.get_runtime_context().get_node_id(),
     }
 
@@ -323,6 +320,8 @@ class RayExecutor:
         self.running[ref] = (key, spec, locks)
 
     def poll(self, timeout: float) -> list[tuple[str, int, Any]]:
+        from . import checkpoint
+
         self._start_waiting()
         events, self.ready = self.ready, []
         refs = list(self.running)
@@ -350,6 +349,9 @@ class RayExecutor:
                 events.append(("error", key, RuntimeError(f"the Ray task was interrupted (signal {result['interrupted']})")))
             else:
                 self.stats[key]["node"] = result["node"]  # where it ran (the Ray node id)
+                if result["code_fingerprint"] != checkpoint.code_fingerprint():
+                    events.append(("note", key, f"ran on other acvsdps sources ({result['code_fingerprint']}; here {checkpoint.code_fingerprint()}): "
+                                                "its logs name that code; install the same revision on every node"))  # fmt: skip
                 events.append(("done", key, int(result["env_steps"])))
         return events
 
