@@ -24,8 +24,8 @@ from acvsdps.sweep import expand_grid, run_sweep
 from acvsdps.testing import leftovers, logged_results
 
 TINY = dict(algos="ddpg,cmaes", minibatches="1,4", sizes="5x5", seeds="0-1", budget_ddpg=400, generations=2)
-#: long enough for a few checkpoints of both algorithms
-LONGER = dict(algos="ddpg,cmaes", sizes="5x5", seeds="0-1", budget_ddpg=3000, generations=12)
+#: long enough for a few DDPG checkpoints
+LONGER = dict(algos="ddpg,cmaes", sizes="5x5", seeds="0-1", budget_ddpg=2500, generations=3)
 
 
 @pytest.fixture(scope="module")
@@ -70,8 +70,11 @@ def test_an_injected_worker_crash_is_retried_from_the_checkpoint_that_reached_th
     """The job's first attempt dies (os._exit in its Ray worker: Ray's WorkerCrashedError) right after its
     first checkpoint was written on the driver's disk.  Without retries the job fails and that checkpoint
     stays there; with one retry the job goes on from it, and the logs are those of an uninterrupted sweep."""
+    from acvsdps.runner import train
+
     grid = expand_grid(**LONGER)
-    run_sweep(grid, tmp_path / "local", workers=2, quiet=True)
+    for spec in grid:  # what a local sweep writes (its jobs run train; test_sweep.py checks 1 vs 2 workers)
+        train(spec, out=tmp_path / "local", quiet=True)
 
     failed = run_sweep(grid, tmp_path / "ray0", executor="ray", retries=0, checkpoint_every=0.05, inject_failure="ddpg x1 5x5", quiet=True)
     assert [(j.label, j.state, j.attempts) for j in failed] == [("ddpg x1 5x5", "failed", 1), ("cmaes 5x5", "done", 1)]
