@@ -196,7 +196,7 @@ class RayExecutor:
         self.running: dict[Any, tuple[int, TrainSpec, list]] = {}
         self.waiting: dict[int, tuple[TrainSpec, bool]] = {}
         self.ready: list[tuple[str, int, Any]] = []  # events made outside a poll (a job found complete)
-        self.failed_writes: dict[int, OSError] = {}
+        self.failed_writes: dict[int, Exception] = {}
         self.owned = False
         self.stats: dict[int, dict[str, Any]] = {}  # per job: bytes sent to its tasks and received, attempts, node
         self.title = "acvsdps sweep (ray)"
@@ -282,7 +282,17 @@ class RayExecutor:
     def _start_waiting(self) -> None:
         for key, (spec, restart) in list(self.waiting.items()):
             locks = [self.store.lock(spec, seed) for seed in spec.seeds]
-            got = [lock for lock in locks if lock.acquire()]
+            got = []
+            try:
+                for lock in locks:
+                    if lock.acquire():
+                        got.append(lock)
+            except OSError as e:  # the run's folder cannot be made (a file in its way, a full disk): the job's failure
+                for lock in got:
+                    lock.release()
+                del self.waiting[key]
+                self.ready.append(("error", key, e))
+                continue
             if len(got) < len(locks):
                 busy = [s for s, lock in zip(spec.seeds, locks) if lock not in got]
                 holders = sorted({lock.holder() for lock in locks if lock not in got})
@@ -357,7 +367,8 @@ class RayExecutor:
 
     def _deliver(self) -> list[tuple[str, int, Any]]:
         """Take the inbox: progress becomes events; each forwarded write is applied to the run folders.
-        A write that fails here (a full disk) fails its job: its task is stopped and reported so."""
+        A write that fails here (a full disk, a file where a folder must be) fails its job: its task is
+        stopped, and the job is reported with that error when the task has ended."""
         events = []
         for kind, key, value in ray.get(self.inbox.take.remote()):
             if kind != "store":
@@ -374,7 +385,7 @@ class RayExecutor:
                 continue
             try:
                 getattr(self.store, method)(*args)
-            except OSError as e:
+            except Exception as e:  # noqa: BLE001 - the job's failure, as the same write failing in a local job is
                 self.failed_writes[key] = e
                 for ref, (k, _, _) in self.running.items():
                     if k == key:

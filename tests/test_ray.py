@@ -99,6 +99,16 @@ def test_an_injected_worker_crash_is_retried_from_the_checkpoint_that_reached_th
     assert_same_logs(tmp_path / "ray0", tmp_path / "local")
 
 
+def test_a_job_failing_on_the_driver_is_retried_reported_and_the_others_go_on(local_ray, tmp_path):
+    """As with the local executor (test_sweep.py): a file stands where the CMA-ES job's folder must be."""
+    (tmp_path / "algo=cmaes").write_text("not a folder")
+    jobs = run_sweep(expand_grid(algos="ddpg,cmaes", sizes="5x5", seeds="0", budget_ddpg=300, generations=1), tmp_path, executor="ray", retries=1, quiet=True)
+    assert {j.label: (j.state, j.attempts) for j in jobs} == {"ddpg x1 5x5": ("done", 1), "cmaes 5x5": ("failed", 2)}
+    assert "Error" in jobs[1].error and "algo=cmaes" in jobs[1].error
+    assert set(logs.read_runs(tmp_path).algo) == {"ddpg"}
+    assert (tmp_path / "algo=cmaes").read_text() == "not a folder"
+
+
 def test_a_job_whose_runs_another_process_holds_waits_for_them(local_ray, tmp_path):
     """The driver holds each run's lock while its job runs on the cluster: a run locked by another
     process is waited for (noted in the table), and skipped if that process completed it."""
