@@ -18,6 +18,7 @@ from __future__ import annotations
 import os
 import pickle
 import time
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -130,11 +131,13 @@ class ShippedStore(RunStore):
         self._send("write_status", (spec, seed, meta))
 
 
-def _run_job(spec: TrainSpec, key: int, inbox, out: str, command: str, checkpoints: dict[int, bytes], checkpoint_every: float,
+def _run_job(spec: TrainSpec, tag: tuple[int, int], inbox, out: str, command: str, checkpoints: dict[int, bytes], checkpoint_every: float,
              restart: bool, crash_after_checkpoint: bool = False) -> dict[str, Any]:  # fmt: skip
     """The body of one job's Ray task (see the module's docstring).  Writes reach the driver before the
     job goes on (each is a call the task waits for), so when the task has ended, all its writes are in the
-    inbox; progress is sent without waiting."""
+    inbox; progress is sent without waiting.  ``tag``: (job, attempt), on every message; the last one,
+    "ended", tells the driver that nothing more will come (a cancelled task's object ref is ready before
+    the task has finished checkpointing, so the driver waits for this instead)."""
     import signal
 
     from . import checkpoint, runner
@@ -145,18 +148,20 @@ def _run_job(spec: TrainSpec, key: int, inbox, out: str, command: str, checkpoin
     def send(method: str, args: tuple) -> None:
         n = _nbytes(args)
         sent["bytes"] += n
-        ray.get(inbox.put.remote(("store", key, (method, args, n))))
+        ray.get(inbox.put.remote(("store", tag, (method, args, n))))
         if crash_after_checkpoint and method == "save_checkpoint":
             os._exit(3)  # tests: die as a crashed worker does, after the checkpoint reached the driver
 
     def progress(frac: float, steps: int) -> None:
-        inbox.put.remote(("progress", key, (frac, steps)))
+        inbox.put.remote(("progress", tag, (frac, steps)))
 
     store = ShippedStore(out, command, checkpoints, send)
     try:
         res = runner.train(spec, quiet=True, store=store, on_progress=progress, checkpoint_every=checkpoint_every, restart=restart)
     except runner.Interrupted as e:
         return {"interrupted": e.signum, "sent_bytes": sent["bytes"]}
+    finally:
+        ray.get(inbox.put.remote(("ended", tag, None)))
     return {
         "env_steps": sum(r.env_steps for r in res),
         "sent_bytes": sent["bytes"],
@@ -165,18 +170,33 @@ def _run_job(spec: TrainSpec, key: int, inbox, out: str, command: str, checkpoin
     }
 
 
+def _cancelled(ref) -> bool:
+    """Whether a ready task's ref says only that it was cancelled (the task may still be finishing)."""
+    try:
+        ray.get(ref, timeout=0)
+    except ray.exceptions.TaskCancelledError:
+        return True
+    except Exception:  # noqa: BLE001 - it ended otherwise (crashed, failed)
+        return False
+    return False
+
+
 class _Inbox:
-    """The driver's mailbox (a Ray actor, no CPU): tasks put, the driver takes everything at once."""
+    """The driver's mailbox (a Ray actor, no CPU): tasks put, the driver reads everything not yet
+    acknowledged.  An item is dropped only once the driver says it has applied it (``take(ack)``), so
+    a reply lost on the way (the driver stopped by a signal inside ``ray.get``) is sent again."""
 
     def __init__(self):
         self.items: list = []
+        self.seq = 0
 
     def put(self, item) -> None:
-        self.items.append(item)
+        self.seq += 1
+        self.items.append((self.seq, item))
 
-    def take(self) -> list:
-        out, self.items = self.items, []
-        return out
+    def take(self, ack: int) -> list:
+        self.items = [(n, item) for n, item in self.items if n > ack]
+        return list(self.items)
 
 
 class RayExecutor:
@@ -197,6 +217,11 @@ class RayExecutor:
         self.waiting: dict[int, tuple[TrainSpec, bool]] = {}
         self.ready: list[tuple[str, int, Any]] = []  # events made outside a poll (a job found complete)
         self.failed_writes: dict[int, Exception] = {}
+        self.taken: deque = deque()  # read from the inbox, not yet applied
+        self.acked = 0  # the inbox's number of the last item applied
+        self.tag_of: dict[Any, tuple[int, int]] = {}  # a running task's (job, attempt)
+        self.current: dict[int, int] = {}  # each job's latest attempt: messages of earlier ones are dropped
+        self.ended: set[tuple[int, int]] = set()  # tasks whose last message ("ended") has arrived
         self.owned = False
         self.stats: dict[int, dict[str, Any]] = {}  # per job: bytes sent to its tasks and received, attempts, node
         self.title = "acvsdps sweep (ray)"
@@ -233,10 +258,10 @@ class RayExecutor:
 
     def __exit__(self, exc_type, exc, tb):
         try:
-            self.signals.__exit__(exc_type, exc, tb)
             if exc_type is not None and self.running:
                 self._stop_all(wait=issubclass(exc_type, KeyboardInterrupt))
         finally:
+            self.signals.__exit__(exc_type, exc, tb)  # after the stop: a second SIGTERM meanwhile stops it at once
             for _, _, locks in self.running.values():
                 for lock in locks:
                     lock.release()
@@ -257,7 +282,14 @@ class RayExecutor:
         if wait:
             if not self.quiet:
                 self.console.print(f"[yellow]stopping {len(self.running)} Ray task(s): each checkpoints its runs[/yellow]")
-            ray.wait(list(self.running), num_returns=len(self.running), timeout=STOP_WAIT_S)
+            waiting = {self.tag_of[ref]: ref for ref in self.running}
+            deadline = time.monotonic() + STOP_WAIT_S
+            while waiting and time.monotonic() < deadline:
+                self._deliver()
+                for tag, ref in list(waiting.items()):
+                    if tag in self.ended or (ray.wait([ref], timeout=0)[0] and not _cancelled(ref)):
+                        del waiting[tag]  # its last write is in; or it died (a crash: nothing more comes)
+                time.sleep(0.05)
             self._deliver()
 
     # -- the interface the sweep drives ----------------------------------------------------------------
@@ -321,13 +353,16 @@ class RayExecutor:
                 shipped[seed] = f.read_bytes()
         crash = key in self.inject
         self.inject.discard(key)
-        ref = self.task.options(**job_resources(spec), max_retries=0, retry_exceptions=False, name=f"acvsdps-job-{key}").remote(
-            spec, key, self.inbox, str(self.out), self._command, shipped, self.checkpoint_every, restart, crash
-        )
         st = self.stats.setdefault(key, {"to_task_bytes": 0, "from_task_bytes": 0, "checkpoint_bytes": 0, "run_bytes": 0, "attempts": 0})
         st["to_task_bytes"] += _nbytes((spec, shipped))
         st["attempts"] += 1
+        tag = (key, st["attempts"])
+        self.current[key] = tag[1]
+        ref = self.task.options(**job_resources(spec), max_retries=0, retry_exceptions=False, name=f"acvsdps-job-{key}").remote(
+            spec, tag, self.inbox, str(self.out), self._command, shipped, self.checkpoint_every, restart, crash
+        )
         self.running[ref] = (key, spec, locks)
+        self.tag_of[ref] = tag
 
     def poll(self, timeout: float) -> list[tuple[str, int, Any]]:
         from . import checkpoint
@@ -345,6 +380,7 @@ class RayExecutor:
         events += self._deliver()  # after the wait: every write of a task that ended is in the inbox
         for ref in done:
             key, spec, locks = self.running.pop(ref)
+            self.ended.discard(self.tag_of.pop(ref))
             for lock in locks:
                 lock.release()
             try:
@@ -368,11 +404,26 @@ class RayExecutor:
     def _deliver(self) -> list[tuple[str, int, Any]]:
         """Take the inbox: progress becomes events; each forwarded write is applied to the run folders.
         A write that fails here (a full disk, a file where a folder must be) fails its job: its task is
-        stopped, and the job is reported with that error when the task has ended."""
+        stopped, and the job is reported with that error when the task has ended.
+
+        The inbox keeps every item until the driver acknowledges it (``self.acked``: the last item
+        applied): a signal that interrupts the driver on the way, or half-way through, leaves the rest,
+        and the item it interrupted, for the next call (the one that stops the tasks), which applies them
+        again; every write is atomic and may be repeated."""
         events = []
-        for kind, key, value in ray.get(self.inbox.take.remote()):
+        self.taken = deque(ray.get(self.inbox.take.remote(self.acked)))
+        while self.taken:
+            seq, (kind, (key, attempt), value) = self.taken[0]
+            if attempt != self.current.get(key) or kind == "ended":  # a stale message of a cancelled earlier attempt
+                if kind == "ended":
+                    self.ended.add((key, attempt))
+                self.acked = seq
+                self.taken.popleft()
+                continue
             if kind != "store":
                 events.append((kind, key, value))
+                self.acked = seq
+                self.taken.popleft()
                 continue
             method, args, n = value
             st = self.stats.setdefault(key, {"to_task_bytes": 0, "from_task_bytes": 0, "checkpoint_bytes": 0, "run_bytes": 0, "attempts": 0})
@@ -382,6 +433,8 @@ class RayExecutor:
             elif method == "write_run":
                 st["run_bytes"] += n
             if key in self.failed_writes:
+                self.acked = seq
+                self.taken.popleft()
                 continue
             try:
                 getattr(self.store, method)(*args)
@@ -390,4 +443,6 @@ class RayExecutor:
                 for ref, (k, _, _) in self.running.items():
                     if k == key:
                         ray.cancel(ref)
+            self.acked = seq
+            self.taken.popleft()
         return events
