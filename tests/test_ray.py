@@ -240,3 +240,40 @@ def test_a_sweep_over_two_ray_nodes_writes_the_local_sweeps_logs(tmp_path):
         cluster.shutdown()
     run_sweep(expand_grid(**TINY), tmp_path / "local", workers=2, quiet=True)
     assert_same_logs(tmp_path / "ray", tmp_path / "local")
+
+
+def test_a_signal_half_way_through_the_drivers_writes_loses_none_of_them(local_ray, tmp_path):
+    """The driver stopped (KeyboardInterrupt) while reading or applying what tasks sent: the inbox keeps
+    every item until the driver acknowledges it, so the next read (the one a stopping sweep makes)
+    applies the interrupted write and the rest; nothing is lost, and the logs are a local job's.  (Found
+    by the slow SIGTERM test: a signal inside the driver's ray.get lost a finished CMA-ES job's runs.)"""
+    from acvsdps.ray_executor import RayExecutor, ShippedStore, _nbytes
+    from acvsdps.runner import train
+
+    spec = expand_grid(algos="cmaes", sizes="5x5", seeds="0-2", generations=2)[0]
+    sent: list = []
+    train(spec, quiet=True, store=ShippedStore(str(tmp_path / "ray"), "cmd", {}, lambda m, a: sent.append((m, a))), checkpoint_every=0)
+    assert [m for m, _ in sent] == ["write_run"] * 3
+    ex = RayExecutor(tmp_path / "ray", None, 60.0, Console(quiet=True), quiet=True)
+    with ex:  # Ray is already initialised (the fixture): used and left running
+        ex.current[0] = 1  # job 0, attempt 1, as _start records it
+        for method, args in sent:
+            local_ray.get(ex.inbox.put.remote(("store", (0, 1), (method, args, _nbytes(args)))))
+        real, calls = ex.store.write_run, []
+
+        def interrupted_on_the_second(*args):
+            calls.append(args[1])
+            if len(calls) == 2:
+                raise KeyboardInterrupt
+            real(*args)
+
+        ex.store.write_run = interrupted_on_the_second
+        local_ray.get(ex.inbox.take.remote(ex.acked))  # a reply lost on the way (a signal inside ray.get): nothing is dropped by reading
+        with pytest.raises(KeyboardInterrupt):
+            ex._deliver()
+        ex.store.write_run = real
+        assert len(logs.read_run_metas(tmp_path / "ray")) == 1
+        ex._deliver()
+        assert ex._deliver() == [] and local_ray.get(ex.inbox.take.remote(ex.acked)) == []  # all applied, all acknowledged
+    train(spec, out=tmp_path / "local", quiet=True, checkpoint_every=0)
+    assert_same_logs(tmp_path / "ray", tmp_path / "local")
