@@ -20,10 +20,11 @@ from pathlib import Path
 
 
 def _sweep(executor: str, out: Path, args) -> tuple[float, list]:
+    from .config import DEFAULT_CMAES_GENERATIONS, DEFAULT_DDPG_BUDGET
     from .sweep import expand_grid, run_sweep
 
-    budget = int(200_000 * args.budget_scale)
-    gens = max(1, int(200 * args.budget_scale))
+    budget = int(DEFAULT_DDPG_BUDGET * args.budget_scale)
+    gens = max(1, int(DEFAULT_CMAES_GENERATIONS * args.budget_scale))
     specs = expand_grid(algos="ddpg,cmaes", minibatches="1,4", sizes="5x5,20x10", seeds=args.seeds, budget_ddpg=budget, generations=gens)
     t0 = time.perf_counter()
     jobs = run_sweep(specs, out, workers=args.workers, executor=executor, quiet=True, checkpoint_every=args.checkpoint_every)

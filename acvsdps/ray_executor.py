@@ -18,7 +18,6 @@ from __future__ import annotations
 import os
 import pickle
 import time
-from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -143,12 +142,9 @@ def _run_job(spec: TrainSpec, tag: tuple[int, int], inbox, out: str, command: st
     from . import checkpoint, runner
 
     runner.STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # ray.cancel() sends SIGINT: checkpoint, then stop
-    sent = {"bytes": 0}
 
     def send(method: str, args: tuple) -> None:
-        n = _nbytes(args)
-        sent["bytes"] += n
-        ray.get(inbox.put.remote(("store", tag, (method, args, n))))
+        ray.get(inbox.put.remote(("store", tag, (method, args, _nbytes(args)))))
         if crash_after_checkpoint and method == "save_checkpoint":
             os._exit(3)  # tests: die as a crashed worker does, after the checkpoint reached the driver
 
@@ -159,12 +155,11 @@ def _run_job(spec: TrainSpec, tag: tuple[int, int], inbox, out: str, command: st
     try:
         res = runner.train(spec, quiet=True, store=store, on_progress=progress, checkpoint_every=checkpoint_every, restart=restart)
     except runner.Interrupted as e:
-        return {"interrupted": e.signum, "sent_bytes": sent["bytes"]}
+        return {"interrupted": e.signum}
     finally:
         ray.get(inbox.put.remote(("ended", tag, None)))
     return {
         "env_steps": sum(r.env_steps for r in res),
-        "sent_bytes": sent["bytes"],
         "code_fingerprint": checkpoint.code_fingerprint(),
         "node": ray.get_runtime_context().get_node_id(),
     }
@@ -213,13 +208,11 @@ class RayExecutor:
         self.console, self.quiet, self.address = console, quiet, address
         self.inject = set(inject_failure or ())
         self.store = RunStore(out)
-        self.running: dict[Any, tuple[int, TrainSpec, list]] = {}
+        self.running: dict[Any, tuple[tuple[int, int], list]] = {}  # a task's ref -> its (job, attempt) and the locks held for it
         self.waiting: dict[int, tuple[TrainSpec, bool]] = {}
         self.ready: list[tuple[str, int, Any]] = []  # events made outside a poll (a job found complete)
         self.failed_writes: dict[int, Exception] = {}
-        self.taken: deque = deque()  # read from the inbox, not yet applied
         self.acked = 0  # the inbox's number of the last item applied
-        self.tag_of: dict[Any, tuple[int, int]] = {}  # a running task's (job, attempt)
         self.current: dict[int, int] = {}  # each job's latest attempt: messages of earlier ones are dropped
         self.ended: set[tuple[int, int]] = set()  # tasks whose last message ("ended") has arrived
         self.owned = False
@@ -262,7 +255,7 @@ class RayExecutor:
                 self._stop_all(wait=issubclass(exc_type, KeyboardInterrupt))
         finally:
             self.signals.__exit__(exc_type, exc, tb)  # after the stop: a second SIGTERM meanwhile stops it at once
-            for _, _, locks in self.running.values():
+            for _, locks in self.running.values():
                 for lock in locks:
                     lock.release()
             self.running.clear()
@@ -282,7 +275,7 @@ class RayExecutor:
         if wait:
             if not self.quiet:
                 self.console.print(f"[yellow]stopping {len(self.running)} Ray task(s): each checkpoints its runs[/yellow]")
-            waiting = {self.tag_of[ref]: ref for ref in self.running}
+            waiting = {tag: ref for ref, (tag, _) in self.running.items()}
             deadline = time.monotonic() + STOP_WAIT_S
             while waiting and time.monotonic() < deadline:
                 self._deliver()
@@ -353,7 +346,7 @@ class RayExecutor:
                 shipped[seed] = f.read_bytes()
         crash = key in self.inject
         self.inject.discard(key)
-        st = self.stats.setdefault(key, {"to_task_bytes": 0, "from_task_bytes": 0, "checkpoint_bytes": 0, "run_bytes": 0, "attempts": 0})
+        st = self._stats(key)
         st["to_task_bytes"] += _nbytes((spec, shipped))
         st["attempts"] += 1
         tag = (key, st["attempts"])
@@ -361,8 +354,7 @@ class RayExecutor:
         ref = self.task.options(**job_resources(spec), max_retries=0, retry_exceptions=False, name=f"acvsdps-job-{key}").remote(
             spec, tag, self.inbox, str(self.out), self._command, shipped, self.checkpoint_every, restart, crash
         )
-        self.running[ref] = (key, spec, locks)
-        self.tag_of[ref] = tag
+        self.running[ref] = (tag, locks)
 
     def poll(self, timeout: float) -> list[tuple[str, int, Any]]:
         from . import checkpoint
@@ -379,8 +371,9 @@ class RayExecutor:
             time.sleep(timeout)
         events += self._deliver()  # after the wait: every write of a task that ended is in the inbox
         for ref in done:
-            key, spec, locks = self.running.pop(ref)
-            self.ended.discard(self.tag_of.pop(ref))
+            tag, locks = self.running.pop(ref)
+            key = tag[0]
+            self.ended.discard(tag)
             for lock in locks:
                 lock.release()
             try:
@@ -410,39 +403,38 @@ class RayExecutor:
         applied): a signal that interrupts the driver on the way, or half-way through, leaves the rest,
         and the item it interrupted, for the next call (the one that stops the tasks), which applies them
         again; every write is atomic and may be repeated."""
-        events = []
-        self.taken = deque(ray.get(self.inbox.take.remote(self.acked)))
-        while self.taken:
-            seq, (kind, (key, attempt), value) = self.taken[0]
-            if attempt != self.current.get(key) or kind == "ended":  # a stale message of a cancelled earlier attempt
-                if kind == "ended":
-                    self.ended.add((key, attempt))
-                self.acked = seq
-                self.taken.popleft()
-                continue
-            if kind != "store":
-                events.append((kind, key, value))
-                self.acked = seq
-                self.taken.popleft()
-                continue
-            method, args, n = value
-            st = self.stats.setdefault(key, {"to_task_bytes": 0, "from_task_bytes": 0, "checkpoint_bytes": 0, "run_bytes": 0, "attempts": 0})
-            st["from_task_bytes"] += n
-            if method == "save_checkpoint":
-                st["checkpoint_bytes"] = max(st["checkpoint_bytes"], n)
-            elif method == "write_run":
-                st["run_bytes"] += n
-            if key in self.failed_writes:
-                self.acked = seq
-                self.taken.popleft()
-                continue
-            try:
-                getattr(self.store, method)(*args)
-            except Exception as e:  # noqa: BLE001 - the job's failure, as the same write failing in a local job is
-                self.failed_writes[key] = e
-                for ref, (k, _, _) in self.running.items():
-                    if k == key:
-                        ray.cancel(ref)
-            self.acked = seq
-            self.taken.popleft()
+        events: list[tuple[str, int, Any]] = []
+        for seq, item in ray.get(self.inbox.take.remote(self.acked)):
+            self._apply(*item, events)
+            self.acked = seq  # only once applied: an interrupted item comes again
         return events
+
+    def _apply(self, kind: str, tag: tuple[int, int], value: Any, events: list) -> None:
+        key, attempt = tag
+        if attempt != self.current.get(key):
+            return  # a message of an earlier, cancelled attempt of this job
+        if kind == "ended":
+            self.ended.add(tag)
+            return
+        if kind != "store":
+            events.append((kind, key, value))
+            return
+        method, args, n = value
+        st = self._stats(key)
+        st["from_task_bytes"] += n
+        if method == "save_checkpoint":
+            st["checkpoint_bytes"] = max(st["checkpoint_bytes"], n)
+        elif method == "write_run":
+            st["run_bytes"] += n
+        if key in self.failed_writes:
+            return
+        try:
+            getattr(self.store, method)(*args)
+        except Exception as e:  # noqa: BLE001 - the job's failure, as the same write failing in a local job is
+            self.failed_writes[key] = e
+            for ref, ((k, _), _) in self.running.items():
+                if k == key:
+                    ray.cancel(ref)
+
+    def _stats(self, key: int) -> dict[str, Any]:
+        return self.stats.setdefault(key, {"to_task_bytes": 0, "from_task_bytes": 0, "checkpoint_bytes": 0, "run_bytes": 0, "attempts": 0})

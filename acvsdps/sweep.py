@@ -372,7 +372,7 @@ def run_sweep(
             live.update(_table(jobs, ex.title))
         live.update(_table(jobs, ex.title))
     for i, j in enumerate(jobs):
-        j.transfer = dict(getattr(ex, "stats", {}).get(i, {}))
+        j.transfer = dict(ex.stats.get(i, {}))
     if not quiet and not console.is_terminal:
         console.print()  # a non-terminal Live leaves the cursor after the table
     if write_failure is not None:
@@ -389,6 +389,7 @@ class LocalExecutor:
     :func:`acvsdps.runner.train` on the run folders itself and reports its progress through a queue."""
 
     title = "acvsdps sweep"
+    stats: dict[int, dict[str, Any]] = {}  # nothing travels: the jobs write the run folders themselves
 
     def __init__(self, out: Path, workers: int | None, n_jobs: int, checkpoint_every: float):
         self.out, self.checkpoint_every = out, checkpoint_every

@@ -24,13 +24,14 @@ from acvsdps.sweep import expand_grid, run_sweep
 from acvsdps.testing import leftovers, logged_results
 
 TINY = dict(algos="ddpg,cmaes", minibatches="1,4", sizes="5x5", seeds="0-1", budget_ddpg=400, generations=2)
+NO_RAY = "Ray is not installed: pip install 'acvsdps[ray]' (the test extra installs it)"
 #: long enough for a few DDPG checkpoints
 LONGER = dict(algos="ddpg,cmaes", sizes="5x5", seeds="0-1", budget_ddpg=2500, generations=3)
 
 
 @pytest.fixture(scope="module")
 def local_ray():
-    ray = pytest.importorskip("ray", reason="Ray is not installed: pip install 'acvsdps[ray]' (the test extra installs it)")
+    ray = pytest.importorskip("ray", reason=NO_RAY)
     ray.init(num_cpus=2, include_dashboard=False, logging_level="warning")
     yield ray
     ray.shutdown()
@@ -149,7 +150,7 @@ def test_the_ray_executors_refusals_are_one_line_and_write_nothing(tmp_path):
 
 
 def test_an_address_where_no_cluster_answers_is_one_line(tmp_path):
-    pytest.importorskip("ray", reason="Ray is not installed: pip install 'acvsdps[ray]' (the test extra installs it)")
+    pytest.importorskip("ray", reason=NO_RAY)
     import socket
 
     with socket.socket() as s:  # a port that nothing listens on
@@ -168,7 +169,7 @@ def test_a_ray_sweep_stopped_by_a_signal_checkpoints_on_the_driver_and_resumes(s
     """Ctrl-C (or SIGTERM) to a ray sweep that started its own local Ray instance: every task is
     cancelled (SIGINT in its worker), checkpoints and stops; the checkpoints reach the driver's disk;
     the same command resumes them to the logs of an uninterrupted local sweep."""
-    pytest.importorskip("ray", reason="Ray is not installed: pip install 'acvsdps[ray]' (the test extra installs it)")
+    pytest.importorskip("ray", reason=NO_RAY)
     grid = dict(algos="ddpg,cmaes", sizes="5x5", seeds="0-1", budget_ddpg=40000, generations=120)
     run_sweep(expand_grid(**grid), tmp_path / "reference", workers=2, quiet=True)
     out = tmp_path / "runs"
@@ -221,7 +222,7 @@ def test_a_task_touches_no_file_of_the_output_and_its_writes_make_the_local_logs
 def test_a_sweep_over_two_ray_nodes_writes_the_local_sweeps_logs(tmp_path):
     """Two Ray nodes (ray.cluster_utils.Cluster: two raylets on this machine), one CPU each: the jobs run
     on both, every file is written by the driver, and the logs are the local executor's."""
-    ray = pytest.importorskip("ray", reason="Ray is not installed: pip install 'acvsdps[ray]' (the test extra installs it)")
+    ray = pytest.importorskip("ray", reason=NO_RAY)
     from ray.cluster_utils import Cluster
 
     if ray.is_initialized():
