@@ -142,6 +142,7 @@ def _run_job(spec: TrainSpec, tag: tuple[int, int], inbox, out: str, command: st
     from . import checkpoint, runner
 
     runner.STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # ray.cancel() sends SIGINT: checkpoint, then stop
+    runner.REPEATED_SIGNAL_STOPS = False  # the cancellation's SIGINT may come again before the checkpoint is sent
 
     def send(method: str, args: tuple) -> None:
         ray.get(inbox.put.remote(("store", tag, (method, args, _nbytes(args)))))
@@ -224,7 +225,6 @@ class RayExecutor:
     # -- set-up and tear-down --------------------------------------------------------------------------
     def __enter__(self):
         from . import logs
-        from .sweep import _StopOnSignals
 
         self._command = logs.command_line()
         if not ray.is_initialized():
@@ -246,15 +246,44 @@ class RayExecutor:
         self.title = f"acvsdps sweep (ray: {self._cluster_cpus():g} CPUs on {len(nodes)} node{'s' if len(nodes) != 1 else ''})"
         if not self.quiet:
             self.console.print(f"[dim]ray: {len(nodes)} node(s), {self._cluster_cpus():g} CPUs, on {where}[/dim]")
-        self.signals = _StopOnSignals(None).__enter__()  # SIGTERM stops the driver as Ctrl-C does
+        self._watch_signals()
         return self
+
+    def _watch_signals(self) -> None:
+        """SIGINT and SIGTERM to the driver are noted, not raised where they land (inside a Ray call, Ray
+        would turn them into a plain KeyboardInterrupt, or lose what it was reading): :meth:`poll` raises
+        :class:`acvsdps.runner.Interrupted` at its end, and the sweep stops every task.  A second one
+        while stopping stops at once."""
+        import signal
+        import threading
+
+        from .runner import Interrupted
+
+        self.stop_signum: int | None = None
+        self._old_handlers: dict[int, Any] = {}
+
+        def handler(signum, frame):
+            if self.stop_signum is not None:
+                raise Interrupted(signum)
+            self.stop_signum = signum
+
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old_handlers[sig] = signal.signal(sig, handler)
+
+    def _restore_signals(self) -> None:
+        import signal
+
+        for sig, old in self._old_handlers.items():
+            signal.signal(sig, old)
+        self._old_handlers = {}
 
     def __exit__(self, exc_type, exc, tb):
         try:
             if exc_type is not None and self.running:
                 self._stop_all(wait=issubclass(exc_type, KeyboardInterrupt))
         finally:
-            self.signals.__exit__(exc_type, exc, tb)  # after the stop: a second SIGTERM meanwhile stops it at once
+            self._restore_signals()  # after the stop: a second signal meanwhile stops it at once
             for _, locks in self.running.values():
                 for lock in locks:
                     lock.release()
@@ -392,6 +421,10 @@ class RayExecutor:
                     events.append(("note", key, f"ran on other acvsdps sources ({result['code_fingerprint']}; here {checkpoint.code_fingerprint()}): "
                                                 "its logs name that code; install the same revision on every node"))  # fmt: skip
                 events.append(("done", key, int(result["env_steps"])))
+        if self.stop_signum is not None:
+            from .runner import Interrupted
+
+            raise Interrupted(self.stop_signum)  # every write read so far is applied; the sweep now stops the tasks
         return events
 
     def _deliver(self) -> list[tuple[str, int, Any]]:

@@ -308,6 +308,9 @@ def _run_seeds(spec, seeds, store, quiet, console, env_factory, on_progress, che
 
 #: The signals after which a job checkpoints and stops (a sweep's workers leave SIGINT to the sweep).
 STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)
+#: Whether a second signal during a job stops it at once (a person pressing Ctrl-C again).  A Ray task
+#: sets it False: its stop comes from ``ray.cancel``, whose SIGINT may come more than once.
+REPEATED_SIGNAL_STOPS = True
 
 
 class _Signals:
@@ -323,9 +326,9 @@ class _Signals:
         self.old: dict[int, Any] = {}
 
     def _handler(self, signum, frame):
-        if self.signum is not None or not self.in_job:
+        if (self.signum is not None and REPEATED_SIGNAL_STOPS) or not self.in_job:
             raise Interrupted(signum)
-        self.signum = signum
+        self.signum = self.signum or signum
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
