@@ -7,12 +7,14 @@ ACV    := $(VENV)/bin/acvsdps
 TORCH  ?= torch==2.13.0
 DEMO   ?= demo
 DEMO_SEEDS ?= 0-4
+# the default suite runs its test files on this many processes (pytest-xdist; 0: one process)
+TEST_WORKERS ?= 2
 
 .PHONY: help setup test test-slow demo reproduce reproduce-tasks bench bench-quick bench-ray clean
 
 help:
 	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 4 minutes)"
-	@echo "make test       set up and run the default test suite (a few minutes)"
+	@echo "make test       set up and run the default test suite (about 3 minutes on 2 cores; TEST_WORKERS=0: one process)"
 	@echo "make test-slow  the long checks (pytest -m slow): learning, 28 real kill trials, sweeps stopped by signals (about 10 minutes)"
 	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
 	@echo "make reproduce-tasks  DDPG and CMA-ES on gym:Pendulum-v1 (10 seeds) and gym:Swimmer-v5 (5 seeds), report into docs/results/tasks (installs the mujoco extra; ~10 min)"
@@ -29,7 +31,7 @@ $(VENV)/.installed: pyproject.toml
 setup: $(VENV)/.installed
 
 test: setup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 
 test-slow: setup
 	$(PY) -m pytest -q -m slow

@@ -32,7 +32,7 @@ LONGER = dict(algos="ddpg,cmaes", sizes="5x5", seeds="0-1", budget_ddpg=2500, ge
 @pytest.fixture(scope="module")
 def local_ray():
     ray = pytest.importorskip("ray", reason=NO_RAY)
-    ray.init(num_cpus=2, include_dashboard=False, logging_level="warning")
+    ray.init(address="local", num_cpus=2, include_dashboard=False, logging_level="warning")  # a new instance, never a cluster already running here
     yield ray
     ray.shutdown()
 
