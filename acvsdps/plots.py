@@ -331,9 +331,36 @@ def _footer(fig: Figure, lines: list[str]) -> None:
     """The figure's own caption under the axes, wrapped to the figure's width."""
     import textwrap
 
-    width = max(60, int(fig.get_figwidth() * 17))  # characters per line at 7.5 pt
+    width = max(60, int(fig.get_figwidth() * 15))  # characters per line at 7.5 pt (about 16.5 fit in an inch)
     wrapped = [w for line in lines for w in textwrap.wrap(line, width, subsequent_indent="  ")]
     fig.supxlabel("\n".join(wrapped), fontsize=7.5, x=0.01, ha="left", color="#333333")
+
+
+def _legends_above(fig: Figure, axes: Sequence[Axes]) -> None:
+    """Move each panel's legend out of its data: above the axes, titled with the panel's title, in as
+    many columns as fit the panel's width; every panel's legend gets the same number of rows (blank
+    entries), so the panels of a figure stay aligned."""
+    import matplotlib.patches as mpatches
+
+    per_in = 72 / (8 * 0.55)  # legend characters per inch at 8 pt
+    avail = fig.get_figwidth() / max(1, len(axes)) * per_in
+    found = []
+    for ax in axes:
+        handles, labels = ax.get_legend_handles_labels()
+        if ax.get_legend() is None or not labels:
+            continue
+        ncol = max(1, min(len(labels), int(avail // (max(map(len, labels)) + 6))))
+        found.append((ax, handles, labels, ncol))
+    rows = max((math.ceil(len(l) / c) for _, _, l, c in found), default=0)
+    for ax, handles, labels, ncol in found:
+        blank = rows * ncol - len(labels)
+        handles = list(handles) + [mpatches.Patch(visible=False)] * blank
+        labels = list(labels) + [""] * blank
+        title = ax.get_title()
+        ax.get_legend().remove()
+        ax.set_title("")
+        ax.legend(handles, labels, title=title or None, title_fontsize=10, fontsize=8, loc="lower center",
+                  bbox_to_anchor=(0.5, 1.0), ncol=ncol, frameon=False, borderaxespad=0.3)
 
 
 def _empty_y(ax: Axes, metric: str) -> None:
@@ -371,6 +398,11 @@ def _curves_panel(ax: Axes, panel: A.CurvePanel, o: A.Options, colors: Mapping[s
         return
     plot_curves(panel.agg, panel.labels, ax=ax, curves=panel.curves if o.show_runs else None, log_x=o.log_x, min_frac=o.min_frac,
                 ylabel=ylabel, colors=colors)
+    v = (panel.curves if panel.curves is not None else panel.agg)["value"].to_numpy(float)
+    v = v[np.isfinite(v)]
+    if panel.metric == "length" and len(v) and v.min() == v.max():  # a flat line (e.g. Pendulum's fixed horizon): say so
+        ax.text(0.5, 0.62, f"every episode shown lasted {v[0]:g} steps", transform=ax.transAxes,
+                ha="center", va="center", fontsize=9, color="#444444")
     kinds = {r.kind for r in rules or []}
     if panel.metric == "length" and kinds <= {"goal"}:  # the paper's cars: converged = short episodes
         _threshold_line(ax, o.stay.threshold, f"threshold {o.stay.threshold:g}")
@@ -486,11 +518,19 @@ def _draw_profiles(fig_data: A.FigureData, res: A.Results) -> tuple[Figure, list
 _DRAW = {"policies": _draw_policies, "curves": _draw_curves, "km": _draw_km, "outcomes": _draw_outcomes, "profiles": _draw_profiles}
 
 
-def draw_figure(fig_data: A.FigureData, res: A.Results, out_dir: str | Path) -> FigureInfo:
-    """Draw one figure of ``res`` (:class:`acvsdps.analysis.FigureData`) and write it to ``out_dir`` as
-    PNG and PDF, its caption (what is drawn, n, the band, what is missing) on it."""
+def render(fig_data: A.FigureData, res: A.Results) -> tuple[Figure, list[str]]:
+    """One figure of ``res`` (:class:`acvsdps.analysis.FigureData`), drawn, with its caption lines
+    (what is drawn, n, the band, what is missing) under the axes; not written anywhere."""
     fig, lines = _DRAW[fig_data.spec.kind](fig_data, res)
+    if fig_data.spec.kind in ("curves", "km"):
+        _legends_above(fig, fig.axes)
     _footer(fig, lines)
+    return fig, lines
+
+
+def draw_figure(fig_data: A.FigureData, res: A.Results, out_dir: str | Path) -> FigureInfo:
+    """Draw one figure of ``res`` (:func:`render`) and write it to ``out_dir`` as PNG and PDF."""
+    fig, lines = render(fig_data, res)
     info = FigureInfo(fig_data.spec.name, fig_data.title, ". ".join(lines), missing=list(fig_data.missing))
     info.paths = _save(fig, Path(out_dir), info.name)
     return info

@@ -61,6 +61,37 @@ def test_figures_png_pdf_n_band_and_missing(runs, tmp_path):
     assert "CMA-ES 5x5 seed 1" in infos["fig1_policies"].caption and "DDPG x1 5x5 seed 1" in infos["fig1_policies"].caption
 
 
+def _boxes(fig):
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    return r, fig.bbox
+
+
+def test_legends_sit_above_the_data_and_the_caption_fits(runs):
+    """Legends of the curve and Kaplan-Meier figures used to sit inside the axes, over the curves (Fig. 3,
+    Fig. 4 a, the Pendulum figure); each now sits above its panel's axes, under the figure's title, the
+    panels' axes start at the same height, and the caption under them fits the figure's width."""
+    res = A.compute(A.load_runs(runs), A.Options(**FAST, seed=1))
+    checked = 0
+    for f in res.figures:
+        if f.spec.kind not in ("curves", "km"):
+            continue
+        fig, _ = plots.render(f, res)
+        r, page = _boxes(fig)
+        axes = [ax for ax in fig.axes if ax.get_legend() is not None]
+        assert axes, f.spec.name
+        for ax in axes:
+            leg, box = ax.get_legend().get_window_extent(r), ax.get_window_extent(r)
+            assert leg.y0 >= box.y1 - 0.5, f"{f.spec.name}: the legend overlaps the axes"
+            assert leg.y1 <= fig._suptitle.get_window_extent(r).y0 + 0.5, f"{f.spec.name}: the legend overlaps the title"
+            assert page.x0 <= leg.x0 and leg.x1 <= page.x1
+        assert len({round(ax.get_window_extent(r).y1) for ax in fig.axes}) == 1, f"{f.spec.name}: panels not aligned"
+        caption = fig.supxlabel_text if hasattr(fig, "supxlabel_text") else fig._supxlabel
+        assert caption.get_window_extent(r).x1 <= page.x1, f"{f.spec.name}: the caption runs off the figure"
+        checked += 1
+    assert checked == 4  # figures 2-5
+
+
 def test_fig1_shows_a_run_that_learned_and_says_how_many_did(runs, tmp_path):
     """Fig. 1 (b) used to show the median of all runs, a stuck one when fewer than half learn; it shows
     the median of the runs that learned, and says how many of how many did (all runs when none did)."""

@@ -393,6 +393,24 @@ def test_a_report_across_two_tasks_has_the_summary_and_the_profiles(tmp_path):
     assert "profiles.png" in figs and "curves_gym_Pendulum_v1.png" in figs and "curves_gym_AcvsdpsPoint_v0.png" in figs
 
 
+def test_a_fixed_horizon_tasks_length_panel_says_so():
+    """On a task whose episodes all last the same (Pendulum: 200 steps), the time-per-episode panel is a
+    flat line; the panel says why, and the return panel does not."""
+    from acvsdps import analysis as A
+    from acvsdps import plots
+
+    def notes(lengths):
+        df = pd.concat([_episodes("gym:Pendulum-v1", [-1200 + 50 * k for k in range(11)], lengths=lengths, seed=s) for s in range(3)],
+                       ignore_index=True)
+        res = A.compute((df, []), A.Options(n_resamples=20))
+        (curves,) = [f for f in res.figures if f.spec.kind == "curves"]
+        fig, _ = plots.render(curves, res)
+        return [[t.get_text() for t in ax.texts if "every episode shown" in t.get_text()] for ax in fig.axes]
+
+    assert notes(None) == [["every episode shown lasted 200 steps"], []]
+    assert notes([200] * 10 + [199]) == [[], []]  # one shorter episode: a real curve, no note
+
+
 def test_trains_summary_counts_success_by_the_tasks_return(tmp_path):
     """``train``'s summary and live counters judge a Gymnasium task's episodes by its return threshold
     (Pendulum: -200), not by ``terminated`` (which Pendulum never sets)."""
