@@ -220,6 +220,28 @@ def test_plot_through_the_cli(runs, tmp_path, capsys):
     _png_ok(out / "fig2_ddpg_vs_cmaes.png")
 
 
+def test_plot_and_report_name_older_figures_they_did_not_make_and_leave_them(runs, tmp_path, capsys):
+    """A figure from an earlier command (other runs, another study) left in the output folder could be
+    taken for a current one: plot and report name such files on stderr, and leave them as they were."""
+    cli = _register_cli()
+    out = tmp_path / "figs"
+    out.mkdir()
+    (out / "curves_gym_Swimmer_v5.png").write_bytes(b"old figure")
+    (out / "notes.txt").write_text("mine")
+    assert cli.main(["plot", str(runs), "--out", str(out), "--resamples", "20"]) == 0
+    err = capsys.readouterr().err
+    assert f"1 figure file(s) in {str(out)!r} were not made by this command (left as they were): curves_gym_Swimmer_v5.png" in err
+    assert (out / "curves_gym_Swimmer_v5.png").read_bytes() == b"old figure" and (out / "notes.txt").read_text() == "mine"
+    assert cli.main(["plot", str(runs), "--out", str(tmp_path / "clean"), "--resamples", "20"]) == 0
+    assert "not made by this command" not in capsys.readouterr().err
+    rep = tmp_path / "rep"
+    (rep / "figures").mkdir(parents=True)
+    (rep / "figures" / "fig9_gone.pdf").write_bytes(b"%PDF-old")
+    assert cli.main(["report", str(runs), "--out", str(rep), "--resamples", "20"]) == 0
+    err = capsys.readouterr().err
+    assert "1 figure file(s)" in err and err.strip().endswith("fig9_gone.pdf") and (rep / "figures" / "fig9_gone.pdf").exists()
+
+
 def test_options_hold_one_stay_rule():
     import dataclasses
 
