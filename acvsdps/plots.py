@@ -222,11 +222,26 @@ def plot_outcomes(counts: pd.DataFrame, ax: Axes | None = None) -> Axes:
             if wi:
                 ax.text(l + wi / 2, yi, str(int(wi)), ha="center", va="center", fontsize=8, color="white")
         left += w
-    ax.set_yticks(y, [f"{l} (n={int(t)})" for l, t in zip(labels, counts["total"])] if len(labels) else [])
+    ax.set_yticks(y, [_wrap_label(f"{l} (n={int(t)})") for l, t in zip(labels, counts["total"])] if len(labels) else [])
     ax.invert_yaxis()
     ax.set_xlabel("runs")
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=3, frameon=False)
+    from matplotlib.transforms import offset_copy
+
+    # under the x label (40 points below the axes whatever their height), right-aligned with the axes, so it
+    # never runs off the figure's right edge
+    ax.legend(fontsize=7, loc="upper right", bbox_to_anchor=(1.0, 0.0), bbox_transform=offset_copy(ax.transAxes, ax.figure, y=-40, units="points"),
+              ncol=3, frameon=False)
     return ax
+
+
+#: A bar chart's configuration labels wrap at this many characters (at a word: a long settings tag on a line of its own).
+LABEL_WRAP = 44
+
+
+def _wrap_label(text: str) -> str:
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, LABEL_WRAP, break_long_words=False, break_on_hyphens=False)) or text
 
 
 def _color(colors: Mapping[str, str] | None, label: str) -> str:
@@ -475,7 +490,8 @@ def _draw_km(fig_data: A.FigureData, res: A.Results) -> tuple[Figure, list[str]]
 
 def _draw_outcomes(fig_data: A.FigureData, res: A.Results) -> tuple[Figure, list[str]]:
     (counts,) = fig_data.panels
-    fig, axes = _figure(1, width=8.0, height=3.2 + 0.25 * max(1, len(counts)))
+    lines = [_wrap_label(f"{l} (n=10)").count("\n") + 1 for l in counts.index]  # rows of text per bar
+    fig, axes = _figure(1, width=8.0, height=3.2 + 0.22 * max(1, sum(max(n, 1.2) for n in lines)))
     plot_outcomes(counts, ax=axes[0])
     fig.suptitle(fig_data.title, fontsize=11)
     return fig, [f"labels from the chosen episodes; learned = {_stay_words(res)} (docs/analysis.md)", res.options.episodes_text()]

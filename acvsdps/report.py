@@ -202,7 +202,8 @@ def _warnings(res: A.Results) -> list[str]:
                      f"success; give one with --task-threshold {env}=R")
     labs = [l for l in res.configs["label"] if " [" in l]
     if labs:
-        w.append("several configuration hashes share a label; they are kept apart and tagged [cfg]: " + ", ".join(sorted(labs)))
+        w.append("several configuration hashes share a label; they are kept apart, each tagged with the settings in which they "
+                 "differ (or its cfg hash, the table's last column): " + ", ".join(sorted(labs)))
     return w
 
 

@@ -87,6 +87,25 @@ def test_two_cfgs_with_one_label_are_kept_apart():
     assert labels == {"DDPG x1 5x5 [aaa]", "DDPG x1 5x5 [bbb]"}
 
 
+def test_cfgs_sharing_a_label_are_named_by_the_settings_in_which_they_differ():
+    def meta(cid, budget=None, **settings):
+        base = {"activation": "relu", "generations": 200, "sigma0": 0.5, "diagonal": False}
+        return {"config_id": cid, "config": {"algo": "cmaes", "minibatches": 0, "size": "5x5", "protocol": "paper", "env": "mountaincar",
+                                             "budget": budget, "settings": base | settings}}
+
+    a1 = meta("a1", generations=34, episodes_per_candidate=3)
+    two = [a1, meta("b2", generations=100, episodes_per_candidate=1), a1]  # a configuration's runs: one _run.json each
+    assert A.cfg_names(two) == {"a1": "episodes_per_candidate=3, generations=34", "b2": "episodes_per_candidate=1, generations=100"}
+    assert A.cfg_names([meta("a1", budget=1000), meta("b2", sigma0=0.25, diagonal=True)]) == {
+        "a1": "budget=1000, diagonal=false, sigma0=0.5", "b2": "budget=none, diagonal=true, sigma0=0.25"}
+    assert A.cfg_names([meta("a1")]) == {}  # alone under its label: nothing to tell apart
+    long = [meta("a1", activation="a" * 60), meta("b2")]
+    assert A.cfg_names(long) == {"a1": "a1", "b2": "b2"}  # too long for a legend: the hash
+    df = pd.concat([episodes("cmaes", cfg="a1"), episodes("cmaes", cfg="b2")])
+    assert set(A.with_labels(df, A.cfg_names(two))["label"]) == {"CMA-ES 5x5 [episodes_per_candidate=3, generations=34]",
+                                                                "CMA-ES 5x5 [episodes_per_candidate=1, generations=100]"}
+
+
 def test_episode_views_select_the_paper_default():
     d = episodes("ddpg", lengths=[10, 20])
     d_eval = episodes("ddpg", lengths=[5], env_steps=[30], phase="eval")

@@ -606,6 +606,11 @@ def test_two_configurations_under_one_label_are_kept_apart(tiny_runs):
     assert per_label == {f"DDPG x1 5x5 [{a}]": 2, f"DDPG x1 5x5 [{b}]": 2, "CMA-ES 5x5": 2}
     sc = A.sample_complexity(df, "paper", A.StayRule())
     assert sc.groupby("label").size().to_dict() == per_label  # and so is every statistic
+    # the analysis (figures, report) names them by the setting in which they differ, from their _run.json
+    res = A.compute(A.load_runs(tiny_runs), A.Options(n_resamples=10), claims=False)
+    assert set(res.configs["label"]) == {"DDPG x1 5x5 [budget=300]", "DDPG x1 5x5 [budget=400]", "CMA-ES 5x5"}
+    assert A.run_table(res.episodes).groupby("label").size().to_dict() == {"DDPG x1 5x5 [budget=300]": 2, "DDPG x1 5x5 [budget=400]": 2,
+                                                                           "CMA-ES 5x5": 2}
 
 
 def test_schema_version_is_written_and_a_log_without_one_reads_as_version_1(runs):

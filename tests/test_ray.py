@@ -177,8 +177,9 @@ def test_a_ray_sweep_stopped_by_a_signal_checkpoints_on_the_driver_and_resumes(s
            "--generations", "120", "--executor", "ray", "--workers", "2", "-q", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(cmd + ["--checkpoint-every", "0.5"], stderr=subprocess.PIPE, text=True)
     t0 = time.time()
-    while not glob.glob(f"{out}/algo=ddpg/**/_checkpoint.npz", recursive=True) and time.time() - t0 < 120:
-        time.sleep(0.05)
+    while not glob.glob(f"{out}/algo=ddpg/**/_checkpoint.npz", recursive=True) and time.time() - t0 < 300 and proc.poll() is None:
+        time.sleep(0.05)  # Ray's start and the first checkpoints take seconds here, minutes on a loaded machine
+    assert proc.poll() is None and glob.glob(f"{out}/algo=ddpg/**/_checkpoint.npz", recursive=True), "no DDPG checkpoint within 300 s"
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=180)
     assert proc.returncode == 128 + sig, err

@@ -411,6 +411,36 @@ def test_a_fixed_horizon_tasks_length_panel_says_so():
     assert notes([200] * 10 + [199]) == [[], []]  # one shorter episode: a real curve, no note
 
 
+def test_long_labels_keep_the_outcome_figure_whole():
+    """Two CMA-ES configurations on Pendulum that differ in two settings get long labels; the outcome
+    figure wraps them, and its legend stays inside the figure (it used to run off the right edge, and
+    constrained layout gave up)."""
+    import warnings
+
+    from acvsdps import analysis as A
+    from acvsdps import plots
+
+    parts, metas = [], []
+    for cfg, gens, reps in (("c1", 100, 1), ("c3", 34, 3)):
+        for s in range(3):
+            parts.append(_episodes("gym:Pendulum-v1", [-1200 + 100 * k for k in range(11)], seed=s).assign(cfg=cfg))
+            metas.append({"config_id": cfg, "seed": s, "config": {"algo": "cmaes", "minibatches": 0, "size": "5x5", "protocol": "paper",
+                          "env": "gym:Pendulum-v1", "budget": None, "settings": {"generations": gens, "episodes_per_candidate": reps}}})
+    res = A.compute((pd.concat(parts, ignore_index=True), metas), A.Options(n_resamples=20))
+    assert set(res.configs["label"]) == {"CMA-ES 5x5 (gym:Pendulum-v1) [episodes_per_candidate=1, generations=100]",
+                                         "CMA-ES 5x5 (gym:Pendulum-v1) [episodes_per_candidate=3, generations=34]"}
+    (outcomes,) = [f for f in res.figures if f.spec.kind == "outcomes"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # "constrained_layout not applied because axes sizes collapsed to zero"
+        fig, _ = plots.render(outcomes, res)
+        fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    (ax,) = fig.axes
+    leg, page = ax.get_legend().get_window_extent(r), fig.bbox
+    assert page.x0 <= leg.x0 and leg.x1 <= page.x1 and leg.y1 <= ax.get_window_extent(r).y0
+    assert all(t.get_window_extent(r).x0 >= page.x0 for t in ax.get_yticklabels())
+
+
 def test_trains_summary_counts_success_by_the_tasks_return(tmp_path):
     """``train``'s summary and live counters judge a Gymnasium task's episodes by its return threshold
     (Pendulum: -200), not by ``terminated`` (which Pendulum never sets)."""

@@ -25,7 +25,7 @@ from .complexity import (KM, KMCurve, Pair, at_horizon, censored_values, compare
                          kaplan_meier, km_curves, km_median_ci, km_quantile, mann_whitney_p, probability_of_improvement,
                          sample_complexity, sample_complexity_table, stay_index)
 from .curves import STAT_FUNCS, aggregate_curves, bootstrap_ci, interaction_grid, pooled_curve, run_curves, statistic
-from .episodes import (CONFIG_KEYS, OTHER_COLORS, RUN_KEYS, Config, config_color, config_label, config_order, configs_table,
+from .episodes import (CONFIG_KEYS, OTHER_COLORS, RUN_KEYS, Config, cfg_names, config_color, config_label, config_order, configs_table,
                        meta_label, ordered_episodes, ordered_labels, resolve, run_table, select_episodes, size_params, with_labels)
 from .format import FORMATTER, format_count
 from .options import (EPISODE_DESCRIPTIONS, EPISODE_VIEWS, MEASURES, METRICS, STAT_NAMES, STATS, STAY_FIELDS, VIEWS, AnalysisError,

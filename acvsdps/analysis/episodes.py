@@ -5,12 +5,16 @@ configuration x a seed.  A configuration's ``label`` ("DDPG x1 5x5") is for disp
 from the columns (:func:`config_label`), configurations are ordered by their columns
 (:func:`config_order`), a study names its configurations as column values (:class:`Config`) and finds
 them by those columns (:func:`resolve`); no label is parsed back.  Two configuration hashes (``cfg``)
-that would share a label get ``" [cfg]"`` appended, so a label names exactly one configuration.
+that would share a label get the settings in which they differ appended (``" [generations=34,
+episodes_per_candidate=3]"``, :func:`cfg_names`), else their hash (``" [f0b3168644]"``), so a label
+names exactly one configuration.
 """
 
 from __future__ import annotations
 
+import json
 import zlib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Iterator
 
@@ -94,9 +98,47 @@ def ordered_labels(frame: pd.DataFrame) -> list[str]:
     return [r.label for r in sorted(keys.itertuples(index=False), key=lambda r: config_order(r.algo, r.minibatches, r.size, r.protocol, r.env, r.label))]
 
 
-def with_labels(df: pd.DataFrame) -> pd.DataFrame:
+#: Longest settings text a label may carry (:func:`cfg_names`); a longer one is replaced by the hash.
+MAX_CFG_NAME = 48
+
+
+def cfg_names(metas: list[dict[str, Any]]) -> dict[str, str]:
+    """For the configuration hashes (``cfg``) that share a label, the settings in which they differ, as
+    ``"k=v, k=v"`` (the budget and the algorithm's settings by name, from each run's ``_run.json``), for
+    :func:`with_labels`: a legend then says what tells two configurations apart.  Where one of a label's
+    texts would be empty, longer than :data:`MAX_CFG_NAME` characters or not unique, all of that label's
+    configurations keep their hashes."""
+    by_label: dict[str, dict[str, dict[str, Any]]] = {}
+    for m in metas:
+        c, cid = m.get("config"), m.get("config_id")
+        if isinstance(c, dict) and cid:
+            by_label.setdefault(meta_label(m), {})[str(cid)] = {"budget": c.get("budget"), **(c.get("settings") or {})}
+    out: dict[str, str] = {}
+    for cfgs in by_label.values():
+        if len(cfgs) < 2:
+            continue
+        keys = sorted({k for f in cfgs.values() for k in f})
+        differ = [k for k in keys if len({json.dumps(f.get(k), sort_keys=True) for f in cfgs.values()}) > 1]
+        texts = {cid: ", ".join(f"{k}={_setting_text(f.get(k))}" for k in differ) for cid, f in cfgs.items()}
+        ok = len(set(texts.values())) == len(texts) and all(0 < len(t) <= MAX_CFG_NAME for t in texts.values())
+        out.update({cid: t if ok else cid for cid, t in texts.items()})  # all by their settings, or all by their hashes
+    return out
+
+
+def _setting_text(v: Any) -> str:
+    if v is None:
+        return "none"
+    if isinstance(v, float):
+        return f"{v:g}"
+    if isinstance(v, (list, tuple)):
+        return "x".join(map(str, v))
+    return str(v).lower() if isinstance(v, bool) else str(v)
+
+
+def with_labels(df: pd.DataFrame, names: Mapping[str, str] | None = None) -> pd.DataFrame:
     """``df`` with a ``label`` column (see :func:`config_label`).  When several configuration hashes
-    (``cfg``) share a label (e.g. two budgets), each gets ``" [cfg]"`` appended, so that different
+    (``cfg``) share a label (e.g. two budgets), each gets ``" [NAME]"`` appended, ``NAME`` its entry of
+    ``names`` (:func:`cfg_names`: the settings in which they differ) or else its hash, so that different
     settings are never pooled."""
     if "label" in df.columns:
         return df
@@ -107,7 +149,8 @@ def with_labels(df: pd.DataFrame) -> pd.DataFrame:
     keys = out[list(CONFIG_KEYS)].drop_duplicates()
     keys["label"] = [config_label(r.algo, r.minibatches, r.size, r.protocol, r.env) for r in keys.itertuples()]
     dup = keys.groupby("label")["cfg"].transform("nunique") > 1
-    keys.loc[dup, "label"] = keys.loc[dup, "label"] + " [" + keys.loc[dup, "cfg"].astype(str) + "]"
+    names = names or {}
+    keys.loc[dup, "label"] = keys.loc[dup, "label"] + " [" + keys.loc[dup, "cfg"].astype(str).map(lambda c: names.get(c, c)) + "]"
     return out.merge(keys, on=list(CONFIG_KEYS), how="left")
 
 

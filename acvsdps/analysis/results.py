@@ -16,7 +16,7 @@ import pandas as pd
 
 from .complexity import KMCurve, compare_configs, km_curves, sample_complexity, sample_complexity_table
 from .curves import aggregate_curves, interaction_grid, pooled_curve, run_curves
-from .episodes import OTHER_COLORS, Config, config_color, config_label, configs_table, ordered_labels, resolve, run_table, select_episodes, with_labels
+from .episodes import OTHER_COLORS, Config, cfg_names, config_color, config_label, configs_table, ordered_labels, resolve, run_table, select_episodes, with_labels
 from .options import MEASURES, STAT_NAMES, Options
 from .outcomes import learned_runs, outcome_counts, outcome_labels, representative_seed
 from .policies import PolicyView, policy_view
@@ -255,7 +255,7 @@ def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = T
     o = options or Options()
     df, metas = runs
     skipped = dict(df.attrs.get("skipped", {}))
-    df = with_labels(df)
+    df = with_labels(df, cfg_names(metas))
     df.attrs["skipped"] = skipped
     configs = configs_table(df)
     study = S.pick(configs, o)
