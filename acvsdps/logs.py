@@ -341,14 +341,21 @@ def versions() -> dict[str, str]:
     }
 
 
-def code_revision() -> str:
-    """``git describe``-like revision of the package's checkout (``+dirty`` if modified), or ``unknown``."""
-    root = Path(__file__).resolve().parent.parent
+#: What ``+dirty`` watches (:func:`code_revision`): the code that runs and its dependencies, not the docs,
+#: results or tests of the checkout (regenerating ``docs/results`` in place must not mark its own runs).
+CODE_PATHS = ("acvsdps", "pyproject.toml")
+
+
+def code_revision(root: Path | None = None) -> str:
+    """The commit of the package's checkout, with ``+dirty`` if its code (:data:`CODE_PATHS`) differs
+    from that commit; ``unknown`` outside a git checkout."""
+    root = Path(__file__).resolve().parent.parent if root is None else Path(root)
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5)
         if rev.returncode != 0:
             return "unknown"
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", *CODE_PATHS], cwd=root, capture_output=True,
+                               text=True, timeout=5)
         return rev.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"

@@ -208,6 +208,33 @@ def test_cli_unwritable_output(tmp_path):
     assert blocker.read_text() == "keep me"
 
 
+def test_code_revision_is_dirty_only_when_the_code_changed(tmp_path):
+    """``+dirty`` says the code that ran is not the commit's: a change to the package or pyproject.toml
+    sets it; results, docs and tests regenerated in the checkout do not (docs/results' own runs were
+    marked dirty by the runs folder being rewritten)."""
+    import subprocess
+
+    def git(*args):
+        subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    for f in ("acvsdps/engine.py", "pyproject.toml", "docs/results/runs/x.json", "tests/test_x.py"):
+        (tmp_path / f).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / f).write_text("a\n")
+    git("init", "-q")
+    git("add", "-A")
+    git("commit", "-q", "-m", "c")
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=tmp_path, capture_output=True, text=True).stdout.strip()
+    assert logs.code_revision(tmp_path) == head
+    (tmp_path / "docs/results/runs/x.json").unlink()
+    (tmp_path / "tests/test_x.py").write_text("b\n")
+    assert logs.code_revision(tmp_path) == head
+    for f in ("acvsdps/engine.py", "pyproject.toml"):
+        (tmp_path / f).write_text("b\n")
+        assert logs.code_revision(tmp_path) == head + "+dirty"
+        git("checkout", "--", f)
+    assert logs.code_revision(tmp_path / "nowhere") == "unknown" and logs.code_revision(tmp_path.parent) == "unknown"
+
+
 def test_code_revision_is_read_when_the_job_starts(tmp_path, monkeypatch):
     """The revision recorded is that of the code that ran, even if the checkout changes meanwhile."""
     calls = iter(["rev-at-start", "rev-later", "rev-later", "rev-later"])
