@@ -17,7 +17,7 @@ help:
 	@echo "make test       set up and run the default test suite (about 3 minutes on 2 cores; TEST_WORKERS=0: one process)"
 	@echo "make test-slow  the long checks (pytest -m slow): learning, 28 real kill trials, sweeps stopped by signals (about 10 minutes)"
 	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
-	@echo "make reproduce-tasks  DDPG and CMA-ES on gym:Pendulum-v1 (10 seeds) and gym:Swimmer-v5 (5 seeds), report into docs/results/tasks (installs the mujoco extra; ~10 min)"
+	@echo "make reproduce-tasks  DDPG and CMA-ES on gym:Pendulum-v1 (10 seeds) and gym:Swimmer-v5 (5 seeds), report into docs/results/tasks (installs the mujoco extra; about 6 minutes)"
 	@echo "make bench      acvsdps beside Stable-Baselines3 and pycma, same settings (installs the bench extra; ~8 min)"
 	@echo "make bench-ray  sweep's Ray executor beside the local one on this machine: wall time, bytes per job, identical logs (~8 min)"
 	@echo "make clean      remove the virtualenv and demo outputs"
@@ -57,7 +57,7 @@ reproduce: setup
 # Does it learn beyond the mountain car? (issue 9; docs/learning.md)  DDPG and CMA-ES on Gymnasium's Pendulum-v1
 # (10 seeds: DDPG 50,000 interactions; CMA-ES 100 generations of one episode per candidate, about 320,000, and
 # 34 generations of three, about 330,000) and MuJoCo's Swimmer-v5 (5 seeds: DDPG 100,000; CMA-ES 30
-# generations, about 520,000), then one report.  About 10 minutes on 2 cores.
+# generations, about 520,000), then one report.  About 6 minutes on 2 cores (5 min 31 s measured).
 TASK_RUNS ?= docs/results/tasks/runs
 TASK_RESULTS ?= docs/results/tasks
 $(VENV)/.mujoco: $(VENV)/.installed
