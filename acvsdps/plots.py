@@ -164,7 +164,8 @@ def plot_policy(
                     path_effects=[pe.Stroke(linewidth=2.6, foreground="white"), pe.Normal()])
         reach = f"; goal from {n_all - n_fail} of {n_all} grid starts"
     ax.axvline(A.GOAL_POSITION, color="k", ls="--", lw=0.8)
-    ax.text(A.GOAL_POSITION, v[-1], " goal", va="top", ha="left", fontsize=8)
+    ax.text(A.GOAL_POSITION, v[-1], "goal ", va="top", ha="right", fontsize=8,  # left of its line, on a light box: readable on any colour
+            bbox=dict(facecolor="white", alpha=0.75, lw=0, pad=0.8))
     ax.set_xlim(p[0], max(p[-1], float(traj["p"].max())))
     ax.set_xlabel("position p")
     ax.set_ylabel("velocity v")
