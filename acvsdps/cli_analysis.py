@@ -127,7 +127,7 @@ def register(app: typer.Typer) -> None:
     """Add the ``plot`` and ``report`` commands to ``app``."""
     _command(app, "plot", "figures", "Folder for the figures (PNG and PDF each).",
              "per-run: curves on a common grid with bootstrap CIs; pooled: the original code's pooled, smoothed view.", PLOT_EPILOG,
-             "Draw the study's figures (the paper's Figs. 1-4, or generic curves) and the sample-complexity and outcome figures from a runs folder.",
+             "Draw the study's figures (the paper's Figures 1-4, or generic curves) and the sample-complexity and outcome figures from a runs folder.",
              _plot)
     _command(app, "report", "report", "Folder for report.md, report.html and figures/.", "per-run or pooled (see `acvsdps plot --help`).",
              REPORT_EPILOG, "Write report.md and a self-contained report.html: setup, figures, sample complexity, comparisons, claims, outcomes.",
