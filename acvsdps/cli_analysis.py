@@ -71,7 +71,7 @@ def _plot(runs_dir: str, out: str, o: Any, skip_bad: bool) -> None:
         paths = plots.make_figures(res, out_dir)
     for p in paths:
         print(p)
-    _note_older_figures(out_dir, paths)
+    _note_older_figures(paths)
 
 
 def _report(runs_dir: str, out: str, o: Any, skip_bad: bool) -> None:
@@ -80,12 +80,12 @@ def _report(runs_dir: str, out: str, o: Any, skip_bad: bool) -> None:
 
     loaded = analysis.load_runs(runs_dir, skip_bad)  # read once; fail early, before creating the output folder
     _list_skipped(loaded.episodes)
+    written: list[Path] = []
     with _output_folder(out):
-        md, html = write_report(runs_dir, out, skip_bad=skip_bad, loaded=loaded, options=o)
+        md, html = write_report(runs_dir, out, skip_bad=skip_bad, loaded=loaded, options=o, written=written)
     print(md)
     print(html)
-    fig_dir = Path(out) / "figures"
-    _note_older_figures(fig_dir, [fig_dir / Path(f).name for f in _linked_figures(md)])
+    _note_older_figures(written)
 
 
 def _command(app: typer.Typer, name: str, out_default: str, out_help: str, view_help: str, epilog: str, doc: str, run) -> None:
@@ -134,26 +134,20 @@ def register(app: typer.Typer) -> None:
              _report)
 
 
-def _linked_figures(md: Path) -> list[str]:
-    """The figure files a report links (``figures/NAME.png``) and their PDFs."""
-    import re
-
-    names = re.findall(r"\]\(figures/([^)\s]+\.png)\)", md.read_text(encoding="utf-8"))
-    return [n for png in names for n in (png, png[:-4] + ".pdf")]
-
-
-def _note_older_figures(out_dir: Path, written: list[Path]) -> None:
-    """Say on stderr which figure files (PNG, PDF) in ``out_dir`` this command did not make: figures of
-    an earlier command (other runs, another study) that a reader could take for current ones.  They are
-    left where they are: the folder may hold figures the user put there."""
+def _note_older_figures(written: list[Path]) -> None:
+    """Say on stderr which figure files (PNG, PDF) in the folders this command wrote figures into it did
+    not make: figures of an earlier command (other runs, another study) that a reader could take for
+    current ones.  They are left where they are: the folder may hold figures the user put there."""
     import sys
 
-    made = {Path(p).resolve() for p in written}
-    older = sorted(p.name for p in Path(out_dir).glob("*") if p.suffix in (".png", ".pdf") and p.is_file() and p.resolve() not in made)
-    if older:
-        shown = ", ".join(older[:8]) + (f" and {len(older) - 8} more" if len(older) > 8 else "")
-        print(f"acvsdps: note: {len(older)} figure file(s) in {str(out_dir)!r} were not made by this command (left as they were): {shown}",
-              file=sys.stderr)
+    figures = [Path(p) for p in written if Path(p).suffix in (".png", ".pdf")]
+    made = {p.resolve() for p in figures}
+    for folder in sorted({p.parent for p in figures}):
+        older = sorted(p.name for p in folder.glob("*") if p.suffix in (".png", ".pdf") and p.is_file() and p.resolve() not in made)
+        if older:
+            shown = ", ".join(older[:8]) + (f" and {len(older) - 8} more" if len(older) > 8 else "")
+            print(f"acvsdps: note: {len(older)} figure file(s) in {str(folder)!r} were not made by this command (left as they were): {shown}",
+                  file=sys.stderr)
 
 
 def _list_skipped(df) -> None:

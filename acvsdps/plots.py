@@ -223,7 +223,7 @@ def plot_outcomes(counts: pd.DataFrame, ax: Axes | None = None) -> Axes:
             if wi:
                 ax.text(l + wi / 2, yi, str(int(wi)), ha="center", va="center", fontsize=8, color="white")
         left += w
-    ax.set_yticks(y, [_wrap_label(f"{l} (n={int(t)})") for l, t in zip(labels, counts["total"])] if len(labels) else [])
+    ax.set_yticks(y, _outcome_ticks(counts))
     ax.invert_yaxis()
     ax.set_xlabel("runs")
     from matplotlib.transforms import offset_copy
@@ -239,10 +239,12 @@ def plot_outcomes(counts: pd.DataFrame, ax: Axes | None = None) -> Axes:
 LABEL_WRAP = 44
 
 
-def _wrap_label(text: str) -> str:
+def _outcome_ticks(counts: pd.DataFrame) -> list[str]:
+    """The outcome chart's configuration labels, ``"LABEL (n=N)"``, wrapped at :data:`LABEL_WRAP` (at a word)."""
     import textwrap
 
-    return "\n".join(textwrap.wrap(text, LABEL_WRAP, break_long_words=False, break_on_hyphens=False)) or text
+    ticks = [f"{l} (n={int(t)})" for l, t in zip(counts.index, counts["total"])]
+    return ["\n".join(textwrap.wrap(t, LABEL_WRAP, break_long_words=False, break_on_hyphens=False)) or t for t in ticks]
 
 
 def _color(colors: Mapping[str, str] | None, label: str) -> str:
@@ -289,10 +291,11 @@ def _save(fig: Figure, out_dir: Path, name: str) -> list[Path]:
 
 
 @contextlib.contextmanager
-def staged_output(out_dir: str | Path) -> Iterator[Path]:
+def staged_output(out_dir: str | Path, written: list[Path] | None = None) -> Iterator[Path]:
     """Write a command's outputs all or nothing: yields a hidden staging folder inside ``out_dir``;
     when the block ends, every file written there is renamed into place (renames within one file
-    system need no space), and the staging folder is removed whatever happens.
+    system need no space), and the staging folder is removed whatever happens.  ``written``: the
+    paths renamed into place are appended to it.
 
     A failed write (a full disk, a read-only folder) or any error in the block leaves ``out_dir`` as
     it was: no partial file replaces a good one, and no earlier figure is replaced by a new one while
@@ -316,6 +319,8 @@ def staged_output(out_dir: str | Path) -> Iterator[Path]:
         for src, dst in moves:
             os.replace(src, dst)
             renamed += 1
+            if written is not None:
+                written.append(dst)
     except OSError as e:
         name = str(e.filename) if e.filename else str(out_dir)
         if name.startswith(str(stage)):
@@ -491,7 +496,7 @@ def _draw_km(fig_data: A.FigureData, res: A.Results) -> tuple[Figure, list[str]]
 
 def _draw_outcomes(fig_data: A.FigureData, res: A.Results) -> tuple[Figure, list[str]]:
     (counts,) = fig_data.panels
-    lines = [_wrap_label(f"{l} (n=10)").count("\n") + 1 for l in counts.index]  # rows of text per bar
+    lines = [t.count("\n") + 1 for t in _outcome_ticks(counts)]  # rows of text per bar
     fig, axes = _figure(1, width=8.0, height=3.2 + 0.22 * max(1, sum(max(n, 1.2) for n in lines)))
     plot_outcomes(counts, ax=axes[0])
     fig.suptitle(fig_data.title, fontsize=11)

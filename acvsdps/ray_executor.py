@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import signal
 import time
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,7 @@ from typing import Any
 from rich.console import Console
 
 from .config import ConfigError, TrainSpec, format_seeds
-from .runner import RunStore
+from .runner import Interrupted, RunStore, StopSignals
 
 try:
     import ray
@@ -137,8 +138,6 @@ def _run_job(spec: TrainSpec, tag: tuple[int, int], inbox, out: str, command: st
     inbox; progress is sent without waiting.  ``tag``: (job, attempt), on every message; the last one,
     "ended", tells the driver that nothing more will come (a cancelled task's object ref is ready before
     the task has finished checkpointing, so the driver waits for this instead)."""
-    import signal
-
     from . import checkpoint, runner
 
     runner.STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # ray.cancel() sends SIGINT: checkpoint, then stop
@@ -246,44 +245,18 @@ class RayExecutor:
         self.title = f"acvsdps sweep (ray: {self._cluster_cpus():g} CPUs on {len(nodes)} node{'s' if len(nodes) != 1 else ''})"
         if not self.quiet:
             self.console.print(f"[dim]ray: {len(nodes)} node(s), {self._cluster_cpus():g} CPUs, on {where}[/dim]")
-        self._watch_signals()
+        # SIGINT and SIGTERM to the driver are noted, not raised where they land (inside a Ray call, Ray would
+        # turn them into a plain KeyboardInterrupt, or lose what it was reading): poll() raises Interrupted at
+        # its end, and the sweep stops every task.  A second one while stopping stops at once.
+        self.signals = StopSignals((signal.SIGINT, signal.SIGTERM), repeated_stops=True, in_job=True).__enter__()
         return self
-
-    def _watch_signals(self) -> None:
-        """SIGINT and SIGTERM to the driver are noted, not raised where they land (inside a Ray call, Ray
-        would turn them into a plain KeyboardInterrupt, or lose what it was reading): :meth:`poll` raises
-        :class:`acvsdps.runner.Interrupted` at its end, and the sweep stops every task.  A second one
-        while stopping stops at once."""
-        import signal
-        import threading
-
-        from .runner import Interrupted
-
-        self.stop_signum: int | None = None
-        self._old_handlers: dict[int, Any] = {}
-
-        def handler(signum, frame):
-            if self.stop_signum is not None:
-                raise Interrupted(signum)
-            self.stop_signum = signum
-
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self._old_handlers[sig] = signal.signal(sig, handler)
-
-    def _restore_signals(self) -> None:
-        import signal
-
-        for sig, old in self._old_handlers.items():
-            signal.signal(sig, old)
-        self._old_handlers = {}
 
     def __exit__(self, exc_type, exc, tb):
         try:
             if exc_type is not None and self.running:
                 self._stop_all(wait=issubclass(exc_type, KeyboardInterrupt))
         finally:
-            self._restore_signals()  # after the stop: a second signal meanwhile stops it at once
+            self.signals.__exit__()  # after the stop: a second signal meanwhile stops it at once
             for _, locks in self.running.values():
                 for lock in locks:
                     lock.release()
@@ -421,10 +394,8 @@ class RayExecutor:
                     events.append(("note", key, f"ran on other acvsdps sources ({result['code_fingerprint']}; here {checkpoint.code_fingerprint()}): "
                                                 "its logs name that code; install the same revision on every node"))  # fmt: skip
                 events.append(("done", key, int(result["env_steps"])))
-        if self.stop_signum is not None:
-            from .runner import Interrupted
-
-            raise Interrupted(self.stop_signum)  # every write read so far is applied; the sweep now stops the tasks
+        if self.signals.signum is not None:
+            raise Interrupted(self.signals.signum)  # every write read so far is applied; the sweep now stops the tasks
         return events
 
     def _deliver(self) -> list[tuple[str, int, Any]]:

@@ -314,19 +314,19 @@ def _across_blocks(res: A.Results) -> list[tuple]:
 
 
 def write_report(runs_dir: str | Path, out_dir: str | Path = "report", skip_bad: bool = False, loaded: tuple | None = None,
-                 options: A.Options | None = None, **kw: Any) -> tuple[Path, Path]:  # fmt: skip
+                 options: A.Options | None = None, written: list[Path] | None = None, **kw: Any) -> tuple[Path, Path]:  # fmt: skip
     """Write ``out_dir/report.md`` (figures in ``out_dir/figures/``) and a self-contained
     ``out_dir/report.html``; returns both paths.  ``options`` (:class:`acvsdps.analysis.Options`) or
     its fields as keywords.  ``loaded``: what :func:`acvsdps.analysis.load_runs` returned (read once).
     Raises ConfigError for a missing or empty runs folder, a damaged log (unless ``skip_bad``: then
     it is left out and listed under Warnings), a bad option, or a failed write (a full disk, a
     read-only folder): all or nothing (:func:`acvsdps.plots.staged_output`), so a failure leaves
-    ``out_dir`` as it was."""
+    ``out_dir`` as it was.  ``written``: every file put in place is appended to it."""
     o = options if options is not None else A.Options.make(**kw)
     runs = A.load_runs(runs_dir, skip_bad) if loaded is None else loaded
     res = A.compute(runs, o)
     out_dir = Path(out_dir)
-    with plots.staged_output(out_dir) as stage:
+    with plots.staged_output(out_dir, written) as stage:
         render(res, runs_dir, stage)
     return out_dir / "report.md", out_dir / "report.html"
 

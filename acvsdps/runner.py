@@ -199,7 +199,7 @@ def train(
     if summaries and not quiet:
         console.print(f"[dim]skipping {len(summaries)} complete run(s) already in {out}[/dim]")
     locks = {seed: store.lock(spec, seed) for seed in todo}
-    signals = _Signals().__enter__()
+    signals = StopSignals().__enter__()
     try:
         mine = [seed for seed in todo if locks[seed].acquire()]
         busy = [seed for seed in todo if seed not in mine]
@@ -313,26 +313,30 @@ STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)
 REPEATED_SIGNAL_STOPS = True
 
 
-class _Signals:
+class StopSignals:
     """While a job computes, SIGINT and SIGTERM set a flag that it reads between two events (to
     checkpoint, then stop); a second one stops at once, and so does one that arrives while nothing is
     being computed (setting up, waiting for another process's lock).  Installed for the whole of
     :func:`train`, so a signal during set-up is not the default (a silent kill).  Only in the main thread
-    (where Python delivers signals)."""
+    (where Python delivers signals).  ``sigs`` and ``repeated_stops``: :data:`STOP_SIGNALS` and
+    :data:`REPEATED_SIGNAL_STOPS` (what this process set) unless given; ``in_job``: note the first signal
+    from the start (the Ray executor's driver notes one and raises it at the end of a poll)."""
 
-    def __init__(self):
+    def __init__(self, sigs: tuple[int, ...] | None = None, repeated_stops: bool | None = None, in_job: bool = False):
         self.signum: int | None = None
-        self.in_job = False
+        self.in_job = in_job
+        self.sigs, self.repeated_stops = sigs, repeated_stops
         self.old: dict[int, Any] = {}
 
     def _handler(self, signum, frame):
-        if (self.signum is not None and REPEATED_SIGNAL_STOPS) or not self.in_job:
+        repeated = REPEATED_SIGNAL_STOPS if self.repeated_stops is None else self.repeated_stops
+        if (self.signum is not None and repeated) or not self.in_job:
             raise Interrupted(signum)
         self.signum = self.signum or signum
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
-            for sig in STOP_SIGNALS:
+            for sig in STOP_SIGNALS if self.sigs is None else self.sigs:
                 self.old[sig] = signal.signal(sig, self._handler)
         return self
 
@@ -394,7 +398,7 @@ def _run_batch(spec: TrainSpec, store: RunStore, quiet: bool, console: Console, 
     try:
         own = signals is None
         if own:
-            signals = _Signals().__enter__()
+            signals = StopSignals().__enter__()
         signals.in_job = True
         with progress:
             for ev in backend.run():

@@ -389,7 +389,10 @@ class LocalExecutor:
     :func:`acvsdps.runner.train` on the run folders itself and reports its progress through a queue."""
 
     title = "acvsdps sweep"
-    stats: dict[int, dict[str, Any]] = {}  # nothing travels: the jobs write the run folders themselves
+
+    @property
+    def stats(self) -> dict[int, dict[str, Any]]:
+        return {}  # nothing travels: the jobs write the run folders themselves
 
     def __init__(self, out: Path, workers: int | None, n_jobs: int, checkpoint_every: float):
         self.out, self.checkpoint_every = out, checkpoint_every

@@ -86,8 +86,7 @@ def test_legends_sit_above_the_data_and_the_caption_fits(runs):
             assert leg.y1 <= fig._suptitle.get_window_extent(r).y0 + 0.5, f"{f.spec.name}: the legend overlaps the title"
             assert page.x0 <= leg.x0 and leg.x1 <= page.x1
         assert len({round(ax.get_window_extent(r).y1) for ax in fig.axes}) == 1, f"{f.spec.name}: panels not aligned"
-        caption = fig.supxlabel_text if hasattr(fig, "supxlabel_text") else fig._supxlabel
-        assert caption.get_window_extent(r).x1 <= page.x1, f"{f.spec.name}: the caption runs off the figure"
+        assert fig._supxlabel.get_window_extent(r).x1 <= page.x1, f"{f.spec.name}: the caption runs off the figure"
         checked += 1
     assert checked == 4  # figures 2-5
 
