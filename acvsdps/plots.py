@@ -544,7 +544,7 @@ def render(fig_data: A.FigureData, res: A.Results) -> tuple[Figure, list[str]]:
     """One figure of ``res`` (:class:`acvsdps.analysis.FigureData`), drawn, with its caption lines
     (what is drawn, n, the band, what is missing) under the axes; not written anywhere."""
     fig, lines = _DRAW[fig_data.spec.kind](fig_data, res)
-    if fig_data.spec.kind in ("curves", "km"):
+    if fig_data.spec.kind in ("curves", "km", "profiles"):
         _legends_above(fig, fig.axes)
     _footer(fig, lines)
     return fig, lines

@@ -68,8 +68,8 @@ def _boxes(fig):
 
 
 def test_legends_sit_above_the_data_and_the_caption_fits(runs):
-    """Legends of the curve and Kaplan-Meier figures used to sit inside the axes, over the curves (Fig. 3,
-    Fig. 4 a, the Pendulum figure); each now sits above its panel's axes, under the figure's title, the
+    """Legends of the curve, Kaplan-Meier and profile figures used to sit inside the axes, over the curves
+    (Fig. 3, Fig. 4 a, the Pendulum figure, the profiles' threshold label); each now sits above its panel's axes, under the figure's title, the
     panels' axes start at the same height, and the caption under them fits the figure's width."""
     res = A.compute(A.load_runs(runs), A.Options(**FAST, seed=1))
     checked = 0

@@ -391,6 +391,17 @@ def test_a_report_across_two_tasks_has_the_summary_and_the_profiles(tmp_path):
     assert "## Across tasks" in text and "| DDPG x1 5x5 | 2 | 6 |" in text and "| DDPG x1 5x5 | CMA-ES 5x5 | 2 |" in text
     figs = sorted(p.name for p in (tmp_path / "rep" / "figures").glob("*.png"))
     assert "profiles.png" in figs and "curves_gym_Pendulum_v1.png" in figs and "curves_gym_AcvsdpsPoint_v0.png" in figs
+    # the profiles' legend sits above the axes (it covered the success-threshold label at the top)
+    from acvsdps import plots
+
+    res = A.compute((df, []), A.Options(n_resamples=20))
+    (profiles,) = [f for f in res.figures if f.spec.kind == "profiles"]
+    fig, _ = plots.render(profiles, res)
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    (ax,) = fig.axes
+    leg = ax.get_legend().get_window_extent(r)
+    assert leg.y0 >= ax.get_window_extent(r).y1 - 0.5 and fig.bbox.x0 <= leg.x0 and leg.x1 <= fig.bbox.x1
 
 
 def test_a_fixed_horizon_tasks_length_panel_says_so():
