@@ -488,7 +488,7 @@ def _draw_km(fig_data: A.FigureData, res: A.Results) -> tuple[Figure, list[str]]
     what = "stays successful (each task's definition)" if res.by_return else f"stays at or under {o.stay.threshold:g} steps"
     axes[1].set_title(f"(b) {what} ({o.stay.describe(short=True)})", fontsize=10)
     lines = ["step: Kaplan-Meier estimate (runs that never got there are right-censored at their last interaction, ticks |); "
-             "band: 95% pointwise CI (Greenwood, log-log)", f"stays: from the first episode of the final stretch with {_stay_words(res)}",
+             "band: 95% pointwise CI (Greenwood, log-log)", f"stays: from the first episode of the final stretch with {res.options.stay_words(res.by_return)}",
              o.episodes_text(), "n = runs per configuration: " + (_n_text(res, fig_data.present) or "none")]
     fig.suptitle(fig_data.title, fontsize=11)
     return fig, lines + _missing_text(fig_data.missing)
@@ -500,16 +500,7 @@ def _draw_outcomes(fig_data: A.FigureData, res: A.Results) -> tuple[Figure, list
     fig, axes = _figure(1, width=8.0, height=3.2 + 0.22 * max(1, sum(max(n, 1.2) for n in lines)))
     plot_outcomes(counts, ax=axes[0])
     fig.suptitle(fig_data.title, fontsize=11)
-    return fig, [f"labels from the chosen episodes; learned = {_stay_words(res)} (docs/analysis.md)", res.options.episodes_text()]
-
-
-def _stay_words(res: A.Results) -> str:
-    """The stay rule in words; with a Gymnasium task among the runs, "ok" is each task's own success."""
-    st = res.options.stay
-    if not res.by_return:
-        return st.describe()
-    return (f"{st.describe(short=True)} ok (on the paper's cars: <= {st.threshold:g} steps; on a Gymnasium task: its return at "
-            f"or above the task's threshold), over >= {st.need} episodes to the end")
+    return fig, [f"labels from the chosen episodes; learned = {res.options.stay_words(res.by_return)} (docs/analysis.md)", res.options.episodes_text()]
 
 
 def _draw_profiles(fig_data: A.FigureData, res: A.Results) -> tuple[Figure, list[str]]:

@@ -367,7 +367,7 @@ def render(res: A.Results, runs_dir: str | Path, out_dir: Path) -> None:
     B.append(("h3", "Package versions"))
     B.append(("table", _versions_table(metas)))
     B.append(("h3", "Analysis options"))
-    B.append(("ul", o.describe() + [f"study: {study.name} ({study.title})" if study is not None else
+    B.append(("ul", o.describe(res.by_return) + [f"study: {study.name} ({study.title})" if study is not None else
                                     "study: none (no study's grid among these runs, or --study none): no claims are tested"]))
     B.append(("h2", "Figures"))
     for info in infos:

@@ -389,6 +389,10 @@ def test_a_report_across_two_tasks_has_the_summary_and_the_profiles(tmp_path):
     md, _ = report.write_report(tmp_path / "runs", tmp_path / "rep", loaded=(df, []), options=A.Options(n_resamples=20))
     text = md.read_text()
     assert "## Across tasks" in text and "| DDPG x1 5x5 | 2 | 6 |" in text and "| DDPG x1 5x5 | CMA-ES 5x5 | 2 |" in text
+    # the analysis options say what success is on a Gymnasium task (they used to speak of the goal and 200 steps only)
+    assert "first success = first chosen episode that succeeds (on the paper's cars: reaches the goal; on a Gymnasium task" in text
+    assert "on a Gymnasium task: its return at or above the task's threshold), over >= 20 episodes" in text
+    assert "episode reaching the goal; stay" not in text
     figs = sorted(p.name for p in (tmp_path / "rep" / "figures").glob("*.png"))
     assert "profiles.png" in figs and "curves_gym_Pendulum_v1.png" in figs and "curves_gym_AcvsdpsPoint_v0.png" in figs
     # the profiles' legend sits above the axes (it covered the success-threshold label at the top)

@@ -245,15 +245,27 @@ class Options:
         """A copy with ``kw`` changed (validated again)."""
         return replace(self, **kw)
 
-    def describe(self) -> list[str]:
-        """The options in words, one line each (the report's "Analysis options")."""
+    def stay_words(self, by_return: bool = False) -> str:
+        """The stay rule in words; ``by_return`` (a Gymnasium task among the runs): "ok" is each task's own success."""
+        st = self.stay
+        if not by_return:
+            return st.describe()
+        return (f"{st.describe(short=True)} ok (on the paper's cars: <= {st.threshold:g} steps; on a Gymnasium task: its return at "
+                f"or above the task's threshold), over >= {st.need} episodes to the end")
+
+    def describe(self, by_return: bool = False) -> list[str]:
+        """The options in words, one line each (the report's "Analysis options"); ``by_return``: a Gymnasium
+        task is among the runs, whose episodes succeed by their return (:meth:`stay_words`)."""
         pooled = f" (window {self.window} episodes)" if self.view == "pooled" else ""
+        first = ("first chosen episode that succeeds (on the paper's cars: reaches the goal; on a Gymnasium task: its return reaches "
+                 "the task's threshold)" if by_return else "first chosen episode reaching the goal")
+        within = "" if by_return else " (within the threshold)"
         return [
             f"episodes: {self.episodes} - {EPISODE_DESCRIPTIONS[self.episodes]}",
             f"curve statistic: {STAT_NAMES[self.stat]}, {int(self.confidence * 100)}% percentile bootstrap over runs, "
             f"{self.n_resamples} resamples, seed {self.boot_seed}; view: {self.view}{pooled}",
-            f"sample complexity: first success = first chosen episode reaching the goal; stay = first episode (within the threshold) "
-            f"of the final stretch with {self.stay.describe()}; runs that never get there are right-censored at their last interaction",
+            f"sample complexity: first success = {first}; stay = first episode{within} "
+            f"of the final stretch with {self.stay_words(by_return)}; runs that never get there are right-censored at their last interaction",
             f"claims: measure {self.measure}, significance: two-sided Mann-Whitney U p < {self.alpha:g}, inconclusive below "
             f"{self.min_runs} runs per configuration",
             "definitions: docs/analysis.md",
