@@ -11,7 +11,7 @@ from typing import Optional
 
 import typer
 
-from .config import DEFAULT_CHECKPOINT_EVERY, DEFAULT_CMAES_GENERATIONS, DEFAULT_DDPG_BUDGET, ConfigError, make_spec
+from .config import DEFAULT_CHECKPOINT_EVERY, DEFAULT_CMAES_GENERATIONS, DEFAULT_DDPG_BUDGET, ConfigError, make_spec, setting_flag
 
 app = typer.Typer(
     name="acvsdps",
@@ -66,23 +66,15 @@ def train(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary table."),
 ) -> None:
     """Train one configuration on one or more seeds; write one per-episode Parquet log per seed."""
-    spec = make_spec(
-        algo,
-        size=size,
-        protocol=protocol,
-        env=env,
-        seeds=seeds,
-        budget=budget,
-        minibatches=minibatches,
-        generations=generations,
-        eval_every=eval_every,
-        terminal_mask=terminal_mask,
-        popsize=popsize,
-        engine=engine,
-        device=device,
-        diagonal=True if cma_diagonal else None,
-        **parse_set(set_, [algo]),
-    )
+    given = parse_set(set_, [algo])
+    options = dict(minibatches=minibatches, generations=generations, eval_every=eval_every, terminal_mask=terminal_mask, popsize=popsize,
+                   diagonal=True if cma_diagonal else None)  # fmt: skip
+    for name, value in options.items():
+        if value is not None and name in given:
+            raise ConfigError(f"{setting_flag(name)} and --set {set_items(set_)[name]} both give {name}: give one")
+    with naming_set(set_):
+        spec = make_spec(algo, size=size, protocol=protocol, env=env, seeds=seeds, budget=budget, engine=engine, device=device,
+                         **{**options, **given})  # fmt: skip
     if threads < 1:
         raise ConfigError(f"--threads must be at least 1, got {threads}")
     from .runner import train as run_train
@@ -187,10 +179,11 @@ def sweep(
         raise ConfigError(f"--workers must be >= 0, got {workers}")
     if retries < 0:
         raise ConfigError(f"--retries must be >= 0, got {retries}")
-    specs = expand_grid(
-        algos, minibatches, sizes, seeds, budget_ddpg, budget_cmaes, generations, protocol, env, eval_every, engine, device,
-        diagonal=True if cma_diagonal else None, budget=budget, settings=parse_set(set_, algos.split(",")),
-    )  # fmt: skip
+    with naming_set(set_):
+        specs = expand_grid(
+            algos, minibatches, sizes, seeds, budget_ddpg, budget_cmaes, generations, protocol, env, eval_every, engine, device,
+            diagonal=True if cma_diagonal else None, budget=budget, settings=parse_set(set_, algos.split(",")),
+        )  # fmt: skip
     try:
         jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet, checkpoint_every=checkpoint_every,
                          restart=restart, executor=executor, address=address)  # fmt: skip
@@ -278,6 +271,27 @@ def parse_set(items: list[str] | None, algos: list[str]) -> dict:
             raise ConfigError(f"--set {name}: not a setting of {', '.join(algos)}" + (f" (it is one of {', '.join(a.display for a in algorithms.owners(name))})" if algorithms.owners(name) else ""))
         out[name] = have[0].parse_setting(name, text.strip())
     return out
+
+
+def set_items(items: list[str] | None) -> dict[str, str]:
+    """``--set`` items by setting name, as typed (``NAME=VALUE``; the last of a name given twice)."""
+    out: dict[str, str] = {}
+    for item in items or ():
+        name, _, text = item.partition("=")
+        out[name.strip()] = f"{name.strip()}={text.strip()}"
+    return out
+
+
+@contextlib.contextmanager
+def naming_set(items: list[str] | None):
+    """A setting refused by its range (:class:`acvsdps.config.SettingError`) that a ``--set`` item gave is
+    named as that item: ``--set batch_size=0: batch_size must be a positive integer (...), got 0``."""
+    from .config import SettingError
+
+    try:
+        yield
+    except SettingError as e:
+        raise e.typed(set_items(items)) from None
 
 
 WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EFBIG}

@@ -15,7 +15,7 @@ import math
 import os
 import re
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 from .controller import critic_n_params, n_params  # noqa: F401  (re-exported: the one parameter counter)
 
@@ -63,6 +63,36 @@ _SIZE_RE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
 
 class ConfigError(ValueError):
     """An invalid or inconsistent setting; its message is a one-line explanation for the user."""
+
+
+class SettingError(ConfigError):
+    """A setting of an algorithm outside its range (:data:`DDPG_RANGES`, :data:`CMAES_RANGES`): one line
+    naming the setting, the range and the value, ``--minibatches must be a positive integer (...), got 0``.
+
+    ``names``: the settings it is about, the one the rule is about first (two for a rule between two
+    settings: ``buffer_keep`` and ``buffer_size``).  The CLI names the ``--set`` items that gave them, as
+    typed (:meth:`typed`)."""
+
+    def __init__(self, names: tuple[str, ...], rule: str, got: Any):
+        self.names, self.rule, self.got = tuple(names), rule, got
+        super().__init__(f"{_lead(self.names[0])} must be {rule}, got {got!r}")
+
+    def typed(self, items: dict[str, str]) -> ConfigError:
+        """This error led by the ``--set`` items (name -> ``NAME=VALUE`` as typed) that gave its settings:
+        ``--set batch_size=0: batch_size must be a positive integer (...), got 0``; itself if none did."""
+        given = [item for name, item in items.items() if name in self.names]  # in the order typed
+        if not given:
+            return self
+        return ConfigError(f"{' '.join('--set ' + g for g in given)}: {self.names[0]} must be {self.rule}, got {self.got!r}")
+
+
+#: Settings that have a CLI option of their own (``train --minibatches``...): an error about one names
+#: that option (:func:`setting_flag`); an error about any other names the setting (``--set NAME=VALUE``).
+OPTION_SETTINGS = frozenset({"minibatches", "eval_every", "terminal_mask", "generations", "popsize", "diagonal"})
+
+
+def _lead(name: str) -> str:
+    return setting_flag(name) if name in OPTION_SETTINGS else name
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -203,10 +233,10 @@ class DDPGSettings:
     """Noise-free evaluation episode every this many interactions (0 = none).  Logged, not counted."""
 
     def __post_init__(self):
-        if not (isinstance(self.minibatches, int) and self.minibatches > 0):
-            raise ConfigError(f"--minibatches must be a positive integer, got {self.minibatches}")
-        if self.eval_every < 0:
-            raise ConfigError(f"--eval-every must be >= 0, got {self.eval_every}")
+        check_ranges(self, DDPG_RANGES)
+        if self.buffer_keep >= self.buffer_size:  # F = M: the slot F + min(floor(u (M - F)), M - F - 1) is M - 1, a kept one
+            raise SettingError(("buffer_keep", "buffer_size"), f"less than buffer_size ({self.buffer_size}; the first F replay samples are never "
+                               "replaced, each new one overwrites a random slot among the last M - F)", self.buffer_keep)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -235,12 +265,92 @@ class CMAESSettings:
     task with random starts one episode is a noisy fitness: more episodes per candidate average the noise."""
 
     def __post_init__(self):
-        if self.episodes_per_candidate < 1:
-            raise ConfigError(f"episodes_per_candidate must be at least 1, got {self.episodes_per_candidate}")
-        if self.generations <= 0:
-            raise ConfigError(f"--generations must be positive, got {self.generations}")
-        if self.popsize is not None and self.popsize < 2:
-            raise ConfigError(f"--popsize must be at least 2, got {self.popsize}")
+        check_ranges(self, CMAES_RANGES)
+
+
+# -- the range of every setting (issue 17) ------------------------------------------------------------------
+# One row per field of DDPGSettings / CMAESSettings: a test (the value's type included: a bool is no
+# integer, NaN and inf are no numbers here) and the rule as the error says it.  A field without a row is
+# refused when the dataclass is made (check_ranges), so a setting added later cannot go unchecked.
+Check = tuple[Callable[[Any], bool], str]
+
+
+def _integer(lo: int) -> Callable[[Any], bool]:
+    return lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= lo
+
+
+def _number(lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False, hi_open: bool = False) -> Callable[[Any], bool]:
+    def ok(v: Any) -> bool:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            return False
+        return (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+
+    return ok
+
+
+def _one_of(*values: str) -> Callable[[Any], bool]:
+    return lambda v: isinstance(v, str) and v in values
+
+
+def _flag(v: Any) -> bool:
+    return isinstance(v, bool)
+
+
+def _pair(item: Callable[[Any], bool], ordered: bool = False) -> Callable[[Any], bool]:
+    """A tuple of two values that pass ``item`` (``ordered``: the first below the second)."""
+    return lambda v: isinstance(v, tuple) and len(v) == 2 and all(map(item, v)) and (not ordered or v[0] < v[1])
+
+
+_ACTIVATION: Check = (_one_of("relu", "softplus"), "relu or softplus (hidden layer 1's activation)")
+_OUTPUT: Check = (_one_of("tanh", "linear"), "tanh or linear (the controller's output)")
+_GAMMA: Check = (_number(0, 1), "a number in [0, 1] (the discount factor)")
+
+DDPG_RANGES: dict[str, Check] = {
+    "activation": _ACTIVATION,
+    "actor_output": _OUTPUT,
+    "inverting_gradients": (_flag, "true or false (inverting gradients in the actor update)"),
+    "invert_bounds": (_pair(_number(), ordered=True), "two finite numbers lo,hi with lo < hi (the action bounds of inverting gradients)"),
+    "critic_lr": (_number(0, lo_open=True), "a finite number > 0 (the critic's Adam learning rate)"),
+    "actor_lr": (_number(0, lo_open=True), "a finite number > 0 (the actor's Adam learning rate)"),
+    "adam_betas": (_pair(_number(0, 1, hi_open=True)), "two numbers b1,b2 in [0, 1) (Adam's moment decays)"),
+    "adam_eps": (_number(0, lo_open=True), "a finite number > 0 (Adam's epsilon)"),
+    "gamma": _GAMMA,
+    "tau": (_number(0, 1, lo_open=True), "a number in (0, 1] (the soft target update factor)"),
+    "batch_size": (_integer(1), "a positive integer (the minibatch size N)"),
+    "buffer_size": (_integer(1), "a positive integer (the replay capacity M)"),
+    "buffer_keep": (_integer(0), "an integer >= 0 (the first F replay samples, never replaced)"),
+    "learning_starts": (_integer(0), "an integer >= 0 (updates start once the buffer holds more samples than this)"),
+    "minibatches": (_integer(1), "a positive integer (full updates per environment step)"),
+    "terminal_mask": (_flag, "true or false (mask the bootstrap at goal terminations)"),
+    "critic_hidden": (_pair(_integer(1)), "two positive integers h1,h2 (the critic's hidden sizes)"),
+    "critic_l2": (_number(0), "a finite number >= 0 (the critic's L2 coefficient)"),
+    "noise_theta": (_number(0, 1, hi_open=True), "a number in [0, 1) (the AR(1) coefficient of the exploration noise)"),
+    "noise_scale": (_number(0), "a finite number >= 0 (the scale of the exploration noise)"),
+    "eval_every": (_integer(0), "an integer >= 0 (interactions between noise-free evaluation episodes; 0 = none)"),
+}
+
+CMAES_RANGES: dict[str, Check] = {
+    "sigma0": (_number(0, lo_open=True), "a finite number > 0 (the initial step size)"),
+    "popsize": (lambda v: v is None or _integer(2)(v), "an integer >= 2, or none for pycma's default floor(4 + 3 ln n)"),
+    "fitness": (_one_of("discounted", "undiscounted"), "discounted or undiscounted (the fitness)"),
+    "gamma": _GAMMA,
+    "generations": (_integer(1), "a positive integer (the number of generations)"),
+    "activation": _ACTIVATION,
+    "actor_output": _OUTPUT,
+    "diagonal": (_flag, "true or false (pycma's separable CMA-ES)"),
+    "episodes_per_candidate": (_integer(1), "at least 1, an integer (noise-free episodes per candidate)"),
+}
+
+
+def check_ranges(settings: Any, ranges: dict[str, Check]) -> None:
+    """Refuse (:class:`SettingError`, one line) the first field of ``settings`` outside its range."""
+    for f in dataclasses.fields(settings):
+        if f.name not in ranges:
+            raise TypeError(f"{type(settings).__name__}.{f.name} has no range: add one to acvsdps.config's table of ranges")
+        ok, rule = ranges[f.name]
+        value = getattr(settings, f.name)
+        if not ok(value):
+            raise SettingError((f.name,), rule, value)
 
 
 #: Settings added after runs were published, with the value that leaves a configuration's hash

@@ -133,6 +133,8 @@ def expand_grid(
     given: dict[str, Any] = {**(settings or {})}
     for name, value in (("minibatches", minibatches), ("generations", generations), ("eval_every", eval_every), ("diagonal", diagonal)):
         if value is not None:
+            if name in given:  # the option would silently win over --set
+                raise ConfigError(f"{setting_flag(name)} and --set {name}={given[name]} both give {name}: give one")
             given[name] = value
     for name in given:
         have = [a for a in owners(name) if a.name in algo_list]

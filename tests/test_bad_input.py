@@ -16,6 +16,7 @@ base label), made once per session and copied per test.
 from __future__ import annotations
 
 import builtins
+import dataclasses
 import errno
 import json
 import os
@@ -214,12 +215,12 @@ TRAIN = [
     (["--budget", "0"], "budget must be a positive number"),
     (["--budget", "-5"], "budget must be a positive number"),
     (["--budget", "1.5"], "--budget"),  # not an integer: click's message, one line
-    (["--algo", "cmaes", "--generations", "0"], "--generations must be positive"),
-    (["--algo", "cmaes", "--generations", "-2"], "--generations must be positive"),
-    (["--algo", "cmaes", "--popsize", "0"], "--popsize must be at least 2"),
-    (["--algo", "cmaes", "--popsize", "-3"], "--popsize must be at least 2"),
+    (["--algo", "cmaes", "--generations", "0"], "--generations must be a positive integer"),
+    (["--algo", "cmaes", "--generations", "-2"], "--generations must be a positive integer"),
+    (["--algo", "cmaes", "--popsize", "0"], "--popsize must be an integer >= 2"),
+    (["--algo", "cmaes", "--popsize", "-3"], "--popsize must be an integer >= 2"),
     (["--minibatches", "0"], "--minibatches must be a positive integer"),
-    (["--eval-every", "-1"], "--eval-every must be >= 0"),
+    (["--eval-every", "-1"], "--eval-every must be an integer >= 0"),
     (["--threads", "0"], "--threads must be at least 1"),
     # unknown names
     (["--algo", "sac"], "unknown algorithm 'sac'"),
@@ -267,6 +268,196 @@ def test_train_refuses_more_seeds_than_can_be_listed_before_listing_them(tmp_pat
     refused(capsys, ["train", "--seeds", "0-99999999999", "--out", tmp_path / "out"], ["too many seeds", "100,000,000,000", "GiB"], watch=(tmp_path,))
 
 
+# -- settings and their ranges (issue 17 part 3) ---------------------------------------------------------
+# Every field of DDPGSettings and CMAESSettings has a range (acvsdps.config.DDPG_RANGES, CMAES_RANGES;
+# docs/usage.md "Settings and their ranges"); a value outside it is refused by the dataclass itself, so
+# the CLI, sweep and the Python API all refuse it.  Through the CLI the line names the --set item as typed.
+NAN, INF = float("nan"), float("inf")
+
+#: Values outside each setting's range, the type included (a bool for an int, a list for a pair...).
+#: Every field must have a row: a setting added without a range fails test_every_setting_has_a_range.
+BAD_SETTINGS: dict[str, dict[str, list]] = {
+    "ddpg": {
+        "activation": ["sigmoid", "tanh", "", 1],
+        "actor_output": ["relu", "softplus", None],
+        "inverting_gradients": [1, "true", None],
+        "invert_bounds": [(1.2, -1.2), (1.0, 1.0), (-1.2,), (-1.2, 0.0, 1.2), (NAN, 1.2), (-INF, 1.2), [-1.2, 1.2], (True, 2.0)],
+        "critic_lr": [0.0, -0.005, NAN, INF, "0.005", True],
+        "actor_lr": [0.0, -1.0, NAN, INF],
+        "adam_betas": [(0.9, 1.0), (-0.1, 0.999), (0.9,), (NAN, 0.999), [0.9, 0.999]],
+        "adam_eps": [0.0, -1e-8, NAN, INF],
+        "gamma": [5.0, -0.1, 1.0001, NAN, INF],
+        "tau": [-1.0, 0.0, 1.5, NAN],
+        "batch_size": [0, -3, True, 64.0, None],
+        "buffer_size": [0, -1, 1e5, True],
+        "buffer_keep": [-1, 2.0, False],
+        "learning_starts": [-5, -1, 1.5, True],
+        "minibatches": [0, -1, True, 4.0],
+        "terminal_mask": [1, 0, "yes", None],
+        "critic_hidden": [(0, 10), (20, -1), (20,), (20, 10, 5), (20.0, 10), [20, 10], (True, 10)],
+        "critic_l2": [-0.0064, NAN, INF],
+        "noise_theta": [1.0, 1.5, -0.1, NAN],
+        "noise_scale": [-0.4, NAN, INF],
+        "eval_every": [-1, 0.5, True],
+    },
+    "cmaes": {
+        "sigma0": [0.0, -0.5, NAN, INF, True],
+        "popsize": [1, 0, -3, 2.5, True, "15"],
+        "fitness": ["mean", "", "Discounted", None],
+        "gamma": [1.5, -1.0, NAN],
+        "generations": [0, -2, 1.0, True],
+        "activation": ["tanh", "linear"],
+        "actor_output": ["softplus", "relu"],
+        "diagonal": [1, "false", None],
+        "episodes_per_candidate": [0, -1, 2.0, True],
+    },
+}
+
+#: Values at the edges of the ranges, accepted (the ranges are not tighter than the settings are).
+EDGE_SETTINGS = {
+    "ddpg": [dict(gamma=0.0), dict(gamma=1.0), dict(gamma=1), dict(tau=1.0), dict(tau=1e-12), dict(batch_size=1), dict(buffer_size=1, buffer_keep=0),
+             dict(buffer_size=200, buffer_keep=199), dict(buffer_keep=0), dict(learning_starts=0), dict(noise_scale=0.0), dict(noise_theta=0.0),
+             dict(noise_theta=0.999), dict(critic_l2=0.0), dict(eval_every=0), dict(adam_betas=(0.0, 0.0)), dict(critic_hidden=(1, 1)),
+             dict(invert_bounds=(-1, 1)), dict(critic_lr=1, actor_lr=1e-9), dict(activation="softplus", actor_output="linear", inverting_gradients=True)],
+    "cmaes": [dict(popsize=None), dict(popsize=2), dict(generations=1), dict(gamma=0.0), dict(gamma=1.0), dict(sigma0=1e-9), dict(fitness="undiscounted"),
+              dict(diagonal=True), dict(episodes_per_candidate=1), dict(activation="softplus", actor_output="linear")],
+}
+
+
+def _bad_cases():
+    for algo, table in BAD_SETTINGS.items():
+        for name, values in table.items():
+            for v in values:
+                yield pytest.param(algo, name, v, id=f"{algo}-{name}={v!r}")
+
+
+def test_every_setting_has_a_range():
+    """Every field of both dataclasses has a row in the table of ranges and one here; a field added later
+    without a range fails (the dataclass refuses to be made, and this test names it)."""
+    from acvsdps import algorithms
+
+    for algo, ranges in (("ddpg", config.DDPG_RANGES), ("cmaes", config.CMAES_RANGES)):
+        fields = {f.name for f in dataclasses.fields(algorithms.get(algo).settings)}
+        assert set(ranges) == fields, (algo, set(ranges) ^ fields)
+        assert set(BAD_SETTINGS[algo]) == fields, (algo, set(BAD_SETTINGS[algo]) ^ fields)
+
+
+@pytest.mark.parametrize("algo,name,value", list(_bad_cases()))
+def test_a_setting_outside_its_range_is_refused_by_the_settings(algo, name, value):
+    """Through the Python API (make_spec, the settings dataclass, dataclasses.replace): a one-line
+    ConfigError naming the setting (or its option) and its range."""
+    lead = config.setting_flag(name) if name in config.OPTION_SETTINGS else name
+    makers = [lambda: dataclasses.replace(make_spec(algo).settings, **{name: value})]
+    if value is not None:  # make_spec reads None as "not given"
+        makers.append(lambda: make_spec(algo, **{name: value}))
+    for make in makers:
+        with pytest.raises(config.ConfigError) as e:
+            make()
+        msg = str(e.value)
+        assert "\n" not in msg and msg.startswith(f"{lead} must be "), msg
+        assert msg.endswith(f", got {value!r}"), msg
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "cmaes"])
+@pytest.mark.parametrize("protocol", config.PROTOCOLS)
+def test_defaults_and_protocols_are_in_range(algo, protocol):
+    from acvsdps import algorithms
+
+    entry = algorithms.get(algo)
+    entry.settings()
+    s = entry.make_settings(protocol, {})
+    assert dataclasses.replace(s) == s
+    for kw in EDGE_SETTINGS[algo]:
+        make_spec(algo, protocol=protocol, **kw)
+
+
+def test_the_first_f_replay_samples_need_a_replaceable_rest():
+    """F >= M breaks the replay rule (slot F + min(floor(u (M - F)), M - F - 1) is then M - 1, a kept
+    slot): refused whether F or M is the one given, and whichever is given first."""
+    for kw in (dict(buffer_size=200, buffer_keep=300), dict(buffer_size=200, buffer_keep=200), dict(buffer_size=200), dict(buffer_keep=100_000)):
+        with pytest.raises(config.SettingError, match=r"buffer_keep must be less than buffer_size \(\d+; the first F replay samples are never replaced"):
+            make_spec("ddpg", **kw)
+
+
+#: ``train --set`` through the CLI: the issue's six cases first, then at least one for every other setting
+#: that --set can type out of range (a bool setting's bad text is refused by the parser, below).
+SET_TRAIN = [
+    (["--set", "batch_size=0"], "--set batch_size=0: batch_size must be a positive integer (the minibatch size N), got 0"),
+    (["--set", "batch_size=-3"], "--set batch_size=-3: batch_size must be a positive integer"),
+    (["--set", "buffer_size=200", "--set", "buffer_keep=300"], "--set buffer_size=200 --set buffer_keep=300: buffer_keep must be less than buffer_size (200"),
+    (["--set", "tau=-1"], "--set tau=-1: tau must be a number in (0, 1]"),
+    (["--set", "gamma=5"], "--set gamma=5: gamma must be a number in [0, 1]"),
+    (["--set", "learning_starts=-5"], "--set learning_starts=-5: learning_starts must be an integer >= 0"),
+    # the rest of DDPG's settings
+    (["--set", "buffer_size=200"], "--set buffer_size=200: buffer_keep must be less than buffer_size (200; the first F"),  # the default F = 20000
+    (["--set", "buffer_keep=100000"], "--set buffer_keep=100000: buffer_keep must be less than buffer_size (100000"),  # F = M
+    (["--set", "buffer_size=0"], "--set buffer_size=0: buffer_size must be a positive integer"),
+    (["--set", "buffer_keep=-1"], "--set buffer_keep=-1: buffer_keep must be an integer >= 0"),
+    (["--set", "activation=sigmoid"], "--set activation=sigmoid: activation must be relu or softplus"),
+    (["--set", "actor_output=relu"], "--set actor_output=relu: actor_output must be tanh or linear"),
+    (["--set", "invert_bounds=1.2,-1.2"], "--set invert_bounds=1.2,-1.2: invert_bounds must be two finite numbers lo,hi with lo < hi"),
+    (["--set", "invert_bounds=1"], "--set invert_bounds=1: invert_bounds must be two finite numbers"),
+    (["--set", "critic_lr=0"], "--set critic_lr=0: critic_lr must be a finite number > 0"),
+    (["--set", "critic_lr=nan"], "--set critic_lr=nan: critic_lr must be a finite number > 0"),
+    (["--set", "actor_lr=inf"], "--set actor_lr=inf: actor_lr must be a finite number > 0"),
+    (["--set", "adam_betas=0.9,1"], "--set adam_betas=0.9,1: adam_betas must be two numbers b1,b2 in [0, 1)"),
+    (["--set", "adam_eps=0"], "--set adam_eps=0: adam_eps must be a finite number > 0"),
+    (["--set", "critic_hidden=20,0"], "--set critic_hidden=20,0: critic_hidden must be two positive integers"),
+    (["--set", "critic_hidden=20"], "--set critic_hidden=20: critic_hidden must be two positive integers"),
+    (["--set", "critic_l2=-1"], "--set critic_l2=-1: critic_l2 must be a finite number >= 0"),
+    (["--set", "noise_theta=1"], "--set noise_theta=1: noise_theta must be a number in [0, 1)"),
+    (["--set", "noise_scale=-0.4"], "--set noise_scale=-0.4: noise_scale must be a finite number >= 0"),
+    (["--set", "minibatches=0"], "--set minibatches=0: minibatches must be a positive integer"),
+    (["--set", "eval_every=-1"], "--set eval_every=-1: eval_every must be an integer >= 0"),
+    (["--set", "terminal_mask=maybe"], "--set terminal_mask=maybe: not a value of DDPG's terminal_mask"),
+    (["--set", "inverting_gradients=2"], "--set inverting_gradients=2: not a value of DDPG's inverting_gradients"),
+    (["--set", "batch_size=1.5"], "--set batch_size=1.5: not a value of DDPG's batch_size"),
+    # a setting given twice, by its option and by --set (was a traceback: make_spec got it twice)
+    (["--minibatches", "2", "--set", "minibatches=3"], "--minibatches and --set minibatches=3 both give minibatches: give one"),
+    (["--terminal-mask", "--set", "terminal_mask=false"], "--terminal-mask and --set terminal_mask=false both give terminal_mask"),
+    # CMA-ES
+    (["--algo", "cmaes", "--set", "sigma0=0"], "--set sigma0=0: sigma0 must be a finite number > 0"),
+    (["--algo", "cmaes", "--set", "sigma0=-inf"], "--set sigma0=-inf: sigma0 must be a finite number > 0"),
+    (["--algo", "cmaes", "--set", "popsize=1"], "--set popsize=1: popsize must be an integer >= 2, or none"),
+    (["--algo", "cmaes", "--set", "fitness=mean"], "--set fitness=mean: fitness must be discounted or undiscounted"),
+    (["--algo", "cmaes", "--set", "gamma=1.5"], "--set gamma=1.5: gamma must be a number in [0, 1]"),
+    (["--algo", "cmaes", "--set", "generations=0"], "--set generations=0: generations must be a positive integer"),
+    (["--algo", "cmaes", "--set", "activation=tanh"], "--set activation=tanh: activation must be relu or softplus"),
+    (["--algo", "cmaes", "--set", "actor_output=softplus"], "--set actor_output=softplus: actor_output must be tanh or linear"),
+    (["--algo", "cmaes", "--set", "episodes_per_candidate=0"], "--set episodes_per_candidate=0: episodes_per_candidate must be at least 1"),
+    (["--algo", "cmaes", "--set", "diagonal=sometimes"], "--set diagonal=sometimes: not a value of CMA-ES's diagonal"),
+    (["--algo", "cmaes", "--popsize", "4", "--set", "popsize=5"], "--popsize and --set popsize=5 both give popsize"),
+    (["--algo", "cmaes", "--cma-diagonal", "--set", "diagonal=false"], "--cma-diagonal and --set diagonal=false both give diagonal"),
+]
+
+
+@pytest.mark.parametrize("args,phrase", SET_TRAIN, ids=[" ".join(a) for a, _ in SET_TRAIN])
+def test_train_refuses_a_setting_outside_its_range(args, phrase, tmp_path, capsys, no_work):
+    refused(capsys, ["train", *args, "--out", tmp_path / "out"], phrase, watch=(tmp_path,))
+
+
+def test_train_into_a_runs_folder_refuses_a_setting_and_leaves_the_runs(runs, capsys, no_work):
+    refused(capsys, ["train", "--set", "batch_size=0", "--out", runs], "--set batch_size=0: batch_size must be", watch=(runs,))
+
+
+SET_SWEEP = [
+    (["--set", "batch_size=0"], "--set batch_size=0: batch_size must be a positive integer"),
+    (["--set", "gamma=5"], "--set gamma=5: gamma must be a number in [0, 1]"),  # both algorithms have gamma: the first refuses
+    (["--algos", "cmaes", "--set", "gamma=-1"], "--set gamma=-1: gamma must be a number in [0, 1]"),
+    (["--algos", "ddpg", "--set", "buffer_keep=300", "--set", "buffer_size=200"], "--set buffer_keep=300 --set buffer_size=200: buffer_keep must be less than"),
+    (["--algos", "ddpg", "--set", "minibatches=0"], "--set minibatches=0: minibatches must be a positive integer"),
+    (["--algos", "cmaes", "--set", "sigma0=nan"], "--set sigma0=nan: sigma0 must be a finite number > 0"),
+    (["--algos", "cmaes", "--set", "popsize=1"], "--set popsize=1: popsize must be an integer >= 2"),
+    (["--algos", "ddpg", "--minibatches", "1,4", "--set", "minibatches=4"], "--minibatches and --set minibatches=4 both give minibatches"),
+    (["--algos", "cmaes", "--generations", "3", "--set", "generations=4"], "--generations and --set generations=4 both give generations"),
+]
+
+
+@pytest.mark.parametrize("args,phrase", SET_SWEEP, ids=[" ".join(a) for a, _ in SET_SWEEP])
+def test_sweep_refuses_a_setting_outside_its_range(args, phrase, tmp_path, capsys, no_work):
+    refused(capsys, ["sweep", "--quiet", *args, "--out", tmp_path / "out"], phrase, watch=(tmp_path,))
+
+
 # -- sweep ---------------------------------------------------------------------------------------------
 SWEEP = [
     (["--sizes", "5x5,,"], "malformed --sizes '5x5,,': empty item"),
@@ -280,7 +471,7 @@ SWEEP = [
     (["--seeds", "3-1"], "range 3-1 is empty"),
     (["--budget-ddpg", "0"], "budget must be a positive number"),
     (["--budget-cmaes", "-1"], "budget must be a positive number"),
-    (["--generations", "0"], "--generations must be positive"),
+    (["--generations", "0"], "--generations must be a positive integer"),
     (["--workers", "-1"], "--workers must be >= 0"),
     (["--seeds-per-job", "-1"], "--seeds-per-job must be >= 0"),
     (["--retries", "-1"], "--retries must be >= 0"),  # it used to create --out first
