@@ -26,7 +26,7 @@ import torch
 from . import kernels as K
 from .config import ConfigError
 from .env import BatchedEnv, MountainCar
-from .nets import Controller, Critic, action_in, affine, flatten, sigmoid, views
+from .nets import Controller, Critic, action_in, affine, contract, fixed_sum, flatten, sigmoid, views
 from .rollout import SATURATION, rollout
 
 
@@ -256,12 +256,27 @@ class _TorchAdam:
         self.theta.addcdiv_(self.m, denom, value=-self.lr / bc1)
 
 
-def outer_sum(x: torch.Tensor, dz: torch.Tensor) -> torch.Tensor:
-    """``sum_n x[l, n, i] dz[l, n, j]`` flattened to ``[L, i * j]`` (row-major, the internal layout), as a
-    broadcast sum over the samples: ``(x * dz).sum(1)`` when either has one column."""
-    if x.shape[-1] == 1 or dz.shape[-1] == 1:
-        return (x * dz).sum(1)
-    return (x[:, :, :, None] * dz[:, :, None, :]).sum(1).flatten(1)
+def sample_sum(parts: list[torch.Tensor]) -> torch.Tensor:
+    """``sum_n`` over the samples of every per-sample gradient term at once.
+
+    ``parts`` are ``[L, N, k]`` terms in the flat parameter layout's order, or ``(x, dz)`` pairs that
+    stand for the outer products ``x[l, n, i] dz[l, n, j]`` (``[L, N, i * j]``, row-major: a
+    ``[fan_in, fan_out]`` weight).  All are written, samples outermost, into one ``[N, L, P]`` buffer,
+    summed by one :func:`fixed_sum` over ``N``: the same order for every parameter, whatever the batch."""
+    L, N = parts[0][0].shape[:2] if isinstance(parts[0], tuple) else parts[0].shape[:2]
+    widths = [p[0].shape[2] * p[1].shape[2] if isinstance(p, tuple) else p.shape[2] for p in parts]
+    ref = parts[0][0] if isinstance(parts[0], tuple) else parts[0]
+    buf = torch.empty((N, L, sum(widths)), dtype=ref.dtype, device=ref.device)
+    k = 0
+    for p, w in zip(parts, widths):
+        dst = buf[:, :, k : k + w]
+        if isinstance(p, tuple):
+            x, dz = p
+            torch.mul(x.transpose(0, 1).unsqueeze(-1), dz.transpose(0, 1).unsqueeze(2), out=dst.view(N, L, x.shape[2], dz.shape[2]))
+        else:
+            dst.copy_(p.transpose(0, 1))
+        k += w
+    return fixed_sum(buf, 0)
 
 
 def _d_relu(z: torch.Tensor) -> torch.Tensor:
@@ -333,6 +348,7 @@ class TorchDDPG:
         s, a, r = batch[..., 0:ds], batch[..., ds : ds + da], batch[..., ds + da : ds + da + 1]
         s2, d = batch[..., ds + da + 1 : 2 * ds + da + 1], batch[..., 2 * ds + da + 1 : 2 * ds + da + 2]
         N = s.shape[1]
+        k1, k2 = self.critic.hidden
         actor, critic = self.actor, self.critic
         act1, d_act1 = critic.act1, self._d_act
         # target: y = r + gamma Q'(s', mu'(s'))   (times (1 - goal) only with the terminal mask)
@@ -349,19 +365,13 @@ class TorchDDPG:
         q = affine(h2, W3, b3)
         dq = (q - y) * (2.0 / N)  # dL/dq   [L, N, 1]
         dz2 = (dq * W3.transpose(1, 2)) * (1.0 - h2 * h2)  # [L, N, c2]  (outer product as a broadcast)
-        dz1 = torch.bmm(dz2, W2.transpose(1, 2)) * d_act1(z1)  # [L, N, c1]
-        g = torch.cat(
-            [
-                torch.bmm(s.transpose(1, 2), dz1).flatten(1),
-                dz1.sum(1),
-                (torch.bmm(h1.transpose(1, 2), dz2) + (2.0 * c.critic_l2) * W2).flatten(1),
-                outer_sum(a, dz2),  # dWa; sums, not a bmm, whose kernel depends on the batch size
-                (dz2.sum(1, keepdim=True) + (2.0 * c.critic_l2) * b2).flatten(1),
-                (h2 * dq).sum(1),
-                dq.sum(1),
-            ],
-            dim=1,
-        )
+        dz1 = contract(dz2, W2.transpose(1, 2)) * d_act1(z1)  # [L, N, c1]
+        # per-sample terms of dW1, db1, dW2, dWa, db2, dW3, db3 (the critic's flat layout), summed over N
+        g = sample_sum([(s, dz1), dz1, (h1, dz2), (a, dz2), dz2, h2 * dq, dq])
+        o_w2 = ds * k1 + k1  # plus the L2 term's gradient on W2 and b2 (spec §3)
+        o_b2 = o_w2 + k1 * k2 + da * k2
+        g[:, o_w2 : o_w2 + k1 * k2] += (2.0 * c.critic_l2) * W2.flatten(1)
+        g[:, o_b2 : o_b2 + k2] += (2.0 * c.critic_l2) * b2.flatten(1)
         self.critic_opt.step(g)
 
         # actor: ascend mean_N Q(s, mu(s)) through the updated critic (deterministic policy gradient)
@@ -374,9 +384,9 @@ class TorchDDPG:
         W1, b1, W2, Wa, b2, W3, b3 = self.critic_v
         h2 = torch.tanh(affine(act1(affine(s, W1, b1)), W2, b2) + action_in(a_pi, Wa))
         if da == 1:
-            dq_da = ((1.0 - h2 * h2) * (W3.transpose(1, 2) * Wa)).sum(2, keepdim=True)  # dQ/da  [L, N, 1]
-        else:  # dQ/da_j = sum_k (1 - h2_k^2) W3_k Wa_jk, as broadcast sums  [L, N, da]
-            dq_da = ((1.0 - h2 * h2)[:, :, None, :] * (W3.transpose(1, 2) * Wa)[:, None, :, :]).sum(3)
+            dq_da = fixed_sum((1.0 - h2 * h2) * (W3.transpose(1, 2) * Wa), 2, keepdim=True)  # dQ/da  [L, N, 1]
+        else:  # dQ/da_j = sum_k (1 - h2_k^2) W3_k Wa_jk  [L, N, da]
+            dq_da = fixed_sum((1.0 - h2 * h2)[:, :, None, :] * (W3.transpose(1, 2) * Wa)[:, None, :, :], 3)
         if c.inverting_gradients:
             # Hausknecht & Stone: scale dQ/da by the room left towards the bound it pushes to
             lo, hi = c.invert_bounds
@@ -385,18 +395,9 @@ class TorchDDPG:
         if c.actor_output == "tanh":
             dx3 = dx3 * (1.0 - a_pi * a_pi)
         dx2 = action_in(dx3, A3.transpose(1, 2)) * (1.0 - g2 * g2)
-        dx1 = torch.bmm(dx2, A2.transpose(1, 2)) * self._d_act(x1)
-        g = torch.cat(
-            [
-                torch.bmm(s.transpose(1, 2), dx1).flatten(1),
-                dx1.sum(1),
-                torch.bmm(g1.transpose(1, 2), dx2).flatten(1),
-                dx2.sum(1),
-                outer_sum(g2, dx3),
-                dx3.sum(1),
-            ],
-            dim=1,
-        )
+        dx1 = contract(dx2, A2.transpose(1, 2)) * self._d_act(x1)
+        # per-sample terms of dA1, dc1, dA2, dc2, dA3, dc3 (the actor's flat layout), summed over N
+        g = sample_sum([(s, dx1), dx1, (g1, dx2), dx2, (g2, dx3), dx3])
         self.actor_opt.step(g)
         # theta' <- (1 - tau) theta' + tau theta, for both targets
         self.actor_target.lerp_(self.actor_theta, c.tau)

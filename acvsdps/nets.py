@@ -7,7 +7,8 @@ Shapes: ``L`` independent learners (seeds, or CMA-ES candidates), ``N`` inputs e
 * critic: ``state -> act1(20) -> [hidden, action] -> tanh(10) -> linear`` (spec §3); the action joins
   after the first hidden layer.
 
-Weights are held as ``[L, fan_in, fan_out]`` so that ``baddbmm`` does a layer for all learners at once.
+Weights are held as ``[L, fan_in, fan_out]``; a layer for all learners at once is a broadcast product and a
+sum in a fixed order (:func:`fixed_sum`), so a learner's numbers never depend on the learners beside it.
 The *flat parameter vector* (CMA-ES, saved final policies) uses ``torch.nn.Linear``'s layout,
 ``W1 [h1, 2], b1, W2 [h2, h1], b2, W3 [1, h2], b3`` flattened in that order (spec §2), so that
 ``torch.nn.utils.parameters_to_vector`` of the equivalent ``nn.Sequential`` gives the same vector.
@@ -45,19 +46,48 @@ def _uniform(gen: torch.Generator, shape: tuple[int, ...], bound: float) -> torc
     return (torch.rand(shape, generator=gen, dtype=torch.float64) * 2.0 - 1.0).mul_(bound).float()
 
 
-def affine(x: torch.Tensor, W: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """``x [L, N, i] @ W [L, i, o] + b [L, 1, o]`` for every learner.
+def fixed_sum(x: torch.Tensor, dim: int, keepdim: bool = False) -> torch.Tensor:
+    """``x.sum(dim)`` in an order fixed by ``x.shape[dim]`` alone, with elementwise adds only.
 
-    BLAS picks a different kernel for a one-row or one-column product depending on how many
-    matrices the batch holds, so a learner's result would change (by an ulp) with the number of
-    learners beside it.  Those two shapes are computed as broadcast products and sums instead, whose
-    result for one learner does not depend on the others: batching never changes what a seed does.
+    Pairwise halving: ``n`` terms become ``n // 2`` sums ``x[k] + x[k + n // 2]``; an odd ``n`` sets its
+    last term aside, and the terms set aside are added to the result at the end, last set aside first.
+    No reduction kernel and no BLAS call is involved, and IEEE float addition is exact-rounded on every
+    CPU and GPU, so one learner's sum never depends on the shape of the rest of the tensor (how many
+    learners share it), the SIMD width, the BLAS, the number of threads or the device.  (torch's
+    ``sum`` and ``bmm`` pick their blocking by the whole tensor's shape and the CPU: batched matrix
+    products rounded differently for 4 learners than for 1 on an AVX2 CPU.)
     """
-    if W.shape[-1] == 1:  # one output column: sum over the inner dimension
-        return (x * W.transpose(1, 2)).sum(-1, keepdim=True) + b
-    if x.shape[1] == 1:  # one input row (acting): sum over the fan-in
-        return (x.transpose(1, 2) * W).sum(1, keepdim=True) + b
-    return torch.baddbmm(b, x, W)
+    dim = dim % x.ndim
+    n = x.shape[dim]
+    aside: list[torch.Tensor] = []
+    while n > 1:
+        h = n // 2
+        if n % 2:
+            aside.append(x.narrow(dim, 2 * h, 1))
+        x = x.narrow(dim, 0, h) + x.narrow(dim, h, h)
+        n = h
+    for t in reversed(aside):
+        x = x + t
+    return x if keepdim else x.squeeze(dim)
+
+
+def contract(x: torch.Tensor, W: torch.Tensor) -> torch.Tensor:
+    """``x [L, N, i] @ W [L, i, o]`` as broadcast products and a :func:`fixed_sum` over ``i``: one
+    learner's result does not depend on the others, the CPU or the device (a batched ``bmm`` does).
+
+    The products are laid out ``[i, L, N, o]``, the summed index outermost, so that every add of the
+    sum reads two contiguous halves (the speed of the sum is that of a copy)."""
+    L, N, i = x.shape
+    if i == 1:  # one term: the product itself
+        return x * W
+    prod = torch.empty((i, L, N, W.shape[-1]), dtype=x.dtype, device=x.device)
+    torch.mul(x.permute(2, 0, 1).unsqueeze(-1), W.permute(1, 0, 2).unsqueeze(2), out=prod)
+    return fixed_sum(prod, 0)
+
+
+def affine(x: torch.Tensor, W: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``x [L, N, i] @ W [L, i, o] + b [L, 1, o]`` for every learner (:func:`contract`, then ``+ b``)."""
+    return contract(x, W) + b
 
 
 def views(theta: torch.Tensor, shapes: list[tuple[int, int]]) -> list[torch.Tensor]:
@@ -73,11 +103,8 @@ def views(theta: torch.Tensor, shapes: list[tuple[int, int]]) -> list[torch.Tens
 
 
 def action_in(a: torch.Tensor, W: torch.Tensor) -> torch.Tensor:
-    """``a [L, N, k] @ W [L, k, m]`` as broadcast sums (one learner's result never depends on the batch):
-    ``a * W`` when ``k == 1`` (one action, the mountain car), else the sum of the ``k`` products."""
-    if a.shape[-1] == 1:
-        return a * W
-    return (a[:, :, :, None] * W[:, None, :, :]).sum(2)
+    """``a [L, N, k] @ W [L, k, m]`` (:func:`contract`): ``a * W`` with one action (the mountain car)."""
+    return contract(a, W)
 
 
 def flatten(params: list[torch.Tensor]) -> torch.Tensor:
