@@ -90,7 +90,10 @@ CASES = [
 ]
 
 
-def _run(L, case, rows_from=0):
+DEVICES = ["cpu", pytest.param("cuda", marks=pytest.mark.skipif(not torch.cuda.is_available(), reason="torch sees no CUDA device"))]
+
+
+def _run(L, case, rows_from=0, device="cpu"):
     hidden, ds, da, N, protocol = case
     st, actor, critic, at, ct = _engine(L, hidden, ds, da, N, protocol)
     rng = np.random.default_rng(7)
@@ -99,26 +102,27 @@ def _run(L, case, rows_from=0):
     rows[..., -1] = rng.random((64, cap)) < 0.1  # goal flags
     idx = rng.integers(0, cap, (64, 4 * N))
     sel = slice(rows_from, rows_from + L)
-    e = TorchDDPG(st, actor, critic, at[sel], ct[sel], cap)
+    e = TorchDDPG(st, actor, critic, at[sel], ct[sel], cap, device)
     e.buffer.copy_(torch.from_numpy(rows[sel]))
     for _ in range(3):
         e.update(idx[sel], 4)
     obs = rng.standard_normal((64, ds))[sel]
-    return {k: v.clone() for k, v in e._arrays().items()}, e.act(obs), e.steps
+    return {k: v.detach().cpu().clone() for k, v in e._arrays().items()}, e.act(obs), e.steps
 
 
+@pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c[0][0]}x{c[0][1]}-obs{c[1]}-act{c[2]}-N{c[3]}-{c[4]}")
-def test_torch_update_and_acting_do_not_depend_on_the_batch(case):
+def test_torch_update_and_acting_do_not_depend_on_the_batch(case, device):
     """Every learner's networks, Adam moments and actions after 12 updates equal its own run alone."""
-    full, act_full, steps = _run(64, case)
+    full, act_full, steps = _run(64, case, device=device)
     assert steps == 12
     for L in BATCHES:
-        part, act, _ = _run(L, case)
+        part, act, _ = _run(L, case, device=device)
         for k, v in part.items():
             assert torch.equal(v, full[k][:L]), (k, L)
         assert np.array_equal(act, act_full[:L])
     for j in (5, 40, 63):  # a learner in the middle or at the end of the batch, alone
-        alone, act, _ = _run(1, case, rows_from=j)
+        alone, act, _ = _run(1, case, rows_from=j, device=device)
         for k, v in alone.items():
             assert torch.equal(v[0], full[k][j]), (k, j)
         assert np.array_equal(act[0], act_full[j])
