@@ -134,6 +134,113 @@ def test_engines_agree_where_rounding_cannot_diverge(algo, kw, env):
     assert [r["env_steps"] for r in numba_recs] == [r["env_steps"] for r in torch_recs]  # exact accounting in both
 
 
+@pytest.mark.parametrize("engine", ["numba", "torch"])
+def test_ddpg_minibatch_of_61_keeps_counts_exact_and_a_seed_the_same_alone_or_beside_others(engine):
+    """``--set batch_size=61`` (not a multiple of the numba kernels' eight lanes: their leftover loops run;
+    odd sums in the torch engine): the interaction and update counts stay exact, and a seed's records and
+    final actor are the same alone as beside three others."""
+    kw = dict(budget=305, minibatches=2, batch_size=61, eval_every=100, engine=engine)
+    spec = make_spec("ddpg", seeds="0-3", **kw)
+    assert spec.settings.batch_size == 61
+    together, fin_t = run(spec, fixed(10))
+    for seed in range(4):
+        tr = [r for r in together if r["seed"] == seed and r["phase"] == "train"]
+        ev = [r for r in together if r["seed"] == seed and r["phase"] == "eval"]
+        assert [r["env_steps"] for r in tr] == list(range(10, 311, 10))  # ends at 310, the first boundary >= 305
+        assert sum(r["length"] for r in tr) == fin_t[seed].env_steps == 310
+        assert [r["updates"] for r in tr] == [2 * max(0, s - 100) for s in range(10, 311, 10)]
+        assert fin_t[seed].extra["updates"] == 2 * 210
+        assert [r["env_steps"] for r in ev] == [100, 200, 300]
+    alone, fin_a = run(spec.with_seeds([2]), fixed(10))
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rs]  # noqa: E731
+    assert strip([r for r in together if r["seed"] == 2]) == strip(alone)
+    assert np.array_equal(fin_t[2].final_params, fin_a[2].final_params)
+    assert not np.array_equal(fin_t[0].final_params, fin_t[1].final_params)
+    # and the minibatch size was used: 64 ends elsewhere
+    _, fin_64 = run(make_spec("ddpg", seeds="2", **{**kw, "batch_size": 64}), fixed(10))
+    assert not np.array_equal(fin_64[2].final_params, fin_a[2].final_params)
+
+
+class RandomStartEnv(FixedLengthEnv):
+    """A task with random starts: a start ``u ~ U(0, 1)`` from the run's ``env`` stream sets the episode's
+    length (``3 + floor(10 u)`` transitions, ending at a goal) and costs ``u`` per transition, so the
+    episodes of one candidate differ in length and return."""
+
+    random_start = True
+
+    def __init__(self, n):
+        super().__init__(n, length=12, goal=True)
+        self.start = np.zeros(self.n)
+
+    @staticmethod
+    def length_of(start):
+        return 3 + np.floor(10 * np.asarray(start)).astype(np.int64)
+
+    def start_positions(self, rng, k):
+        return rng.uniform(0.0, 1.0, size=k)
+
+    def reset(self, rows=None, positions=None):
+        super().reset(rows, positions)
+        self.start[slice(None) if rows is None else rows] = positions
+
+    def _dynamics(self, a):
+        super()._dynamics(a)  # moves the point
+        return self.t + 1 >= self.length_of(self.start)
+
+    def _action_cost(self, a):
+        return 0.1 * (a * a) + self.start
+
+
+@pytest.mark.parametrize("engine", ["numba", "torch"])
+def test_cmaes_episodes_per_candidate_counted_and_averaged_for_several_seeds(engine):
+    """``--set episodes_per_candidate=3``, seeds 0-2, on a task whose starts (from each seed's ``env`` stream)
+    change an episode's length and return: every episode is counted, one after another in ask order;
+    each candidate's logged fitness, and what pycma is told, is the mean of its three episodes'; and each
+    seed does the same alone as beside the others."""
+    reps, G, seeds = 3, 2, [0, 1, 2]
+    spec = make_spec("cmaes", seeds="0-2", generations=G, episodes_per_candidate=reps, engine=engine)
+    be = CMAES(spec, RandomStartEnv)
+    lam, per = be.popsize, be.popsize * reps
+    told = {seed: [] for seed in seeds}
+    for seed, es in zip(seeds, be.es):
+        def spy(X, fits, _tell=es.tell, _seed=seed):
+            told[_seed].append(list(fits))
+            return _tell(X, fits)
+
+        es.tell = spy
+    recs, fin = [], {}
+    for ev in be.run():
+        recs += ev.records
+        fin.update({f.seed: f for f in ev.finished})
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rs]  # noqa: E731
+    for seed in seeds:
+        mine = [r for r in recs if r["seed"] == seed]
+        tr = [r for r in mine if r["phase"] == "train"]
+        ev = [r for r in mine if r["phase"] == "eval"]
+        lengths = RandomStartEnv.length_of(rngs.generator(seed, "env").uniform(0.0, 1.0, G * per))
+        assert [r["length"] for r in tr] == lengths.tolist()  # the seed's own starts, every episode run
+        assert [r["env_steps"] for r in tr] == np.cumsum(lengths).tolist()  # every episode counted, in order
+        assert fin[seed].env_steps == int(lengths.sum()) and fin[seed].extra["generations"] == G
+        assert [r["env_steps"] for r in ev] == [int(lengths[: (g + 1) * per].sum()) for g in range(G)]  # the mean's: not counted
+        assert [(r["generation"], r["candidate"], r["episode"]) for r in tr] == [
+            (g, k, (g * lam + k) * reps + e) for g in range(G) for k in range(lam) for e in range(reps)
+        ]
+        assert len(told[seed]) == G
+        for g in range(G):
+            for k in range(lam):
+                eps = tr[(g * lam + k) * reps : (g * lam + k + 1) * reps]
+                fits = [-r["discounted_return"] for r in eps]  # the paper's fitness of each episode
+                assert len(set(fits)) == reps  # the episodes differ: the mean is not any one of them
+                mean = float(np.mean(fits))
+                assert [r["fitness"] for r in eps] == pytest.approx([mean] * reps, rel=1e-12, abs=0)
+                assert told[seed][g][k] == pytest.approx(mean, rel=1e-12, abs=0)
+        alone, fin_a = run(spec.with_seeds([seed]), RandomStartEnv)
+        assert strip(mine) == strip(alone)
+        assert np.array_equal(fin[seed].final_params, fin_a[seed].final_params)
+        assert fin[seed].extra == fin_a[seed].extra
+    assert len({int(fin[s].env_steps) for s in seeds}) == len(seeds)  # the seeds' starts differ
+
+
 @pytest.mark.parametrize("algo,kw", [("ddpg", dict(budget=1200)), ("cmaes", dict(generations=2))])
 def test_determinism_same_seed_same_records(algo, kw):
     a, _ = run(make_spec(algo, seeds="5", **kw))

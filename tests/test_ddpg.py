@@ -11,6 +11,7 @@ import torch.nn as nn
 
 from acvsdps.backends.ddpg import DDPG
 from acvsdps.config import make_spec
+from acvsdps.tasks import GymTask
 from acvsdps.testing import FixedLengthEnv
 
 import point_env  # noqa: F401,E402  (registers gym:AcvsdpsPoint-v0: 3 observations, 2 actions)
@@ -138,6 +139,104 @@ def test_batched_update_equals_plain_reference(kw, engine):
         for got, ref in zip(agent_tensors, (ra, rc, rat, rct)):
             torch.testing.assert_close(got[b], ref, rtol=1e-5, atol=1e-6)
     assert agent.updates == 5
+
+
+# -- several updates per call, and minibatch sizes that are not multiples of the kernels' eight lanes --
+def fresh_reference(agent: DDPG, b: int):
+    """Learner ``b``'s plain-torch twin before its first update: modules, targets (= the modules) and Adam."""
+    cfg = agent.s
+    actor, critic = load_reference(agent, b)
+    actor_t, critic_t = copy.deepcopy(actor), copy.deepcopy(critic)
+    opt_a = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, betas=cfg.adam_betas, eps=cfg.adam_eps)
+    opt_c = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, betas=cfg.adam_betas, eps=cfg.adam_eps)
+    return actor, critic, actor_t, critic_t, opt_a, opt_c
+
+
+def flat_moment(actor, critic, opt_a, opt_c, key: str):
+    """The reference Adam's ``exp_avg`` or ``exp_avg_sq`` in the engines' flat layout (that of :func:`flat_ref`)."""
+    a2, c2 = copy.deepcopy(actor), copy.deepcopy(critic)
+    with torch.no_grad():
+        for net, twin, opt in ((actor, a2, opt_a), (critic, c2, opt_c)):
+            for p, q in zip(net.parameters(), twin.parameters()):
+                q.copy_(opt.state[p][key])
+    return flat_ref(a2, c2)
+
+
+def check_train_steps_against_reference(engine: str, kw: dict, batch_size: int, minibatches: int, calls: int = 2) -> None:
+    """``calls`` environment steps' worth of updates (``DDPG.train_step``: ``minibatches`` full updates in ONE
+    engine call) on a filled buffer == ``calls * minibatches`` sequential textbook updates, for every learner:
+    minibatch ``k`` of a call is the ``k``-th block of ``batch_size`` indices drawn from the seed's ``batch``
+    stream, each update moves the targets, and Adam's step count advances by one per update."""
+    from acvsdps import engines
+    from acvsdps import rng as rngs
+
+    seeds = (0, 1, 2)
+    spec = make_spec("ddpg", seeds="0-2", budget=1000, engine=engine, batch_size=batch_size, minibatches=minibatches, **kw)
+    agent = DDPG(spec)
+    cfg, N = agent.s, batch_size
+    width = 2 * agent.actor.n_in + agent.actor.n_out + 2
+    data = np.random.default_rng(3)
+    filled = 150
+    for _ in range(filled):  # random transitions (some goals); count < M: slots 0..149 in order
+        row = data.normal(size=(len(seeds), width))
+        row[:, -1] = data.random(len(seeds)) < 0.2
+        agent.store(row)
+    buf = agent.buffer
+    buf = buf.detach().cpu().clone() if isinstance(buf, torch.Tensor) else torch.from_numpy(np.array(buf))
+    refs = [fresh_reference(agent, b) for b in range(len(seeds))]
+    streams = [rngs.generator(seed, "batch") for seed in seeds]
+    calls_seen = []
+    real_update = agent.engine.update
+
+    def spy(idx, n_updates, *args, **kwargs):
+        calls_seen.append((np.array(idx), n_updates))
+        return real_update(idx, n_updates, *args, **kwargs)
+
+    agent.engine.update = spy
+    for c in range(calls):
+        agent.train_step()
+        assert len(calls_seen) == c + 1  # all the step's updates in one engine call
+        idx, n_updates = calls_seen[-1]
+        assert n_updates == minibatches and idx.shape == (len(seeds), minibatches * N)
+        for b, stream in enumerate(streams):
+            expect = np.minimum((stream.random(minibatches * N) * filled).astype(np.int64), filled - 1)
+            np.testing.assert_array_equal(idx[b], expect)
+            for k in range(minibatches):  # update k: the k-th block of N indices, in order
+                reference_update(*refs[b], buf[b, torch.from_numpy(expect[k * N : (k + 1) * N])], cfg)
+        assert agent.updates == (c + 1) * minibatches
+        agent_tensors = [t.cpu() for t in (agent.actor_theta, agent.critic_theta, agent.actor_target, agent.critic_target)]
+        for b, (actor, critic, actor_t, critic_t, opt_a, opt_c) in enumerate(refs):
+            assert all(int(st["step"]) == agent.updates for st in (*opt_a.state.values(), *opt_c.state.values()))
+            for got, ref in zip(agent_tensors, (*flat_ref(actor, critic), *flat_ref(actor_t, critic_t))):
+                torch.testing.assert_close(got[b], ref, rtol=1e-5, atol=1e-6)
+            # the Adam moments too: a wrong step count shows in the parameters, a lost or doubled gradient here
+            state = engines.row_state(agent.engine, b, 0)
+            for key, names in (("exp_avg", ("m_a", "m_c")), ("exp_avg_sq", ("v_a", "v_c"))):
+                for name, ref in zip(names, flat_moment(actor, critic, opt_a, opt_c, key)):
+                    torch.testing.assert_close(torch.from_numpy(np.asarray(state[name])), ref, rtol=1e-4, atol=1e-8)
+
+
+REFERENCE_CONFIGS = [
+    dict(protocol="paper"),
+    dict(protocol="original", env="gym:AcvsdpsPoint-v0", terminal_mask=True),  # 2 actions, inverting gradients, mask
+]
+
+
+@pytest.mark.parametrize("engine", ["numba", "torch"])
+@pytest.mark.parametrize("kw", REFERENCE_CONFIGS, ids=["paper", "original-point"])
+def test_four_updates_in_one_call_equal_four_sequential_reference_updates(engine, kw):
+    """``--minibatches 4``: one engine call of 4 updates == 4 textbook updates on the matching index blocks,
+    twice (so Adam's bias correction at steps 5-8 depends on the count having advanced by 4, not 1)."""
+    check_train_steps_against_reference(engine, kw, batch_size=64, minibatches=4, calls=2)
+
+
+@pytest.mark.parametrize("engine", ["numba", "torch"])
+@pytest.mark.parametrize("kw", REFERENCE_CONFIGS, ids=["paper", "original-point"])
+@pytest.mark.parametrize("batch_size", [1, 7, 61])
+def test_update_equals_plain_reference_for_batch_sizes_not_a_multiple_of_8(engine, kw, batch_size):
+    """``--set batch_size=N`` with N % 8 != 0: the numba kernels' sums over the minibatch run eight lanes and
+    a leftover loop (all of it for N < 8); every sample must count once, in both engines."""
+    check_train_steps_against_reference(engine, kw, batch_size=batch_size, minibatches=1, calls=3)
 
 
 @pytest.mark.parametrize("engine", ["numba", "torch"])
@@ -291,6 +390,74 @@ def test_exploration_noise_is_ar1_reset_each_episode_and_sent_unclipped():
         for k, r in enumerate(tr):
             np.testing.assert_allclose(r["action_abs_mean"], np.abs(mu[k * length : (k + 1) * length]).mean(), rtol=1e-5)
     assert outside >= 1, "no action outside [-1, 1] in a first episode: the unclipped path is not exercised"
+
+
+class RecordingTask(GymTask):
+    """A Gymnasium task's rows that keep every step they are asked for: (obs, action as received, term, trunc)."""
+
+    def __init__(self, name, n):
+        super().__init__(name, n)
+        self.log = []
+
+    def step(self, action):
+        obs = self.observe()
+        sent = np.array(action, dtype=np.float64, copy=True)  # exactly what the learner sent, before scaling
+        out = super().step(action)
+        self.log.append((obs, sent, out[2].copy(), out[3].copy()))
+        return out
+
+
+@pytest.mark.parametrize("engine", ["numba", "torch"])
+def test_exploration_noise_is_one_ar1_process_per_action_dimension(engine):
+    """Two actions (gym:AcvsdpsPoint-v0): each dimension j has its own AR(1) process
+    n_j <- 0.4 n_j + 0.4 sigma_e eps_j with its own N(0, 1) draw every step - step t's draws are the seed's
+    ``noise`` stream values 2t and 2t + 1 (dimension 0 first), nothing else is drawn from it - sigma_e is
+    the episode's (one per episode, as with one action), and both processes restart at 0 each episode."""
+    from acvsdps import rng
+
+    seeds, n_act = [0, 1], 2
+    envs = []
+
+    def factory(n):
+        envs.append(RecordingTask("gym:AcvsdpsPoint-v0", n))
+        return envs[-1]
+
+    # no update ever (learning_starts beyond the run): the actor is the initial one throughout
+    spec = make_spec("ddpg", env="gym:AcvsdpsPoint-v0", seeds="0-1", budget=120, learning_starts=10**6, engine=engine)
+    agent = DDPG(spec, env_factory=factory)
+    assert agent.n_act == n_act
+    for _ in agent.run():
+        pass
+    assert agent.updates == 0
+    log = envs[0].log  # the training env (the first made; no evaluations here)
+    T = len(log)
+    assert T >= 120 and agent.count == T
+    obs, sent = np.stack([x[0] for x in log], 1), np.stack([x[1] for x in log], 1)  # [L, T, 3], [L, T, 2]
+    done = np.stack([x[2] | x[3] for x in log], 1)  # [L, T]
+    assert sent.shape == (len(seeds), T, n_act) and done.sum(1).min() >= 2  # several episodes
+    mu = np.stack([agent.act(obs[:, t]) for t in range(T)], 1)  # the (unchanged) actor's outputs, as in the run
+    buf = np.asarray(agent.buffer.cpu() if isinstance(agent.buffer, torch.Tensor) else agent.buffer)
+    next_eps = agent.noise_eps.take(1)[:, 0]  # each seed's next unread value of its noise stream
+    for b, seed in enumerate(seeds):
+        stream = rng.generator(seed, "noise").standard_normal(n_act * T + 1)
+        eps = stream[: n_act * T].reshape(T, n_act)
+        sig_gen = rng.generator(seed, "sigma")
+        expect = np.empty((T, n_act))
+        n, sigma = np.zeros(n_act), 1.0
+        for t in range(T):
+            if t > 0 and done[b, t - 1]:  # a new episode: both processes reset, one fresh sigma_e
+                n, sigma = np.zeros(n_act), sig_gen.random()
+            n = 0.4 * n + 0.4 * sigma * eps[t]
+            expect[t] = n
+        noise = sent[b] - mu[b]
+        np.testing.assert_allclose(noise, expect, rtol=0, atol=1e-12)
+        assert (noise[:, 0] != noise[:, 1]).all()  # never one draw shared by the dimensions
+        # exactly n_act draws per step: the stream's next value is the run's next one
+        assert next_eps[b] == stream[n_act * T]
+        # stored as sent, unclipped: s (3) | a (2) | r | s' (3) | goal
+        np.testing.assert_array_equal(buf[b, :T, 3:5], sent[b].astype(np.float32))
+    # the processes are the seeds' own: different seeds, different noise
+    assert not np.allclose(sent[0] - mu[0], sent[1] - mu[1])
 
 
 def test_replay_buffer_fills_and_overwrites_during_a_run():
