@@ -379,15 +379,16 @@ def test_outcome_labels_on_hand_made_logs():
 # -- the paper's claims ---------------------------------------------------------------------------
 
 
-def _stay_runs(algo, mb, size, waits, best=100, phase="train", seed0=0, step=999, tail=6, after=()):
+def _stay_runs(algo, mb, size, waits, best=100, phase="train", seed0=0, step=999, tail=6, after=(), end=None):
     """Runs that stay under 200 after ``wait`` long episodes (stay time = wait * step + best), unless
-    ``after`` (lengths appended after the ``tail`` good episodes) breaks it."""
+    ``after`` (lengths appended after the ``tail`` good episodes) breaks it; each ends at ``end`` (default
+    :data:`BUDGET`)."""
     out = []
     for i, w in enumerate(waits):
         lengths = [999] * w + [best] * tail + list(after)
         env_steps = np.cumsum([step] * w + [best] * tail + [step] * len(after))
         run = episodes(algo, seed=seed0 + i, lengths=lengths, env_steps=env_steps, phase=phase, minibatches=mb, size=size, candidate=-1)
-        out.append(_ending_at(run, BUDGET))
+        out.append(_ending_at(run, BUDGET if end is None else end))
     return out
 
 
@@ -409,21 +410,37 @@ def claims_df(*, d1=(1, 2, 3, 4, 5), d4=(0, 0, 1, 1, 0), d20=(1, 2, 3, 4, 5), c5
     return pd.concat(parts, ignore_index=True)
 
 
-def _verdicts(df, gen=None, **kw):
+def _evaluate(df, gen=None, memory=False, **kw) -> list:
     o = A.Options(stay=A.StayRule().strict(), **kw)  # strict rule: hand-made tails of 6 episodes
     df = A.with_labels(df)
-    found = S.evaluate(paper2016.STUDY, S.Evidence(A.sample_complexity(df, o.episodes, o.stay), df, o, gen, memory=False))
-    t = report.claims_table(found)
+    return S.evaluate(paper2016.STUDY, S.Evidence(A.sample_complexity(df, o.episodes, o.stay), df, o, gen, memory=memory))
+
+
+def _verdicts(df, gen=None, **kw):
+    t = report.claims_table(_evaluate(df, gen, **kw))
     return dict(zip(t["claim"], t["verdict"])), t
 
 
+def _findings(df, gen=None, **kw) -> dict:
+    """Each claim's Finding (verdict, why, numbers) by claim id."""
+    return {r.claim.id: r.finding for r in _evaluate(df, gen, **kw)}
+
+
 def test_claims_follow_the_data():
-    v, t = _verdicts(claims_df(c_best=95, d_best=100))
-    # DDPG stays at 1,099..5,095 interactions, CMA-ES at 300k..1.2M: PoI = 1, p = 0.008; KM IQR 1,998 vs 300,000
+    df = claims_df(c_best=95, d_best=100)
+    v, t = _verdicts(df)
+    f = _findings(df)
+    # DDPG stays at 1,099..5,095 interactions, CMA-ES at 300k..1.2M: PoI = 1, p = 2/252 = 0.008 (exact
+    # Mann-Whitney, no ties); KM IQR (q75 - q25: the 4th run minus the 2nd) 1,998 vs 900,095 - 450,095 = 450,000
     assert v[1] == S.SUPPORTED
-    # x4 stays at 100, 100, 1,099, 1,099, 100 vs x1 1,099..5,095: PoI = 24/25, p < 0.05
+    n1 = f[1].numbers
+    assert n1["poi"] == 1.0 and n1["p"] == pytest.approx(2 / 252, rel=1e-9)
+    assert (n1["iqr_a"], n1["iqr_b"]) == (1998, 450_000) and not n1["iqr_a_lower"] and not n1["iqr_b_lower"]
+    assert "MWU p=0.008" in t.loc[t["claim"] == 1, "statistic"].iloc[0] and "KM IQR 1,998 vs 450,000" in t.loc[t["claim"] == 1, "statistic"].iloc[0]
+    # x4 stays at 100, 100, 1,099, 1,099, 100 vs x1 1,099..5,095: PoI = 24/25, p = 0.018 < 0.05 (ties: the normal approximation)
     assert v[3] == S.SUPPORTED
     assert "PoI(x4<x1)=0.96" in t.loc[t["claim"] == 3, "statistic"].iloc[0]
+    assert f[3].numbers["poi"] == pytest.approx(24 / 25) and f[3].numbers["p"] == pytest.approx(0.0185, abs=5e-4)
     assert set(t.columns) >= {"claim", "verdict", "statistic", "n", "explanation"}
     assert all(isinstance(s, str) and s for s in t["explanation"])
     assert "DDPG x1 5x5: 5" in t.loc[t["claim"] == 1, "n"].iloc[0]
@@ -470,6 +487,90 @@ def test_claim_4_needs_no_ddpg_change_and_a_worse_cmaes_20x10():
     assert v[4] == S.NOT_SUPPORTED and "significantly changes DDPG" in t.loc[t["claim"] == 4, "explanation"].iloc[0]
 
 
+def test_claim_1_less_variance_decides_when_ddpg_is_significantly_faster():
+    """DDPG significantly faster (PoI = 1, the same p) in every case; only the spread of its runs changes.
+    CMA-ES stays at 600k..660k (KM IQR 30,000)."""
+    c5 = (40, 41, 42, 43, 44)
+    tight, wide = _findings(claims_df(d1=(1, 2, 3, 4, 5), c5=c5))[1], _findings(claims_df(d1=(1, 2, 100, 200, 300), c5=c5))[1]
+    for f in (tight, wide):
+        assert f.numbers["poi"] == 1.0 and f.numbers["p"] < 0.05 and f.numbers["iqr_b"] == 30_000 and not f.numbers["iqr_b_lower"]
+    assert tight.numbers["iqr_a"] == 1998 and (tight.verdict, tight.why) == (S.SUPPORTED, ("supported",))
+    # q25 at 2,098, q75 at 200 * 999 + 100 = 199,900: the DDPG runs spread more than CMA-ES's
+    assert wide.numbers["iqr_a"] == 197_802 and (wide.verdict, wide.why) == (S.NOT_SUPPORTED, ("spreads more",))
+    v, t = _verdicts(claims_df(d1=(1, 2, 100, 200, 300), c5=c5))
+    assert v[1] == S.NOT_SUPPORTED and "its runs do not spread less than CMA-ES's" in t.loc[t["claim"] == 1, "explanation"].iloc[0]
+
+
+def test_claim_1_spread_unknown_when_an_unreached_quartile_cannot_decide():
+    """CMA-ES: 3 of 5 runs stay (at 300k, 375k, 450k), 2 never do, all end at 500k: its q75 is not
+    reached, so its IQR is only bounded below, by 500,000 - q25 (375,090) = 124,910.  DDPG is
+    significantly faster in both cases (PoI = 1); a DDPG IQR under that bound still decides (less
+    variance), one over it does not (spread unknown, not "spreads more")."""
+    end = 500_000
+    cmaes = _stay_runs("cmaes", 0, "5x5", (20, 25, 30), best=90, phase="eval", step=15000, end=end)
+    cmaes += _stay_runs("cmaes", 0, "5x5", (20, 25), best=90, phase="eval", step=15000, seed0=3, after=[999], end=end)  # never stay
+
+    def claim1(d1):
+        ddpg = _stay_runs("ddpg", 1, "5x5", d1, end=end)
+        return _findings(pd.concat(ddpg + cmaes, ignore_index=True))[1]
+
+    tight, wide = claim1((1, 2, 3, 4, 5)), claim1((1, 2, 3, 200, 250))
+    for f in (tight, wide):
+        assert f.numbers["poi"] == 1.0 and f.numbers["p"] < 0.05 and f.numbers["iqr_b_lower"] and f.numbers["iqr_b"] == 124_910
+    assert tight.numbers["iqr_a"] == 1998 and (tight.verdict, tight.why) == (S.SUPPORTED, ("supported",))
+    assert wide.numbers["iqr_a"] == 199_900 - 2098 and not wide.numbers["iqr_a_lower"]
+    assert (wide.verdict, wide.why) == (S.INCONCLUSIVE, ("spread unknown",))
+
+
+def _claim4_df(c5_after, c20_after, c5=(1, 2, 3, 4, 5), c20=(1, 2, 3, 4, 5)):
+    """DDPG 5x5 and 20x10 alike (no change: p = 1); CMA-ES runs that stay at ``wait * 15,000`` (5x5) and
+    ``wait * 20,000`` (20x10) and go on with the lengths ``*_after``, all under 200 (so they still stay)."""
+    base = claims_df(c5=None, c20=None)
+    parts = _stay_runs("cmaes", 0, "5x5", c5, best=90, phase="eval", step=15000, tail=5, after=c5_after)
+    parts += _stay_runs("cmaes", 0, "20x10", c20, best=90, phase="eval", step=20000, tail=5, after=c20_after)
+    return pd.concat([base] + parts, ignore_index=True)
+
+
+def test_claim_4_cmaes_20x10_must_be_later_and_less_stable():
+    """Each condition of claim 4's CMA-ES half flips the verdict alone.  Stability: the SD of the last
+    quarter of the lengths, 0 for a run that goes on at 90 steps, ~50 for one alternating 190 and 90."""
+    steady, wobbly = [90] * 40, [190, 90] * 20
+    # 20x10 later (PoI(5x5<20x10) = 0.66, waits 1..5 at 15k vs 20k steps each) and less stable -> supported
+    f = _findings(_claim4_df(steady, wobbly))[4]
+    assert (f.verdict, f.why) == (S.SUPPORTED, ("supported",)), f.why
+    assert f.numbers["poi_c"] == pytest.approx(0.66) and f.numbers["poi_s"] == 1.0 and f.numbers["p_d"] == 1.0
+    # the median run's last quarter: 12 of its 48 lengths, six 190s and six 90s: SD = 50 * sqrt(12 / 11)
+    assert f.numbers["sd5"] == 0.0 and f.numbers["sd20"] == pytest.approx(50 * math.sqrt(12 / 11))
+    # the same, but 5x5 the wobbly one: only "less stable" fails
+    f = _findings(_claim4_df(wobbly, steady))[4]
+    assert (f.verdict, f.why) == (S.NOT_SUPPORTED, ("cmaes not less stable",)) and f.numbers["poi_c"] == pytest.approx(0.66)
+    assert f.numbers["poi_s"] == 0.0
+    # as the first, but 20x10 converging first (5x5 waits 5..9): only "later" fails
+    f = _findings(_claim4_df(steady, wobbly, c5=(5, 6, 7, 8, 9)))[4]
+    assert (f.verdict, f.why) == (S.NOT_SUPPORTED, ("cmaes not later",)) and f.numbers["poi_c"] < 0.5 and f.numbers["poi_s"] == 1.0
+    v, t = _verdicts(_claim4_df(steady, wobbly, c5=(5, 6, 7, 8, 9)))
+    assert v[4] == S.NOT_SUPPORTED and t.loc[t["claim"] == 4, "explanation"].iloc[0] == "CMA-ES 20x10 does not converge later than 5x5"
+    v, t = _verdicts(_claim4_df(wobbly, steady))
+    assert t.loc[t["claim"] == 4, "explanation"].iloc[0] == "CMA-ES 20x10 is not less stable on the long run than 5x5"
+
+
+def test_claim_5_not_later_and_not_quadratic(monkeypatch):
+    # CMA-ES 20x10 converging before 5x5 -> "not later" (the reverse is supported: test_claim_verdicts_flip_with_the_data)
+    f = _findings(claims_df(c5=(20, 30, 40, 50, 60), c20=(1, 2, 3, 4, 5)))[5]
+    assert (f.verdict, f.why) == (S.NOT_SUPPORTED, ("not later",)) and f.numbers["poi"] < 0.5
+    # measured memory: the same runs (20x10 significantly later) are supported with quadratic memory, not with linear
+    later = claims_df(c5=(1, 2, 3, 4, 5), c20=(20, 30, 40, 50, 60))
+    monkeypatch.setattr(paper2016, "cmaes_memory_bytes", lambda n: 8 * n * n + 10_000)
+    f = _findings(later, memory=True)[5]
+    assert (f.verdict, f.why, f.form) == (S.SUPPORTED, ("supported",), "measured") and f.numbers["slope"] > 1.8
+    assert (f.numbers["size_lo"], f.numbers["size_hi"]) == (281, 1000)
+    monkeypatch.setattr(paper2016, "cmaes_memory_bytes", lambda n: 8_000 * n)
+    f = _findings(later, memory=True)[5]
+    assert (f.verdict, f.why) == (S.NOT_SUPPORTED, ("not quadratic",)) and f.numbers["slope"] == pytest.approx(1.0)
+    v, t = _verdicts(later, memory=True)
+    assert v[5] == S.NOT_SUPPORTED and t.loc[t["claim"] == 5, "explanation"].iloc[0] == "measured memory does not grow quadratically (slope 1.00)"
+
+
 def test_claims_inconclusive_when_thin_or_missing():
     v, t = _verdicts(claims_df(d4=(0, 0, 1), c20=None))
     assert v[3] == S.INCONCLUSIVE  # 3 runs < 5
@@ -501,10 +602,13 @@ def _gen_table(d1=(1.0, 0.98, 0.99, 1.0, 0.97), c5=(0.5, 0.6, 0.4, 0.55, 0.7), d
 
 def test_claim_6_follows_the_generalization_of_the_final_policies():
     df = claims_df()
-    # DDPG reaches the goal from (nearly) every start, CMA-ES from about half: PoI = 1, p = 0.008
+    # DDPG reaches the goal from (nearly) every start, CMA-ES from about half: PoI = 1, p = 0.012 (two DDPG
+    # runs tie at 1.0: the normal approximation, not the exact 2/252 = 0.008 of untied samples)
     v, t = _verdicts(df, gen=_gen_table())
     row = t[t["claim"] == 6].iloc[0]
     assert v[6] == S.SUPPORTED, row["explanation"]
+    n6 = _findings(df, gen=_gen_table())[6].numbers
+    assert n6["poi"] == 1.0 and n6["p"] == pytest.approx(0.0119, abs=5e-4) and "MWU p=0.012" in row["statistic"]
     assert "PoI(DDPG>CMA-ES)=1.00" in row["statistic"] and "315 starts (21 x 15)" in row["statistic"]
     assert "median DDPG x1 5x5 99%" in row["statistic"] and "2/5 from every start" in row["statistic"]
     # reversed: CMA-ES's policies generalise significantly better -> not supported, and it says so

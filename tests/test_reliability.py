@@ -3,8 +3,10 @@
 The kill trials come in two kinds:
 - in-process crashes (here, many, fast): an exception that nothing catches (as ``kill -9`` leaves no
   chance to clean up) raised on the n-th call of a chosen function - inside an update or a rollout
-  (mid-step), or inside ``os.replace`` (while a checkpoint or a log is being committed) - then the same
-  job again, until it completes; the logs must equal an uninterrupted run's;
+  (mid-step), or inside ``os.replace`` (while a checkpoint or a log is being committed), n drawn among
+  the calls the run has left (counted in an uninterrupted run), so every trial crashes - then the same
+  job again, which must go on from a checkpoint, until it completes; the logs must equal an
+  uninterrupted run's;
 - real subprocesses killed with SIGKILL, SIGTERM or SIGINT at random moments (a few here; at least 20
   in ``tests/test_kill_trials.py``, marked slow).
 """
@@ -26,11 +28,12 @@ import pandas as pd
 import pytest
 
 from acvsdps import checkpoint, engines, logs
+from acvsdps.backends import get_backend
 from acvsdps.backends.cmaes import CMAES, make_es
 from acvsdps.cli import main
 from acvsdps.config import make_spec
 from acvsdps.locks import RunLock
-from acvsdps.runner import train
+from acvsdps.runner import RunStore, train
 from acvsdps.testing import leftovers, logged_results, train_args
 
 CONFIGS = {
@@ -105,28 +108,103 @@ def crash_on_call(monkeypatch, owner, name: str, n: int) -> dict:
     return calls
 
 
+@pytest.fixture(scope="module")
+def opportunities(reference, tmp_path_factory):
+    """Where each configuration's trials can crash.  Per configuration, a run that checkpoints after
+    every event, as the trials do, recording every call of each crash target in order (``timeline``: the
+    target's index in :data:`TARGETS`) and how many of those calls were made when its first checkpoint
+    had been committed (``first``: a crash after it resumes from a checkpoint, not from scratch).  That run
+    is uninterrupted, so its logs must be the reference's: a checkpoint taken changes nothing."""
+    root = tmp_path_factory.mktemp("opportunities")
+    found = {}
+    for name in CONFIGS:
+        spec = spec_of(name)
+        timeline: list[int] = []
+        first: list[int] = []
+        with pytest.MonkeyPatch.context() as m:
+            for i, (owner, fn) in enumerate(TARGETS[spec.algo, spec.engine]):
+                m.setattr(owner, fn, _recording(getattr(owner, fn), lambda i=i: timeline.append(i), method=isinstance(owner, type)))
+            noted = lambda: first or first.append(len(timeline))  # noqa: E731  (once: after the first commit)
+            m.setattr(RunStore, "save_checkpoint", _recording(RunStore.save_checkpoint, lambda: None, method=True, then=noted))
+            train(spec, out=root / name, quiet=True, checkpoint_every=1e-9)
+        assert_same_results(reference / name, root / name)
+        assert first, name
+        found[name] = (timeline, first[0])
+    return found
+
+
+def _recording(orig, note, method: bool, then=lambda: None):
+    """``orig`` calling ``note()`` before it runs and ``then()`` after it returned."""
+
+    def call(*a, **k):
+        note()
+        out = orig(*a, **k)
+        then()
+        return out
+
+    return (lambda self, *a, **k: call(self, *a, **k)) if method else call
+
+
+def draw_crash(rnd: random.Random, timeline: list[int], targets: list, done: int, first: int, n_seeds: int) -> tuple[int, int, int] | None:
+    """A crash point within what is left of a run: (which target, n: crash on its n-th call, how many of
+    the uninterrupted run's calls ``timeline`` had been made by then at most), or None if none is left.
+    ``done``: that bound for the previous crash (0: none yet; the run starts from scratch and the crash
+    comes after its ``first`` calls, when it has a checkpoint).  A run resumed after a crash goes on from
+    a checkpoint taken before the crash, so it has at least the calls left that the uninterrupted run had
+    after ``done``, and its n-th call is at most that run's n-th after ``done`` - a file commit at most
+    the (n * seeds)-th: seeds stopped at different events go on in separate batches, each committing only
+    its own checkpoints."""
+    made = [timeline[:done].count(i) for i in range(len(targets))]
+    lo = [1 + (timeline[:first].count(i) if done == 0 else 0) for i in range(len(targets))]
+    hi = [timeline.count(i) - made[i] for i in range(len(targets))]
+    choices = [i for i in range(len(targets)) if lo[i] <= hi[i]]
+    if not choices:
+        return None
+    i = rnd.choice(choices)
+    n = rnd.randint(lo[i], hi[i])
+    k = made[i] + (n * n_seeds if done and targets[i][1] == "replace" else n)  # at most the uninterrupted run's k-th call of it
+    ends = [j + 1 for j, t in enumerate(timeline) if t == i]
+    return i, n, ends[k - 1] if k <= len(ends) else len(timeline)
+
+
 @pytest.mark.parametrize("trial", range(10))
-def test_crash_at_a_random_moment_then_resume_gives_the_uninterrupted_logs(trial, reference, tmp_path, monkeypatch):
+def test_crash_at_a_random_moment_then_resume_gives_the_uninterrupted_logs(trial, reference, opportunities, tmp_path, monkeypatch):
+    """One to three crashes, each drawn within what is left of the run (so each one happens; the first
+    after the run's first checkpoint), each followed by a run that goes on from checkpoints; then a run to
+    the end.  Each configuration of :data:`CONFIGS` (both engines, both CMA-ES kinds) is in two trials."""
     rnd = random.Random(1000 + trial)
     name = list(CONFIGS)[trial % len(CONFIGS)]
     spec = spec_of(name)
+    targets = TARGETS[spec.algo, spec.engine]
+    timeline, first = opportunities[name]
     out = tmp_path / "runs"
-    crashes = 0
-    for attempt in range(1 + rnd.randint(1, 3)):  # one to three crashes, then a run to the end
-        last = attempt == 0 or crashes == 0 or rnd.random() < 0.3
-        if attempt < 3 and not (attempt > 0 and last):
-            owner, fn = rnd.choice(TARGETS[spec.algo, spec.engine])
-            n = rnd.randint(1, 40 if fn == "replace" else (3000 if spec.algo == "ddpg" else 12))
-            with monkeypatch.context() as m:
-                crash_on_call(m, owner, fn, n)
-                try:
-                    train(spec, out=out, quiet=True, checkpoint_every=1e-9)  # a checkpoint after every event
-                except Crash:
-                    crashes += 1
-                    continue
-            break  # it completed before the crash point
+    backend = get_backend(spec.algo)
+    restored: list[int] = []
+    orig_restore = backend.restore
+    monkeypatch.setattr(backend, "restore", lambda self, states: (restored.append(len(states)), orig_restore(self, states))[1])
+    crashes, done = [], 0
+    for _ in range(rnd.randint(1, 3)):
+        drawn = draw_crash(rnd, timeline, targets, done, first, len(spec.seeds))
+        if drawn is None:
+            break
+        i, n, done = drawn
+        restored.clear()
+        with monkeypatch.context() as m:
+            calls = crash_on_call(m, *targets[i], n)
+            try:
+                train(spec, out=out, quiet=True, checkpoint_every=1e-9)  # a checkpoint after every event
+            except Crash:
+                pass
+            else:
+                pytest.fail(f"no crash: the run ended after {calls['n']} calls of {targets[i][1]}, the crash was drawn at {n}")
+        assert "_checkpoint.npz" in " ".join(leftovers(out)), f"no checkpoint after a crash at call {n} of {targets[i][1]}"
+        assert not crashes or sum(restored) > 0, "the run after a crash did not go on from a checkpoint"
+        crashes.append((targets[i][1], n))
+    restored.clear()
     train(spec, out=out, quiet=True, checkpoint_every=1e-9)
+    assert crashes and sum(restored) > 0, (crashes, restored)  # the last run, too, went on from checkpoints
     assert_same_results(reference / name, out)
+    assert any(m.get("resumed_at_env_steps") for m in logs.read_run_metas(out))
     assert leftovers(out) == []  # completed runs keep no checkpoint, no lock, no temporary file
 
 
