@@ -62,9 +62,10 @@ def fixed_sum(x: torch.Tensor, dim: int, keepdim: bool = False) -> torch.Tensor:
     aside: list[torch.Tensor] = []
     while n > 1:
         h = n // 2
+        parts = x.split(h, dim)  # [h, h] or, for an odd n, [h, h, 1]
         if n % 2:
-            aside.append(x.narrow(dim, 2 * h, 1))
-        x = x.narrow(dim, 0, h) + x.narrow(dim, h, h)
+            aside.append(parts[2])
+        x = parts[0] + parts[1]
         n = h
     for t in reversed(aside):
         x = x + t
