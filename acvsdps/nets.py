@@ -60,16 +60,25 @@ def fixed_sum(x: torch.Tensor, dim: int, keepdim: bool = False) -> torch.Tensor:
     dim = dim % x.ndim
     n = x.shape[dim]
     aside: list[torch.Tensor] = []
-    while n > 1:
+    while n > 4:
         h = n // 2
-        parts = x.split(h, dim)  # [h, h] or, for an odd n, [h, h, 1]
+        parts = torch.split_with_sizes(x, [h, h, 1] if n % 2 else [h, h], dim)  # (one call: the ops are the cost here)
         if n % 2:
-            aside.append(parts[2])
+            aside.append(parts[2].select(dim, 0))
         x = parts[0] + parts[1]
         n = h
-    for t in reversed(aside):
-        x = x + t
-    return x if keepdim else x.squeeze(dim)
+    t = x.unbind(dim)  # the last n <= 4 terms, by the same rule
+    if n == 1:
+        y = t[0]
+    elif n == 2:
+        y = t[0] + t[1]
+    elif n == 3:
+        y = (t[0] + t[1]) + t[2]
+    else:
+        y = (t[0] + t[2]) + (t[1] + t[3])
+    for u in reversed(aside):
+        y = y + u
+    return y.unsqueeze(dim) if keepdim else y
 
 
 def contract(x: torch.Tensor, W: torch.Tensor) -> torch.Tensor:
