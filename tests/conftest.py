@@ -3,3 +3,19 @@
 beside another process made pycma's decompositions a hundred times slower in the tests."""
 
 import acvsdps  # noqa: F401
+
+
+#: Seconds each test file took in the default suite (2 cores, 2026-12), longest first.  ``make test`` runs
+#: whole files on 2 processes (pytest-xdist ``--dist loadfile``), which take files in collection order:
+#: starting the longest first keeps one process from running a long file alone at the end.  Only the
+#: order changes; a file not listed goes after these, in its usual place.
+FILE_SECONDS = {
+    "test_ray.py": 87, "test_reliability.py": 85, "test_sweep.py": 49, "test_plots_report.py": 49,
+    "test_smoke.py": 36, "test_logs_cli.py": 33, "test_backends.py": 25, "test_bench.py": 32,
+    "test_tasks.py": 23, "test_bad_input.py": 22, "test_registry.py": 22, "test_studies.py": 14,
+}  # fmt: skip
+
+
+def pytest_collection_modifyitems(session, config, items):
+    order = {name: i for i, name in enumerate(sorted(FILE_SECONDS, key=lambda n: -FILE_SECONDS[n]))}
+    items.sort(key=lambda item: order.get(item.path.name, len(order)))  # stable: within a file, as collected

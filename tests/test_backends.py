@@ -88,7 +88,7 @@ def test_cmaes_generation_limit_without_budget():
     [
         ("ddpg", dict(budget=2500, minibatches=2, eval_every=1000)),
         ("ddpg", dict(budget=1500, protocol="original", env="gymnasium", size="20x10")),
-        ("ddpg", dict(budget=1500, minibatches=2, engine="torch")),
+        ("ddpg", dict(budget=600, minibatches=2, engine="torch")),  # the engine itself: tests/test_batching.py
         ("cmaes", dict(generations=3)),
         ("cmaes", dict(generations=2, protocol="original", env="gymnasium")),
         ("cmaes", dict(generations=2, engine="torch")),
