@@ -11,7 +11,7 @@ from typing import Optional
 
 import typer
 
-from .config import DEFAULT_CHECKPOINT_EVERY, DEFAULT_CMAES_GENERATIONS, DEFAULT_DDPG_BUDGET, ConfigError, make_spec, setting_flag
+from .config import DEFAULT_CHECKPOINT_EVERY, DEFAULT_CMAES_GENERATIONS, DEFAULT_DDPG_BUDGET, ConfigError, make_spec, with_options
 
 app = typer.Typer(
     name="acvsdps",
@@ -66,15 +66,11 @@ def train(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary table."),
 ) -> None:
     """Train one configuration on one or more seeds; write one per-episode Parquet log per seed."""
-    given = parse_set(set_, [algo])
     options = dict(minibatches=minibatches, generations=generations, eval_every=eval_every, terminal_mask=terminal_mask, popsize=popsize,
                    diagonal=True if cma_diagonal else None)  # fmt: skip
-    for name, value in options.items():
-        if value is not None and name in given:
-            raise ConfigError(f"{setting_flag(name)} and --set {set_items(set_)[name]} both give {name}: give one")
+    settings = with_options(parse_set(set_, [algo]), options, set_items(set_))
     with naming_set(set_):
-        spec = make_spec(algo, size=size, protocol=protocol, env=env, seeds=seeds, budget=budget, engine=engine, device=device,
-                         **{**options, **given})  # fmt: skip
+        spec = make_spec(algo, size=size, protocol=protocol, env=env, seeds=seeds, budget=budget, engine=engine, device=device, **settings)
     if threads < 1:
         raise ConfigError(f"--threads must be at least 1, got {threads}")
     from .runner import train as run_train

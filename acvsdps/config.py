@@ -508,6 +508,21 @@ def setting_flag(name: str) -> str:
     return SETTING_FLAGS.get(name, "--" + name.replace("_", "-"))
 
 
+def with_options(given: dict[str, Any], options: dict[str, Any], typed: dict[str, str] | None = None) -> dict[str, Any]:
+    """The ``--set`` settings ``given`` with those an algorithm's own options gave (``--minibatches``...;
+    ``None``: not given).  A setting given both ways is refused (one-line ConfigError: the option would
+    silently win), naming the ``--set`` item as typed where ``typed`` has it (``--set terminal_mask=false``)."""
+    out = dict(given)
+    for name, value in options.items():
+        if value is None:
+            continue
+        if name in given:
+            item = (typed or {}).get(name, f"{name}={given[name]}")
+            raise ConfigError(f"{setting_flag(name)} and --set {item} both give {name}: give one")
+        out[name] = value
+    return out
+
+
 def make_spec(
     algo: str,
     size: str = "5x5",

@@ -26,7 +26,7 @@ import torch
 from . import kernels as K
 from .config import ConfigError
 from .env import BatchedEnv, MountainCar
-from .nets import Controller, Critic, action_in, affine, contract, fixed_sum, flatten, sigmoid, views
+from .nets import Controller, Critic, affine, contract, fixed_sum, flatten, sigmoid, views
 from .rollout import SATURATION, rollout
 
 
@@ -256,26 +256,22 @@ class _TorchAdam:
         self.theta.addcdiv_(self.m, denom, value=-self.lr / bc1)
 
 
-def sample_sum(parts: list[torch.Tensor]) -> torch.Tensor:
+def sample_sum(parts: list) -> torch.Tensor:
     """``sum_n`` over the samples of every per-sample gradient term at once.
 
     ``parts`` are ``[L, N, k]`` terms in the flat parameter layout's order, or ``(x, dz)`` pairs that
     stand for the outer products ``x[l, n, i] dz[l, n, j]`` (``[L, N, i * j]``, row-major: a
     ``[fan_in, fan_out]`` weight).  All are written, samples outermost, into one ``[N, L, P]`` buffer,
     summed by one :func:`fixed_sum` over ``N``: the same order for every parameter, whatever the batch."""
-    L, N = parts[0][0].shape[:2] if isinstance(parts[0], tuple) else parts[0].shape[:2]
-    widths = [p[0].shape[2] * p[1].shape[2] if isinstance(p, tuple) else p.shape[2] for p in parts]
-    ref = parts[0][0] if isinstance(parts[0], tuple) else parts[0]
-    buf = torch.empty((N, L, sum(widths)), dtype=ref.dtype, device=ref.device)
-    k = 0
-    for p, w in zip(parts, widths):
-        dst = buf[:, :, k : k + w]
-        if isinstance(p, tuple):
-            x, dz = p
-            torch.mul(x.transpose(0, 1).unsqueeze(-1), dz.transpose(0, 1).unsqueeze(2), out=dst.view(N, L, x.shape[2], dz.shape[2]))
+    pairs = [p if isinstance(p, tuple) else (p, None) for p in parts]
+    L, N = pairs[0][0].shape[:2]
+    widths = [x.shape[2] * (1 if dz is None else dz.shape[2]) for x, dz in pairs]
+    buf = torch.empty((N, L, sum(widths)), dtype=pairs[0][0].dtype, device=pairs[0][0].device)
+    for (x, dz), dst in zip(pairs, buf.split(widths, 2)):
+        if dz is None:
+            dst.copy_(x.transpose(0, 1))
         else:
-            dst.copy_(p.transpose(0, 1))
-        k += w
+            torch.mul(x.transpose(0, 1).unsqueeze(-1), dz.transpose(0, 1).unsqueeze(2), out=dst.view(N, L, x.shape[2], dz.shape[2]))
     return fixed_sum(buf, 0)
 
 
@@ -348,7 +344,6 @@ class TorchDDPG:
         s, a, r = batch[..., 0:ds], batch[..., ds : ds + da], batch[..., ds + da : ds + da + 1]
         s2, d = batch[..., ds + da + 1 : 2 * ds + da + 1], batch[..., 2 * ds + da + 1 : 2 * ds + da + 2]
         N = s.shape[1]
-        k1, k2 = self.critic.hidden
         actor, critic = self.actor, self.critic
         act1, d_act1 = critic.act1, self._d_act
         # target: y = r + gamma Q'(s', mu'(s'))   (times (1 - goal) only with the terminal mask)
@@ -361,17 +356,16 @@ class TorchDDPG:
         W1, b1, W2, Wa, b2, W3, b3 = self.critic_v
         z1 = affine(s, W1, b1)
         h1 = act1(z1)
-        h2 = torch.tanh(affine(h1, W2, b2) + action_in(a, Wa))
+        h2 = torch.tanh(affine(h1, W2, b2) + contract(a, Wa))
         q = affine(h2, W3, b3)
         dq = (q - y) * (2.0 / N)  # dL/dq   [L, N, 1]
         dz2 = (dq * W3.transpose(1, 2)) * (1.0 - h2 * h2)  # [L, N, c2]  (outer product as a broadcast)
         dz1 = contract(dz2, W2.transpose(1, 2)) * d_act1(z1)  # [L, N, c1]
         # per-sample terms of dW1, db1, dW2, dWa, db2, dW3, db3 (the critic's flat layout), summed over N
         g = sample_sum([(s, dz1), dz1, (h1, dz2), (a, dz2), dz2, h2 * dq, dq])
-        o_w2 = ds * k1 + k1  # plus the L2 term's gradient on W2 and b2 (spec §3)
-        o_b2 = o_w2 + k1 * k2 + da * k2
-        g[:, o_w2 : o_w2 + k1 * k2] += (2.0 * c.critic_l2) * W2.flatten(1)
-        g[:, o_b2 : o_b2 + k2] += (2.0 * c.critic_l2) * b2.flatten(1)
+        gv = views(g, critic.shapes)  # plus the L2 term's gradient on W2 and b2 (spec §3)
+        gv[2] += (2.0 * c.critic_l2) * W2
+        gv[4] += (2.0 * c.critic_l2) * b2
         self.critic_opt.step(g)
 
         # actor: ascend mean_N Q(s, mu(s)) through the updated critic (deterministic policy gradient)
@@ -382,11 +376,8 @@ class TorchDDPG:
         x3 = affine(g2, A3, c3)
         a_pi = actor.out(x3)
         W1, b1, W2, Wa, b2, W3, b3 = self.critic_v
-        h2 = torch.tanh(affine(act1(affine(s, W1, b1)), W2, b2) + action_in(a_pi, Wa))
-        if da == 1:
-            dq_da = fixed_sum((1.0 - h2 * h2) * (W3.transpose(1, 2) * Wa), 2, keepdim=True)  # dQ/da  [L, N, 1]
-        else:  # dQ/da_j = sum_k (1 - h2_k^2) W3_k Wa_jk  [L, N, da]
-            dq_da = fixed_sum((1.0 - h2 * h2)[:, :, None, :] * (W3.transpose(1, 2) * Wa)[:, None, :, :], 3)
+        h2 = torch.tanh(affine(act1(affine(s, W1, b1)), W2, b2) + contract(a_pi, Wa))
+        dq_da = contract(1.0 - h2 * h2, (W3.transpose(1, 2) * Wa).transpose(1, 2))  # dQ/da_j = sum_k (1 - h2_k^2) W3_k Wa_jk  [L, N, da]
         if c.inverting_gradients:
             # Hausknecht & Stone: scale dQ/da by the room left towards the bound it pushes to
             lo, hi = c.invert_bounds
@@ -394,7 +385,7 @@ class TorchDDPG:
         dx3 = dq_da * (-1.0 / N)  # d(-mean Q)/da
         if c.actor_output == "tanh":
             dx3 = dx3 * (1.0 - a_pi * a_pi)
-        dx2 = action_in(dx3, A3.transpose(1, 2)) * (1.0 - g2 * g2)
+        dx2 = contract(dx3, A3.transpose(1, 2)) * (1.0 - g2 * g2)
         dx1 = contract(dx2, A2.transpose(1, 2)) * self._d_act(x1)
         # per-sample terms of dA1, dc1, dA2, dc2, dA3, dc3 (the actor's flat layout), summed over N
         g = sample_sum([(s, dx1), dx1, (g1, dx2), dx2, (g2, dx3), dx3])

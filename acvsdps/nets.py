@@ -112,11 +112,6 @@ def views(theta: torch.Tensor, shapes: list[tuple[int, int]]) -> list[torch.Tens
     return out
 
 
-def action_in(a: torch.Tensor, W: torch.Tensor) -> torch.Tensor:
-    """``a [L, N, k] @ W [L, k, m]`` (:func:`contract`): ``a * W`` with one action (the mountain car)."""
-    return contract(a, W)
-
-
 def flatten(params: list[torch.Tensor]) -> torch.Tensor:
     """Inverse of :func:`views`: ``[L, P]`` from a list of ``[L, a, b]`` tensors."""
     L = params[0].shape[0]
@@ -222,7 +217,7 @@ class Critic:
         """``s [L, N, n_state], a [L, N, n_action] -> Q [L, N, 1]``."""
         W1, b1, W2, Wa, b2, W3, b3 = params
         h = self.act1(affine(s, W1, b1))
-        h = torch.tanh(affine(h, W2, b2) + action_in(a, Wa))  # one action: a [L,N,1] * Wa [L,1,c2], a 1-wide matmul
+        h = torch.tanh(affine(h, W2, b2) + contract(a, Wa))  # one action: a [L,N,1] * Wa [L,1,c2]
         return affine(h, W3, b3)
 
     __call__ = forward

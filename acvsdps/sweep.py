@@ -27,7 +27,7 @@ from rich.table import Table
 from . import logs
 from .algorithms import get as get_algorithm
 from .algorithms import names, owners
-from .config import DEFAULT_CHECKPOINT_EVERY, ConfigError, TrainSpec, format_seeds, make_spec, parse_seeds, setting_flag
+from .config import DEFAULT_CHECKPOINT_EVERY, ConfigError, TrainSpec, format_seeds, make_spec, parse_seeds, setting_flag, with_options
 
 #: A worker's write failed because the output is full (not retried; the sweep stops with one line)
 DISK_FULL_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG}
@@ -130,12 +130,7 @@ def expand_grid(
         if name in budgets:
             raise ConfigError(f"{flag} and --budget both give {name}'s budget: give one")
         budgets[name] = value
-    given: dict[str, Any] = {**(settings or {})}
-    for name, value in (("minibatches", minibatches), ("generations", generations), ("eval_every", eval_every), ("diagonal", diagonal)):
-        if value is not None:
-            if name in given:  # the option would silently win over --set
-                raise ConfigError(f"{setting_flag(name)} and --set {name}={given[name]} both give {name}: give one")
-            given[name] = value
+    given = with_options(settings or {}, dict(minibatches=minibatches, generations=generations, eval_every=eval_every, diagonal=diagonal))
     for name in given:
         have = [a for a in owners(name) if a.name in algo_list]
         if not have:
