@@ -398,7 +398,7 @@ class LocalExecutor:
         self.running: dict[Future, int] = {}
 
     def __enter__(self):
-        ctx = mp.get_context("spawn")  # fresh interpreters: no inherited torch threads or RNG state
+        ctx = _worker_context()
         self.manager = ctx.Manager()
         self.q = self.manager.Queue()
         self.pool = ProcessPoolExecutor(max_workers=min(self.workers, max(self.n_jobs, 1)), mp_context=ctx, initializer=_init_worker)
@@ -444,6 +444,23 @@ def _drain(q) -> list[tuple[str, int, Any]]:
         except (queue_mod.Empty, EOFError, OSError):
             return events
         events.append(("note", i, note) if note else ("progress", i, (frac, steps)))
+
+
+#: What a sweep's worker processes import before their first job, once per sweep (see _worker_context)
+#: (not pyarrow, whose allocator starts a thread: the fork server stays one thread, as a fork needs)
+WORKER_PRELOAD = ["acvsdps.backends.ddpg", "acvsdps.backends.cmaes", "acvsdps.kernels"]
+
+
+def _worker_context():
+    """Fresh interpreters for the workers, started cheaply: a ``forkserver`` (where the OS has one)
+    imports torch, pycma, numba and acvsdps once, and every worker is forked from it - a clean process
+    that has run no job, no torch thread and drawn nothing from an RNG, like a spawned one, without
+    paying the imports (about 3 s of CPU) in each worker.  ``spawn`` elsewhere."""
+    if "forkserver" not in mp.get_all_start_methods():
+        return mp.get_context("spawn")
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(WORKER_PRELOAD)
+    return ctx
 
 
 def _init_worker() -> None:

@@ -107,3 +107,21 @@ def test_seeds_split_into_jobs_change_no_log(tmp_path):
     run_sweep(grid, tmp_path / "whole", workers=1, quiet=True)
     a, b = logs.read_runs(tmp_path / "split"), logs.read_runs(tmp_path / "whole")
     pd.testing.assert_frame_equal(strip(a), strip(b), check_exact=True)
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="counts threads through /proc (Linux)")
+def test_the_workers_fork_server_preloads_the_heavy_imports_and_stays_one_thread():
+    """A sweep's workers are forked from a fork server that imported torch, pycma and numba once (issue 17:
+    about 3 s of CPU saved per worker); a fork is only safe from a process of one thread, so nothing it
+    preloads may start a thread (pyarrow's allocator does: the workers import it themselves)."""
+    import multiprocessing as mp
+
+    from acvsdps import sweep
+
+    assert "forkserver" in mp.get_all_start_methods()
+    assert sweep._worker_context().get_start_method() == "forkserver"
+    code = (f"import os, sys\nfor m in {sweep.WORKER_PRELOAD!r}:\n    __import__(m)\n"
+            "print(len(os.listdir('/proc/self/task')), all(m in sys.modules for m in ('torch', 'cma', 'numba')))")  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["1", "True"]
