@@ -5,14 +5,14 @@ beside another process made pycma's decompositions a hundred times slower in the
 import acvsdps  # noqa: F401
 
 
-#: Seconds each test file took in the default suite (2 cores, 2026-12), longest first.  ``make test`` runs
+#: Seconds each test file took in the default suite (2 cores, 2026-12-18), longest first.  ``make test`` runs
 #: whole files on 2 processes (pytest-xdist ``--dist loadfile``), which take files in collection order:
 #: starting the longest first keeps one process from running a long file alone at the end.  Only the
 #: order changes; a file not listed goes after these, in its usual place.
 FILE_SECONDS = {
-    "test_ray.py": 87, "test_reliability.py": 85, "test_sweep.py": 49, "test_plots_report.py": 49,
-    "test_smoke.py": 36, "test_logs_cli.py": 33, "test_backends.py": 25, "test_bench.py": 32,
-    "test_tasks.py": 23, "test_bad_input.py": 22, "test_registry.py": 22, "test_studies.py": 14,
+    "test_reliability.py": 70, "test_ray.py": 56, "test_plots_report.py": 38, "test_smoke.py": 30,
+    "test_logs_cli.py": 27, "test_bench.py": 27, "test_backends.py": 22, "test_bad_input.py": 21,
+    "test_tasks.py": 20, "test_sweep.py": 18, "test_registry.py": 15, "test_studies.py": 10,
 }  # fmt: skip
 
 
