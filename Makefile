@@ -28,7 +28,13 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q -e '.[test]'
 	touch $@
 
-setup: $(VENV)/.installed
+# compile the numba kernels once (about 30 s here; cached on disk in acvsdps/__pycache__, and again after a
+# change of the kernels), so that neither the tests nor the first run pay it
+$(VENV)/.compiled: $(VENV)/.installed acvsdps/kernels.py acvsdps/env.py
+	$(PY) -c "from acvsdps import kernels; kernels.warm_up()"
+	touch $@
+
+setup: $(VENV)/.compiled
 
 test: setup
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile
