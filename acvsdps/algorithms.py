@@ -6,11 +6,12 @@ overrides of each protocol, its display name, the settings that appear in labels
 and which logged episodes stand for it in the paper's view.  ``make_spec``, the CLI, ``sweep``, the
 runner and the logs read everything algorithm-specific from here.
 
-Adding an algorithm: write a module with its backend (``docs/design.md``: the backend protocol) and its
-settings dataclass, and call :func:`register` with its :class:`Algorithm` when the module is imported.
-Inside the package, add the module to :data:`BUILTIN`; outside it (a plug-in), name the module in the
-environment variable ``ACVSDPS_PLUGINS`` (comma list) or in an ``acvsdps.algorithms`` entry point of its
-distribution.  Sweep workers find a plug-in by themselves: unpickling a job's settings imports the
+Adding an algorithm: write a module with its backend (``docs/design.md``: the backend protocol, or one of
+the two families of :mod:`acvsdps.algos`) and its settings dataclass, and call :func:`register` with its
+:class:`Algorithm` when the module is imported.  Inside the package, it is a folder of
+:mod:`acvsdps.algos` named in :data:`acvsdps.algos.BUILTIN`; outside it (a plug-in), name the module in
+the environment variable ``ACVSDPS_PLUGINS`` (comma list) or in an ``acvsdps.algorithms`` entry point of
+its distribution.  Sweep workers find a plug-in by themselves: unpickling a job's settings imports the
 module that defines them, which registers it.
 """
 
@@ -21,7 +22,7 @@ import importlib
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
-from .config import DEFAULT_DDPG_BUDGET, CMAESSettings, ConfigError, DDPGSettings, cmaes_memory, ddpg_memory
+from .config import ConfigError
 
 
 @dataclass(frozen=True)
@@ -47,12 +48,25 @@ class Algorithm:
     paper_phase: str = "train"
     """The logged phase that stands for the algorithm in the paper's view and in ``train``'s summary:
     ``train`` (DDPG's training episodes) or ``eval`` (CMA-ES's noise-free episode of its mean)."""
+    episodes: Mapping[str, str] | None = None
+    """Which of its logged episodes each episode view of the analysis uses (``paper``, ``train``, ``eval``,
+    ``candidates``, ``mean`` -> ``train``, ``eval``, ``candidates`` or ``mean``: training episodes, every
+    evaluation episode, candidate episodes, the mean's evaluation; None: ``paper`` is its ``paper_phase``,
+    the others by their names)."""
     memory: Callable[[Any], int] | None = None
+    """Bytes one seed's arrays grow to for a spec (to refuse a job that would not fit before allocating)."""
+    cost: Callable[[Any], float] | None = None
+    """A job's rough relative cost for a spec (sweep starts the longest first and balances split jobs by it;
+    it never changes a log).  None: by its budget."""
+    id_neutral: Mapping[str, Any] = field(default_factory=dict)
+    """Settings added after runs were published, with the value that leaves a configuration's hash
+    (:meth:`acvsdps.config.TrainSpec.config_id`, the ``cfg=`` folder) as it was before the setting existed."""
+    engines: tuple[str, ...] = ("numba", "torch")
+    """The engines (:data:`acvsdps.config.ENGINES`) it has; ``--engine`` another is refused."""
     envs: tuple[str, ...] | None = None
     """The environments it runs on (None: any, Gymnasium tasks included)."""
     envs_note: str = ""
     """Why it runs on those only (the one-line error for another)."""
-    """Bytes one seed's arrays grow to for a spec (to refuse a job that would not fit before allocating)."""
 
     def make_settings(self, protocol: str, overrides: Mapping[str, Any]) -> Any:
         """Its settings under ``protocol`` with ``overrides`` (field name -> value); ConfigError for an
@@ -94,6 +108,20 @@ class Algorithm:
         mod, cls = self.backend.split(":")
         return getattr(importlib.import_module(mod), cls)
 
+    def episode_kind(self, view: str) -> str:
+        """What the analysis's episode view ``view`` takes of its logs: ``train``, ``eval``, ``candidates`` or ``mean``."""
+        if self.episodes is not None and view in self.episodes:
+            return self.episodes[view]
+        if view == "paper":
+            return self.paper_phase
+        return "eval" if view in ("eval", "mean") else "train"
+
+    def job_cost(self, spec: Any) -> float:
+        """:attr:`cost`, or the budget's (another algorithm): only to order and balance a sweep's jobs."""
+        if self.cost is not None:
+            return float(self.cost(spec))
+        return (spec.budget or 100_000) * len(spec.seeds) * 10.0
+
     def label(self, settings: Any) -> str:
         """The label's settings part, e.g. ``"x4"`` (empty when it has none)."""
         return " ".join(fmt.format(getattr(settings, name)) for name, fmt in self.label_settings)
@@ -108,6 +136,12 @@ def register(algo: Algorithm) -> Algorithm:
     if not algo.name.isidentifier() or algo.name != algo.name.lower():
         raise ValueError(f"algorithm name {algo.name!r}: lower-case letters, digits and _ only")
     ALGORITHMS[algo.name] = algo
+    from .algos import BUILTIN  # the built-ins first, in their order, whatever was imported first; then the others as registered
+
+    rank = {m.rsplit(".", 1)[1]: i for i, m in enumerate(BUILTIN)}
+    ordered = sorted(ALGORITHMS.items(), key=lambda kv: rank.get(kv[0], len(rank)))
+    ALGORITHMS.clear()
+    ALGORITHMS.update(ordered)
     return algo
 
 
@@ -116,12 +150,27 @@ def unregister(name: str) -> None:
 
 
 _PLUGINS_LOADED = False
+_BUILTINS_LOADED = False
+
+
+def load_builtins() -> None:
+    """Import the built-in algorithms' entry modules (:data:`acvsdps.algos.BUILTIN`, light: no torch), once."""
+    global _BUILTINS_LOADED
+    if _BUILTINS_LOADED:
+        return
+    _BUILTINS_LOADED = True
+    from .algos import BUILTIN
+
+    for mod in BUILTIN:
+        importlib.import_module(mod)
 
 
 def load_plugins() -> None:
-    """Import the plug-in modules named by ``ACVSDPS_PLUGINS`` and the ``acvsdps.algorithms`` entry points
-    (once); each registers its algorithm when imported.  A module that cannot be imported is a ConfigError."""
+    """Import the built-in algorithms, then the plug-in modules named by ``ACVSDPS_PLUGINS`` and the
+    ``acvsdps.algorithms`` entry points (once); each registers its algorithm when imported.  A module that
+    cannot be imported is a ConfigError."""
     global _PLUGINS_LOADED
+    load_builtins()
     if _PLUGINS_LOADED:
         return
     _PLUGINS_LOADED = True
@@ -144,6 +193,7 @@ def load_plugins() -> None:
 
 def get(name: str) -> Algorithm:
     """The entry of ``name``; ConfigError (one line) listing the known ones if there is none."""
+    load_builtins()
     if name not in ALGORITHMS:
         load_plugins()
     try:
@@ -154,6 +204,7 @@ def get(name: str) -> Algorithm:
 
 def find(name: str) -> Algorithm | None:
     """The entry of ``name`` (after loading the plug-ins), or None: for reading logs of any algorithm."""
+    load_builtins()
     if name not in ALGORITHMS:
         load_plugins()
     return ALGORITHMS.get(name)
@@ -168,39 +219,3 @@ def owners(setting: str) -> list[Algorithm]:
     """The algorithms that have a setting of this name."""
     load_plugins()
     return [a for a in ALGORITHMS.values() if setting in {f.name for f in dataclasses.fields(a.settings)}]
-
-
-register(
-    Algorithm(
-        name="ddpg",
-        display="DDPG",
-        backend="acvsdps.backends.ddpg:DDPG",
-        settings=DDPGSettings,
-        protocols={
-            "paper": {},
-            # spec §3, the 2016 code: softplus, a linear actor output with inverting gradients, swapped rates
-            "original": {"activation": "softplus", "actor_output": "linear", "inverting_gradients": True, "critic_lr": 0.01, "actor_lr": 0.005},
-        },
-        default_budget=DEFAULT_DDPG_BUDGET,
-        label_settings=(("minibatches", "x{}"),),
-        grid_settings=("minibatches",),
-        paper_phase="train",
-        memory=ddpg_memory,
-    )
-)
-register(
-    Algorithm(
-        name="cmaes",
-        display="CMA-ES",
-        backend="acvsdps.backends.cmaes:CMAES",
-        settings=CMAESSettings,
-        protocols={
-            "paper": {},
-            # spec §4, the 2016 code: undiscounted fitness 100 - sum r, softplus, a linear output
-            "original": {"fitness": "undiscounted", "activation": "softplus", "actor_output": "linear"},
-        },
-        default_budget=None,  # 200 generations (CMAESSettings.generations)
-        paper_phase="eval",
-        memory=cmaes_memory,
-    )
-)

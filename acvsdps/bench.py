@@ -325,7 +325,8 @@ def measure_cma_asktell(task: dict[str, Any]) -> dict[str, Any]:
     """pycma ask+tell alone (a sphere fitness, no rollouts) per generation, as acvsdps configures it."""
     import numpy as np
 
-    from .backends.cmaes import default_popsize, make_es
+    from .algos.cmaes.backend import make_es
+    from .algos.cmaes.settings import default_popsize
     from .config import n_params, parse_size
 
     n = n_params(parse_size(task["size"]))
@@ -638,7 +639,7 @@ def _status(r: ChildResult, time_limit: float) -> str:
 
 def scaling_row(size: str, diagonal: bool, ask: ChildResult, roll: ChildResult | None, time_limit: float, mem_limit_gib: float) -> dict[str, Any]:
     """One row of the scaling study from its two measurements (see :func:`run_cma_scaling`)."""
-    from .backends.cmaes import default_popsize
+    from .algos.cmaes.settings import default_popsize
     from .config import n_params, parse_size
 
     n = n_params(parse_size(size))

@@ -3,7 +3,7 @@
 Every constant of ``shared/spec.md`` lives here (or in :mod:`acvsdps.env` for the dynamics), each
 with a comment pointing at its row of the spec.  A *protocol* is a named bundle of settings; every
 difference between the paper text (``paper``) and the original 2016 code (``original``) is one
-named field of :class:`DDPGSettings` or :class:`CMAESSettings`.
+named field of an algorithm's settings dataclass (in its folder: :mod:`acvsdps.algos.ddpg.settings`...).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import json
 import math
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable
 
 from .controller import critic_n_params, n_params  # noqa: F401  (re-exported: the one parameter counter)
@@ -66,7 +66,7 @@ class ConfigError(ValueError):
 
 
 class SettingError(ConfigError):
-    """A setting of an algorithm outside its range (:data:`DDPG_RANGES`, :data:`CMAES_RANGES`): one line
+    """A setting of an algorithm outside its range (its table of ranges, :func:`check_ranges`): one line
     naming the setting, the range and the value, ``--minibatches must be a positive integer (...), got 0``.
 
     ``names``: the settings it is about, the one the rule is about first (two for a rule between two
@@ -110,28 +110,6 @@ def parse_size(text: str) -> tuple[int, int]:
 
 def size_name(hidden: tuple[int, int]) -> str:
     return f"{hidden[0]}x{hidden[1]}"
-
-
-def default_popsize(n: int) -> int:
-    """pycma's default population size floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
-    return int(4 + 3 * math.log(n))
-
-
-def cmaes_options(popsize: int, diagonal: bool, rng: Any) -> dict[str, Any]:
-    """The options of every pycma ``CMAEvolutionStrategy`` acvsdps makes (training, and the memory
-    measurement of claim 5): silent, and random only through ``rng`` (a ``numpy.random.Generator``:
-    no clock, no global NumPy state).  ``diagonal``: pycma's separable variant (``CMA_diagonal``,
-    linear memory) instead of the full covariance.  Plain data: this module does not import pycma."""
-    return {
-        "popsize": popsize,
-        "CMA_diagonal": bool(diagonal),
-        "randn": lambda *shape: rng.standard_normal(shape),
-        "seed": float("nan"),  # nan: pycma does not seed (or touch) numpy's global generator
-        "verbose": -9,
-        "verb_log": 0,
-        "verb_disp": 0,
-        "maxiter": float("inf"),  # the paper runs a fixed number of generations (spec §4), no pycma stop
-    }
 
 
 #: Most seeds one command may name (far beyond any job that fits in memory: the list of seeds alone
@@ -188,98 +166,18 @@ def format_seeds(seeds: list[int]) -> str:
     return ",".join(parts)
 
 
-@dataclass(frozen=True)
-class DDPGSettings:
-    """DDPG as spec §3.  Defaults are the paper column; :func:`ddpg_settings` builds each protocol."""
-
-    activation: str = "relu"
-    """Hidden-layer-1 activation of actor and critic (paper: relu; original: softplus).  Layer 2 is tanh."""
-    actor_output: str = "tanh"
-    """Actor output: ``tanh`` (paper, action in [-1, 1]) or ``linear`` (original, unbounded)."""
-    inverting_gradients: bool = False
-    """Hausknecht & Stone's inverting gradients in the actor update (original: on, bounds ±1.2)."""
-    invert_bounds: tuple[float, float] = (-1.2, 1.2)
-    """Action bounds used by inverting gradients (spec §3, original code)."""
-    critic_lr: float = 0.005
-    """Critic Adam learning rate (paper 0.005; original 0.01)."""
-    actor_lr: float = 0.01
-    """Actor Adam learning rate (paper 0.01; original 0.005)."""
-    adam_betas: tuple[float, float] = (0.9, 0.999)
-    adam_eps: float = 1e-8
-    gamma: float = 0.99
-    """Discount factor, also used by the paper's CMA-ES fitness."""
-    tau: float = 0.001
-    """Soft target update factor for both targets: theta' <- (1 - tau) theta' + tau theta."""
-    batch_size: int = 64
-    """Minibatch size N, drawn uniformly with replacement."""
-    buffer_size: int = 100_000
-    """Replay capacity M."""
-    buffer_keep: int = 20_000
-    """First F samples that are never replaced (de Bruin et al. 2015)."""
-    learning_starts: int = 100
-    """Updates start once the buffer holds MORE than this many samples."""
-    minibatches: int = 1
-    """Full updates per environment step (1 or 4 in the paper)."""
-    terminal_mask: bool = False
-    """Mask the bootstrap at goal terminations; the paper and original code do not (they bootstrap)."""
-    critic_hidden: tuple[int, int] = (20, 10)
-    """Critic hidden sizes; the action joins after the first hidden layer."""
-    critic_l2: float = 0.0064
-    """Coefficient of ||W2||^2 + ||b2||^2 (critic layer-2 weights from hidden 1, and its biases)."""
-    noise_theta: float = 0.4
-    """AR(1) exploration noise: n <- noise_theta * n + noise_scale * sigma_e * eps."""
-    noise_scale: float = 0.4
-    eval_every: int = 0
-    """Noise-free evaluation episode every this many interactions (0 = none).  Logged, not counted."""
-
-    def __post_init__(self):
-        check_ranges(self, DDPG_RANGES)
-        if self.buffer_keep >= self.buffer_size:  # F = M: the slot F + min(floor(u (M - F)), M - F - 1) is M - 1, a kept one
-            raise SettingError(("buffer_keep", "buffer_size"), f"less than buffer_size ({self.buffer_size}; the first F replay samples are never "
-                               "replaced, each new one overwrites a random slot among the last M - F)", self.buffer_keep)  # fmt: skip
-
-
-@dataclass(frozen=True)
-class CMAESSettings:
-    """CMA-ES as spec §4."""
-
-    sigma0: float = 0.5
-    """Initial step size."""
-    popsize: int | None = None
-    """Population size; ``None`` means pycma's default floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
-    fitness: str = "discounted"
-    """``discounted``: -sum_t gamma^t r_t (paper); ``undiscounted``: 100 - sum_t r_t (original code)."""
-    gamma: float = 0.99
-    generations: int = DEFAULT_CMAES_GENERATIONS
-    """Stop after this many generations (or at the interaction budget, whichever comes first)."""
-    activation: str = "relu"
-    """Controller hidden-layer-1 activation (paper relu, original softplus)."""
-    actor_output: str = "tanh"
-    """Controller output (paper tanh, original linear)."""
-    diagonal: bool = False
-    """pycma's separable CMA-ES (option ``CMA_diagonal=True``): a diagonal covariance, linear time and
-    memory in the parameter count, instead of the full ``n x n`` matrix (the paper: full).  Not a
-    protocol difference; for large actors, where the full matrix does not fit (``acvsdps bench --cma-scaling``)."""
-    episodes_per_candidate: int = 1
-    """Noise-free episodes per candidate, every one counted; its fitness is their mean (the paper: 1).  On a
-    task with random starts one episode is a noisy fitness: more episodes per candidate average the noise."""
-
-    def __post_init__(self):
-        check_ranges(self, CMAES_RANGES)
-
-
 # -- the range of every setting (issue 17) ------------------------------------------------------------------
-# One row per field of DDPGSettings / CMAESSettings: a test (the value's type included: a bool is no
-# integer, NaN and inf are no numbers here) and the rule as the error says it.  A field without a row is
+# One row per field of an algorithm's settings (its table, beside them in its folder): a test (the value's
+# type included: a bool is no integer, NaN and inf are no numbers here) and the rule as the error says it.  A field without a row is
 # refused when the dataclass is made (check_ranges), so a setting added later cannot go unchecked.
 Check = tuple[Callable[[Any], bool], str]
 
 
-def _integer(lo: int) -> Callable[[Any], bool]:
+def integer(lo: int) -> Callable[[Any], bool]:
     return lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= lo
 
 
-def _number(lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False, hi_open: bool = False) -> Callable[[Any], bool]:
+def number(lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False, hi_open: bool = False) -> Callable[[Any], bool]:
     def ok(v: Any) -> bool:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             return False
@@ -288,88 +186,33 @@ def _number(lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False, 
     return ok
 
 
-def _one_of(*values: str) -> Callable[[Any], bool]:
+def one_of(*values: str) -> Callable[[Any], bool]:
     return lambda v: isinstance(v, str) and v in values
 
 
-def _flag(v: Any) -> bool:
+def flag(v: Any) -> bool:
     return isinstance(v, bool)
 
 
-def _pair(item: Callable[[Any], bool], ordered: bool = False) -> Callable[[Any], bool]:
+def pair(item: Callable[[Any], bool], ordered: bool = False) -> Callable[[Any], bool]:
     """A tuple of two values that pass ``item`` (``ordered``: the first below the second)."""
     return lambda v: isinstance(v, tuple) and len(v) == 2 and all(map(item, v)) and (not ordered or v[0] < v[1])
 
 
-_ACTIVATION: Check = (_one_of("relu", "softplus"), "relu or softplus (hidden layer 1's activation)")
-_OUTPUT: Check = (_one_of("tanh", "linear"), "tanh or linear (the controller's output)")
-_GAMMA: Check = (_number(0, 1), "a number in [0, 1] (the discount factor)")
-
-DDPG_RANGES: dict[str, Check] = {
-    "activation": _ACTIVATION,
-    "actor_output": _OUTPUT,
-    "inverting_gradients": (_flag, "true or false (inverting gradients in the actor update)"),
-    "invert_bounds": (_pair(_number(), ordered=True), "two finite numbers lo,hi with lo < hi (the action bounds of inverting gradients)"),
-    "critic_lr": (_number(0, lo_open=True), "a finite number > 0 (the critic's Adam learning rate)"),
-    "actor_lr": (_number(0, lo_open=True), "a finite number > 0 (the actor's Adam learning rate)"),
-    "adam_betas": (_pair(_number(0, 1, hi_open=True)), "two numbers b1,b2 in [0, 1) (Adam's moment decays)"),
-    "adam_eps": (_number(0, lo_open=True), "a finite number > 0 (Adam's epsilon)"),
-    "gamma": _GAMMA,
-    "tau": (_number(0, 1, lo_open=True), "a number in (0, 1] (the soft target update factor)"),
-    "batch_size": (_integer(1), "a positive integer (the minibatch size N)"),
-    "buffer_size": (_integer(1), "a positive integer (the replay capacity M)"),
-    "buffer_keep": (_integer(0), "an integer >= 0 (the first F replay samples, never replaced)"),
-    "learning_starts": (_integer(0), "an integer >= 0 (updates start once the buffer holds more samples than this)"),
-    "minibatches": (_integer(1), "a positive integer (full updates per environment step)"),
-    "terminal_mask": (_flag, "true or false (mask the bootstrap at goal terminations)"),
-    "critic_hidden": (_pair(_integer(1)), "two positive integers h1,h2 (the critic's hidden sizes)"),
-    "critic_l2": (_number(0), "a finite number >= 0 (the critic's L2 coefficient)"),
-    "noise_theta": (_number(0, 1, hi_open=True), "a number in [0, 1) (the AR(1) coefficient of the exploration noise)"),
-    "noise_scale": (_number(0), "a finite number >= 0 (the scale of the exploration noise)"),
-    "eval_every": (_integer(0), "an integer >= 0 (interactions between noise-free evaluation episodes; 0 = none)"),
-}
-
-CMAES_RANGES: dict[str, Check] = {
-    "sigma0": (_number(0, lo_open=True), "a finite number > 0 (the initial step size)"),
-    "popsize": (lambda v: v is None or _integer(2)(v), "an integer >= 2, or none for pycma's default floor(4 + 3 ln n)"),
-    "fitness": (_one_of("discounted", "undiscounted"), "discounted or undiscounted (the fitness)"),
-    "gamma": _GAMMA,
-    "generations": (_integer(1), "a positive integer (the number of generations)"),
-    "activation": _ACTIVATION,
-    "actor_output": _OUTPUT,
-    "diagonal": (_flag, "true or false (pycma's separable CMA-ES)"),
-    "episodes_per_candidate": (_integer(1), "at least 1, an integer (noise-free episodes per candidate)"),
-}
+ACTIVATION: Check = (one_of("relu", "softplus"), "relu or softplus (hidden layer 1's activation)")
+OUTPUT: Check = (one_of("tanh", "linear"), "tanh or linear (the controller's output)")
+GAMMA: Check = (number(0, 1), "a number in [0, 1] (the discount factor)")
 
 
 def check_ranges(settings: Any, ranges: dict[str, Check]) -> None:
     """Refuse (:class:`SettingError`, one line) the first field of ``settings`` outside its range."""
     for f in dataclasses.fields(settings):
         if f.name not in ranges:
-            raise TypeError(f"{type(settings).__name__}.{f.name} has no range: add one to acvsdps.config's table of ranges")
+            raise TypeError(f"{type(settings).__name__}.{f.name} has no range: add one to its algorithm's table of ranges")
         ok, rule = ranges[f.name]
         value = getattr(settings, f.name)
         if not ok(value):
             raise SettingError((f.name,), rule, value)
-
-
-#: Settings added after runs were published, with the value that leaves a configuration's hash
-#: (:meth:`TrainSpec.config_id`, the ``cfg=`` folder) as it was before the setting existed.
-_ID_NEUTRAL: dict[str, Any] = {"diagonal": False, "episodes_per_candidate": 1}
-
-
-def ddpg_settings(protocol: str, **overrides: Any) -> DDPGSettings:
-    """The DDPG settings of a protocol (spec §3), with optional overrides (unknown names raise)."""
-    from .algorithms import get
-
-    return get("ddpg").make_settings(protocol, overrides)
-
-
-def cmaes_settings(protocol: str, **overrides: Any) -> CMAESSettings:
-    """The CMA-ES settings of a protocol (spec §4)."""
-    from .algorithms import get
-
-    return get("cmaes").make_settings(protocol, overrides)
 
 
 @dataclass(frozen=True)
@@ -377,7 +220,7 @@ class TrainSpec:
     """One training job: one configuration, one or more seeds run together as independent learners."""
 
     algo: str
-    """Backend name (``ddpg`` or ``cmaes``; see :mod:`acvsdps.backends`)."""
+    """The algorithm's registry name (``ddpg``, ``cmaes``; :mod:`acvsdps.algorithms`)."""
     hidden: tuple[int, int] = (5, 5)
     """Controller hidden sizes (h1, h2)."""
     protocol: str = "paper"
@@ -386,12 +229,19 @@ class TrainSpec:
     budget: int | None = None
     """Counted interactions; the run ends at the first episode (DDPG) or generation (CMA-ES) boundary
     at or after it.  ``None``: DDPG 200k; CMA-ES no interaction limit (generations only)."""
-    settings: DDPGSettings | CMAESSettings = field(default_factory=DDPGSettings)
+    settings: Any = None
+    """The algorithm's settings dataclass (None: its defaults, the paper's)."""
     engine: str = "numba"
     """Numeric kernels (:mod:`acvsdps.engines`): ``numba`` (compiled, CPU) or ``torch`` (CPU or GPU).
     Not part of the configuration's identity: both run the same algorithm, rounding differently."""
     device: str = "cpu"
     """``cpu`` or ``cuda`` (torch engine only)."""
+
+    def __post_init__(self):
+        if self.settings is None:
+            from .algorithms import get
+
+            object.__setattr__(self, "settings", get(self.algo).settings())
 
     @property
     def size(self) -> str:
@@ -425,10 +275,13 @@ class TrainSpec:
     def config_id(self) -> str:
         """Short stable hash of :meth:`config_dict`: runs that differ in any setting never share a folder.
 
-        A setting added later (:data:`_ID_NEUTRAL`) is left out of the hash while it has its neutral
+        A setting added later (the entry's ``id_neutral``) is left out of the hash while it has its neutral
         value, so configurations that existed before it keep their folders."""
         d = self.config_dict()
-        d["settings"] = {k: v for k, v in d["settings"].items() if not (k in _ID_NEUTRAL and v == _ID_NEUTRAL[k])}
+        from .algorithms import get
+
+        neutral = get(self.algo).id_neutral
+        d["settings"] = {k: v for k, v in d["settings"].items() if not (k in neutral and v == neutral[k])}
         blob = json.dumps(d, sort_keys=True).encode()
         return hashlib.sha1(blob).hexdigest()[:10]
 
@@ -445,24 +298,6 @@ def memory_estimate(spec: TrainSpec) -> int:
 
     per = get(spec.algo).memory
     return len(spec.seeds) * (per(spec) if per is not None else 0)
-
-
-def ddpg_memory(spec: TrainSpec) -> int:
-    """One DDPG learner: the replay buffer (``min(M, budget + 1000)`` rows of ``2 obs + act + 2`` float32, 7
-    on the mountain car), the blocks of its lockstep random streams (8,192 + 8,192 + 65,536 doubles), and
-    actor and critic with their targets and Adam moments (8 float32 copies)."""
-    s, n = spec.settings, spec.n_params
-    ds, da = env_dims(spec.env)
-    cap = s.buffer_size if spec.budget is None else min(s.buffer_size, spec.budget + 1000)
-    return cap * (2 * ds + da + 2) * 4 + (8192 + 8192 + 65536) * 8 + 8 * (n + critic_n_params(s.critic_hidden, ds, da)) * 4
-
-
-def cmaes_memory(spec: TrainSpec) -> int:
-    """One CMA-ES seed: pycma's ``n x n`` float64 matrices (C, B and two temporaries of their size in
-    ``tell``; ``n`` with the diagonal variant) and a population of vectors."""
-    n = spec.n_params
-    popsize = spec.settings.popsize or default_popsize(n)
-    return (n if spec.settings.diagonal else 4 * n * n) * 8 + 4 * popsize * n * 8
 
 
 def available_memory() -> int | None:
@@ -549,6 +384,8 @@ def make_spec(
         raise ConfigError(f"{entry.display} does not run on {env} yet: {entry.envs_note or 'choose one of ' + ', '.join(entry.envs)}")
     if engine not in ENGINES:
         raise ConfigError(f"unknown engine {engine!r}: choose one of {', '.join(ENGINES)}")
+    if engine not in entry.engines:
+        raise ConfigError(f"{entry.display} has no {engine} engine: choose {', '.join(entry.engines)}")
     if device not in DEVICES:
         raise ConfigError(f"unknown device {device!r}: choose one of {', '.join(DEVICES)}")
     if device == "cuda" and engine != "torch":

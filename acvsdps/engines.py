@@ -7,7 +7,7 @@
     batched torch tensors with a leading learner dimension and hand-written gradients; for large seed
     batches (hundreds of learners) on a GPU.
 
-The algorithms (:mod:`acvsdps.backends.ddpg`, :mod:`acvsdps.backends.cmaes`) own the logic — noise,
+The algorithms (:mod:`acvsdps.algos.ddpg.backend`, :mod:`acvsdps.algos.cmaes.backend`) own the logic — noise,
 replay rule, minibatch indices, accounting, records — and call only what is here for arithmetic:
 ``act``, ``store``, ``update`` and noise-free ``episodes``.  Both engines hold the networks in the same
 flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.nets.views`) and are checked against the
@@ -184,7 +184,7 @@ class NumbaDDPG:
     def finite_rows(self) -> np.ndarray:
         return finite_rows(self)
 
-    def _arrays(self) -> dict[str, np.ndarray]:
+    def state_arrays(self) -> dict[str, np.ndarray]:
         return {k: getattr(self, k) for k in STATE}
 
     def tensors(self) -> dict[str, torch.Tensor]:
@@ -196,14 +196,14 @@ class NumbaDDPG:
 
 def row_state(engine, b: int, filled: int) -> dict[str, np.ndarray]:
     """Learner ``b``'s networks, Adam moments and the first ``filled`` rows of its replay buffer (numpy copies)."""
-    d = {k: _numpy(v[b]) for k, v in engine._arrays().items()}
+    d = {k: _numpy(v[b]) for k, v in engine.state_arrays().items()}
     d["buffer"] = _numpy(engine.buffer[b, :filled])
     return d
 
 
 def load_rows(engine, states: list[dict[str, np.ndarray]], steps: int) -> None:
     """Set every learner from :func:`row_state` dicts, in place (views and shared memory stay valid)."""
-    for k, v in engine._arrays().items():
+    for k, v in engine.state_arrays().items():
         _assign(v, np.stack([st[k] for st in states]))
     filled = states[0]["buffer"].shape[0]
     _assign(engine.buffer[:, :filled], np.stack([st["buffer"] for st in states]))
@@ -213,7 +213,7 @@ def load_rows(engine, states: list[dict[str, np.ndarray]], steps: int) -> None:
 def finite_rows(engine) -> np.ndarray:
     """``[L]`` bool: whether every network and Adam moment of each learner is finite (no NaN, no inf)."""
     ok = None
-    for v in engine._arrays().values():
+    for v in engine.state_arrays().values():
         row = (torch.isfinite(v).all(1).cpu().numpy() if isinstance(v, torch.Tensor) else np.isfinite(v).all(1))
         ok = row if ok is None else ok & row
     return ok
@@ -317,7 +317,7 @@ class TorchDDPG:
     def finite_rows(self) -> np.ndarray:
         return finite_rows(self)
 
-    def _arrays(self) -> dict[str, torch.Tensor]:
+    def state_arrays(self) -> dict[str, torch.Tensor]:
         return {**self.tensors(), "m_a": self.actor_opt.m, "v_a": self.actor_opt.v, "m_c": self.critic_opt.m, "v_c": self.critic_opt.v}
 
     def act(self, obs: np.ndarray) -> np.ndarray:

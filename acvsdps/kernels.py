@@ -1,7 +1,7 @@
 """Compiled numeric kernels (numba): the DDPG update, acting, and noise-free rollouts on the paper's car.
 
 Only arithmetic lives here.  The algorithm's logic (noise, replay rule, accounting, records) stays in
-:mod:`acvsdps.backends.ddpg` / :mod:`acvsdps.backends.cmaes` and is shared by every engine; an engine
+:mod:`acvsdps.algos.ddpg.backend` / :mod:`acvsdps.algos.cmaes.backend` and is shared by every engine; an engine
 differs only in these kernels (the ``torch`` engine keeps torch tensors and runs anywhere torch does,
 a GPU included).
 

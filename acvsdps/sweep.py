@@ -187,16 +187,9 @@ def _worker(spec: TrainSpec, out: str, q, key: int, checkpoint_every: float = DE
 
 
 def _cost(spec: TrainSpec) -> float:
-    """Rough relative cost of a job (microseconds of the numba engine on one core), only to start the
-    longest jobs first and to split the grid into balanced jobs; it never changes a log."""
-    n = len(spec.seeds)
-    if spec.algo == "ddpg":
-        per_update = 15.0 + 0.035 * (spec.n_params - 51)  # measured: 5x5 about 15 us, 20x10 about 23 us
-        return (spec.budget or 0) * n * (4.0 + spec.minibatches * per_update)
-    if spec.algo == "cmaes":
-        gens = spec.settings.generations
-        return gens * n * (1000.0 + 0.06 * spec.n_params**2)  # pycma's O(n^2) tell and decomposition dominate
-    return (spec.budget or 100_000) * n * 10.0  # another algorithm: by its budget
+    """Rough relative cost of a job (its algorithm's :meth:`~acvsdps.algorithms.Algorithm.job_cost`), only to
+    start the longest jobs first and to split the grid into balanced jobs; it never changes a log."""
+    return get_algorithm(spec.algo).job_cost(spec)
 
 
 def split_jobs(specs: list[TrainSpec], seeds_per_job: int) -> list[TrainSpec]:
@@ -448,7 +441,7 @@ def _drain(q) -> list[tuple[str, int, Any]]:
 
 #: What a sweep's worker processes import before their first job, once per sweep (see _worker_context)
 #: (not pyarrow, whose allocator starts a thread: the fork server stays one thread, as a fork needs)
-WORKER_PRELOAD = ["acvsdps.backends.ddpg", "acvsdps.backends.cmaes", "acvsdps.kernels"]
+WORKER_PRELOAD = ["acvsdps.algos.ddpg.backend", "acvsdps.algos.cmaes.backend", "acvsdps.kernels"]
 
 
 def _worker_context():

@@ -12,7 +12,7 @@ import acvsdps  # noqa: F401
 FILE_SECONDS = {
     "test_reliability.py": 70, "test_ray.py": 56, "test_plots_report.py": 38, "test_smoke.py": 30,
     "test_logs_cli.py": 27, "test_bench.py": 27, "test_backends.py": 22, "test_bad_input.py": 21,
-    "test_tasks.py": 20, "test_sweep.py": 18, "test_registry.py": 15, "test_studies.py": 10,
+    "test_tasks.py": 20, "test_sweep.py": 18, "test_registry.py": 15, "test_contract.py": 12, "test_studies.py": 10,
 }  # fmt: skip
 
 

@@ -11,7 +11,7 @@ import torch
 
 from acvsdps import rng as rngs
 from acvsdps.backends import BACKENDS, get_backend
-from acvsdps.backends.cmaes import CMAES, make_es
+from acvsdps.algos.cmaes.backend import CMAES, make_es
 from acvsdps.config import make_spec
 from acvsdps.env import MountainCar
 from acvsdps.nets import Controller
@@ -36,7 +36,7 @@ def fixed(length, goal=True):
 
 def test_registry_lists_both_backends():
     assert {"ddpg", "cmaes"} <= set(BACKENDS)  # (tests/test_registry.py registers a toy beside them)
-    assert BACKENDS["ddpg"] == "acvsdps.backends.ddpg:DDPG" and BACKENDS["cmaes"] == "acvsdps.backends.cmaes:CMAES"
+    assert BACKENDS["ddpg"] == "acvsdps.algos.ddpg.backend:DDPG" and BACKENDS["cmaes"] == "acvsdps.algos.cmaes.backend:CMAES"
     with pytest.raises(ValueError):
         get_backend("sac")
 
@@ -424,12 +424,12 @@ def test_logged_discounted_return_by_hand(algo):
 
 
 def test_make_es_and_the_memory_measurement_pass_pycma_the_same_options(monkeypatch):
-    """One set of pycma options (config.cmaes_options): training's make_es and claim 5's memory measurement."""
+    """One set of pycma options (algos.cmaes.settings.cmaes_options): training's make_es and claim 5's memory measurement."""
     import math
 
     import cma
 
-    from acvsdps.config import cmaes_options
+    from acvsdps.algos.cmaes.settings import cmaes_options
     from acvsdps.studies.paper2016 import cmaes_memory_bytes
 
     seen = []

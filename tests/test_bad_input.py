@@ -269,7 +269,7 @@ def test_train_refuses_more_seeds_than_can_be_listed_before_listing_them(tmp_pat
 
 
 # -- settings and their ranges (issue 17 part 3) ---------------------------------------------------------
-# Every field of DDPGSettings and CMAESSettings has a range (acvsdps.config.DDPG_RANGES, CMAES_RANGES;
+# Every field of DDPGSettings and CMAESSettings has a range (acvsdps.algos.ddpg.settings.DDPG_RANGES, ...cmaes...CMAES_RANGES;
 # docs/usage.md "Settings and their ranges"); a value outside it is refused by the dataclass itself, so
 # the CLI, sweep and the Python API all refuse it.  Through the CLI the line names the --set item as typed.
 NAN, INF = float("nan"), float("inf")
@@ -335,8 +335,10 @@ def test_every_setting_has_a_range():
     """Every field of both dataclasses has a row in the table of ranges and one here; a field added later
     without a range fails (the dataclass refuses to be made, and this test names it)."""
     from acvsdps import algorithms
+    from acvsdps.algos.cmaes.settings import CMAES_RANGES
+    from acvsdps.algos.ddpg.settings import DDPG_RANGES
 
-    for algo, ranges in (("ddpg", config.DDPG_RANGES), ("cmaes", config.CMAES_RANGES)):
+    for algo, ranges in (("ddpg", DDPG_RANGES), ("cmaes", CMAES_RANGES)):
         fields = {f.name for f in dataclasses.fields(algorithms.get(algo).settings)}
         assert set(ranges) == fields, (algo, set(ranges) ^ fields)
         assert set(BAD_SETTINGS[algo]) == fields, (algo, set(BAD_SETTINGS[algo]) ^ fields)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import torch
 
-from acvsdps.config import ddpg_settings
+from acvsdps.algos.ddpg.settings import ddpg_settings
 from acvsdps.engines import TorchDDPG, TorchPolicy, row_width
 from acvsdps.nets import Controller, Critic, contract, fixed_sum, flatten
 
@@ -107,7 +107,7 @@ def _run(L, case, rows_from=0, device="cpu"):
     for _ in range(3):
         e.update(idx[sel], 4)
     obs = rng.standard_normal((64, ds))[sel]
-    return {k: v.detach().cpu().clone() for k, v in e._arrays().items()}, e.act(obs), e.steps
+    return {k: v.detach().cpu().clone() for k, v in e.state_arrays().items()}, e.act(obs), e.steps
 
 
 @pytest.mark.parametrize("device", DEVICES)

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from acvsdps import bench
-from acvsdps.backends.cmaes import CMAES, make_es
+from acvsdps.algos.cmaes.backend import CMAES, make_es
 from acvsdps.cli import main
 from acvsdps.config import ConfigError, make_spec
 from acvsdps.env import MountainCar

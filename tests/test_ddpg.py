@@ -9,7 +9,7 @@ import pytest
 import torch
 import torch.nn as nn
 
-from acvsdps.backends.ddpg import DDPG
+from acvsdps.algos.ddpg.backend import DDPG
 from acvsdps.config import make_spec
 from acvsdps.tasks import GymTask
 from acvsdps.testing import FixedLengthEnv

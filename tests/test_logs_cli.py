@@ -119,7 +119,7 @@ def test_complete_runs_are_skipped_and_resumed(tmp_path):
 
 
 def test_interrupted_run_leaves_no_episodes_file(tmp_path, monkeypatch):
-    from acvsdps.backends import cmaes as cm
+    from acvsdps.algos.cmaes import backend as cm
 
     calls = {"n": 0}
     orig = cm.CMAES._rollout

@@ -14,6 +14,8 @@ from acvsdps import config as C
 from acvsdps import controller
 from acvsdps.nets import Controller, Critic, flatten, softplus, sigmoid, views
 from acvsdps.rng import torch_generator
+from acvsdps.algos.cmaes.settings import cmaes_settings
+from acvsdps.algos.ddpg.settings import ddpg_settings
 
 
 @pytest.mark.parametrize("size,n", [("5x5", 51), ("20x10", 281), ("3x7", 3 * 3 + 4 * 7 + 8)])
@@ -141,7 +143,7 @@ def test_activations_match_torch():
 
 
 def test_ddpg_settings_paper_and_original():
-    p = C.ddpg_settings("paper")
+    p = ddpg_settings("paper")
     assert (p.activation, p.actor_output, p.inverting_gradients) == ("relu", "tanh", False)
     assert (p.critic_lr, p.actor_lr) == (0.005, 0.01)
     assert p.adam_betas == (0.9, 0.999) and p.adam_eps == 1e-8
@@ -149,23 +151,23 @@ def test_ddpg_settings_paper_and_original():
     assert (p.buffer_size, p.buffer_keep, p.learning_starts) == (100_000, 20_000, 100)
     assert p.terminal_mask is False and p.critic_hidden == (20, 10) and p.critic_l2 == 0.0064
     assert (p.noise_theta, p.noise_scale) == (0.4, 0.4)
-    o = C.ddpg_settings("original")
+    o = ddpg_settings("original")
     assert (o.activation, o.actor_output, o.inverting_gradients, o.invert_bounds) == ("softplus", "linear", True, (-1.2, 1.2))
     assert (o.critic_lr, o.actor_lr) == (0.01, 0.005)
     assert (o.gamma, o.tau, o.batch_size, o.buffer_size, o.buffer_keep, o.terminal_mask) == (0.99, 0.001, 64, 100_000, 20_000, False)
     with pytest.raises(C.ConfigError):
-        C.ddpg_settings("paper", nonsense=1)
+        ddpg_settings("paper", nonsense=1)
 
 
 def test_cmaes_settings_paper_and_original():
-    p = C.cmaes_settings("paper")
+    p = cmaes_settings("paper")
     assert (p.sigma0, p.popsize, p.fitness, p.gamma, p.generations) == (0.5, None, "discounted", 0.99, 200)
-    o = C.cmaes_settings("original")
+    o = cmaes_settings("original")
     assert (o.sigma0, o.fitness, o.generations, o.activation, o.actor_output) == (0.5, "undiscounted", 200, "softplus", "linear")
 
 
 def test_default_popsize():
-    from acvsdps.backends.cmaes import default_popsize
+    from acvsdps.algos.cmaes.settings import default_popsize
 
     assert default_popsize(51) == 15 and default_popsize(281) == 20
 

@@ -29,7 +29,8 @@ import pytest
 
 from acvsdps import checkpoint, engines, logs
 from acvsdps.backends import get_backend
-from acvsdps.backends.cmaes import CMAES, make_es
+from acvsdps.algos.cmaes import state as cma_state
+from acvsdps.algos.cmaes.backend import CMAES, make_es
 from acvsdps.cli import main
 from acvsdps.config import make_spec
 from acvsdps.locks import RunLock
@@ -239,11 +240,11 @@ def test_pycma_state_restored_into_a_fresh_optimiser_goes_on_identically(diagona
         X = es.ask()
         es.tell(X, f(X))
     arrays: dict = {}
-    enc = json.loads(json.dumps(checkpoint.capture_object(es, arrays)))  # through JSON, as in a file
+    enc = json.loads(json.dumps(cma_state.capture_object(es, arrays)))  # through JSON, as in a file
     rng2 = np.random.default_rng(99)
     es2 = make_es(np.linspace(-1, 1, n), 0.5, 20, rng2, diagonal)
     rng2.bit_generator.state = rng.bit_generator.state
-    checkpoint.restore_object(es2, enc, arrays)
+    cma_state.restore_object(es2, enc, arrays)
     for _ in range(40):
         X, X2 = es.ask(), es2.ask()
         assert all(np.array_equal(a, b) for a, b in zip(X, X2))

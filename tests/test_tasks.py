@@ -215,7 +215,7 @@ def test_cmaes_on_a_gymnasium_task_resumes_to_the_uninterrupted_logs(crash_at, t
     """A crash mid-generation (in a rollout), then the same command: the logs of an uninterrupted run.
     The checkpoint falls between generations, where every next episode starts from a reset seed of
     the run's checkpointed stream."""
-    from acvsdps.backends.cmaes import CMAES
+    from acvsdps.algos.cmaes.backend import CMAES
     crash_then_resume(make_spec("cmaes", env="gym:Pendulum-v1", seeds="0-1", generations=4), CMAES, "_rollout", crash_at, tmp_path, monkeypatch)
 
 

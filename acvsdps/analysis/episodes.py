@@ -23,7 +23,7 @@ import pandas as pd
 
 from .. import controller
 from ..config import ConfigError, parse_size
-from .options import EPISODE_VIEWS, check_episodes
+from .options import check_episodes
 
 #: Columns that identify a configuration (a run is a configuration x a seed).
 CONFIG_KEYS = ("algo", "minibatches", "size", "protocol", "env", "cfg")
@@ -208,24 +208,26 @@ def resolve(configs: pd.DataFrame, want: Config, protocol: str = "paper", env: s
 # ---------------------------------------------------------------------------------------------------
 
 
-def _generic_view(algo: str, episodes: str) -> str:
+def _episode_kind(algo: str, episodes: str) -> str:
+    """What view ``episodes`` takes of ``algo``'s logs (its registry entry's
+    :meth:`~acvsdps.algorithms.Algorithm.episode_kind`; an unregistered algorithm: its training episodes,
+    or every evaluation episode for ``eval`` and ``mean``)."""
     from ..algorithms import find
 
-    if episodes == "paper":
-        entry = find(algo)
-        return entry.paper_phase if entry is not None else "train"
+    entry = find(algo)
+    if entry is not None:
+        return entry.episode_kind(episodes)
     return "eval" if episodes in ("eval", "mean") else "train"
 
 
 def select_episodes(df: pd.DataFrame, episodes: str = "paper") -> pd.DataFrame:
-    """The episodes a curve or a sample-complexity measure uses (see :data:`EPISODE_VIEWS`)."""
-    view = dict(EPISODE_VIEWS[check_episodes(episodes)])
-    for algo in df["algo"].unique() if len(df) else ():
-        if algo not in view:  # another registered algorithm: its paper phase, or the phase the view names
-            view[algo] = _generic_view(str(algo), episodes)
+    """The episodes a curve or a sample-complexity measure uses (see :data:`EPISODE_VIEWS`): for each
+    algorithm, what its registry entry says the view takes of its logs."""
+    check_episodes(episodes)
     masks = []
-    for algo, kind in view.items():
+    for algo in df["algo"].unique() if len(df) else ():
         a = df["algo"] == algo
+        kind = _episode_kind(str(algo), episodes)
         if kind in ("train", "candidates"):
             masks.append(a & (df["phase"] == "train"))
         elif kind == "eval":
@@ -233,8 +235,7 @@ def select_episodes(df: pd.DataFrame, episodes: str = "paper") -> pd.DataFrame:
         elif kind == "mean":
             masks.append(a & (df["phase"] == "eval") & (df["candidate"] == -1))
     mask = np.logical_or.reduce(masks) if masks else np.zeros(len(df), bool)
-    other = ~df["algo"].isin(list(view))  # an unknown backend: its training episodes
-    return df[mask | (other & (df["phase"] == "train"))]
+    return df[mask]
 
 
 def run_table(df: pd.DataFrame) -> pd.DataFrame:

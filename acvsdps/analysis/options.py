@@ -20,19 +20,14 @@ class AnalysisError(ConfigError):
     its one-line message and exits with code 2."""
 
 
-#: Episode views: for each, which DDPG episodes and which CMA-ES episodes are used.
+#: Episode views; which of an algorithm's logged episodes each one uses is said by its registry entry
+#: (:attr:`acvsdps.algorithms.Algorithm.episodes`).  DDPG and CMA-ES:
 #:  ``paper`` (default): DDPG training episodes (noisy; what the paper logs) and CMA-ES's noise-free
 #:  episode of the distribution mean after each generation;  ``train``: every counted episode (DDPG
 #:  training episodes, CMA-ES candidates);  ``eval``: every noise-free evaluation episode (DDPG's
 #:  optional evals, CMA-ES's mean);  ``candidates`` and ``mean`` are aliases of ``train`` and ``eval``
-#:  named after what CMA-ES logs.  Another registered algorithm: its ``paper_phase`` in ``paper``.
-EPISODE_VIEWS: dict[str, dict[str, str]] = {
-    "paper": {"ddpg": "train", "cmaes": "mean"},
-    "train": {"ddpg": "train", "cmaes": "candidates"},
-    "eval": {"ddpg": "eval", "cmaes": "mean"},
-    "candidates": {"ddpg": "train", "cmaes": "candidates"},
-    "mean": {"ddpg": "eval", "cmaes": "mean"},
-}
+#:  named after what CMA-ES logs.  Another algorithm without ``episodes``: its ``paper_phase`` in ``paper``.
+EPISODE_VIEWS: tuple[str, ...] = ("paper", "train", "eval", "candidates", "mean")
 
 EPISODE_DESCRIPTIONS = {
     "paper": "DDPG: training episodes (with exploration noise); CMA-ES: noise-free episode of the distribution mean after each generation",

@@ -17,7 +17,8 @@ Backends that can be checkpointed also have, between two events of ``run()``::
 
 A backend never prints, never writes files and never touches global random state: the runner
 (:mod:`acvsdps.runner`) owns logging, progress bars and Parquet files.  Adding an algorithm means
-adding one module with such a class and its entry in the registry (:mod:`acvsdps.algorithms`).
+adding one module with such a class and its entry in the registry (:mod:`acvsdps.algorithms`); an
+algorithm of one of the two families (:mod:`acvsdps.algos`) writes only what the family leaves to it.
 """
 
 from __future__ import annotations
@@ -31,8 +32,9 @@ from ..env import BatchedEnv, make_env
 
 def __getattr__(name: str):
     if name == "BACKENDS":  # name -> "module:Class", read from the registry (acvsdps.algorithms)
-        from ..algorithms import ALGORITHMS
+        from ..algorithms import ALGORITHMS, load_builtins
 
+        load_builtins()
         return {k: a.backend for k, a in ALGORITHMS.items()}
     raise AttributeError(name)
 
@@ -65,8 +67,9 @@ class Event:
 
 def get_backend(name: str):
     """The backend class of the algorithm registered under ``name`` (:mod:`acvsdps.algorithms`)."""
-    from ..algorithms import ALGORITHMS
+    from ..algorithms import ALGORITHMS, load_builtins
 
+    load_builtins()
     try:
         entry = ALGORITHMS[name]
     except KeyError:

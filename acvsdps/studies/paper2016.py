@@ -45,7 +45,7 @@ from ..analysis.complexity import compare_pair, compare_values, kaplan_meier
 from ..analysis.episodes import RUN_KEYS, Config
 from ..analysis.outcomes import stability
 from ..analysis.policies import compare_generalization
-from ..config import cmaes_options, default_popsize
+from ..algos.cmaes.settings import cmaes_options, default_popsize
 from . import (INCONCLUSIVE, NOT_SUPPORTED, SUPPORTED, Claim, Evidence, Finding, FigureSpec, GenVariant, Panel, Study,
                generalization_verdict, register)
 
@@ -90,7 +90,7 @@ FIGURES = (
 
 def cmaes_memory_bytes(n: int, popsize: int | None = None) -> int:
     """Bytes that a pycma ``CMAEvolutionStrategy`` in ``n`` dimensions, made with training's options
-    (:func:`acvsdps.config.cmaes_options`, full covariance, pycma's default population unless
+    (:func:`acvsdps.algos.cmaes.settings.cmaes_options`, full covariance, pycma's default population unless
     ``popsize``), holds after one ask/tell (``tracemalloc``; numpy reports its buffers to it).  Its
     covariance matrix alone is ``n^2`` float64 = ``8 n^2`` bytes."""
     import tracemalloc

@@ -1,65 +1,98 @@
-"""CMA-ES (spec §4) through pycma's ask/tell, all candidates of all seeds rolled out together.
+"""The ask-evaluate-tell family (direct policy search), written once: CMA-ES is one strategy of it.
 
-Per seed and generation:
+Per seed and generation::
 
-    X   = es.ask()                                   (lambda candidates, pycma's N(0,1) from the seed's stream)
-    f_k = -sum_t gamma^t r_t  (paper)  |  100 - sum_t r_t  (original)     one noise-free episode each
-                                                     (or the mean of ``episodes_per_candidate``, each counted)
-    es.tell(X, f)                                    (minimised)
-    evaluate the distribution mean once (logged as phase=eval, NOT counted)
+    X   = strategy.ask()                       [popsize, n] candidate controllers
+    f_k = fitness of candidate k               one noise-free episode each (or the mean of
+                                               ``episodes_per_candidate``, every one counted)
+    strategy.tell(X, f)                        (minimised)
+    evaluate strategy.mean once                (logged as phase=eval, NOT counted)
 
-The ``lambda x seeds`` episodes of a generation run as one batched rollout (on the paper's car with
-the numba engine, entirely in compiled code: :func:`acvsdps.engines.episodes`); interactions are counted
-as if the candidates had run one after another, in the order pycma returned them.  A seed stops after
-``generations`` generations, or at the first generation boundary at or after the interaction budget.
-pycma's own termination criteria are not applied (the paper runs a fixed number of generations).
+The family owns everything but the strategy: the batched rollout of every candidate of every seed (on
+the paper's car with the numba engine entirely in compiled code: :func:`acvsdps.engines.episodes`),
+episodes per candidate, the count of interactions (as if the candidates had run one after another, in
+the order the strategy returned them), the budget checked at a generation boundary, the mean's
+noise-free evaluation record, the divergence checks, the records and checkpoint/restore.
+
+A strategy (:class:`Strategy`) is one seed's search distribution, in the spirit of evosax's
+``ask``/``tell``: it draws only from the generator it is given, and its state is JSON plus arrays.  An
+algorithm of this family is a subclass of :class:`Search` that names its random stream and makes its
+strategies (:meth:`Search.make_strategy`), and a settings dataclass with the fields of
+:class:`SearchSettings` (``docs/design.md``, *Adding a search strategy*).
 """
 
 from __future__ import annotations
 
 import math
 import time
-import warnings
-from typing import Iterator
+from typing import Any, ClassVar, Iterator, Protocol
 
-import cma
 import numpy as np
 
 from .. import checkpoint, engines
 from .. import rng as rngs
-from ..config import CMAESSettings, TrainSpec, cmaes_options, default_popsize, env_dims  # noqa: F401  (default_popsize: re-exported)
+from ..backends import EnvFactory, Event, SeedResult, default_env_factory
+from ..config import TrainSpec, env_dims
 from ..nets import Controller
-from . import EnvFactory, Event, SeedResult, default_env_factory
+from .settings import SearchSettings  # noqa: F401  (re-exported: the family's settings)
 
 
-def make_es(x0: np.ndarray, sigma0: float, popsize: int, rng: np.random.Generator, diagonal: bool = False) -> cma.CMAEvolutionStrategy:
-    """A silent pycma instance whose randomness comes from ``rng`` alone (no clock, no global numpy RNG),
-    with :func:`acvsdps.config.cmaes_options` (the options the memory measurement uses as well).
+class Strategy(Protocol):
+    """One seed's search distribution over flat controller vectors (``n`` parameters)."""
 
-    ``diagonal``: pycma's separable variant (``CMA_diagonal=True``, linear memory) instead of the full covariance."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return cma.CMAEvolutionStrategy(x0, sigma0, cmaes_options(popsize, diagonal, rng))
+    popsize: int
+    """Candidates per generation (the same every generation)."""
+
+    def ask(self) -> np.ndarray:
+        """``[popsize, n]`` float64 candidates."""
+
+    def tell(self, candidates: np.ndarray, fitness: np.ndarray) -> None:
+        """Update from the candidates :meth:`ask` gave and their fitness (lower is better)."""
+
+    @property
+    def mean(self) -> np.ndarray:
+        """``[n]``: the distribution's centre (evaluated noise-free each generation; the run's final controller)."""
+
+    @property
+    def sigma(self) -> float:
+        """Its overall step size (logged with every record)."""
+
+    def state(self, arrays: dict[str, np.ndarray], prefix: str) -> Any:
+        """Its whole state as JSON, its arrays added to ``arrays`` under ``prefix`` (a checkpoint)."""
+
+    def load_state(self, state: Any, arrays: dict[str, np.ndarray]) -> None:
+        """Go on from :meth:`state`; raise :class:`acvsdps.checkpoint.StateMismatch` if it does not fit."""
 
 
-class CMAES:
-    """Independent pycma optimisers, one per seed, evaluated in one batched rollout per generation."""
+class Search:
+    """Independent strategies, one per seed, all their candidates rolled out in one batch per generation.
+
+    A subclass sets :attr:`stream` (the name of the seeds' random stream its strategies draw from) and
+    :attr:`display`, and implements :meth:`make_strategy`."""
+
+    stream: ClassVar[str]
+    """The random stream (:func:`acvsdps.rng.generator`) each seed's strategy draws from."""
+    display: ClassVar[str] = "strategy"
+    """How errors name the strategy's state (``pycma's optimiser``)."""
+
+    def make_strategy(self, x0: np.ndarray, rng: np.random.Generator) -> Strategy:
+        """A seed's strategy, centred on ``x0`` (a freshly initialised controller, float64), drawing from ``rng`` alone."""
+        raise NotImplementedError
 
     def __init__(self, spec: TrainSpec, env_factory: EnvFactory | None = None):
-        assert isinstance(spec.settings, CMAESSettings), "CMA-ES needs CMAESSettings"
         self.spec = spec
-        self.s: CMAESSettings = spec.settings
+        self.s = spec.settings
         self.seeds = list(spec.seeds)
         self.env_factory = env_factory or default_env_factory(spec.env)
         # obs_dim -> h1 -> h2 -> act_dim: 2 -> h1 -> h2 -> 1 on the mountain car, a task's own on gym:<ID>
         self.controller = Controller(spec.hidden, self.s.activation, self.s.actor_output, *env_dims(spec.env))
-        self.popsize = self.s.popsize or default_popsize(self.controller.n_params)
-        self.es = []
-        self.es_rngs = [rngs.generator(seed, "cmaes") for seed in self.seeds]
-        for seed, g in zip(self.seeds, self.es_rngs):
-            # initial mean: a freshly initialised controller (spec §4), not zeros
+        self.rngs = [rngs.generator(seed, self.stream) for seed in self.seeds]
+        self.strategies: list[Strategy] = []
+        for seed, g in zip(self.seeds, self.rngs):
+            # the initial mean: a freshly initialised controller (spec §4), not zeros
             x0 = self.controller.init_vector(rngs.torch_generator(seed, "init")).double().numpy()
-            self.es.append(make_es(x0, self.s.sigma0, self.popsize, g, self.s.diagonal))
+            self.strategies.append(self.make_strategy(x0, g))
+        self.popsize = self.strategies[0].popsize if self.strategies else 0
         self.env_gens = [rngs.generator(x, "env") for x in self.seeds]
         self.eval_gens = [rngs.generator(x, "eval_env") for x in self.seeds]
         self.loop: dict | None = None  # the run's state between generations (see _fresh_loop)
@@ -103,8 +136,9 @@ class CMAES:
         t0 = time.perf_counter() - st["elapsed"]
         reps = s.episodes_per_candidate  # episodes per candidate, every one counted; the fitness is their mean
         per = lam * reps  # episodes per seed and generation
+        es = self.strategies
         while active:
-            X = {b: self.es[b].ask() for b in active}
+            X = {b: es[b].ask() for b in active}
             vecs = np.concatenate([np.asarray(X[b]) for b in active])
             ev = self._rollout(vecs if reps == 1 else np.repeat(vecs, reps, axis=0), [self.env_gens[b] for b in active], per)
             fit_ep = self.fitness(ev)  # per episode
@@ -127,15 +161,13 @@ class CMAES:
                 k_best = int(np.argmin(fit[sl]))
                 if fit[sl][k_best] < best[b][0]:
                     best[b] = (float(fit[sl][k_best]), np.asarray(X[b][k_best]).copy())
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    self.es[b].tell(X[b], fit[sl].tolist())
-                if not (np.isfinite(self.es[b].mean).all() and np.isfinite(self.es[b].sigma)):
+                es[b].tell(X[b], fit[sl])
+                if not (np.isfinite(es[b].mean).all() and np.isfinite(es[b].sigma)):
                     diverged.append(b)
             # the distribution mean after the update: one noise-free episode each, logged, NOT counted
             told = [b for b in active if b not in diverged]
             if told:
-                means = np.stack([self.es[b].mean for b in told])
+                means = np.stack([es[b].mean for b in told])
                 ev_m = self._rollout(means, [self.eval_gens[b] for b in told], 1)
                 fit_m = self.fitness(ev_m)
                 for i, b in enumerate(told):
@@ -149,7 +181,7 @@ class CMAES:
                     extra = {
                         "generations": gen,
                         "popsize": lam,
-                        "sigma": float(self.es[b].sigma),
+                        "sigma": float(es[b].sigma),
                         "best_fitness": best[b][0],
                         "best_params": None if best[b][1] is None else best[b][1].tolist(),
                         "first_goal_env_steps": first_goal[b],
@@ -160,7 +192,7 @@ class CMAES:
                         SeedResult(
                             seed=self.seeds[b],
                             env_steps=int(env_steps[b]),
-                            final_params=np.asarray(self.es[b].mean, dtype=np.float64).copy(),
+                            final_params=np.asarray(es[b].mean, dtype=np.float64).copy(),
                             extra=extra,
                             status="diverged" if b in diverged else "complete",
                         )
@@ -194,9 +226,9 @@ class CMAES:
                 "env_steps": int(st["env_steps"][b]),
                 "first_goal": st["first_goal"][b],
                 "best_fitness": best_f,
-                "generators": {"cmaes": self.es_rngs[b].bit_generator.state, "env": self.env_gens[b].bit_generator.state,
+                "generators": {self.stream: self.rngs[b].bit_generator.state, "env": self.env_gens[b].bit_generator.state,
                                "eval_env": self.eval_gens[b].bit_generator.state},  # fmt: skip
-                "pycma": checkpoint.capture_object(self.es[b], arrays, prefix="es/"),
+                "strategy": self.strategies[b].state(arrays, "es/"),
             }
             out[self.seeds[b]] = (meta, arrays)
         return out
@@ -211,13 +243,13 @@ class CMAES:
             raise ValueError("seeds resumed together must be at the same generation")
         loop = self._fresh_loop()
         for b, (meta, arrays) in enumerate(states):
-            self.es_rngs[b].bit_generator.state = meta["generators"]["cmaes"]
+            self.rngs[b].bit_generator.state = meta["generators"][self.stream]
             self.env_gens[b].bit_generator.state = meta["generators"]["env"]
             self.eval_gens[b].bit_generator.state = meta["generators"]["eval_env"]
             try:
-                checkpoint.restore_object(self.es[b], meta["pycma"], arrays)
+                self.strategies[b].load_state(meta["strategy"], arrays)
             except checkpoint.StateMismatch as e:
-                raise checkpoint.CheckpointError(f"checkpoint of seed {self.seeds[b]} does not fit this pycma's optimiser ({e}): pass --restart to discard it") from None
+                raise checkpoint.CheckpointError(f"checkpoint of seed {self.seeds[b]} does not fit this {self.display} ({e}): pass --restart to discard it") from None
             loop["env_steps"][b] = meta["env_steps"]
             loop["first_goal"][b] = meta["first_goal"]
             loop["best"][b] = (meta["best_fitness"], np.array(arrays["best_params"]) if "best_params" in arrays else None)
@@ -240,7 +272,7 @@ class CMAES:
             "updates": int(gen + 1) if phase == "eval" else int(gen),
             "wall_time_s": now,
             "fitness": float(fitness),
-            "sigma": float(self.es[b].sigma),
+            "sigma": float(self.strategies[b].sigma),
             "action_abs_mean": float(ev["action_abs_mean"][j]),
             "saturated_frac": float(ev["saturated_frac"][j]),
         }

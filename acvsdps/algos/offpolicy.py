@@ -1,74 +1,95 @@
-"""DDPG (spec §3), batched over independent learners: one seed per leading index.
+"""The off-policy actor-critic family, written once: DDPG is one algorithm of it.
 
-Each learner has its own actor, critic, targets, Adam states, replay buffer, exploration noise and
-sampling streams; they share only the arithmetic.  All learners take one environment step per loop
-iteration, so their interaction counts stay in lockstep and so does "the buffer holds more than 100
-samples"; each ends at its first episode boundary at or after the budget.
+Each learner (one seed per leading index) has its own networks, optimiser states, replay buffer,
+exploration noise and sampling streams; the learners share only the arithmetic.  All of them take one
+environment step per loop iteration, so their interaction counts stay in lockstep and so does "the buffer
+holds more than ``learning_starts`` samples"; each ends at its first episode boundary at or after the
+budget.  One step, per learner::
 
-One step, per learner (paper protocol):
+    a   = mu(s) + n,   n <- theta n + scale sigma_e eps      (AR(1) noise per action dimension, reset
+                                                              each episode; sigma_e = 1, then U(0, 1))
+    store (s, a, r, s', goal) in the buffer                  (spec §3: the first F slots kept once full)
+    repeat `minibatches` times, once the buffer holds > learning_starts samples:
+        the algorithm's update on a fresh minibatch          (uniform, with replacement)
 
-    a   = mu(s) + n,   n <- 0.4 n + 0.4 sigma_e eps          (AR(1) noise, reset each episode)
-    store (s, a, r, s', goal) in the buffer                   (first F slots kept once full)
-    repeat `minibatches` times, once the buffer holds > 100 samples:
-        y      = r + gamma Q'(s', mu'(s'))                    (no terminal mask unless switched on)
-        critic : min mean (Q(s,a) - y)^2 + 0.0064 (|W2|^2 + |b2|^2)       (Adam)
-        actor  : max mean Q(s, mu(s)) through the updated critic          (Adam)
-        targets: theta' <- (1 - tau) theta' + tau theta
-
-This module is the algorithm, written once: noise, replay rule, minibatch indices, accounting and
-records.  The arithmetic (acting, storing, the updates) is done by an engine (:mod:`acvsdps.engines`):
-compiled per-learner kernels (``numba``, default) or batched torch tensors (``torch``, CPU or GPU).
+The family owns all of that - the step loop, the replay rule and its lockstep draws, the exploration
+noise, the interaction accounting, the records, the noise-free evaluations, the divergence checks and
+checkpoint/restore.  An algorithm of the family (a subclass of :class:`OffPolicy`) supplies its settings
+(a dataclass with the fields of :class:`OffPolicySettings`, and its own), the state of its networks and
+its update, as a :class:`Learners` object (:meth:`OffPolicy.make_learners`), and the final controller of
+each learner (:meth:`OffPolicy.actor_vectors`).  ``docs/design.md``, *Adding an off-policy algorithm*.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from typing import Iterator
+from typing import Any, Iterator, Protocol
 
 import numpy as np
-import torch
 
 from .. import engines
 from .. import rng as rngs
-from ..config import DDPGSettings, TrainSpec, env_dims
-from ..nets import Controller, Critic, flatten, views
-from ..rollout import SATURATION, EpisodeStats
-from . import EnvFactory, Event, SeedResult, default_env_factory
+from ..backends import EnvFactory, Event, SeedResult, default_env_factory
+from ..config import TrainSpec, env_dims
+from ..rollout import EpisodeStats
+from .settings import OFFPOLICY_RANGES, OffPolicySettings, check_replay  # noqa: F401  (re-exported: the family's settings)
 
 
-# replay row layout: s (obs_dim) | a (act_dim) | r (1) | s' (obs_dim) | goal (1): 7 floats on the mountain car
-# (:func:`acvsdps.engines.row_width`)
+class Learners(Protocol):
+    """An algorithm's learners on one engine: their networks, optimiser states and replay buffers, and the
+    arithmetic of acting and updating (``numba`` or ``torch``, :mod:`acvsdps.engines`)."""
+
+    buffer: Any
+    """The replay buffers ``[L, capacity, width]`` (rows s | a | r | s' | goal), numpy or torch."""
+    steps: int
+    """Updates done so far (the same for every learner)."""
+    policy: Any
+    """The current actors as an :data:`acvsdps.engines.Policy` (noise-free evaluation episodes)."""
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """Noise-free actions ``mu(s)`` ``[L]`` (``[L, act_dim]`` with several actions; float64)."""
+
+    def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
+        """Write one transition ``[L, width]`` per learner into its buffer at ``slot`` ``[L]``."""
+
+    def update(self, idx: np.ndarray, n_updates: int, buffer: Any = None) -> None:
+        """``n_updates`` updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``."""
+
+    def set_steps(self, steps: int) -> None: ...
+
+    def state_arrays(self) -> dict[str, Any]:
+        """Every ``[L, ...]`` array of the learners' state but the buffer (checkpointed, checked finite)."""
 
 
-def _network(name: str) -> property:
-    """One of the engine's flat ``[L, P]`` networks (:data:`acvsdps.engines.NETWORKS`) as a torch tensor."""
-    return property(lambda self: self.engine.tensors()[name], doc=f"The engine's ``{name}`` ``[L, P]`` as a torch tensor.")
+class OffPolicy:
+    """Batched off-policy learners for ``spec.seeds``.  A subclass implements :meth:`make_learners` and
+    :meth:`actor_vectors`."""
 
+    #: The lockstep streams the family draws from (uniform slots and indices, normal noise) and the
+    #: per-episode generators; every one is checkpointed.
+    STREAMS = ("noise_eps", "replay_u", "batch_u")
+    GENERATORS = ("sigma_gens", "env_gens", "eval_gens")
 
-class DDPG:
-    """Batched DDPG learners for ``spec.seeds``."""
+    def make_learners(self, n_obs: int, n_act: int, capacity: int) -> Learners:
+        """The learners of ``self.seeds`` (initialised from each seed's ``init`` stream), replay buffers of ``capacity`` rows."""
+        raise NotImplementedError
+
+    def actor_vectors(self) -> np.ndarray:
+        """``[L, P]`` float64: each learner's current controller, flat in the nn.Linear layout (spec §2 order)."""
+        raise NotImplementedError
 
     def __init__(self, spec: TrainSpec, env_factory: EnvFactory | None = None):
-        assert isinstance(spec.settings, DDPGSettings), "DDPG needs DDPGSettings"
         self.spec = spec
-        self.s: DDPGSettings = spec.settings
+        self.s = s = spec.settings
         self.seeds = list(spec.seeds)
-        self.L = L = len(self.seeds)
+        self.L = len(self.seeds)
         self.env_factory = env_factory or default_env_factory(spec.env)
-        s = self.s
-
         n_obs, self.n_act = env_dims(spec.env)  # 2 and 1 on the mountain car; a Gymnasium task's own
-        self.actor = Controller(spec.hidden, s.activation, s.actor_output, n_obs, self.n_act)
-        self.critic = Critic(s.critic_hidden, s.activation, n_obs, self.n_act)
-        gens = [rngs.torch_generator(seed, "init") for seed in self.seeds]
-        # actor first, then critic, from each seed's init stream; each network is one flat [L, P] tensor
-        actor_theta = flatten(self.actor.init(gens))
-        critic_theta = flatten(self.critic.init(gens))
         cap = s.buffer_size
         if spec.budget is not None:  # never allocate more than the run can fill
             cap = min(cap, spec.budget + 1000)
-        self.engine = engines.make_ddpg_kernels(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, critic_theta, cap)
+        self.engine = self.make_learners(n_obs, self.n_act, cap)
         self.count = 0  # samples ever stored (the same for every learner)
 
         self.noise_eps = rngs.Lockstep([rngs.generator(x, "noise") for x in self.seeds], "normal")
@@ -103,42 +124,15 @@ class DDPG:
         u = self.batch_u.take(self.s.batch_size * n_batches)
         return np.minimum((u * size).astype(np.int64), size - 1)
 
-    # -- updates ---------------------------------------------------------------------------------
     def train_step(self) -> None:
-        """The ``minibatches`` full updates of one environment step, each on a fresh minibatch."""
+        """The ``minibatches`` updates of one environment step, each on a fresh minibatch."""
         n = self.s.minibatches
         self.engine.update(self.sample_indices(n), n)
 
-    def update(self, batch) -> None:
-        """One full update of every learner on the given minibatch ``[L, N, width]`` (tests: the reference check)."""
-        batch = batch.cpu().numpy() if isinstance(batch, torch.Tensor) else np.asarray(batch)
-        batch = np.ascontiguousarray(batch, dtype=np.float32)
-        idx = np.tile(np.arange(batch.shape[1]), (batch.shape[0], 1))
-        self.engine.update(idx, 1, buffer=batch)
-
     @property
     def updates(self) -> int:
-        """Full updates done so far (the same for every learner)."""
+        """Updates done so far (the same for every learner)."""
         return self.engine.steps
-
-    # -- parameters ------------------------------------------------------------------------------
-    actor_theta = _network("actor_theta")
-    critic_theta = _network("critic_theta")
-    actor_target = _network("actor_target")
-    critic_target = _network("critic_target")
-
-    @property
-    def actor_params(self) -> list[torch.Tensor]:
-        """Per-layer views ``[L, ...]`` of the current actor (W1, b1, W2, b2, W3, b3)."""
-        return views(self.actor_theta, self.actor.shapes)
-
-    @property
-    def critic_params(self) -> list[torch.Tensor]:
-        return views(self.critic_theta, self.critic.shapes)
-
-    def actor_vectors(self) -> np.ndarray:
-        """Actor parameters as flat vectors in the nn.Linear layout (spec §2 order)."""
-        return self.actor.to_vectors(views(self.actor_theta.cpu(), self.actor.shapes)).double().numpy()
 
     # -- acting ----------------------------------------------------------------------------------
     def act(self, obs: np.ndarray) -> np.ndarray:
@@ -236,14 +230,14 @@ class DDPG:
                     eval_episode[b] += 1
 
             finished = []
-            if steps % 1000 == 0:  # every parameter and Adam moment, not only the action, now and then
-                bad = active & ~self.engine.finite_rows()
+            if steps % 1000 == 0:  # every parameter and optimiser moment, not only the action, now and then
+                bad = active & ~engines.finite_rows(self.engine)
                 diverged |= bad
                 any_diverged |= bool(bad.any())
             at_end = budget is not None and steps >= budget and done_any
             ended = (active & diverged) | (active & done if at_end else False) if (any_diverged or at_end) else None
             if ended is not None and ended.any():
-                diverged |= ended & ~self.engine.finite_rows()  # and at the end of every run
+                diverged |= ended & ~engines.finite_rows(self.engine)  # and at the end of every run
                 vecs = self.actor_vectors()
                 for b in np.flatnonzero(ended):
                     active[b] = False
@@ -267,9 +261,6 @@ class DDPG:
                 pending = []
 
     # -- checkpoints ---------------------------------------------------------------------------------
-    _STREAMS = ("noise_eps", "replay_u", "batch_u")
-    _GENERATORS = ("sigma_gens", "env_gens", "eval_gens")
-
     def checkpoint(self) -> dict[int, tuple[dict, dict[str, np.ndarray]]]:
         """Each active learner's whole state, ``{seed: (json, arrays)}``, between two events of :meth:`run`."""
         st = self.loop
@@ -282,7 +273,7 @@ class DDPG:
             arrays.update({f"env/{k}": v for k, v in st["env"].row_state(b).items()})
             arrays.update({f"stats/{k}": v for k, v in st["stats"].row_state(b).items()})
             streams = {}
-            for name in self._STREAMS:
+            for name in self.STREAMS:
                 gen_state, unread = getattr(self, name).row_state(b)
                 arrays[f"unread/{name}"] = unread
                 streams[name] = gen_state
@@ -291,7 +282,7 @@ class DDPG:
                 "elapsed": st["elapsed"], "episode": int(st["episode"][b]), "eval_episode": int(st["eval_episode"][b]),
                 "first_goal": st["first_goal"][self.seeds[b]], "obs": st["obs"][b].tolist(), "noise": st["noise"][b].tolist(),
                 "sigma_e": float(st["sigma_e"][b]), "streams": streams,
-                "generators": {name: getattr(self, name)[b].bit_generator.state for name in self._GENERATORS},
+                "generators": {name: getattr(self, name)[b].bit_generator.state for name in self.GENERATORS},
             }  # fmt: skip
             out[self.seeds[b]] = (meta, arrays)
         return out
@@ -299,7 +290,8 @@ class DDPG:
     @staticmethod
     def group_key(meta: dict, arrays: dict[str, np.ndarray]) -> tuple:
         """Learners that can go on together: the same interaction, update and stream positions (lockstep)."""
-        return (meta["steps"], meta["count"], meta["updates"], meta["last_yield"], *(len(arrays[f"unread/{n}"]) for n in DDPG._STREAMS))
+        unread = tuple(len(arrays[f"unread/{n}"]) for n in sorted(meta["streams"]))
+        return (meta["steps"], meta["count"], meta["updates"], meta["last_yield"], *unread)
 
     def restore(self, states: list[tuple[dict, dict[str, np.ndarray]]]) -> None:
         """Set every learner (``self.seeds`` order) from :meth:`checkpoint` states taken at the same point."""
@@ -312,9 +304,9 @@ class DDPG:
         engines.load_rows(self.engine, [{k[7:]: v for k, v in a.items() if k.startswith("engine/")} for _, a in states], m0["updates"])
         loop["env"].load_rows([{k[4:]: v for k, v in a.items() if k.startswith("env/")} for _, a in states])
         loop["stats"].load_rows([{k[6:]: v for k, v in a.items() if k.startswith("stats/")} for _, a in states])
-        for name in self._STREAMS:
+        for name in self.STREAMS:
             getattr(self, name).load_rows([m["streams"][name] for m in metas], [a[f"unread/{name}"] for _, a in states])
-        for name in self._GENERATORS:
+        for name in self.GENERATORS:
             for g, m in zip(getattr(self, name), metas):
                 g.bit_generator.state = m["generators"][name]
         loop.update(
@@ -351,6 +343,3 @@ class DDPG:
             "action_abs_mean": float(abs_mean),
             "saturated_frac": float(sat),
         }
-
-
-__all__ = ["DDPG", "SATURATION"]

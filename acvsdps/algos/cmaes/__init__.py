@@ -1,0 +1,35 @@
+"""CMA-ES (spec §4) in the ask-evaluate-tell family: real pycma, one optimiser per seed.
+
+This module is the algorithm's registry entry; it imports neither pycma nor torch.
+``settings.py``: its settings, their ranges, pycma's options, memory and cost; ``backend.py``: the
+strategy over pycma (:class:`~acvsdps.algos.cmaes.backend.PycmaStrategy`); ``state.py``: pycma's
+optimiser captured and restored for checkpoints.
+"""
+
+from __future__ import annotations
+
+from ...algorithms import Algorithm, register
+from .settings import CMAES_RANGES, CMAESSettings, cmaes_cost, cmaes_memory, cmaes_options, default_popsize
+
+ENTRY = register(
+    Algorithm(
+        name="cmaes",
+        display="CMA-ES",
+        backend="acvsdps.algos.cmaes.backend:CMAES",
+        settings=CMAESSettings,
+        protocols={
+            "paper": {},
+            # spec §4, the 2016 code: undiscounted fitness 100 - sum r, softplus, a linear output
+            "original": {"fitness": "undiscounted", "activation": "softplus", "actor_output": "linear"},
+        },
+        default_budget=None,  # 200 generations (CMAESSettings.generations)
+        paper_phase="eval",
+        episodes={"paper": "mean", "train": "candidates", "eval": "mean", "candidates": "candidates", "mean": "mean"},
+        memory=cmaes_memory,
+        cost=cmaes_cost,
+        # added after runs were published: left out of the configuration's hash at these values
+        id_neutral={"diagonal": False, "episodes_per_candidate": 1},
+    )
+)
+
+__all__ = ["CMAES_RANGES", "CMAESSettings", "ENTRY", "cmaes_memory", "cmaes_options", "default_popsize"]

@@ -1,0 +1,97 @@
+"""CMA-ES's settings (spec §4), their ranges, pycma's options and the memory a seed needs.
+
+Plain data: this module imports neither pycma nor torch (the registry, the CLI and the analysis read it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from ...config import ACTIVATION, DEFAULT_CMAES_GENERATIONS, GAMMA, OUTPUT, Check, TrainSpec, check_ranges, flag, integer, number, one_of
+
+
+def default_popsize(n: int) -> int:
+    """pycma's default population size floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
+    return int(4 + 3 * math.log(n))
+
+
+def cmaes_options(popsize: int, diagonal: bool, rng: Any) -> dict[str, Any]:
+    """The options of every pycma ``CMAEvolutionStrategy`` acvsdps makes (training, and the memory
+    measurement of claim 5): silent, and random only through ``rng`` (a ``numpy.random.Generator``:
+    no clock, no global NumPy state).  ``diagonal``: pycma's separable variant (``CMA_diagonal``,
+    linear memory) instead of the full covariance.  Plain data: this module does not import pycma."""
+    return {
+        "popsize": popsize,
+        "CMA_diagonal": bool(diagonal),
+        "randn": lambda *shape: rng.standard_normal(shape),
+        "seed": float("nan"),  # nan: pycma does not seed (or touch) numpy's global generator
+        "verbose": -9,
+        "verb_log": 0,
+        "verb_disp": 0,
+        "maxiter": float("inf"),  # the paper runs a fixed number of generations (spec §4), no pycma stop
+    }
+
+
+#: The range of every setting (issue 17): a test and the rule as the error says it.
+CMAES_RANGES: dict[str, Check] = {
+    "sigma0": (number(0, lo_open=True), "a finite number > 0 (the initial step size)"),
+    "popsize": (lambda v: v is None or integer(2)(v), "an integer >= 2, or none for pycma's default floor(4 + 3 ln n)"),
+    "fitness": (one_of("discounted", "undiscounted"), "discounted or undiscounted (the fitness)"),
+    "gamma": GAMMA,
+    "generations": (integer(1), "a positive integer (the number of generations)"),
+    "activation": ACTIVATION,
+    "actor_output": OUTPUT,
+    "diagonal": (flag, "true or false (pycma's separable CMA-ES)"),
+    "episodes_per_candidate": (integer(1), "at least 1, an integer (noise-free episodes per candidate)"),
+}
+
+
+@dataclass(frozen=True)
+class CMAESSettings:
+    """CMA-ES as spec §4 (the fields of :class:`acvsdps.algos.search.SearchSettings`, and its own)."""
+
+    sigma0: float = 0.5
+    """Initial step size."""
+    popsize: int | None = None
+    """Population size; ``None`` means pycma's default floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
+    fitness: str = "discounted"
+    """``discounted``: -sum_t gamma^t r_t (paper); ``undiscounted``: 100 - sum_t r_t (original code)."""
+    gamma: float = 0.99
+    generations: int = DEFAULT_CMAES_GENERATIONS
+    """Stop after this many generations (or at the interaction budget, whichever comes first)."""
+    activation: str = "relu"
+    """Controller hidden-layer-1 activation (paper relu, original softplus)."""
+    actor_output: str = "tanh"
+    """Controller output (paper tanh, original linear)."""
+    diagonal: bool = False
+    """pycma's separable CMA-ES (option ``CMA_diagonal=True``): a diagonal covariance, linear time and
+    memory in the parameter count, instead of the full ``n x n`` matrix (the paper: full).  Not a
+    protocol difference; for large actors, where the full matrix does not fit (``acvsdps bench --cma-scaling``)."""
+    episodes_per_candidate: int = 1
+    """Noise-free episodes per candidate, every one counted; its fitness is their mean (the paper: 1).  On a
+    task with random starts one episode is a noisy fitness: more episodes per candidate average the noise."""
+
+    def __post_init__(self):
+        check_ranges(self, CMAES_RANGES)
+
+
+def cmaes_memory(spec: TrainSpec) -> int:
+    """One CMA-ES seed: pycma's ``n x n`` float64 matrices (C, B and two temporaries of their size in
+    ``tell``; ``n`` with the diagonal variant) and a population of vectors."""
+    n = spec.n_params
+    popsize = spec.settings.popsize or default_popsize(n)
+    return (n if spec.settings.diagonal else 4 * n * n) * 8 + 4 * popsize * n * 8
+
+
+def cmaes_cost(spec: TrainSpec) -> float:
+    """Rough relative cost of a job (microseconds on one core), for sweep's balancing only."""
+    return spec.settings.generations * len(spec.seeds) * (1000.0 + 0.06 * spec.n_params**2)  # pycma's O(n^2) tell and decomposition dominate
+
+
+def cmaes_settings(protocol: str = "paper", **overrides) -> CMAESSettings:
+    """The CMA-ES settings of a protocol (spec §4), with optional overrides (unknown names raise)."""
+    from ...algorithms import get
+
+    return get("cmaes").make_settings(protocol, overrides)

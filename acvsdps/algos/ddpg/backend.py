@@ -1,0 +1,80 @@
+"""DDPG (spec §3) in the off-policy family (:mod:`acvsdps.algos.offpolicy`): an actor and a critic per
+learner, their targets, Adam, and the update::
+
+    y      = r + gamma Q'(s', mu'(s'))                    (no terminal mask unless switched on)
+    critic : min mean (Q(s,a) - y)^2 + 0.0064 (|W2|^2 + |b2|^2)       (Adam)
+    actor  : max mean Q(s, mu(s)) through the updated critic          (Adam)
+    targets: theta' <- (1 - tau) theta' + tau theta
+
+done by an engine (:mod:`acvsdps.engines`): compiled per-learner kernels (``numba``, default) or batched
+torch tensors (``torch``, CPU or GPU).  Everything else (noise, replay rule, accounting, records,
+checkpoints) is the family's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from ... import engines
+from ... import rng as rngs
+from ...config import env_dims
+from ...nets import Controller, Critic, flatten, views
+from ...rollout import SATURATION
+from ..offpolicy import OffPolicy
+from .settings import DDPGSettings
+
+# replay row layout: s (obs_dim) | a (act_dim) | r (1) | s' (obs_dim) | goal (1): 7 floats on the mountain car
+# (:func:`acvsdps.engines.row_width`)
+
+
+def _network(name: str) -> property:
+    """One of the engine's flat ``[L, P]`` networks (:data:`acvsdps.engines.NETWORKS`) as a torch tensor."""
+    return property(lambda self: self.engine.tensors()[name], doc=f"The engine's ``{name}`` ``[L, P]`` as a torch tensor.")
+
+
+class DDPG(OffPolicy):
+    """Batched DDPG learners for ``spec.seeds``."""
+
+    def __init__(self, spec, env_factory=None):
+        assert isinstance(spec.settings, DDPGSettings), "DDPG needs DDPGSettings"
+        super().__init__(spec, env_factory)
+
+    def make_learners(self, n_obs: int, n_act: int, capacity: int):
+        s, spec = self.s, self.spec
+        self.actor = Controller(spec.hidden, s.activation, s.actor_output, n_obs, n_act)
+        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act)
+        gens = [rngs.torch_generator(seed, "init") for seed in self.seeds]
+        # actor first, then critic, from each seed's init stream; each network is one flat [L, P] tensor
+        actor_theta = flatten(self.actor.init(gens))
+        critic_theta = flatten(self.critic.init(gens))
+        return engines.make_ddpg_kernels(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, critic_theta, capacity)
+
+    def update(self, batch) -> None:
+        """One full update of every learner on the given minibatch ``[L, N, width]`` (tests: the reference check)."""
+        batch = batch.cpu().numpy() if isinstance(batch, torch.Tensor) else np.asarray(batch)
+        batch = np.ascontiguousarray(batch, dtype=np.float32)
+        idx = np.tile(np.arange(batch.shape[1]), (batch.shape[0], 1))
+        self.engine.update(idx, 1, buffer=batch)
+
+    # -- parameters ------------------------------------------------------------------------------
+    actor_theta = _network("actor_theta")
+    critic_theta = _network("critic_theta")
+    actor_target = _network("actor_target")
+    critic_target = _network("critic_target")
+
+    @property
+    def actor_params(self) -> list[torch.Tensor]:
+        """Per-layer views ``[L, ...]`` of the current actor (W1, b1, W2, b2, W3, b3)."""
+        return views(self.actor_theta, self.actor.shapes)
+
+    @property
+    def critic_params(self) -> list[torch.Tensor]:
+        return views(self.critic_theta, self.critic.shapes)
+
+    def actor_vectors(self) -> np.ndarray:
+        """Actor parameters as flat vectors in the nn.Linear layout (spec §2 order)."""
+        return self.actor.to_vectors(views(self.actor_theta.cpu(), self.actor.shapes)).double().numpy()
+
+
+__all__ = ["DDPG", "SATURATION", "env_dims"]

@@ -1,0 +1,101 @@
+"""DDPG's settings (spec §3), their ranges, and the memory and cost of a job.
+
+Plain data: this module imports neither torch nor numba (the registry, the CLI and the analysis read it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ...config import ACTIVATION, OUTPUT, Check, TrainSpec, check_ranges, critic_n_params, env_dims, flag, integer, number, pair
+from ..settings import OFFPOLICY_RANGES, check_replay
+
+#: The range of every setting (issue 17): the family's (replay, noise, schedule), then DDPG's own.
+DDPG_RANGES: dict[str, Check] = {
+    **OFFPOLICY_RANGES,
+    "activation": ACTIVATION,
+    "actor_output": OUTPUT,
+    "inverting_gradients": (flag, "true or false (inverting gradients in the actor update)"),
+    "invert_bounds": (pair(number(), ordered=True), "two finite numbers lo,hi with lo < hi (the action bounds of inverting gradients)"),
+    "critic_lr": (number(0, lo_open=True), "a finite number > 0 (the critic's Adam learning rate)"),
+    "actor_lr": (number(0, lo_open=True), "a finite number > 0 (the actor's Adam learning rate)"),
+    "adam_betas": (pair(number(0, 1, hi_open=True)), "two numbers b1,b2 in [0, 1) (Adam's moment decays)"),
+    "adam_eps": (number(0, lo_open=True), "a finite number > 0 (Adam's epsilon)"),
+    "tau": (number(0, 1, lo_open=True), "a number in (0, 1] (the soft target update factor)"),
+    "terminal_mask": (flag, "true or false (mask the bootstrap at goal terminations)"),
+    "critic_hidden": (pair(integer(1)), "two positive integers h1,h2 (the critic's hidden sizes)"),
+    "critic_l2": (number(0), "a finite number >= 0 (the critic's L2 coefficient)"),
+}
+
+
+@dataclass(frozen=True)
+class DDPGSettings:
+    """DDPG as spec §3.  Defaults are the paper column; the registry entry's protocols give the original
+    code's (the fields of :class:`acvsdps.algos.offpolicy.OffPolicySettings`, and its own)."""
+
+    activation: str = "relu"
+    """Hidden-layer-1 activation of actor and critic (paper: relu; original: softplus).  Layer 2 is tanh."""
+    actor_output: str = "tanh"
+    """Actor output: ``tanh`` (paper, action in [-1, 1]) or ``linear`` (original, unbounded)."""
+    inverting_gradients: bool = False
+    """Hausknecht & Stone's inverting gradients in the actor update (original: on, bounds ±1.2)."""
+    invert_bounds: tuple[float, float] = (-1.2, 1.2)
+    """Action bounds used by inverting gradients (spec §3, original code)."""
+    critic_lr: float = 0.005
+    """Critic Adam learning rate (paper 0.005; original 0.01)."""
+    actor_lr: float = 0.01
+    """Actor Adam learning rate (paper 0.01; original 0.005)."""
+    adam_betas: tuple[float, float] = (0.9, 0.999)
+    adam_eps: float = 1e-8
+    gamma: float = 0.99
+    """Discount factor, also used by the paper's CMA-ES fitness."""
+    tau: float = 0.001
+    """Soft target update factor for both targets: theta' <- (1 - tau) theta' + tau theta."""
+    batch_size: int = 64
+    """Minibatch size N, drawn uniformly with replacement."""
+    buffer_size: int = 100_000
+    """Replay capacity M."""
+    buffer_keep: int = 20_000
+    """First F samples that are never replaced (de Bruin et al. 2015)."""
+    learning_starts: int = 100
+    """Updates start once the buffer holds MORE than this many samples."""
+    minibatches: int = 1
+    """Full updates per environment step (1 or 4 in the paper)."""
+    terminal_mask: bool = False
+    """Mask the bootstrap at goal terminations; the paper and original code do not (they bootstrap)."""
+    critic_hidden: tuple[int, int] = (20, 10)
+    """Critic hidden sizes; the action joins after the first hidden layer."""
+    critic_l2: float = 0.0064
+    """Coefficient of ||W2||^2 + ||b2||^2 (critic layer-2 weights from hidden 1, and its biases)."""
+    noise_theta: float = 0.4
+    """AR(1) exploration noise: n <- noise_theta * n + noise_scale * sigma_e * eps."""
+    noise_scale: float = 0.4
+    eval_every: int = 0
+    """Noise-free evaluation episode every this many interactions (0 = none).  Logged, not counted."""
+
+    def __post_init__(self):
+        check_ranges(self, DDPG_RANGES)
+        check_replay(self)
+
+
+def ddpg_memory(spec: TrainSpec) -> int:
+    """One DDPG learner: the replay buffer (``min(M, budget + 1000)`` rows of ``2 obs + act + 2`` float32, 7
+    on the mountain car), the blocks of its lockstep random streams (8,192 + 8,192 + 65,536 doubles), and
+    actor and critic with their targets and Adam moments (8 float32 copies)."""
+    s, n = spec.settings, spec.n_params
+    ds, da = env_dims(spec.env)
+    cap = s.buffer_size if spec.budget is None else min(s.buffer_size, spec.budget + 1000)
+    return cap * (2 * ds + da + 2) * 4 + (8192 + 8192 + 65536) * 8 + 8 * (n + critic_n_params(s.critic_hidden, ds, da)) * 4
+
+
+def ddpg_cost(spec: TrainSpec) -> float:
+    """Rough relative cost of a job (microseconds of the numba engine on one core), for sweep's balancing only."""
+    per_update = 15.0 + 0.035 * (spec.n_params - 51)  # measured: 5x5 about 15 us, 20x10 about 23 us
+    return (spec.budget or 0) * len(spec.seeds) * (4.0 + spec.minibatches * per_update)
+
+
+def ddpg_settings(protocol: str = "paper", **overrides) -> DDPGSettings:
+    """The DDPG settings of a protocol (spec §3), with optional overrides (unknown names raise)."""
+    from ...algorithms import get
+
+    return get("ddpg").make_settings(protocol, overrides)

@@ -1,0 +1,171 @@
+"""The backend contract, parametrised over the registry (issue 18): every algorithm of the two families
+(:mod:`acvsdps.algos`) registered here - DDPG, CMA-ES and the two toy plug-ins of tests/ (an off-policy
+algorithm with hard target updates, a random-search strategy), each one module outside the package - on
+each engine:
+
+- exact counts on :class:`~acvsdps.testing.FixedLengthEnv` and the budget's boundary (an off-policy run ends
+  at the first episode boundary at or after it, a search at the first generation boundary);
+- noise-free evaluations logged and never counted;
+- determinism, and a seed bit-identical alone or beside others;
+- silence (a backend prints nothing);
+- a checkpoint taken between two events, written to a file, read back and restored into a fresh backend
+  goes on to exactly the uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import toy_offpolicy  # (registers toy_offpolicy)
+import toy_strategy  # (registers toy_strategy)
+
+from acvsdps import algorithms, checkpoint
+from acvsdps.algos.offpolicy import OffPolicy
+from acvsdps.algos.search import Search
+from acvsdps.backends import get_backend
+from acvsdps.config import ENGINES, ConfigError, make_spec
+from acvsdps.testing import FixedLengthEnv
+
+
+def _family(name: str) -> str | None:
+    cls = get_backend(name)
+    return "offpolicy" if issubclass(cls, OffPolicy) else "search" if issubclass(cls, Search) else None
+
+
+#: Every registered algorithm of a family (a raw backend such as tests/toy_algorithm.py keeps its own tests).
+ALGOS = [n for n in algorithms.names() if _family(n) is not None]
+CASES = [(a, e) for a in ALGOS for e in ENGINES if e in algorithms.get(a).engines]
+#: The toys are registered only while this file's tests run: they share setting names with DDPG and CMA-ES
+#: (``minibatches``, ``generations``), and other files' messages name the algorithms that have a setting.
+TOYS = (toy_offpolicy.TOY_OFFPOLICY, toy_strategy.TOY_STRATEGY)
+for _toy in TOYS:
+    algorithms.unregister(_toy.name)
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _toys_registered():
+    for toy in TOYS:
+        algorithms.register(toy)
+    yield
+    for toy in TOYS:
+        algorithms.unregister(toy.name)
+LENGTH = 10  # FixedLengthEnv's episodes
+
+
+def test_the_registry_holds_both_families_and_the_toys():
+    assert {"ddpg", "toy_offpolicy"} <= {a for a in ALGOS if _family(a) == "offpolicy"}
+    assert {"cmaes", "toy_strategy"} <= {a for a in ALGOS if _family(a) == "search"}
+    assert ("toy_offpolicy", "numba") not in CASES and ("toy_offpolicy", "torch") in CASES  # the engines it has
+    with pytest.raises(ConfigError, match="ToyOffPolicy has no numba engine: choose torch"):
+        make_spec("toy_offpolicy", engine="numba")
+
+
+def _spec(algo: str, engine: str, seeds: str, popsize: int | None = None):
+    if _family(algo) == "offpolicy":
+        return make_spec(algo, seeds=seeds, budget=235, engine=engine, eval_every=50)
+    return make_spec(algo, seeds=seeds, budget=int(2.5 * LENGTH * (popsize or 1)), engine=engine, generations=50)  # 2.5 generations
+
+
+def _backend(spec):
+    return get_backend(spec.algo)(spec, lambda n: FixedLengthEnv(n, length=LENGTH))
+
+
+def _run(be, events: int | None = None):
+    recs, fin = [], {}
+    for i, ev in enumerate(be.run()):
+        recs += ev.records
+        for f in ev.finished:
+            fin[f.seed] = f
+        if events is not None and i + 1 == events:
+            break
+    return recs, fin
+
+
+def _plain(recs):
+    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in recs]
+
+
+def _popsize(algo: str, engine: str) -> int | None:
+    return _backend(make_spec(algo, seeds="0", engine=engine)).popsize if _family(algo) == "search" else None
+
+
+@pytest.mark.parametrize("algo,engine", CASES)
+def test_counts_are_exact_and_the_run_ends_at_the_first_boundary_after_the_budget(algo, engine, capfd):
+    lam = _popsize(algo, engine)
+    spec = _spec(algo, engine, "0-1", lam)
+    recs, fin = _run(_backend(spec))
+    assert capfd.readouterr() == ("", "")  # silent
+    assert sorted(fin) == [0, 1]
+    for seed in (0, 1):
+        tr = [r for r in recs if r["seed"] == seed and r["phase"] == "train"]
+        ev = [r for r in recs if r["seed"] == seed and r["phase"] == "eval"]
+        assert all(r["length"] == LENGTH for r in tr + ev)
+        # every counted episode once, in order: the counts are the running sum of the lengths
+        assert [r["env_steps"] for r in tr] == list(range(LENGTH, LENGTH * len(tr) + 1, LENGTH))
+        assert fin[seed].env_steps == tr[-1]["env_steps"] and fin[seed].status == "complete"
+        if _family(algo) == "offpolicy":
+            assert fin[seed].env_steps == 240  # the first episode boundary at or after 235
+            assert [r["env_steps"] for r in ev] == [50, 100, 150, 200]  # evaluations: logged, never counted
+        else:
+            per_gen = LENGTH * lam
+            assert fin[seed].env_steps == 3 * per_gen  # the first generation boundary at or after 2.5 generations
+            assert [(r["generation"], r["candidate"]) for r in tr] == [(g, k) for g in range(3) for k in range(lam)]
+            assert [r["env_steps"] for r in ev] == [per_gen, 2 * per_gen, 3 * per_gen] and all(r["candidate"] == -1 for r in ev)
+        assert len(fin[seed].final_params) == spec.n_params and np.isfinite(fin[seed].final_params).all()
+
+
+@pytest.mark.parametrize("algo,engine", CASES)
+def test_a_seed_does_the_same_alone_beside_others_and_again(algo, engine):
+    lam = _popsize(algo, engine)
+    together, fin_t = _run(_backend(_spec(algo, engine, "0-2", lam)))
+    alone, fin_a = _run(_backend(_spec(algo, engine, "2", lam)))
+    again, fin_g = _run(_backend(_spec(algo, engine, "2", lam)))
+    mine = _plain([r for r in together if r["seed"] == 2])
+    assert len(mine) > 0 and mine == _plain(alone) == _plain(again)
+    np.testing.assert_array_equal(fin_t[2].final_params, fin_a[2].final_params)
+    np.testing.assert_array_equal(fin_a[2].final_params, fin_g[2].final_params)
+    assert fin_t[2].env_steps == fin_a[2].env_steps and fin_t[2].extra.keys() == fin_a[2].extra.keys()
+    # the other seeds did something else (the check can fail: seeds are not all alike)
+    assert _plain([r for r in together if r["seed"] == 0]) != mine
+
+
+@pytest.mark.parametrize("algo,engine", CASES)
+def test_a_checkpoint_through_a_file_resumes_to_the_uninterrupted_run(algo, engine, tmp_path):
+    lam = _popsize(algo, engine)
+    spec = _spec(algo, engine, "0-1", lam)
+    full_backend = _backend(spec)
+    n_events = sum(1 for _ in full_backend.run())  # (the same run again below, for its records)
+    full, fin_full = _run(_backend(spec))
+    first = _backend(spec)
+    stop_after = n_events // 2 + 1  # in the middle: an off-policy run has been learning for a while (step 130 of 240)
+    before, fin_before = _run(first, events=stop_after)
+    assert not fin_before  # stopped in the middle
+    states = first.checkpoint()
+    assert sorted(states) == [0, 1]
+    read = []
+    for seed in (0, 1):  # through the real file format
+        meta, arrays = states[seed]
+        checkpoint.save(tmp_path / f"seed={seed}", meta, arrays)
+        read.append(checkpoint.read(checkpoint.path_of(tmp_path / f"seed={seed}")))
+    second = _backend(spec)
+    second.restore(read)
+    after, fin_after = _run(second)
+    assert _plain(before + after) == _plain(full)
+    assert sorted(fin_after) == [0, 1]
+    for seed in (0, 1):
+        np.testing.assert_array_equal(fin_after[seed].final_params, fin_full[seed].final_params)
+        assert fin_after[seed].env_steps == fin_full[seed].env_steps
+
+
+def test_the_registry_and_the_analysis_import_no_numerics():
+    """The algorithms' entries and settings are plain data: naming, validating and reading configurations
+    (the CLI's start, plot, report) imports neither torch nor numba nor pycma (each costs seconds)."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom acvsdps import algorithms\nfrom acvsdps.config import make_spec\nimport acvsdps.analysis\n"
+            "specs = [make_spec(n) for n in algorithms.names()]\n"
+            "print(len(specs), [m for m in ('torch', 'numba', 'cma') if m in sys.modules])")  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "2 []", proc.stdout
