@@ -29,8 +29,8 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 # compile the numba kernels once (about 30 s here; cached on disk in acvsdps/__pycache__, and again after a
-# change of the kernels), so that neither the tests nor the first run pay it
-$(VENV)/.compiled: $(VENV)/.installed acvsdps/kernels.py acvsdps/env.py
+# change of the kernels: acvsdps.kernels.warm_up compiles every registered algorithm's), so that neither the tests nor the first run pay it
+$(VENV)/.compiled: $(VENV)/.installed acvsdps/kernels.py acvsdps/env.py acvsdps/algos/ddpg/kernels.py
 	$(PY) -c "from acvsdps import kernels; kernels.warm_up()"
 	touch $@
 

@@ -61,6 +61,9 @@ class Algorithm:
     id_neutral: Mapping[str, Any] = field(default_factory=dict)
     """Settings added after runs were published, with the value that leaves a configuration's hash
     (:meth:`acvsdps.config.TrainSpec.config_id`, the ``cfg=`` folder) as it was before the setting existed."""
+    warm_up: str | None = None
+    """``"module:function"`` compiling (or loading from numba's on-disk cache) its numba kernels, called by
+    :func:`acvsdps.kernels.warm_up` before a sweep starts its workers and by ``make setup``; None: it has none."""
     engines: tuple[str, ...] = ("numba", "torch")
     """The engines (:data:`acvsdps.config.ENGINES`) it has; ``--engine`` another is refused."""
     envs: tuple[str, ...] | None = None
@@ -121,6 +124,12 @@ class Algorithm:
         if self.cost is not None:
             return float(self.cost(spec))
         return (spec.budget or 100_000) * len(spec.seeds) * 10.0
+
+    def compile_kernels(self) -> None:
+        """Call :attr:`warm_up` (nothing if it has none)."""
+        if self.warm_up is not None:
+            mod, fn = self.warm_up.split(":")
+            getattr(importlib.import_module(mod), fn)()
 
     def label(self, settings: Any) -> str:
         """The label's settings part, e.g. ``"x4"`` (empty when it has none)."""

@@ -15,7 +15,8 @@ import pytest
 import torch
 
 from acvsdps.algos.ddpg.settings import ddpg_settings
-from acvsdps.engines import TorchDDPG, TorchPolicy, row_width
+from acvsdps.algos.ddpg.engines import TorchDDPG
+from acvsdps.engines import TorchPolicy, row_width
 from acvsdps.nets import Controller, Critic, contract, fixed_sum, flatten
 
 BATCHES = (1, 2, 3, 4, 5, 8, 17, 64)

@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from acvsdps.algos.ddpg import engines as ddpg_engines
 from acvsdps import checkpoint, engines, logs
 from acvsdps.backends import get_backend
 from acvsdps.algos.cmaes import state as cma_state
@@ -46,8 +47,8 @@ CONFIGS = {
 }
 #: what a crash is raised in: an update or a rollout (mid-step), or the commit of a file (mid-write)
 TARGETS = {
-    ("ddpg", "numba"): [(engines.NumbaDDPG, "update"), (os, "replace")],
-    ("ddpg", "torch"): [(engines.TorchDDPG, "update"), (os, "replace")],
+    ("ddpg", "numba"): [(ddpg_engines.NumbaDDPG, "update"), (os, "replace")],
+    ("ddpg", "torch"): [(ddpg_engines.TorchDDPG, "update"), (os, "replace")],
     ("cmaes", "numba"): [(CMAES, "_rollout"), (os, "replace")],
 }
 
@@ -211,7 +212,7 @@ def test_crash_at_a_random_moment_then_resume_gives_the_uninterrupted_logs(trial
 
 def test_checkpoint_holds_every_piece_of_state_and_only_arrays_and_json(tmp_path, monkeypatch):
     spec = spec_of("ddpg")
-    crash_on_call(monkeypatch, engines.NumbaDDPG, "update", 1500)
+    crash_on_call(monkeypatch, ddpg_engines.NumbaDDPG, "update", 1500)
     with pytest.raises(Crash):
         train(spec, out=tmp_path, quiet=True, checkpoint_every=1e-9)
     f = checkpoint.path_of(logs.run_dir(tmp_path, spec, 1))
@@ -220,7 +221,7 @@ def test_checkpoint_holds_every_piece_of_state_and_only_arrays_and_json(tmp_path
         assert all(z[k].dtype != object for k in names)
     meta, arrays = checkpoint.read(f)
     assert meta["seed"] == 1 and meta["config_id"] == spec.config_id() and meta["engine"] == "numba"
-    for k in engines.STATE + ("buffer",):
+    for k in ddpg_engines.STATE + ("buffer",):
         assert f"engine/{k}" in arrays
     assert {"env/p", "env/v", "env/t", "stats/ret", "unread/noise_eps", "unread/replay_u", "unread/batch_u"} <= set(arrays)
     state = checkpoint.unpack(meta["state"], arrays)
@@ -273,7 +274,7 @@ def interrupted(tmp_path, monkeypatch):
     """A DDPG job crashed half-way: its runs have checkpoints."""
     spec = spec_of("ddpg")
     with monkeypatch.context() as m:
-        crash_on_call(m, engines.NumbaDDPG, "update", 1200)
+        crash_on_call(m, ddpg_engines.NumbaDDPG, "update", 1200)
         with pytest.raises(Crash):
             train(spec, out=tmp_path, quiet=True, checkpoint_every=1e-9)
     return spec, tmp_path
@@ -368,7 +369,7 @@ def test_a_nan_in_one_ddpg_learner_stops_that_seed_only(reference, tmp_path, mon
     keeps out of the actions (a first-layer critic weight) is found by the check of every parameter,
     every 1000 interactions and at the end of a run."""
     spec = spec_of("ddpg")
-    orig = engines.NumbaDDPG.update
+    orig = ddpg_engines.NumbaDDPG.update
 
     def update(self, idx, n, buffer=None):
         orig(self, idx, n, buffer)
@@ -377,7 +378,7 @@ def test_a_nan_in_one_ddpg_learner_stops_that_seed_only(reference, tmp_path, mon
         if buffer is None and self.steps == 850:  # interaction 950
             self.critic_theta[2, 3] = np.nan  # a first-layer weight
 
-    monkeypatch.setattr(engines.NumbaDDPG, "update", update)
+    monkeypatch.setattr(ddpg_engines.NumbaDDPG, "update", update)
     res = {r.seed: r for r in train(spec, out=tmp_path, quiet=True)}
     assert res[0].status == "complete" and res[1].status == res[2].status == "diverged"
     metas = {m["seed"]: m for m in logs.read_run_metas(tmp_path)}

@@ -11,6 +11,7 @@ import pytest
 
 gym = pytest.importorskip("gymnasium")
 
+from acvsdps.algos.ddpg import engines as ddpg_engines  # noqa: E402
 from acvsdps import controller as C  # noqa: E402
 from acvsdps import logs  # noqa: E402
 from acvsdps.cli import main  # noqa: E402
@@ -168,8 +169,7 @@ def test_ddpg_on_a_gymnasium_task_counts_exactly_and_batching_changes_nothing(en
 def test_ddpg_on_a_gymnasium_task_resumes_mid_episode_by_replay(crash_at, tmp_path, monkeypatch):
     """A checkpoint mid-episode holds each row's reset seed and the actions it sent; the resume replays
     them: the logs of an uninterrupted run."""
-    from acvsdps import engines
-    crash_then_resume(make_spec("ddpg", env="gym:AcvsdpsPoint-v0", seeds="0-1", budget=600), engines.NumbaDDPG, "update", crash_at,
+    crash_then_resume(make_spec("ddpg", env="gym:AcvsdpsPoint-v0", seeds="0-1", budget=600), ddpg_engines.NumbaDDPG, "update", crash_at,
                       tmp_path, monkeypatch)
 
 

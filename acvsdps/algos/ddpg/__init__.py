@@ -28,6 +28,7 @@ ENTRY = register(
         paper_phase="train",
         memory=ddpg_memory,
         cost=ddpg_cost,
+        warm_up="acvsdps.algos.ddpg.kernels:warm_up",
     )
 )
 

@@ -6,7 +6,7 @@ learner, their targets, Adam, and the update::
     actor  : max mean Q(s, mu(s)) through the updated critic          (Adam)
     targets: theta' <- (1 - tau) theta' + tau theta
 
-done by an engine (:mod:`acvsdps.engines`): compiled per-learner kernels (``numba``, default) or batched
+done by its learners on an engine (:mod:`acvsdps.algos.ddpg.engines`): compiled per-learner kernels (``numba``, default) or batched
 torch tensors (``torch``, CPU or GPU).  Everything else (noise, replay rule, accounting, records,
 checkpoints) is the family's.
 """
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from ... import engines
+from .engines import make_ddpg_kernels
 from ... import rng as rngs
 from ...config import env_dims
 from ...nets import Controller, Critic, flatten, views
@@ -29,7 +29,7 @@ from .settings import DDPGSettings
 
 
 def _network(name: str) -> property:
-    """One of the engine's flat ``[L, P]`` networks (:data:`acvsdps.engines.NETWORKS`) as a torch tensor."""
+    """One of the engine's flat ``[L, P]`` networks (:data:`acvsdps.algos.ddpg.engines.NETWORKS`) as a torch tensor."""
     return property(lambda self: self.engine.tensors()[name], doc=f"The engine's ``{name}`` ``[L, P]`` as a torch tensor.")
 
 
@@ -48,7 +48,7 @@ class DDPG(OffPolicy):
         # actor first, then critic, from each seed's init stream; each network is one flat [L, P] tensor
         actor_theta = flatten(self.actor.init(gens))
         critic_theta = flatten(self.critic.init(gens))
-        return engines.make_ddpg_kernels(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, critic_theta, capacity)
+        return make_ddpg_kernels(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, critic_theta, capacity)
 
     def update(self, batch) -> None:
         """One full update of every learner on the given minibatch ``[L, N, width]`` (tests: the reference check)."""

@@ -1,0 +1,205 @@
+"""DDPG's learners on each engine (:class:`acvsdps.algos.offpolicy.Learners`): the networks, targets, Adam
+moments and replay buffers of every learner, and the update.
+
+``numba`` (default, CPU)
+    numpy arrays updated by :func:`acvsdps.algos.ddpg.kernels.ddpg_update` (one call: all the updates of
+    a step, every learner).
+``torch`` (CPU or ``--device cuda``)
+    torch tensors with a leading learner dimension, updated by batched elementwise ops with hand-written
+    gradients (no matrix product: the numbers do not depend on the batch), from the building blocks of
+    :mod:`acvsdps.nets` and :mod:`acvsdps.engines`.
+
+Both hold the networks in the same flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.nets.views`)
+and are checked against the same plain ``torch.nn`` + autograd reference (``tests/test_ddpg.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from ...engines import ACT_GRAD, FTZ, NumbaPolicy, TorchAdam, TorchPolicy, codes, finite_rows, polyak_, row_width, sample_sum
+from ...nets import Controller, Critic, affine, contract, views
+from . import kernels as K
+
+#: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic).
+NETWORKS = ("actor_theta", "critic_theta", "actor_target", "critic_target")
+#: Everything of a DDPG engine's learner state but the replay buffer and the Adam step count:
+#: the networks and the Adam moments (first m, second v) of actor and critic.
+STATE = NETWORKS + ("m_a", "v_a", "m_c", "v_c")
+
+
+class NumbaDDPG:
+    """DDPG state as numpy arrays, updated by :func:`acvsdps.algos.ddpg.kernels.ddpg_update`."""
+
+    name = "numba"
+
+    def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic_theta: torch.Tensor, capacity: int):
+        self.s, self.actor, self.critic = settings, actor, critic
+        self.actor_theta = actor_theta.numpy().copy()
+        self.critic_theta = critic_theta.numpy().copy()
+        self.actor_target = self.actor_theta.copy()
+        self.critic_target = self.critic_theta.copy()
+        self.m_a, self.v_a = np.zeros_like(self.actor_theta), np.zeros_like(self.actor_theta)
+        self.m_c, self.v_c = np.zeros_like(self.critic_theta), np.zeros_like(self.critic_theta)
+        L = self.actor_theta.shape[0]
+        self.buffer = np.zeros((L, capacity, row_width(actor)), dtype=np.float32)
+        self.steps = 0  # Adam steps taken (the same for every learner)
+        self._rows = np.arange(L)
+        self._tensors: dict[str, torch.Tensor] | None = None
+        self.policy = NumbaPolicy(actor, self.actor_theta)  # shares memory: always the current actor
+        s = settings
+        self._cfg = (
+            *actor.hidden, *critic.hidden, *codes(s.activation, s.actor_output),
+            s.inverting_gradients, float(s.invert_bounds[0]), float(s.invert_bounds[1]), s.terminal_mask,
+            s.gamma, s.tau, s.critic_l2, s.actor_lr, s.critic_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps,
+            actor.n_in, actor.n_out,
+        )  # fmt: skip
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.policy(obs)
+
+    def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
+        self.buffer[self._rows, slot] = rows
+
+    def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None) -> None:
+        """``n_updates`` full updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``."""
+        buf = self.buffer if buffer is None else buffer
+        with FTZ:
+            K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
+                          self.m_c, self.v_c, self.steps, n_updates, buf, np.ascontiguousarray(idx, dtype=np.int64), *self._cfg)  # fmt: skip
+        self.steps += n_updates
+
+    def set_steps(self, steps: int) -> None:
+        self.steps = int(steps)
+
+    def finite_rows(self) -> np.ndarray:
+        return finite_rows(self)
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self, k) for k in STATE}
+
+    def tensors(self) -> dict[str, torch.Tensor]:
+        """The networks as torch tensors ``[L, P]`` sharing the arrays' memory (updated in place, so made once)."""
+        if self._tensors is None:
+            self._tensors = {k: torch.from_numpy(getattr(self, k)) for k in NETWORKS}
+        return self._tensors
+
+
+class TorchDDPG:
+    """DDPG state as torch tensors on ``device``, updated by batched tensor ops with hand-written gradients."""
+
+    name = "torch"
+
+    def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic_theta: torch.Tensor, capacity: int, device: str = "cpu"):
+        self.s, self.actor, self.critic, self.device = settings, actor, critic, torch.device(device)
+        s = settings
+        self.actor_theta = actor_theta.to(self.device).clone()
+        self.critic_theta = critic_theta.to(self.device).clone()
+        self.actor_target = self.actor_theta.clone()
+        self.critic_target = self.critic_theta.clone()
+        self.actor_opt = TorchAdam(self.actor_theta, s.actor_lr, s.adam_betas, s.adam_eps)
+        self.critic_opt = TorchAdam(self.critic_theta, s.critic_lr, s.adam_betas, s.adam_eps)
+        self._d_act = ACT_GRAD[s.activation]
+        # per-layer views, made once: every update writes these flat tensors in place, so the views stay valid
+        self.actor_v = views(self.actor_theta, actor.shapes)
+        self.critic_v = views(self.critic_theta, critic.shapes)
+        self._actor_tv = views(self.actor_target, actor.shapes)
+        self._critic_tv = views(self.critic_target, critic.shapes)
+        L = self.actor_theta.shape[0]
+        self.buffer = torch.zeros((L, capacity, row_width(actor)), dtype=torch.float32, device=self.device)
+        self._rows = torch.arange(L, device=self.device)
+        self.policy = TorchPolicy(actor, self.actor_v)
+
+    @property
+    def steps(self) -> int:
+        return self.critic_opt.t
+
+    def set_steps(self, steps: int) -> None:
+        self.actor_opt.t = self.critic_opt.t = int(steps)
+
+    def finite_rows(self) -> np.ndarray:
+        return finite_rows(self)
+
+    def state_arrays(self) -> dict[str, torch.Tensor]:
+        return {**self.tensors(), "m_a": self.actor_opt.m, "v_a": self.actor_opt.v, "m_c": self.critic_opt.m, "v_c": self.critic_opt.v}
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.policy(obs)
+
+    def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
+        self.buffer[self._rows, torch.from_numpy(slot).to(self.device)] = torch.from_numpy(rows).to(torch.float32).to(self.device)
+
+    def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None) -> None:
+        buf = self.buffer if buffer is None else torch.as_tensor(buffer).to(self.device)
+        idx_t = torch.from_numpy(np.ascontiguousarray(idx)).to(self.device)
+        N = idx_t.shape[1] // n_updates
+        with FTZ:
+            for k in range(n_updates):
+                self._update(buf[self._rows[:, None], idx_t[:, k * N : (k + 1) * N]])
+
+    def tensors(self) -> dict[str, torch.Tensor]:
+        return {k: getattr(self, k) for k in NETWORKS}
+
+    def _update(self, batch: torch.Tensor) -> None:
+        """Critic step, actor step through the updated critic, both soft target updates (spec §3)."""
+        c = self.s
+        ds, da = self.actor.n_in, self.actor.n_out
+        s, a, r = batch[..., 0:ds], batch[..., ds : ds + da], batch[..., ds + da : ds + da + 1]
+        s2, d = batch[..., ds + da + 1 : 2 * ds + da + 1], batch[..., 2 * ds + da + 1 : 2 * ds + da + 2]
+        N = s.shape[1]
+        actor, critic = self.actor, self.critic
+        act1, d_act1 = critic.act1, self._d_act
+        # target: y = r + gamma Q'(s', mu'(s'))   (times (1 - goal) only with the terminal mask)
+        q_next = critic(self._critic_tv, s2, actor(self._actor_tv, s2))
+        if c.terminal_mask:
+            q_next = q_next * (1.0 - d)
+        y = r + c.gamma * q_next
+
+        # critic: L = mean_N (Q(s,a) - y)^2 + l2 (|W2|^2 + |b2|^2)
+        W1, b1, W2, Wa, b2, W3, b3 = self.critic_v
+        z1 = affine(s, W1, b1)
+        h1 = act1(z1)
+        h2 = torch.tanh(affine(h1, W2, b2) + contract(a, Wa))
+        q = affine(h2, W3, b3)
+        dq = (q - y) * (2.0 / N)  # dL/dq   [L, N, 1]
+        dz2 = (dq * W3.transpose(1, 2)) * (1.0 - h2 * h2)  # [L, N, c2]  (outer product as a broadcast)
+        dz1 = contract(dz2, W2.transpose(1, 2)) * d_act1(z1)  # [L, N, c1]
+        # per-sample terms of dW1, db1, dW2, dWa, db2, dW3, db3 (the critic's flat layout), summed over N
+        g = sample_sum([(s, dz1), dz1, (h1, dz2), (a, dz2), dz2, h2 * dq, dq])
+        gv = views(g, critic.shapes)  # plus the L2 term's gradient on W2 and b2 (spec §3)
+        gv[2] += (2.0 * c.critic_l2) * W2
+        gv[4] += (2.0 * c.critic_l2) * b2
+        self.critic_opt.step(g)
+
+        # actor: ascend mean_N Q(s, mu(s)) through the updated critic (deterministic policy gradient)
+        A1, c1, A2, c2, A3, c3 = self.actor_v
+        x1 = affine(s, A1, c1)
+        g1 = actor.act1(x1)
+        g2 = torch.tanh(affine(g1, A2, c2))
+        x3 = affine(g2, A3, c3)
+        a_pi = actor.out(x3)
+        W1, b1, W2, Wa, b2, W3, b3 = self.critic_v
+        h2 = torch.tanh(affine(act1(affine(s, W1, b1)), W2, b2) + contract(a_pi, Wa))
+        dq_da = contract(1.0 - h2 * h2, (W3.transpose(1, 2) * Wa).transpose(1, 2))  # dQ/da_j = sum_k (1 - h2_k^2) W3_k Wa_jk  [L, N, da]
+        if c.inverting_gradients:
+            # Hausknecht & Stone: scale dQ/da by the room left towards the bound it pushes to
+            lo, hi = c.invert_bounds
+            dq_da = torch.where(dq_da > 0, dq_da * (hi - a_pi) / (hi - lo), dq_da * (a_pi - lo) / (hi - lo))
+        dx3 = dq_da * (-1.0 / N)  # d(-mean Q)/da
+        if c.actor_output == "tanh":
+            dx3 = dx3 * (1.0 - a_pi * a_pi)
+        dx2 = contract(dx3, A3.transpose(1, 2)) * (1.0 - g2 * g2)
+        dx1 = contract(dx2, A2.transpose(1, 2)) * self._d_act(x1)
+        # per-sample terms of dA1, dc1, dA2, dc2, dA3, dc3 (the actor's flat layout), summed over N
+        g = sample_sum([(s, dx1), dx1, (g1, dx2), dx2, (g2, dx3), dx3])
+        self.actor_opt.step(g)
+        # theta' <- (1 - tau) theta' + tau theta, for both targets
+        polyak_(self.actor_target, self.actor_theta, c.tau)
+        polyak_(self.critic_target, self.critic_theta, c.tau)
+
+
+def make_ddpg_kernels(engine: str, device: str, settings, actor, critic, actor_theta, critic_theta, capacity):
+    if engine == "numba":
+        return NumbaDDPG(settings, actor, critic, actor_theta, critic_theta, capacity)
+    return TorchDDPG(settings, actor, critic, actor_theta, critic_theta, capacity, device)

@@ -1,0 +1,179 @@
+"""DDPG's update as a numba kernel (spec §3), composed of the building blocks of :mod:`acvsdps.kernels`
+(dense forward and backward, the critic's layers, the fixed-order sums, Adam, Polyak averaging, the
+rational tanh): the algorithm's arithmetic, written once for the numba engine.
+
+The conventions are those of :mod:`acvsdps.kernels`: one learner at a time, samples innermost,
+activations ``[features, samples]``, float32, a fixed summation order (so a learner's numbers do not
+depend on the learners beside it, nor on the CPU's vector width).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ...kernels import (F32, ONE, OUT_LINEAR, OUT_TANH, RELU, SOFTPLUS, ZERO, actor_forward, adam, back_act_rows, back_dense, critic_hidden,
+                        critic_out, grad_dense, polyak)  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def ddpg_update(
+    actor, critic, actor_t, critic_t, m_a, v_a, m_c, v_c, t0, n_updates, buffer, idx,
+    h1, h2, c1, c2, act_kind, out_kind, invert, inv_lo, inv_hi, terminal_mask,
+    gamma, tau, l2, lr_a, lr_c, beta1, beta2, eps, ds, da,
+):  # fmt: skip
+    """``n_updates`` full DDPG updates (spec §3) for every learner ``l``, the k-th with Adam step ``t0 + k + 1``.
+
+    States have ``ds`` dimensions and actions ``da`` (2 and 1 on the mountain car); a replay row is
+    ``s (ds) | a (da) | r | s' (ds) | goal``.  Update ``k`` of learner ``l`` uses the minibatch ``buffer[l, idx[l, kN:(k+1)N]]``
+    (``N = idx.shape[1] // n_updates``; the indices are drawn by the algorithm), then
+
+        y      = r + gamma Q'(s', mu'(s'))                  (times 1 - goal with the terminal mask)
+        critic : Adam on  mean_N (Q(s,a) - y)^2 + l2 (|W2|^2 + |b2|^2)
+        actor  : Adam on -mean_N Q(s, mu(s)) through the updated critic (inverting gradients optional)
+        targets: theta' <- theta' + tau (theta - theta')
+    """
+    L = actor.shape[0]
+    N = idx.shape[1] // n_updates
+    f = F32
+    S = np.empty((ds, N), f)
+    S2 = np.empty((ds, N), f)
+    A = np.empty((da, N), f)
+    R = np.empty(N, f)
+    D = np.empty(N, f)
+    X1 = np.empty((h1, N), f)
+    G1 = np.empty((h1, N), f)
+    X2 = np.empty((h2, N), f)
+    G2 = np.empty((h2, N), f)
+    X3 = np.empty((da, N), f)
+    API = np.empty((da, N), f)
+    Z1 = np.empty((c1, N), f)
+    H1 = np.empty((c1, N), f)
+    Z2 = np.empty((c2, N), f)
+    H2 = np.empty((c2, N), f)
+    Q = np.empty(N, f)
+    Y = np.empty(N, f)
+    DQ = np.empty((1, N), f)
+    DZ2 = np.empty((c2, N), f)
+    DZ1 = np.empty((c1, N), f)
+    DX3 = np.empty((da, N), f)
+    DX2 = np.empty((h2, N), f)
+    DX1 = np.empty((h1, N), f)
+    gc = np.empty(critic.shape[1], f)
+    ga = np.empty(actor.shape[1], f)
+    fgamma, ftau, fl2x2 = f(gamma), f(tau), f(2.0 * l2)
+    b1c, fb2, b2c, feps = f(1.0 - beta1), f(beta2), f(1.0 - beta2), f(eps)
+    two_over_n, m_one_over_n = f(2.0 / N), f(-1.0 / N)
+    lo, hi, span = f(inv_lo), f(inv_hi), f(inv_hi - inv_lo)
+    # critic offsets (internal layout)
+    cW2 = (ds + 1) * c1
+    cWa = cW2 + c1 * c2
+    cb2 = cWa + da * c2
+    cW3 = cb2 + c2
+    cb3 = cW3 + c2
+    # actor offsets
+    aW2 = (ds + 1) * h1
+    ab2 = aW2 + h1 * h2
+    aW3 = ab2 + h2
+    ab3 = aW3 + h2 * da
+    # replay row columns: s | a | r | s' | goal
+    cR, cS2, cD = ds + da, ds + da + 1, 2 * ds + da + 1
+
+    for l in range(L):
+        th_a, th_c, ta, tc = actor[l], critic[l], actor_t[l], critic_t[l]
+        buf = buffer[l]
+        for k in range(n_updates):
+            t = t0 + k + 1
+            lr_ct = f(lr_c / (1.0 - beta1**t))
+            lr_at = f(lr_a / (1.0 - beta1**t))
+            bc2_sqrt = f((1.0 - beta2**t) ** 0.5)
+            for n in range(N):  # gather the minibatch, samples innermost
+                i = idx[l, k * N + n]
+                for q in range(ds):
+                    S[q, n] = buf[i, q]
+                    S2[q, n] = buf[i, cS2 + q]
+                for j in range(da):
+                    A[j, n] = buf[i, ds + j]
+                R[n] = buf[i, cR]
+                D[n] = buf[i, cD]
+            # target y = r + gamma Q'(s', mu'(s'))
+            actor_forward(ta, S2, X1, G1, X2, G2, X3, API, h1, h2, N, act_kind, out_kind, ds, da)
+            critic_hidden(tc, S2, API, Z1, H1, Z2, H2, c1, c2, N, act_kind, ds, da)
+            critic_out(tc, H2, Y, c1, c2, N, ds, da)
+            for n in range(N):
+                qn = Y[n] * (ONE - D[n]) if terminal_mask else Y[n]
+                Y[n] = R[n] + fgamma * qn
+            # critic step
+            critic_hidden(th_c, S, A, Z1, H1, Z2, H2, c1, c2, N, act_kind, ds, da)
+            critic_out(th_c, H2, Q, c1, c2, N, ds, da)
+            for n in range(N):
+                DQ[0, n] = (Q[n] - Y[n]) * two_over_n  # dL/dq
+            for kk in range(c2):
+                w3 = th_c[cW3 + kk]
+                for n in range(N):
+                    h = H2[kk, n]
+                    DZ2[kk, n] = (DQ[0, n] * w3) * (ONE - h * h)
+            back_dense(th_c, cW2, DZ2, c1, c2, DZ1, N)
+            back_act_rows(DZ1, Z1, c1, N, act_kind)
+            grad_dense(gc, 0, ds * c1, S, DZ1, ds, c1, N)
+            grad_dense(gc, cW2, cb2, H1, DZ2, c1, c2, N)
+            for j in range(da):  # dWa, summed sample after sample
+                for kk in range(c2):
+                    s = ZERO
+                    for n in range(N):
+                        s += A[j, n] * DZ2[kk, n]
+                    gc[cWa + j * c2 + kk] = s
+            for kk in range(c2):  # the L2 term on W2 and b2 only
+                gc[cb2 + kk] += fl2x2 * th_c[cb2 + kk]
+            for p in range(cW2, cWa):
+                gc[p] += fl2x2 * th_c[p]
+            grad_dense(gc, cW3, cb3, H2, DQ, c2, 1, N)
+            adam(th_c, gc, m_c[l], v_c[l], lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
+            # actor step: ascend Q(s, mu(s)) through the updated critic
+            actor_forward(th_a, S, X1, G1, X2, G2, X3, API, h1, h2, N, act_kind, out_kind, ds, da)
+            critic_hidden(th_c, S, API, Z1, H1, Z2, H2, c1, c2, N, act_kind, ds, da)
+            for j in range(da):
+                for n in range(N):
+                    DX3[j, n] = ZERO
+                for kk in range(c2):
+                    w = th_c[cW3 + kk] * th_c[cWa + j * c2 + kk]
+                    for n in range(N):
+                        h = H2[kk, n]
+                        DX3[j, n] += (ONE - h * h) * w  # dQ/da_j
+                for n in range(N):
+                    dqa = DX3[j, n]
+                    a_jn = API[j, n]
+                    if invert:  # Hausknecht & Stone: scale by the room left towards the bound it pushes to
+                        dqa = dqa * (hi - a_jn) / span if dqa > ZERO else dqa * (a_jn - lo) / span
+                    dx = dqa * m_one_over_n
+                    if out_kind == OUT_TANH:
+                        dx = dx * (ONE - a_jn * a_jn)
+                    DX3[j, n] = dx
+            for kk in range(h2):
+                for n in range(N):
+                    g = G2[kk, n]
+                    d = DX3[0, n] * th_a[aW3 + kk * da]  # the first action's term alone: one action is as before
+                    for j in range(1, da):
+                        d += DX3[j, n] * th_a[aW3 + kk * da + j]
+                    DX2[kk, n] = d * (ONE - g * g)
+            back_dense(th_a, aW2, DX2, h1, h2, DX1, N)
+            back_act_rows(DX1, X1, h1, N, act_kind)
+            grad_dense(ga, 0, ds * h1, S, DX1, ds, h1, N)
+            grad_dense(ga, aW2, ab2, G1, DX2, h1, h2, N)
+            grad_dense(ga, aW3, ab3, G2, DX3, h2, da, N)
+            adam(th_a, ga, m_a[l], v_a[l], lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
+            polyak(ta, th_a, ftau)
+            polyak(tc, th_c, ftau)
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) DDPG's update once per activation and output, on tiny inputs."""
+    f = np.float32
+    for act in (RELU, SOFTPLUS):
+        for out in (OUT_TANH, OUT_LINEAR):
+            a = np.zeros((1, 51), f)
+            c = np.zeros((1, 2 * 20 + 20 + 200 + 10 + 10 + 10 + 1), f)
+            buf = np.zeros((1, 4, 7), f)
+            ddpg_update(a, c, a.copy(), c.copy(), a.copy(), a.copy(), c.copy(), c.copy(), 0, 1, buf, np.zeros((1, 8), np.int64),
+                        5, 5, 20, 10, act, out, act == SOFTPLUS, -1.2, 1.2, False, 0.99, 0.001, 0.0064, 0.01, 0.005,
+                        0.9, 0.999, 1e-8, 2, 1)  # fmt: skip
