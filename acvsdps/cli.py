@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
 import sys
 from pathlib import Path
 from typing import Optional
@@ -62,13 +63,13 @@ def train(
     engine: str = typer.Option("numba", "--engine", help="Numeric kernels: numba (compiled, CPU; fastest here) or torch (CPU or GPU)."),
     device: str = typer.Option("cpu", "--device", help="cpu, or cuda with --engine torch (large seed batches)."),
     threads: int = typer.Option(1, "--threads", help="Torch intra-op threads (1 is fastest for these small networks)."),
-    set_: Optional[list[str]] = typer.Option(None, "--set", help="Any other setting of the algorithm, NAME=VALUE (repeatable), e.g. --set sigma0=0.3 or --set batch_size=32 (the fields of DDPGSettings / CMAESSettings; docs/usage.md). A name that is not one of its settings is refused."),
+    set_: Optional[list[str]] = typer.Option(None, "--set", help="Any other setting of the algorithm, NAME=VALUE (repeatable), e.g. --set sigma0=0.3, --set batch_size=32 or --set critic_hidden=20,10 (one tuple; also [20,10]) (the fields of DDPGSettings / CMAESSettings; docs/usage.md). A name that is not one of its settings is refused, and so are several values (NAME=V1,V2: a grid, for acvsdps sweep)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar and no summary table."),
 ) -> None:
     """Train one configuration on one or more seeds; write one per-episode Parquet log per seed."""
     options = dict(minibatches=minibatches, generations=generations, eval_every=eval_every, terminal_mask=terminal_mask, popsize=popsize,
                    diagonal=True if cma_diagonal else None)  # fmt: skip
-    settings = with_options(parse_set(set_, [algo]), options, set_items(set_))
+    settings = with_options(parse_set(set_, [algo], several=False), options, set_items(set_))
     with naming_set(set_):
         spec = make_spec(algo, size=size, protocol=protocol, env=env, seeds=seeds, budget=budget, engine=engine, device=device, **settings)
     if threads < 1:
@@ -137,6 +138,7 @@ SWEEP_EPILOG = """\b
 Examples:
   acvsdps sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds 0-9 --out runs/
   acvsdps sweep --algos ddpg,cmaes --sizes 5x5 --seeds 0-2 --budget-ddpg 20000 --budget-cmaes 200000
+  acvsdps sweep --algos ddpg --seeds 0-4 --set tau=0.001,0.01 --set critic_hidden=[20,10],[40,20]
   acvsdps sweep --sizes 5x5,20x10 --seeds 0-29 --seeds-per-job 5 --executor ray --address auto
 """
 
@@ -163,7 +165,7 @@ def sweep(
     retries: int = typer.Option(1, "--retries", help="Times a failed job is retried before it is reported (it goes on from its checkpoint)."),
     checkpoint_every: float = typer.Option(DEFAULT_CHECKPOINT_EVERY, "--checkpoint-every", help="Seconds between checkpoints of each job's unfinished runs (also on SIGINT/SIGTERM); the same command resumes. 0: only on signals."),
     restart: bool = typer.Option(False, "--restart", help="Discard the checkpoints of the runs to do and start them from interaction 0."),
-    set_: Optional[list[str]] = typer.Option(None, "--set", help="Any setting of the grid's algorithms, NAME=VALUE (repeatable): e.g. --set sigma0=0.3 --set batch_size=32. A name no algorithm of the grid has is refused."),
+    set_: Optional[list[str]] = typer.Option(None, "--set", help="Any setting of the grid's algorithms, NAME=VALUE or NAME=V1,V2,... (repeatable), for every algorithm of the grid that has it: e.g. --set sigma0=0.3 --set batch_size=32. Several values are a grid axis, one configuration per value (the product with the other axes): --set tau=0.001,0.01. A tuple setting takes one tuple bare (--set critic_hidden=20,10) or one or more in brackets (--set critic_hidden=[20,10],[40,20]: two values). A name no algorithm of the grid has is refused."),
     executor: str = typer.Option("local", "--executor", help="Where the jobs run: local (worker processes on this machine) or ray (one Ray task per job, on a Ray cluster or a local Ray instance; pip install 'acvsdps[ray]'; docs/distributed.md)."),
     address: Optional[str] = typer.Option(None, "--address", help="--executor ray: the cluster to use, auto or HOST:PORT (ray start --head prints it). [default: start a local Ray instance with --workers CPUs]"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No live table."),
@@ -178,7 +180,7 @@ def sweep(
     with naming_set(set_):
         specs = expand_grid(
             algos, minibatches, sizes, seeds, budget_ddpg, budget_cmaes, generations, protocol, env, eval_every, engine, device,
-            diagonal=True if cma_diagonal else None, budget=budget, settings=parse_set(set_, algos.split(",")),
+            diagonal=True if cma_diagonal else None, budget=budget, settings=parse_set(set_, algos.split(","), several=True),
         )  # fmt: skip
     try:
         jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet, checkpoint_every=checkpoint_every,
@@ -250,10 +252,12 @@ _register_analysis(app)
 
 #: errno values of a write the user can fix (a full disk or quota, a read-only or forbidden output):
 #: one line naming the file and exit code 2, not a traceback.
-def parse_set(items: list[str] | None, algos: list[str]) -> dict:
+def parse_set(items: list[str] | None, algos: list[str], several: bool = False) -> dict:
     """``--set NAME=VALUE`` options as settings by name, each VALUE read as the type of that setting's
     default in the first of ``algos`` that has it (a number, true/false, text, or a comma list for a
-    tuple).  ConfigError for a malformed item or a name none of them has."""
+    tuple; :func:`setting_values`).  ``several`` (sweep): ``NAME=V1,V2,...`` is a grid axis, an
+    :class:`acvsdps.sweep.Axis` of its values (one configuration each); without it (train) several values
+    are refused.  ConfigError for a malformed item or a name none of them has."""
     from . import algorithms
 
     out: dict = {}
@@ -265,8 +269,83 @@ def parse_set(items: list[str] | None, algos: list[str]) -> dict:
         have = [a for a in algorithms.owners(name) if a.name in algos]
         if not have:
             raise ConfigError(f"--set {name}: not a setting of {', '.join(algos)}" + (f" (it is one of {', '.join(a.display for a in algorithms.owners(name))})" if algorithms.owners(name) else ""))
-        out[name] = have[0].parse_setting(name, text.strip())
+        text = text.strip()
+        values = setting_values(have[0], name, text)
+        if len(values) == 1:
+            out[name] = values[0]
+        elif not several:
+            raise ConfigError(f"--set {name}={text}: {len(values)} values of {name}, but train runs one configuration: "
+                              "use acvsdps sweep for one configuration per value")
+        else:
+            from .sweep import Axis
+
+            out[name] = Axis(tuple(values), text)
     return out
+
+
+#: A tuple setting's bracketed values: ``[20,10]`` or ``[20,10],[40,20]`` (spaces allowed around each).
+_BRACKETED = re.compile(r"\s*\[[^\[\]]*\]\s*(?:,\s*\[[^\[\]]*\]\s*)*")
+
+
+def setting_values(entry, name: str, text: str) -> list:
+    """The values ``--set NAME=TEXT`` gives setting ``name`` of the algorithm ``entry``, each read as the
+    type of its default (:meth:`acvsdps.algorithms.Algorithm.parse_setting`):
+
+    - a setting that is not a tuple: ``V`` (one value) or a comma list ``V1,V2,...`` (one value each):
+      ``tau=0.001,0.01``, ``terminal_mask=true,false``, ``activation=relu,softplus``, ``popsize=none,20``;
+    - a tuple setting (``critic_hidden``, ``invert_bounds``, ``adam_betas``): bare ``a,b`` is ONE tuple (as
+      before grids had axes), and tuples in brackets are one value each: ``[20,10]`` (one),
+      ``[20,10],[40,20]`` (two).
+
+    Refused (ConfigError, one line): an empty item (``tau=0.1,,0.2``, ``[20,10],,[40,20]``, ``[]``,
+    ``[20,,10]``); brackets on a setting that is not a tuple; brackets unbalanced, nested or mixed with
+    bare items (``[20,10],40``); and a bare list as long as several tuples (``critic_hidden=20,10,40,20``:
+    one tuple of 4 or two of 2?  Write ``[20,10],[40,20]``, or ``[20,10,40,20]`` for one)."""
+    import dataclasses
+
+    f = {f.name: f for f in dataclasses.fields(entry.settings)}[name]
+    default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+    where = f"--set {name}={text}"
+    if isinstance(default, tuple):
+        if "[" in text or "]" in text:
+            if not _BRACKETED.fullmatch(text):
+                raise ConfigError(f"malformed {where}: a tuple setting takes one tuple bare ({name}={_tuple_text(default)}) or tuples in "
+                                  f"brackets, one value each ({name}=[{_tuple_text(default)}],[...]), not both, not nested")
+            parts = [[x.strip() for x in inner.split(",")] for inner in re.findall(r"\[([^\[\]]*)\]", text)]
+            if any(not all(p) for p in parts):
+                raise ConfigError(f"malformed {where}: empty item in a tuple (expected [a,b], e.g. [{_tuple_text(default)}])")
+            return [_one(entry, name, ",".join(p), where, default, True) for p in parts]
+        items = text.split(",")
+        n = len(default)
+        if n and len(items) > n and len(items) % n == 0:
+            raise ConfigError(f"ambiguous {where}: {name} is a tuple of {n}; bare, the {len(items)} numbers would be one tuple - write "
+                              f"{len(items) // n} tuples in brackets, one value each ([{'],['.join(','.join(items[i:i + n]) for i in range(0, len(items), n))}]), "
+                              f"or [{text}] for one tuple of {len(items)}")
+        return [entry.parse_setting(name, text)]
+    if "[" in text or "]" in text:
+        raise ConfigError(f"malformed {where}: brackets are for tuple settings (e.g. critic_hidden=[20,10],[40,20]); {name} takes "
+                          f"one value or a comma list such as {name}=V1,V2")
+    items = [x.strip() for x in text.split(",")]
+    if len(items) == 1:
+        return [entry.parse_setting(name, text)]
+    if not all(items):
+        raise ConfigError(f"malformed {where}: empty item (expected one value or a comma list such as {name}=V1,V2)")
+    return [_one(entry, name, x, where, default, True) for x in items]
+
+
+def _one(entry, name: str, text: str, where: str, default, several: bool):
+    """One value of a --set item, named in an error by the whole item when it has several."""
+    if not several:
+        return entry.parse_setting(name, text)
+    try:
+        return entry.parse_setting(name, text)
+    except ConfigError:
+        shown = f"[{text}]" if isinstance(default, tuple) else text
+        raise ConfigError(f"{where}: {shown} is not a value of {entry.display}'s {name} (like {default!r})") from None
+
+
+def _tuple_text(t: tuple) -> str:
+    return ",".join(map(str, t))
 
 
 def set_items(items: list[str] | None) -> dict[str, str]:

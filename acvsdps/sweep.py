@@ -22,6 +22,7 @@ from typing import Any
 
 from rich.console import Console
 from rich.live import Live
+from rich.markup import escape
 from rich.table import Table
 
 from . import logs
@@ -112,10 +113,12 @@ def expand_grid(
 
     Settings apply to the algorithms of the grid that have them (:mod:`acvsdps.algorithms`), and giving
     one that none of them has is a ConfigError (it would be silently ignored).  An algorithm's grid
-    settings (DDPG's ``minibatches``, a comma list: ``1,4``) make one configuration per value.
-    ``budget``: one number or ``algo=N`` pairs; ``budget_ddpg`` / ``budget_cmaes`` are its older
-    spellings.  ``generations``, ``eval_every``, ``diagonal`` and ``settings`` (name -> value, from
-    ``--set``) are settings by name."""
+    settings (DDPG's ``minibatches``, a comma list: ``1,4``) and any setting given as an :class:`Axis`
+    (``settings={"tau": Axis((0.001, 0.01))}``, from ``--set tau=0.001,0.01``) make one configuration
+    per value, the cartesian product of every axis (grid settings first, then the axes in the order
+    given), for each algorithm that has the setting.  ``budget``: one number or ``algo=N`` pairs;
+    ``budget_ddpg`` / ``budget_cmaes`` are its older spellings.  ``generations``, ``eval_every``,
+    ``diagonal`` and ``settings`` (name -> value or :class:`Axis`, from ``--set``) are settings by name."""
     algo_list = _split(algos, "algos", "ddpg,cmaes")
     for a in algo_list:
         if a not in names():
@@ -145,7 +148,8 @@ def expand_grid(
         for a in dict.fromkeys(algo_list):
             entry = get_algorithm(a)
             mine = {k: v for k, v in given.items() if k in {f.name for f in dataclasses.fields(entry.settings)}}
-            axes = [[(k, v) for v in _grid_values(k, mine.pop(k))] for k in entry.grid_settings if k in mine]
+            axis_names = [k for k in entry.grid_settings if k in mine] + [k for k, v in mine.items() if isinstance(v, Axis) and k not in entry.grid_settings]
+            axes = [[(k, v) for v in _grid_values(k, mine.pop(k))] for k in axis_names]
             for size in dict.fromkeys(size_list):
                 for combo in itertools.product(*axes):
                     specs.append(make_spec(a, size=size, protocol=protocol, env=e, seeds=seed_list, budget=budgets.get(a),
@@ -153,8 +157,28 @@ def expand_grid(
     return specs
 
 
+@dataclass(frozen=True)
+class Axis:
+    """Several values of one setting, a grid axis of :func:`expand_grid`: one configuration per value
+    (``--set tau=0.001,0.01`` is ``Axis((0.001, 0.01), "0.001,0.01")``; a tuple-valued setting's values
+    are tuples: ``Axis(((20, 10), (40, 20)))``).  ``text``: the values as typed, for error messages."""
+
+    values: tuple
+    text: str = ""
+
+    def __post_init__(self):
+        if not isinstance(self.values, tuple) or not self.values:
+            raise ConfigError(f"a grid axis needs a tuple of one or more values, got {self.values!r}")
+
+    def __str__(self) -> str:
+        return self.text or ",".join(map(str, self.values))
+
+
 def _grid_values(name: str, value: Any) -> list[Any]:
-    """The values of a grid setting: a comma list of positive integers (``--minibatches 1,4``) or one value."""
+    """The values of a grid setting: a comma list of positive integers (``--minibatches 1,4``), an
+    :class:`Axis` (its values, each once) or one value."""
+    if isinstance(value, Axis):
+        return list(dict.fromkeys(value.values))
     if not isinstance(value, str):
         return [value]
     out = []
@@ -165,11 +189,45 @@ def _grid_values(name: str, value: Any) -> list[Any]:
     return list(dict.fromkeys(out))
 
 
-def job_label(spec: TrainSpec, with_seeds: bool = False) -> str:
+def job_label(spec: TrainSpec, with_seeds: bool = False, differ: str = "") -> str:
+    """``ddpg x1 5x5``, ``cmaes 5x5 (original)``; ``differ``: what tells it from the jobs that share that
+    label (:func:`job_labels`), ``ddpg x1 5x5 tau=0.01``; ``with_seeds``: its seeds after."""
     part = get_algorithm(spec.algo).label(spec.settings)
     seeds = f" seeds {format_seeds(list(spec.seeds))}" if with_seeds else ""
     variant = ", ".join(x for x, d in ((spec.protocol, "paper"), (spec.env, "mountaincar")) if x != d)
-    return f"{spec.algo}{' ' + part if part else ''} {spec.size}{f' ({variant})' if variant else ''}{seeds}"
+    return f"{spec.algo}{' ' + part if part else ''} {spec.size}{f' ({variant})' if variant else ''}{' ' + differ if differ else ''}{seeds}"
+
+
+def job_labels(specs: list[TrainSpec], with_seeds: bool = False) -> list[str]:
+    """Each job's :func:`job_label`.  Jobs of configurations that share one (two values of a ``--set``
+    axis: ``ddpg x1 5x5``) get the settings in which those configurations differ, as the analysis's
+    labels do (:func:`acvsdps.analysis.cfg_names`; no brackets, which the live table would read as
+    markup): ``ddpg x1 5x5 tau=0.001``, ``ddpg x1 5x5 tau=0.01``.  A grid without such configurations keeps
+    its labels as they were."""
+    groups: dict[str, dict[str, dict[str, Any]]] = {}
+    for spec in specs:
+        groups.setdefault(job_label(spec), {})[spec.config_id()] = {"budget": spec.budget, **dataclasses.asdict(spec.settings)}
+    differ: dict[str, str] = {}
+    for cfgs in groups.values():
+        if len(cfgs) < 2:
+            continue
+        keys = sorted({k for f in cfgs.values() for k in f})
+        keys = [k for k in keys if len({repr(f.get(k)) for f in cfgs.values()}) > 1]
+        differ.update({cid: " ".join(f"{k}={_value_text(f.get(k))}" for k in keys) for cid, f in cfgs.items()})
+    return [job_label(spec, with_seeds, differ.get(spec.config_id(), "")) for spec in specs]
+
+
+def _value_text(v: Any) -> str:
+    """A setting's value in a label, as the analysis writes it (``0.001``, ``true``, ``none``, ``20x10``)."""
+    if v is None:
+        return "none"
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, float):
+        return f"{v:g}"
+    if isinstance(v, (list, tuple)):
+        return "x".join(map(str, v))
+    return str(v)
 
 
 def _worker(spec: TrainSpec, out: str, q, key: int, checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY, restart: bool = False) -> int:
@@ -221,7 +279,7 @@ def _table(jobs: list[Job], title: str = "acvsdps sweep") -> Table:
     for j in jobs:
         el = (time.time() - j.started) if j.state == "running" and j.started else j.elapsed
         t.add_row(
-            j.label,
+            escape(j.label),
             str(len(j.spec.seeds)),
             f"[{colours[j.state]}]{j.state}[/]" if colours[j.state] else j.state,
             f"{100 * j.fraction:5.1f}%",
@@ -281,7 +339,7 @@ def run_sweep(
     out = ensure_writable(out)
     console = console or Console(stderr=True, quiet=quiet)
     split = len({(s.algo, s.config_id()) for s in specs}) < len(specs)  # several jobs per configuration
-    jobs = [Job(s, job_label(s, with_seeds=split)) for s in specs]
+    jobs = [Job(s, label) for s, label in zip(specs, job_labels(specs, with_seeds=split))]
     todo: list[int] = []
     for i, j in enumerate(jobs):
         missing = _missing_seeds(j.spec, out)
@@ -356,7 +414,7 @@ def run_sweep(
                 if j.note and j.note not in noted:
                     noted.add(j.note)
                     if not quiet:
-                        live.console.print(f"[yellow]{j.label}: {j.note}[/yellow]")
+                        live.console.print(f"[yellow]{escape(j.label)}: {escape(j.note)}[/yellow]")
             while pending and ex.free() > 0:
                 submit(pending.pop(0))
             live.update(_table(jobs, ex.title))

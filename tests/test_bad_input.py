@@ -430,6 +430,12 @@ SET_TRAIN = [
     (["--algo", "cmaes", "--set", "diagonal=sometimes"], "--set diagonal=sometimes: not a value of CMA-ES's diagonal"),
     (["--algo", "cmaes", "--popsize", "4", "--set", "popsize=5"], "--popsize and --set popsize=5 both give popsize"),
     (["--algo", "cmaes", "--cma-diagonal", "--set", "diagonal=false"], "--cma-diagonal and --set diagonal=false both give diagonal"),
+    # several values are a grid (sweep); train runs one configuration (issue 18, item 4)
+    (["--set", "tau=0.001,0.01"], "--set tau=0.001,0.01: 2 values of tau, but train runs one configuration: use acvsdps sweep"),
+    (["--set", "critic_hidden=[20,10],[40,20]"], "--set critic_hidden=[20,10],[40,20]: 2 values of critic_hidden, but train runs one configuration"),
+    (["--algo", "cmaes", "--set", "sigma0=0.3,0.5,0.7"], "--set sigma0=0.3,0.5,0.7: 3 values of sigma0, but train runs one configuration"),
+    (["--set", "critic_hidden=20,10,40,20"], "ambiguous --set critic_hidden=20,10,40,20: critic_hidden is a tuple of 2"),
+    (["--set", "critic_hidden=[20,0]"], "--set critic_hidden=[20,0]: critic_hidden must be two positive integers"),  # one tuple in brackets
 ]
 
 
@@ -452,6 +458,30 @@ SET_SWEEP = [
     (["--algos", "cmaes", "--set", "popsize=1"], "--set popsize=1: popsize must be an integer >= 2"),
     (["--algos", "ddpg", "--minibatches", "1,4", "--set", "minibatches=4"], "--minibatches and --set minibatches=4 both give minibatches"),
     (["--algos", "cmaes", "--generations", "3", "--set", "generations=4"], "--generations and --set generations=4 both give generations"),
+    # a setting as a grid axis, --set NAME=V1,V2 (issue 18, item 4): every value typed and in range, the syntax exact
+    (["--algos", "ddpg", "--set", "tau=0.01,-1"], "--set tau=0.01,-1: tau must be a number in (0, 1] (the soft target update factor), got -1.0"),
+    (["--algos", "ddpg", "--set", "critic_hidden=[20,10],[20,0]"], "--set critic_hidden=[20,10],[20,0]: critic_hidden must be two positive integers"),
+    (["--algos", "cmaes", "--set", "popsize=none,1"], "--set popsize=none,1: popsize must be an integer >= 2"),
+    (["--set", "gamma=0.9,5"], "--set gamma=0.9,5: gamma must be a number in [0, 1]"),
+    (["--algos", "ddpg", "--set", "tau=0.1,,0.2"], "malformed --set tau=0.1,,0.2: empty item"),
+    (["--algos", "ddpg", "--set", "tau=0.1,"], "malformed --set tau=0.1,: empty item"),
+    (["--algos", "ddpg", "--set", "tau=0.1,x"], "--set tau=0.1,x: x is not a value of DDPG's tau"),
+    (["--algos", "ddpg", "--set", "batch_size=32,1.5"], "--set batch_size=32,1.5: 1.5 is not a value of DDPG's batch_size"),
+    (["--algos", "ddpg", "--set", "terminal_mask=true,maybe"], "--set terminal_mask=true,maybe: maybe is not a value of DDPG's terminal_mask"),
+    (["--algos", "ddpg", "--set", "tau=[0.1],[0.2]"], "malformed --set tau=[0.1],[0.2]: brackets are for tuple settings"),
+    (["--algos", "ddpg", "--set", "critic_hidden=[20,10],40"], "malformed --set critic_hidden=[20,10],40: a tuple setting takes one tuple bare"),
+    (["--algos", "ddpg", "--set", "critic_hidden=[20,10"], "malformed --set critic_hidden=[20,10: a tuple setting takes one tuple bare"),
+    (["--algos", "ddpg", "--set", "critic_hidden=[[20,10]]"], "malformed --set critic_hidden=[[20,10]]"),
+    (["--algos", "ddpg", "--set", "critic_hidden=[20,10],,[40,20]"], "malformed --set critic_hidden=[20,10],,[40,20]"),
+    (["--algos", "ddpg", "--set", "critic_hidden=[]"], "malformed --set critic_hidden=[]: empty item in a tuple"),
+    (["--algos", "ddpg", "--set", "critic_hidden=[20,,10]"], "malformed --set critic_hidden=[20,,10]: empty item in a tuple"),
+    (["--algos", "ddpg", "--set", "critic_hidden=[20,10],[40,x]"], "--set critic_hidden=[20,10],[40,x]: [40,x] is not a value of DDPG's critic_hidden"),
+    (["--algos", "ddpg", "--set", "critic_hidden=20,10,40,20"], "ambiguous --set critic_hidden=20,10,40,20: critic_hidden is a tuple of 2"),
+    (["--algos", "ddpg", "--set", "invert_bounds=-1,1,-2,2"], "ambiguous --set invert_bounds=-1,1,-2,2"),
+    (["--algos", "cmaes", "--set", "tau=0.001,0.01"], "--set tau: not a setting of cmaes (it is one of DDPG)"),
+    (["--algos", "ddpg", "--set", "sigma0=0.3,0.5"], "--set sigma0: not a setting of ddpg (it is one of CMA-ES)"),
+    (["--algos", "ddpg", "--minibatches", "1,4", "--set", "minibatches=1,2"], "--minibatches and --set minibatches=1,2 both give minibatches"),
+    (["--algos", "cmaes", "--generations", "2", "--set", "generations=2,3"], "--generations and --set generations=2,3 both give generations"),
 ]
 
 

@@ -13,6 +13,7 @@ names exactly one configuration.
 from __future__ import annotations
 
 import json
+import re
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -79,13 +80,29 @@ def size_params(size: str) -> int:
 def config_order(algo: str, minibatches: Any, size: str, protocol: str, env: str, label: str = "") -> tuple:
     """Order of configurations in tables and legends, from their columns: the paper's protocol and
     env first, then the other variants; within one, algorithms in registry order (DDPG, CMA-ES, then
-    plug-ins), then network size (parameters), minibatches, label."""
+    plug-ins), then network size (parameters), minibatches, label (the settings of configurations that
+    share a base label by their values: ``[batch_size=32]`` before ``[batch_size=128]``, :func:`_label_key`)."""
     from ..algorithms import names
 
     order = names()
     extra = _variant(str(protocol), str(env))
     algo_i = order.index(algo) if algo in order else len(order)
-    return (bool(extra), extra, algo_i, str(algo), size_params(str(size)), int(minibatches) if pd.notna(minibatches) else 0, label)
+    return (bool(extra), extra, algo_i, str(algo), size_params(str(size)), int(minibatches) if pd.notna(minibatches) else 0, _label_key(label))
+
+
+_NUMBER = re.compile(r"(-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?)")
+
+
+def _label_key(label: str) -> tuple:
+    """A label's place among labels of equal columns: its base text, then its ``" [...]"`` part (the
+    settings in which configurations sharing a base label differ, :func:`cfg_names`) with the numbers in it
+    compared as numbers, so that a grid axis runs in the order of its values (``[tau=1e-05]``,
+    ``[tau=0.001]``, ``[tau=0.01]``; ``[batch_size=32]`` before ``[batch_size=128]``)."""
+    base, bracket, rest = str(label).partition(" [")
+    if not bracket:
+        return (base, ())
+    pieces = _NUMBER.split(rest)  # text, number, text, ..., text
+    return (base, tuple((pieces[i], float(pieces[i + 1])) for i in range(0, len(pieces) - 1, 2)) + ((pieces[-1],),))
 
 
 def ordered_labels(frame: pd.DataFrame) -> list[str]:
