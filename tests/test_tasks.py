@@ -165,6 +165,37 @@ def test_ddpg_on_a_gymnasium_task_counts_exactly_and_batching_changes_nothing(en
                                   check_exact=True)
 
 
+def test_ddpg_makes_a_gymnasium_tasks_evaluation_environments_once_and_evaluates_as_on_fresh_ones():
+    """Issue 18 (left alone before): DDPG built new Gymnasium environments at every evaluation.  They are made
+    once now; each evaluation resets every row from its evaluation stream, so the records are those of fresh
+    environments at every evaluation (the code before), checked by forcing that."""
+    from acvsdps.algos.ddpg.backend import DDPG
+    from acvsdps.backends import default_env_factory
+
+    spec = make_spec("ddpg", env="gym:Pendulum-v1", seeds="0-1", budget=500, eval_every=100)
+    made = []
+
+    def factory(n):
+        made.append(n)
+        return default_env_factory(spec.env)(n)
+
+    def records(fresh_each_time: bool):
+        be = DDPG(spec, factory)
+        out = []
+        for ev in be.run():
+            out += [{k: v for k, v in r.items() if k != "wall_time_s"} for r in ev.records]
+            if fresh_each_time:
+                be._eval_env = None
+        return out
+
+    cached = records(False)
+    assert made == [2, 2]  # the training environments and the evaluation ones, once each
+    assert sum(r["phase"] == "eval" for r in cached) == 2 * 6  # every 100 interactions of 600 (episodes of 200 steps)
+    made.clear()
+    assert records(True) == cached
+    assert len(made) > 2
+
+
 @pytest.mark.parametrize("crash_at", [150, 420])
 def test_ddpg_on_a_gymnasium_task_resumes_mid_episode_by_replay(crash_at, tmp_path, monkeypatch):
     """A checkpoint mid-episode holds each row's reset seed and the actions it sent; the resume replays

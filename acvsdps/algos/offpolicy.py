@@ -99,6 +99,7 @@ class OffPolicy:
         self.env_gens = [rngs.generator(x, "env") for x in self.seeds]
         self.eval_gens = [rngs.generator(x, "eval_env") for x in self.seeds]
         self.loop: dict | None = None  # the run's state between events (see _fresh_loop)
+        self._eval_env = None  # a Gymnasium task's evaluation environments, made once
 
     # -- replay buffer (spec §3) -----------------------------------------------------------------
     @property
@@ -140,8 +141,14 @@ class OffPolicy:
         return self.engine.act(obs)
 
     def evaluate(self) -> dict[str, np.ndarray]:
-        """One noise-free episode per learner on a separate environment (not counted)."""
-        env = self.env_factory(self.L)
+        """One noise-free episode per learner on a separate environment (not counted).  A Gymnasium task's
+        environments are made once (each evaluation resets every row from its evaluation stream)."""
+        if not self.spec.env.startswith("gym:"):
+            env = self.env_factory(self.L)
+        else:
+            if self._eval_env is None:
+                self._eval_env = self.env_factory(self.L)
+            env = self._eval_env
         pos = np.concatenate([env.start_positions(g, 1) for g in self.eval_gens])
         return engines.episodes(self.engine.policy, env, pos, self.s.gamma)
 
