@@ -10,9 +10,10 @@ import acvsdps  # noqa: F401
 #: starting the longest first keeps one process from running a long file alone at the end.  Only the
 #: order changes; a file not listed goes after these, in its usual place.
 FILE_SECONDS = {
-    "test_reliability.py": 70, "test_ray.py": 56, "test_plots_report.py": 38, "test_smoke.py": 30,
-    "test_logs_cli.py": 27, "test_bench.py": 27, "test_backends.py": 22, "test_bad_input.py": 21,
-    "test_tasks.py": 20, "test_sweep.py": 18, "test_registry.py": 15, "test_contract.py": 12, "test_studies.py": 10,
+    "test_reliability.py": 86, "test_ray.py": 76, "test_plots_report.py": 54, "test_bench.py": 39,
+    "test_smoke.py": 38, "test_logs_cli.py": 32, "test_backends.py": 23, "test_bad_input.py": 23,
+    "test_tasks.py": 22, "test_sweep.py": 22, "test_studies.py": 15, "test_registry.py": 14,
+    "test_grid_axes.py": 12, "test_contract.py": 10, "test_analysis.py": 8, "test_ddpg.py": 6,
 }  # fmt: skip
 
 
