@@ -25,7 +25,6 @@ from rich.live import Live
 from rich.markup import escape
 from rich.table import Table
 
-from . import logs
 from .algorithms import get as get_algorithm
 from .algorithms import names, owners
 from .config import DEFAULT_CHECKPOINT_EVERY, ConfigError, TrainSpec, format_seeds, make_spec, parse_seeds, setting_flag, with_options
@@ -268,7 +267,13 @@ def split_jobs(specs: list[TrainSpec], seeds_per_job: int) -> list[TrainSpec]:
 
 
 def _missing_seeds(spec: TrainSpec, out: Path) -> list[int]:
-    return [s for s in spec.seeds if not logs.is_complete(logs.run_dir(out, spec, s))]
+    """The seeds of ``spec`` whose run under ``out`` is not complete, by the one rule of
+    :meth:`acvsdps.runner.RunStore.complete` (which also removes a complete run's stale checkpoint, left by
+    a process killed between writing the run and removing it, as ``train`` does)."""
+    from .runner import RunStore
+
+    store = RunStore(out)
+    return [s for s in spec.seeds if not store.complete(spec, s)]
 
 
 def _table(jobs: list[Job], title: str = "acvsdps sweep") -> Table:

@@ -125,3 +125,19 @@ def test_the_workers_fork_server_preloads_the_heavy_imports_and_stays_one_thread
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["1", "True"]
+
+
+def test_a_complete_runs_stale_checkpoint_is_removed_when_the_sweep_skips_it(tmp_path):
+    """Issue 18 (left alone before): the sweep decided "complete" by a rule of its own, without RunStore's
+    clean-up of a checkpoint left beside a complete run (a process killed between writing the run and
+    removing its checkpoint); it now asks RunStore.complete, as train does."""
+    from acvsdps import checkpoint
+    from acvsdps.testing import leftovers
+
+    grid = expand_grid(algos="cmaes", sizes="5x5", seeds="0", generations=1)
+    run_sweep(grid, tmp_path, workers=1, quiet=True)
+    run = logs.run_dir(tmp_path, grid[0], 0)
+    checkpoint.save(run, {"stale": True}, {})
+    assert leftovers(tmp_path) == [str((run / checkpoint.FILE).relative_to(tmp_path))]
+    jobs = run_sweep(grid, tmp_path, workers=1, quiet=True)
+    assert [j.state for j in jobs] == ["skipped"] and leftovers(tmp_path) == []
