@@ -70,15 +70,16 @@ def _backend(spec):
     return get_backend(spec.algo)(spec, lambda n: FixedLengthEnv(n, length=LENGTH))
 
 
-def _run(be, events: int | None = None):
-    recs, fin = [], {}
-    for i, ev in enumerate(be.run()):
+def _run(be, events: int | None = None, count: bool = False):
+    recs, fin, n = [], {}, 0
+    for ev in be.run():
+        n += 1
         recs += ev.records
         for f in ev.finished:
             fin[f.seed] = f
-        if events is not None and i + 1 == events:
+        if events is not None and n == events:
             break
-    return recs, fin
+    return (recs, fin, n) if count else (recs, fin)
 
 
 def _plain(recs):
@@ -133,9 +134,7 @@ def test_a_seed_does_the_same_alone_beside_others_and_again(algo, engine):
 def test_a_checkpoint_through_a_file_resumes_to_the_uninterrupted_run(algo, engine, tmp_path):
     lam = _popsize(algo, engine)
     spec = _spec(algo, engine, "0-1", lam)
-    full_backend = _backend(spec)
-    n_events = sum(1 for _ in full_backend.run())  # (the same run again below, for its records)
-    full, fin_full = _run(_backend(spec))
+    full, fin_full, n_events = _run(_backend(spec), count=True)
     first = _backend(spec)
     stop_after = n_events // 2 + 1  # in the middle: an off-policy run has been learning for a while (step 130 of 240)
     before, fin_before = _run(first, events=stop_after)

@@ -185,7 +185,7 @@ def test_ddpg_makes_a_gymnasium_tasks_evaluation_environments_once_and_evaluates
         for ev in be.run():
             out += [{k: v for k, v in r.items() if k != "wall_time_s"} for r in ev.records]
             if fresh_each_time:
-                be._eval_env = None
+                be._eval_envs.clear()
         return out
 
     cached = records(False)

@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import engines
 from .. import rng as rngs
-from ..backends import EnvFactory, Event, SeedResult, default_env_factory
+from ..backends import EnvCache, EnvFactory, Event, SeedResult, default_env_factory
 from ..config import TrainSpec, env_dims
 from ..rollout import EpisodeStats
 from .settings import OFFPOLICY_RANGES, OffPolicySettings, check_replay  # noqa: F401  (re-exported: the family's settings)
@@ -99,7 +99,7 @@ class OffPolicy:
         self.env_gens = [rngs.generator(x, "env") for x in self.seeds]
         self.eval_gens = [rngs.generator(x, "eval_env") for x in self.seeds]
         self.loop: dict | None = None  # the run's state between events (see _fresh_loop)
-        self._eval_env = None  # a Gymnasium task's evaluation environments, made once
+        self._eval_envs = EnvCache(spec.env, self.env_factory)  # a Gymnasium task's evaluation environments, made once
 
     # -- replay buffer (spec §3) -----------------------------------------------------------------
     @property
@@ -143,12 +143,7 @@ class OffPolicy:
     def evaluate(self) -> dict[str, np.ndarray]:
         """One noise-free episode per learner on a separate environment (not counted).  A Gymnasium task's
         environments are made once (each evaluation resets every row from its evaluation stream)."""
-        if not self.spec.env.startswith("gym:"):
-            env = self.env_factory(self.L)
-        else:
-            if self._eval_env is None:
-                self._eval_env = self.env_factory(self.L)
-            env = self._eval_env
+        env = self._eval_envs.get(self.L)
         pos = np.concatenate([env.start_positions(g, 1) for g in self.eval_gens])
         return engines.episodes(self.engine.policy, env, pos, self.s.gamma)
 

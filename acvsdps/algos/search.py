@@ -31,7 +31,7 @@ import numpy as np
 
 from .. import checkpoint, engines
 from .. import rng as rngs
-from ..backends import EnvFactory, Event, SeedResult, default_env_factory
+from ..backends import EnvCache, EnvFactory, Event, SeedResult, default_env_factory
 from ..config import TrainSpec, env_dims
 from ..nets import Controller
 from .settings import SearchSettings  # noqa: F401  (re-exported: the family's settings)
@@ -96,7 +96,7 @@ class Search:
         self.env_gens = [rngs.generator(x, "env") for x in self.seeds]
         self.eval_gens = [rngs.generator(x, "eval_env") for x in self.seeds]
         self.loop: dict | None = None  # the run's state between generations (see _fresh_loop)
-        self._envs: dict = {}  # a Gymnasium task's environments by number of rows
+        self._envs = EnvCache(spec.env, self.env_factory)
 
     def fitness(self, ev: dict[str, np.ndarray]) -> np.ndarray:
         if self.s.fitness == "discounted":
@@ -104,12 +104,7 @@ class Search:
         return 100.0 - ev["episode_return"]  # original code: 100 - sum_t r_t
 
     def _rollout(self, vecs: np.ndarray, gens: list[np.random.Generator], per_gen: int) -> dict[str, np.ndarray]:
-        if not self.spec.env.startswith("gym:"):
-            env = self.env_factory(len(vecs))
-        elif len(vecs) not in self._envs:  # a Gymnasium task's envs are costly to make: made once per size, every row reset below
-            env = self._envs[len(vecs)] = self.env_factory(len(vecs))
-        else:
-            env = self._envs[len(vecs)]
+        env = self._envs.get(len(vecs))  # every row reset below
         pos = np.concatenate([env.start_positions(g, per_gen) for g in gens])
         policy = engines.make_policy(self.spec.engine, self.controller, vecs, self.spec.device)
         return engines.episodes(policy, env, pos, self.s.gamma)

@@ -77,5 +77,26 @@ def get_backend(name: str):
     return entry.backend_class()
 
 
+class EnvCache:
+    """Environments for rollouts that reset every row (evaluations, candidates), by number of rows: a
+    Gymnasium task's are costly to make, so they are made once per size and reused; the paper's cars are
+    cheap and made afresh each time."""
+
+    def __init__(self, env_name: str, factory: EnvFactory):
+        self.reuse = str(env_name).startswith("gym:")
+        self.factory = factory
+        self.made: dict[int, BatchedEnv] = {}
+
+    def get(self, n: int) -> BatchedEnv:
+        if not self.reuse:
+            return self.factory(n)
+        if n not in self.made:
+            self.made[n] = self.factory(n)
+        return self.made[n]
+
+    def clear(self) -> None:
+        self.made.clear()
+
+
 def default_env_factory(env_name: str) -> EnvFactory:
     return lambda n: make_env(env_name, n)
