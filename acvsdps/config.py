@@ -16,7 +16,7 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
-from acvsdps.core.controller import critic_n_params, n_params  # noqa: F401  (re-exported: the one parameter counter)
+from acvsdps.core.controller import critic_n_params, kind_label, kind_n_params, n_params  # noqa: F401  (re-exported: the one parameter counter)
 from acvsdps.core.errors import ConfigError
 from acvsdps.core.registry import setting_flag
 from acvsdps.envs import check_env, env_dims
@@ -134,13 +134,20 @@ class TrainSpec:
             object.__setattr__(self, "settings", get(self.algo).settings())
 
     @property
+    def controller(self) -> str:
+        """The controller's kind (:data:`acvsdps.core.controller.KINDS`): a direct search's ``controller``
+        setting, ``mlp`` for every other algorithm."""
+        return str(getattr(self.settings, "controller", "mlp"))
+
+    @property
     def size(self) -> str:
-        return size_name(self.hidden)
+        """The controller's name, the logs' ``size`` partition: ``5x5`` (the MLP's hidden sizes), ``linear``, ``dmp10``."""
+        return kind_label(self.controller, self.hidden, getattr(self.settings, "basis", 10))
 
     @property
     def n_params(self) -> int:
         """The controller's parameters on this spec's environment (its observation and action dimensions)."""
-        return n_params(self.hidden, *env_dims(self.env))
+        return kind_n_params(self.controller, self.hidden, *env_dims(self.env), basis=getattr(self.settings, "basis", 10))
 
     @property
     def minibatches(self) -> int:
@@ -287,6 +294,9 @@ def make_spec(
     if entry.task_defaults is not None and protocol in entry.protocols:  # under the protocol's and the given settings
         given = {**{k: v for k, v in entry.task_defaults(env).items() if k not in entry.protocols[protocol]}, **given}
     settings_obj = entry.make_settings(protocol, given)
+    kind = getattr(settings_obj, "controller", "mlp")
+    if kind != "mlp" and hidden != parse_size("5x5"):
+        raise ConfigError(f"--size {size}: the sizes of the mlp controller's hidden layers; --controller {kind} has none (leave --size out)")
     if budget is None:
         budget = entry.default_budget
     return TrainSpec(

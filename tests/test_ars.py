@@ -20,7 +20,7 @@ from acvsdps.envs import env_dims
 from acvsdps.envs.mountaincar import MountainCar
 from acvsdps.envs.tasks import GymTask
 from acvsdps.numerics import engines
-from acvsdps.numerics.nets import Controller
+from acvsdps.numerics.nets import Controller, make_controller
 
 
 # -- the paper's Algorithm 2, plainly ---------------------------------------------------------------
@@ -44,7 +44,7 @@ def _plain_ars(spec, generations):
     theta += alpha / (b sigma_R) sum (r+ - r-) delta; V2: the mean and std (ddof 1) of every state the
     candidates acted on in the earlier generations (0 and 1 at first; std < 1e-7 -> inf)."""
     s, seed = spec.settings, spec.seeds[0]
-    ctrl = Controller(spec.hidden, s.activation, s.actor_output, *env_dims(spec.env))
+    ctrl = make_controller(s.controller, spec.hidden, s.activation, s.actor_output, *env_dims(spec.env))
     rng, env_rng = rngs.generator(seed, "ars"), rngs.generator(seed, "env")
     theta = ctrl.init_vector(rngs.torch_generator(seed, "init")).double().numpy()
     N, b, nu, alpha = s.directions, s.top or s.directions, s.noise, s.step_size
@@ -95,13 +95,14 @@ def test_v1_equals_the_papers_algorithm_written_plainly():
     assert not np.allclose(theta, be.controller.init_vector(rngs.torch_generator(3, "init")).double().numpy())  # it moved
 
 
-@pytest.mark.parametrize("env", ["mountaincar", "gym:AcvsdpsPoint-v0"])
-def test_v2t_equals_the_papers_algorithm_written_plainly(env):
+@pytest.mark.parametrize("env,controller", [("mountaincar", "mlp"), ("gym:AcvsdpsPoint-v0", "mlp"), ("gym:AcvsdpsPoint-v0", "linear")])
+def test_v2t_equals_the_papers_algorithm_written_plainly(env, controller):
     """V2-t with its state statistics from the same rollouts (the compiled car; a Gymnasium task whose
     episodes end at different times: tests/point_env.py, no extra needed).  The plain loop normalises the observations; the strategy folds the
-    normalisation into the controllers (float32 rounding apart, the same candidates)."""
+    normalisation into the controllers (float32 rounding apart, the same candidates).  With the paper's own
+    policy class too: a linear map of the normalised states (``--controller linear``)."""
     G = 2 if env == "mountaincar" else 3
-    spec = make_spec("ars", env=env, seeds="1", generations=G, version="v2t", directions=4, top=2, noise=0.5, step_size=0.1)
+    spec = make_spec("ars", env=env, seeds="1", generations=G, version="v2t", directions=4, top=2, noise=0.5, step_size=0.1, controller=controller)
     be, recs = _run(spec)
     theta, mu, sd, returns, n_states = _plain_ars(spec, G)
     st = be.strategies[0]

@@ -320,6 +320,9 @@ BAD_SETTINGS: dict[str, dict[str, list]] = {
         "episodes_per_candidate": [0, -1, 2.0, True],
         "eval_episodes": [-3, 1.0, False],
         "eval_every": [-1, 0.5, True],
+        "controller": ["rbf", "", "MLP", None, 1],
+        "basis": [0, -2, 2.5, True],
+        "dmp_steps": [0, -1, 1.5, True],
     },
 }
 
@@ -330,7 +333,8 @@ EDGE_SETTINGS = {
              dict(noise_theta=0.999), dict(critic_l2=0.0), dict(eval_every=0), dict(eval_episodes=0), dict(eval_episodes=1),
              dict(adam_betas=(0.0, 0.0)), dict(critic_hidden=(1, 1)),
              dict(invert_bounds=(-1, 1)), dict(critic_lr=1, actor_lr=1e-9), dict(activation="softplus", actor_output="linear", inverting_gradients=True)],
-    "cmaes": [dict(popsize=None), dict(popsize=2), dict(generations=1), dict(gamma=0.0), dict(gamma=1.0), dict(sigma0=1e-9), dict(fitness="undiscounted"),
+    "cmaes": [dict(controller="linear"), dict(controller="dmp", basis=1, dmp_steps=1),
+              dict(popsize=None), dict(popsize=2), dict(generations=1), dict(gamma=0.0), dict(gamma=1.0), dict(sigma0=1e-9), dict(fitness="undiscounted"),
               dict(diagonal=True), dict(episodes_per_candidate=1),
               dict(eval_episodes=7), dict(eval_every=1), dict(activation="softplus", actor_output="linear")],
 }

@@ -41,6 +41,10 @@ def _family(name: str) -> str | None:
 #: Every registered algorithm of a family (a raw backend such as tests/toy_algorithm.py keeps its own tests).
 ALGOS = [n for n in algorithms.names() if _family(n) is not None]
 CASES = [(a, e) for a in ALGOS for e in ENGINES if e in algorithms.get(a).engines]
+#: The direct searches' other controllers (issues 19, 20: ``--controller linear``, ``--controller dmp``), on a
+#: few of them: the controller is the family's, so one algorithm per kind and ARS's state normalisation.
+CONTROLLER_CASES = [("cmaes", "numba", "dmp"), ("cem", "torch", "dmp"), ("sepcmaes", "numba", "linear"), ("ars", "numba", "linear")]
+ALL_CASES = [(a, e, "mlp") for a, e in CASES] + CONTROLLER_CASES
 #: The toys are registered only while this file's tests run: they share setting names with DDPG and CMA-ES
 #: (``minibatches``, ``generations``), and other files' messages name the algorithms that have a setting.
 TOYS = (toy_offpolicy.TOY_OFFPOLICY, toy_strategy.TOY_STRATEGY)
@@ -79,8 +83,10 @@ def test_a_familys_backend_follows_the_checkpointable_protocol(algo):
     assert issubclass(cls, Backend) and issubclass(cls, Checkpointable)
 
 
-def _spec(algo: str, engine: str, seeds: str, popsize: int | None = None):
+def _spec(algo: str, engine: str, seeds: str, popsize: int | None = None, controller: str = "mlp"):
     tests = {"eval_episodes": TESTS} if _tests(algo) else {}
+    if controller != "mlp":
+        tests.update(controller=controller, basis=3, dmp_steps=7, **({"version": "v2"} if algo == "ars" else {}))
     if _family(algo) == "offpolicy":
         return make_spec(algo, seeds=seeds, budget=235, engine=engine, eval_every=50, **tests)
     if tests:  # the mean's tests once two generations' interactions are counted, and at the end
@@ -108,14 +114,16 @@ def _plain(recs):
     return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in recs]
 
 
-def _popsize(algo: str, engine: str) -> int | None:
-    return _backend(make_spec(algo, seeds="0", engine=engine)).popsize if _family(algo) == "search" else None
+def _popsize(algo: str, engine: str, controller: str = "mlp") -> int | None:
+    if _family(algo) != "search":
+        return None
+    return _backend(make_spec(algo, seeds="0", engine=engine, **({} if controller == "mlp" else {"controller": controller, "basis": 3}))).popsize
 
 
-@pytest.mark.parametrize("algo,engine", CASES)
-def test_counts_are_exact_and_the_run_ends_at_the_first_boundary_after_the_budget(algo, engine, capfd):
-    lam = _popsize(algo, engine)
-    spec = _spec(algo, engine, "0-1", lam)
+@pytest.mark.parametrize("algo,engine,controller", ALL_CASES)
+def test_counts_are_exact_and_the_run_ends_at_the_first_boundary_after_the_budget(algo, engine, controller, capfd):
+    lam = _popsize(algo, engine, controller)
+    spec = _spec(algo, engine, "0-1", lam, controller)
     recs, fin = _run(_backend(spec))
     assert capfd.readouterr() == ("", "")  # silent
     assert sorted(fin) == [0, 1]
@@ -142,12 +150,12 @@ def test_counts_are_exact_and_the_run_ends_at_the_first_boundary_after_the_budge
         assert len(fin[seed].final_params) == spec.n_params and np.isfinite(fin[seed].final_params).all()
 
 
-@pytest.mark.parametrize("algo,engine", CASES)
-def test_a_seed_does_the_same_alone_beside_others_and_again(algo, engine):
-    lam = _popsize(algo, engine)
-    together, fin_t = _run(_backend(_spec(algo, engine, "0-2", lam)))
-    alone, fin_a = _run(_backend(_spec(algo, engine, "2", lam)))
-    again, fin_g = _run(_backend(_spec(algo, engine, "2", lam)))
+@pytest.mark.parametrize("algo,engine,controller", ALL_CASES)
+def test_a_seed_does_the_same_alone_beside_others_and_again(algo, engine, controller):
+    lam = _popsize(algo, engine, controller)
+    together, fin_t = _run(_backend(_spec(algo, engine, "0-2", lam, controller)))
+    alone, fin_a = _run(_backend(_spec(algo, engine, "2", lam, controller)))
+    again, fin_g = _run(_backend(_spec(algo, engine, "2", lam, controller)))
     mine = _plain([r for r in together if r["seed"] == 2])
     assert len(mine) > 0 and mine == _plain(alone) == _plain(again)
     np.testing.assert_array_equal(fin_t[2].final_params, fin_a[2].final_params)
@@ -157,10 +165,10 @@ def test_a_seed_does_the_same_alone_beside_others_and_again(algo, engine):
     assert _plain([r for r in together if r["seed"] == 0]) != mine
 
 
-@pytest.mark.parametrize("algo,engine", CASES)
-def test_a_checkpoint_through_a_file_resumes_to_the_uninterrupted_run(algo, engine, tmp_path):
-    lam = _popsize(algo, engine)
-    spec = _spec(algo, engine, "0-1", lam)
+@pytest.mark.parametrize("algo,engine,controller", ALL_CASES)
+def test_a_checkpoint_through_a_file_resumes_to_the_uninterrupted_run(algo, engine, controller, tmp_path):
+    lam = _popsize(algo, engine, controller)
+    spec = _spec(algo, engine, "0-1", lam, controller)
     full, fin_full, n_events = _run(_backend(spec), count=True)
     first = _backend(spec)
     stop_after = n_events // 2 + 1  # in the middle: an off-policy run has been learning for a while (step 130 of 240)

@@ -41,7 +41,7 @@ from acvsdps.core.protocols import Event, SeedResult
 from acvsdps.core.state import StateMismatch
 from acvsdps.envs import EnvCache, EnvFactory, default_env_factory, env_dims
 from acvsdps.numerics import engines
-from acvsdps.numerics.nets import Controller
+from acvsdps.numerics.nets import make_controller
 
 
 class Strategy(Protocol):
@@ -102,7 +102,9 @@ class Search:
         self.seeds = list(spec.seeds)
         self.env_factory = env_factory or default_env_factory(spec.env)
         # obs_dim -> h1 -> h2 -> act_dim: 2 -> h1 -> h2 -> 1 on the mountain car, a task's own on gym:<ID>
-        self.controller = Controller(spec.hidden, self.s.activation, self.s.actor_output, *env_dims(spec.env))
+        # the controller settings are optional for a plug-in (read with the MLP's defaults when it has none)
+        kind, basis, steps = (getattr(self.s, k, d) for k, d in (("controller", "mlp"), ("basis", 10), ("dmp_steps", 200)))
+        self.controller = make_controller(kind, spec.hidden, self.s.activation, self.s.actor_output, *env_dims(spec.env), basis=basis, steps=steps)
         self.rngs = [rngs.generator(seed, self.stream) for seed in self.seeds]
         self.strategies: list[Strategy] = []
         for seed, g in zip(self.seeds, self.rngs):

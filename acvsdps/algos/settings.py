@@ -85,6 +85,9 @@ class SearchSettings(Protocol):
     """K test episodes of the mean (:data:`EVAL_EPISODES`) at each ``eval_every`` point and at the end."""
     eval_every: int
     """Counted interactions between the mean's tests (0: at the run's end only)."""
+    # optional (read with these defaults when an algorithm has no such field): controller ("mlp"; what the search
+    # searches, acvsdps.core.controller.KINDS: the paper's network of --size, "linear" W x + b, or "dmp", an
+    # open-loop DMP of ``basis`` (10) Gaussians over ``dmp_steps`` (200) environment steps; CONTROLLER_RANGES)
 
 
 def search_task_defaults(env: str) -> dict:
@@ -93,6 +96,16 @@ def search_task_defaults(env: str) -> dict:
     (``gym:<ID>``), as the direct-search literature ranks (ES, ARS, CEM-RL) and as the task's success is
     defined; with gamma 0.99 the discounted fitness sees about 100 of Swimmer's 1,000 steps."""
     return {"fitness": "undiscounted"} if env.startswith("gym:") else {}
+
+
+#: The controller settings of every direct search (issues 19 and 20), their ranges, their neutral values (left
+#: out of a configuration's hash at them: the MLP, as before they existed) and their shortcuts.
+CONTROLLER_RANGES: dict[str, Check] = {
+    "controller": (one_of("mlp", "linear", "dmp"), "mlp, linear or dmp (the controller the search searches)"),
+    "basis": (integer(1), "a positive integer (the DMP's Gaussian basis functions per action)"),
+    "dmp_steps": (integer(1), "a positive integer (the environment steps the DMP's movement lasts; then it holds its goal)"),
+}
+CONTROLLER_NEUTRAL = {"controller": "mlp", "basis": 10, "dmp_steps": 200}
 
 
 #: The ranges of the family's settings (an algorithm's table of ranges includes these).
@@ -105,6 +118,7 @@ SEARCH_RANGES: dict[str, Check] = {
     "episodes_per_candidate": (integer(1), "at least 1, an integer (noise-free episodes per candidate)"),
     "eval_episodes": EVAL_EPISODES,
     "eval_every": (integer(0), "an integer >= 0 (counted interactions between the mean's test episodes; 0 = at the end only)"),
+    **CONTROLLER_RANGES,
 }
 
 
@@ -182,6 +196,21 @@ EVAL_EPISODES_FLAG = Flag(
           "point and at the run's end (a search: of its mean); logged as phase=test, not counted. [default: 0 = none]",
     sweep="K noise-free test episodes from fixed starts at each evaluation (not counted; phase=test). [default: 0 = none]",
 )  # fmt: skip
+
+
+#: ``--controller`` and ``--basis`` of every direct search (a comma list in ``sweep``: an axis).
+CONTROLLER_FLAGS = (
+    Flag("controller", "--controller", kind="str",
+         train="{only}: the controller searched: mlp (the paper's network of --size), linear (W x + b, ARS's) or dmp (an open-loop "
+               "Dynamic Movement Primitive, --basis K Gaussians; --set dmp_steps=T, its duration, 200). [default: mlp]",
+         sweep="Comma list of controllers ({only}): mlp, linear, dmp. [default: mlp]"),
+    Flag("basis", "--basis",
+         train="{only}: the DMP's Gaussian basis functions per action (--controller dmp). [default: 10]",
+         sweep="Comma list of DMP basis sizes ({only}, --controller dmp). [default: 10]"),
+)  # fmt: skip
+
+#: The controller settings sweep takes as axes (an algorithm's ``grid_settings``).
+CONTROLLER_GRID = ("controller", "basis")
 
 
 def generations_flag(default: int) -> Flag:

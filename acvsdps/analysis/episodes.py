@@ -317,14 +317,18 @@ def chosen_by_run(df: pd.DataFrame, episodes: str = "paper") -> Iterator[tuple[A
 
 
 def meta_policy(meta: dict[str, Any], which: str = "final") -> tuple[np.ndarray, tuple[int, int], str, str, str]:
-    """A run's policy from its metadata: ``(params, hidden, activation, output, env)``; ``which``: final or best."""
+    """A run's policy from its metadata: ``(params, hidden, activation, output, env)``; ``which``: final or best.
+    ``hidden`` describes the controller (:func:`acvsdps.core.controller.describe`: the MLP's hidden sizes,
+    ``("linear",)`` or ``("dmp", K, steps)``); :func:`acvsdps.core.controller.policy` acts with it."""
     c = meta["config"]
     s = c.get("settings", {})
     params = meta.get("best_params") if which == "best" else meta.get("final_params")
     if params is None:
         raise AnalysisError(f"run {meta.get('path', '?')} has no {which}_params")
-    params, hidden = np.asarray(params, float).ravel(), tuple(c["hidden"])
-    if params.size != controller.n_params(hidden):
-        need = controller.n_params(hidden)
-        raise AnalysisError(f"run {meta.get('path', '?')}: {which}_params has {params.size} entries, a {hidden[0]}x{hidden[1]} controller needs {need}")
+    kind = s.get("controller", "mlp")
+    params, hidden = np.asarray(params, float).ravel(), controller.describe(kind, c["hidden"], s.get("basis", 10), s.get("dmp_steps", 200))
+    need = controller.described_n_params(hidden)
+    if params.size != need:
+        name = controller.kind_label(kind, c["hidden"], s.get("basis", 10))
+        raise AnalysisError(f"run {meta.get('path', '?')}: {which}_params has {params.size} entries, a {name} controller needs {need}")
     return params, hidden, s.get("activation", "relu"), s.get("actor_output", "tanh"), c.get("env", "mountaincar")

@@ -12,7 +12,7 @@ trajectory than the one found with CMA-ES".  Here that is measured instead of re
   Cell centres, so that every start stands for the same area of the plane and none lies on a bound
   (the middle velocity row is v = 0, the start states the task itself uses).
 * **Episodes**: from each start, one noise-free episode of the policy in the run's own environment
-  (:mod:`acvsdps.envs.mountaincar`, through its observation, with the NumPy controller :func:`acvsdps.core.controller.forward`
+  (:mod:`acvsdps.envs.mountaincar`, through its observation, with the NumPy controller :func:`acvsdps.core.controller.policy`
   that Fig. 1's map and trajectory use), to the goal or the 999-step time limit
   (:func:`acvsdps.numerics.rollout.rollout`, every start of every policy as one batch).
 * **Per policy**: ``success_frac`` = the fraction of the grid's starts from which it reaches the goal
@@ -73,8 +73,10 @@ def grid_episodes(
     L, S = params.shape[0], p0.size
     e = make_env(env, L * S, max_steps=max_steps)
 
+    act = controller.policy(params, hidden, activation, output)
+
     def policy(obs: np.ndarray) -> np.ndarray:  # row l * S + s: policy l from start s
-        return controller.forward(params, hidden, obs.reshape(L, S, 2), activation, output).reshape(L * S)
+        return act(obs.reshape(L, S, 2)).reshape(L * S)
 
     r = rollout(policy, e, np.tile(p0, L), 1.0, velocities=np.tile(v0, L))
     return {"length": r["length"].reshape(L, S), "reached_goal": r["reached_goal"].reshape(L, S)}

@@ -1,6 +1,6 @@
 """Final policies (Fig. 1 and claim 6): a run's policy over the state plane, its trajectory from the
 start state, and per-policy generalization measures compared between configurations.  The forward pass
-is the controller's own (:func:`acvsdps.core.controller.forward`), the observation the env's
+is the controller's own (:func:`acvsdps.core.controller.policy`), the observation the env's
 (:data:`acvsdps.envs.mountaincar.OBSERVATIONS`)."""
 
 from __future__ import annotations
@@ -19,17 +19,22 @@ from acvsdps.envs.mountaincar import GOAL_POSITION, MAX_STEPS, OBSERVATIONS, PAP
 
 # ---------------------------------------------------------------------------------------------------
 
-def policy_map(meta: dict[str, Any], n_pos: int = 201, n_vel: int = 141, which: str = "final",
-               positions: tuple[float, float] = (-1.4, 0.6), velocities: tuple[float, float] = (-0.07, 0.07)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def policy_map(
+    meta: dict[str, Any], n_pos: int = 201, n_vel: int = 141, which: str = "final",
+    positions: tuple[float, float] = (-1.4, 0.6), velocities: tuple[float, float] = (-0.07, 0.07),
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """A run's policy over the (position, velocity) plane: ``(p [n_pos], v [n_vel], action [n_vel, n_pos])``
     on a grid of positions [-1.4, 0.6] x velocities [-0.07, 0.07], through the run's environment's
     observation (:data:`acvsdps.envs.mountaincar.OBSERVATIONS`, what its ``observe()`` returns) and the NumPy
-    controller (:func:`acvsdps.core.controller.forward`)."""
+    controller (:func:`acvsdps.core.controller.policy`).  An open-loop controller (a DMP) has no such map:
+    ``action`` is None."""
     params, hidden, act, out, env = meta_policy(meta, which)
     p = np.linspace(*positions, n_pos)
     v = np.linspace(*velocities, n_vel)
+    if controller.open_loop(hidden):
+        return p, v, None
     P, V = np.meshgrid(p, v)
-    a = controller.forward(params, hidden, OBSERVATIONS[env](P.ravel(), V.ravel()), act, out).reshape(n_vel, n_pos)
+    a = controller.policy(params, hidden, act, out)(OBSERVATIONS[env](P.ravel(), V.ravel())).reshape(n_vel, n_pos)
     return p, v, a
 
 
@@ -44,8 +49,9 @@ def policy_trajectory(meta: dict[str, Any], which: str = "final", max_steps: int
     env.reset(None, PAPER_START[0])
     ps, vs, acts = [float(env.p[0])], [float(env.v[0])], []
     goal = False
+    policy = controller.policy(params, hidden, act, out)
     while True:
-        a = controller.forward(params, hidden, env.observe(), act, out)
+        a = policy(env.observe())
         _, _, term, trunc = env.step(a)
         acts.append(float(a[0]))
         ps.append(float(env.p[0]))
@@ -96,8 +102,9 @@ class PolicyView:
 
     p: np.ndarray
     v: np.ndarray
-    action: np.ndarray
-    """The action over the plane, ``[len(v), len(p)]``."""
+    action: np.ndarray | None
+    """The action over the plane, ``[len(v), len(p)]``; None for an open-loop controller (a DMP), which
+    Fig. 1 shows by its trajectory alone."""
     trajectory: pd.DataFrame
     """:func:`policy_trajectory` from the start state."""
     starts: dict[str, np.ndarray] | None

@@ -86,7 +86,7 @@ def _shortcuts(command: str, after: str):
             elif command == "sweep" and any(flag.setting in a.grid_settings for a in owners):
                 param(flag.setting, Optional[str], typer.Option(None, *decls, help=text))  # a comma list: a grid axis
             else:
-                param(flag.setting, Optional[int], typer.Option(None, *decls, help=text))
+                param(flag.setting, Optional[str] if flag.kind == "str" else Optional[int], typer.Option(None, *decls, help=text))
         i = [p.name for p in params].index(after) + 1
         fn.__signature__ = sig.replace(parameters=[*params[:i], *extra, *params[i:]])
         return fn

@@ -41,7 +41,8 @@ class Flag:
     option: str
     """Its spelling, ``--minibatches``, ``--cma-diagonal``, or ``--terminal-mask/--no-terminal-mask`` for an on/off pair."""
     kind: str = "int"
-    """``int`` (a number), ``bool`` (an on/off pair: True, False or not given) or ``switch`` (given: True)."""
+    """``int`` (a number), ``str`` (a word: ``--controller dmp``), ``bool`` (an on/off pair: True, False or not
+    given) or ``switch`` (given: True)."""
     train: str | None = None
     """Its help in ``train``; None: ``train`` has no such option."""
     sweep: str | None = None

@@ -43,6 +43,7 @@ import math
 import numpy as np
 from numba import njit
 
+from acvsdps.core import controller as C
 from acvsdps.envs import constants as E
 from acvsdps.envs.dynamics import mc_dynamics
 
@@ -54,11 +55,11 @@ ONE = F32(1.0)
 ZERO = F32(0.0)
 
 # Eigen's generic_fast_tanh_float: tanh(x) = x P(x^2) / Q(x^2) on [-c, c], +-1 (to float32) beyond
-_T_CLAMP = F32(7.90531110763549805)
-_T_TINY = F32(0.0004)
-_A1, _A3, _A5, _A7 = F32(4.89352455891786e-03), F32(6.37261928875436e-04), F32(1.48572235717979e-05), F32(5.12229709037114e-08)
-_A9, _A11, _A13 = F32(-8.60467152213735e-11), F32(2.00018790482477e-13), F32(-2.76076847742355e-16)
-_B0, _B2, _B4, _B6 = F32(4.89352518554385e-03), F32(2.26843463243900e-03), F32(1.18534705686654e-04), F32(1.19825839466702e-06)
+# (the constants are defined once, in acvsdps.core.controller, whose NumPy tanh32 the linear and DMP controllers use)
+_T_CLAMP = F32(C.TANH32_CLAMP)
+_T_TINY = F32(C.TANH32_TINY)
+_A13, _A11, _A9, _A7, _A5, _A3, _A1 = (F32(k) for k in C.TANH32_P)
+_B6, _B4, _B2, _B0 = (F32(k) for k in C.TANH32_Q)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -125,6 +125,8 @@ class Controller:
     ``params`` is a list ``[W1, b1, W2, b2, W3, b3]`` with ``W* [L, fan_in, fan_out]``, ``b* [L, 1, fan_out]``.
     """
 
+    kind = "mlp"
+
     def __init__(self, hidden: tuple[int, int], activation: str = "relu", output: str = "tanh", n_in: int = 2, n_out: int = 1):
         self.hidden = tuple(hidden)
         self.n_in, self.n_out = int(n_in), int(n_out)
@@ -180,6 +182,53 @@ class Controller:
             parts.append(W.detach().transpose(1, 2).reshape(L, -1))
             parts.append(b.detach().reshape(L, -1))
         return torch.cat(parts, dim=1)
+
+
+    @property
+    def first_out(self) -> int:
+        """Outputs of the first layer (``W1 [h1, n_in] | b1`` open the flat vector: ARS V2 folds its state
+        normalisation into them)."""
+        return int(self.hidden[0])
+
+
+class FlatController:
+    """A controller of a direct search that is not the MLP (:data:`acvsdps.core.controller.KINDS`): its
+    parameter count, its fresh vector and what acts for it (:func:`acvsdps.numerics.engines.make_policy`).
+
+    ``linear``: ``out(W x + b)``, ``W [n_out, n_in]`` then ``b`` (the MLP's first-layer layout); ``dmp``: an
+    open-loop DMP of ``basis`` Gaussians per action over ``steps`` environment steps, its output squashed by
+    ``out`` (:func:`acvsdps.core.controller.dmp_trajectory`).  Both start, as the MLP's output layer does,
+    from each parameter U(+-3e-4) (spec §2's output-layer initialisation: a controller that first acts
+    almost nothing)."""
+
+    def __init__(self, kind: str, activation: str = "relu", output: str = "tanh", n_in: int = 2, n_out: int = 1,
+                 basis: int = 10, steps: int = 200):  # fmt: skip
+        if kind not in ("linear", "dmp"):
+            raise ValueError(f"FlatController is the linear or dmp controller, not {kind!r}")
+        self.kind, self.activation, self.output = kind, activation, output
+        self.n_in, self.n_out = int(n_in), int(n_out)
+        self.basis, self.steps = int(basis), int(steps)
+        self.hidden: tuple[int, ...] = ()
+        self.n_params = C.kind_n_params(kind, (), self.n_in, self.n_out, self.basis)
+
+    @property
+    def first_out(self) -> int:
+        """``W [n_out, n_in] | b`` open the linear controller's vector, as the MLP's first layer its."""
+        if self.kind != "linear":
+            raise ValueError("a DMP reads no observations: nothing to normalise")
+        return self.n_out
+
+    def init_vector(self, gen: torch.Generator) -> torch.Tensor:
+        return _uniform(gen, (self.n_params,), OUTPUT_INIT)
+
+
+def make_controller(kind: str, hidden: tuple[int, int], activation: str = "relu", output: str = "tanh", n_in: int = 2,
+                    n_out: int = 1, basis: int = 10, steps: int = 200) -> Controller | FlatController:  # fmt: skip
+    """The controller of ``kind`` (:data:`acvsdps.core.controller.KINDS`): the MLP of ``hidden`` sizes, or a
+    :class:`FlatController`."""
+    if kind == "mlp":
+        return Controller(hidden, activation, output, n_in, n_out)
+    return FlatController(kind, activation, output, n_in, n_out, basis, steps)
 
 
 class Critic:

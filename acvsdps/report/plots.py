@@ -140,18 +140,27 @@ def plot_policy(
 ) -> Axes:
     """Fig. 1 panel: a run's policy as the action over the (position, velocity) plane (diverging colour
     scale, -1 blue .. +1 red; outputs beyond +-1 saturate the colour), with the noise-free trajectory
-    from the start state (-0.5, 0) drawn on top.  ``starts`` (final policy only): the policy is also run
+    from the start state (-0.5, 0) drawn on top; an open-loop controller (a DMP), which has no such map,
+    by its trajectory alone, each state coloured by the action sent there.  ``starts`` (final policy only): the policy is also run
     from every start of claim 6's grid (:func:`acvsdps.analysis.generalization.policy_on_grid`) and the starts
     from which it does not reach the goal are marked.  ``view``: what :func:`acvsdps.analysis.policy_view`
     computed of ``meta`` (:func:`acvsdps.report.results.compute` does, for the figures); computed here if not given."""
     ax = _new_ax(ax, figsize=(5.5, 4.2))
     view = view or A.policy_view(meta, which=which, n_pos=n_pos, n_vel=n_vel, starts=starts)
     p, v, a = view.p, view.v, view.action
-    im = ax.imshow(a, origin="lower", extent=(p[0], p[-1], v[0], v[-1]), aspect="auto", cmap="RdBu_r",
-                   norm=Normalize(vmin=-1.0, vmax=1.0), interpolation="nearest")
     traj = view.trajectory
-    ax.plot(traj["p"], traj["v"], color="black", lw=1.3, path_effects=[pe.Stroke(linewidth=2.8, foreground="white"), pe.Normal()],
-            label="trajectory from (-0.5, 0)")
+    norm = Normalize(vmin=-1.0, vmax=1.0)
+    if a is not None:
+        im = ax.imshow(a, origin="lower", extent=(p[0], p[-1], v[0], v[-1]), aspect="auto", cmap="RdBu_r", norm=norm, interpolation="nearest")
+        ax.plot(traj["p"], traj["v"], color="black", lw=1.3, path_effects=[pe.Stroke(linewidth=2.8, foreground="white"), pe.Normal()],
+                label="trajectory from (-0.5, 0)")
+    else:  # an open-loop controller (a DMP) has no map over the states: its trajectory, coloured by the action it sends there
+        a = traj["action"].to_numpy()[:-1]
+        ax.plot(traj["p"], traj["v"], color="0.6", lw=0.8, zorder=1)
+        im = ax.scatter(traj["p"].iloc[:-1], traj["v"].iloc[:-1], c=a, cmap="RdBu_r", norm=norm, s=9, lw=0, zorder=2,
+                        label="trajectory from (-0.5, 0), coloured by its action")
+        ax.set_ylim(v[0], v[-1])
+        ax.set_facecolor("0.96")
     ax.plot(traj["p"].iloc[0], traj["v"].iloc[0], "o", color="black", mec="white", ms=6, label="start")
     end_marker = "*" if traj.attrs["reached_goal"] else "x"
     ax.plot(traj["p"].iloc[-1], traj["v"].iloc[-1], end_marker, color="black", mec="white", ms=10,

@@ -166,10 +166,23 @@ def expand_grid(
                 budget_a = pre.budget if budget_a is None else budget_a
             axis_names = [k for k in entry.grid_settings if k in mine] + [k for k, v in mine.items() if isinstance(v, Axis) and k not in entry.grid_settings]
             axes = [[(k, v) for v in _grid_values(k, mine.pop(k))] for k in axis_names]
+            seen: set[tuple] = set()
             for size in dict.fromkeys(size_list):
                 for combo in itertools.product(*axes):
-                    specs.append(make_spec(a, size=size, protocol=protocol, env=e, seeds=seed_list, budget=budget_a,
-                                           engine=engine, device=device, **mine, **dict(combo)))  # fmt: skip
+                    job = {**mine, **dict(combo)}
+                    kind = job.get("controller", "mlp")
+                    if kind != "mlp":  # a linear controller or a DMP has no hidden sizes: one job, whatever --sizes says
+                        size_of = "5x5"
+                    else:
+                        size_of = size
+                    if kind != "dmp":  # --basis is the DMP's: the other controllers' jobs are one each
+                        job.pop("basis", None)
+                    key = (size_of, tuple(sorted((k, str(v)) for k, v in job.items())))
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    specs.append(make_spec(a, size=size_of, protocol=protocol, env=e, seeds=seed_list, budget=budget_a,
+                                           engine=engine, device=device, **job))  # fmt: skip
     return specs
 
 
@@ -197,6 +210,8 @@ def _grid_values(name: str, value: Any) -> list[Any]:
         return list(dict.fromkeys(value.values))
     if not isinstance(value, str):
         return [value]
+    if any(f.setting == name and f.kind == "str" for f, _ in flags("sweep")):  # a word setting: --controller mlp,dmp
+        return list(dict.fromkeys(_split(value, name.replace("_", "-"), "mlp,dmp")))
     out = []
     for m in _split(value, name.replace("_", "-"), "1,4"):
         if not m.isdigit() or int(m) <= 0:

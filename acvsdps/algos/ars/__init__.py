@@ -9,7 +9,7 @@ first layer) and the family subclass.
 from __future__ import annotations
 
 from acvsdps.algos.ars.settings import ARS_RANGES, DEFAULT_ARS_GENERATIONS, ARSSettings, ars_cost, ars_memory
-from acvsdps.algos.settings import EVAL_EPISODES_FLAG, EVAL_EVERY_FLAG, generations_flag
+from acvsdps.algos.settings import CONTROLLER_FLAGS, CONTROLLER_GRID, CONTROLLER_NEUTRAL, EVAL_EPISODES_FLAG, EVAL_EVERY_FLAG, generations_flag
 from acvsdps.core.registry import Algorithm, register
 
 ENTRY = register(
@@ -29,7 +29,10 @@ ENTRY = register(
         label_settings=(("version", "{}"),),
         memory=ars_memory,
         cost=ars_cost,
-        flags=(generations_flag(DEFAULT_ARS_GENERATIONS), EVAL_EVERY_FLAG, EVAL_EPISODES_FLAG),
+        # added after runs were published (the controller): left out of the configuration's hash at these values
+        id_neutral=CONTROLLER_NEUTRAL,
+        grid_settings=CONTROLLER_GRID,
+        flags=(generations_flag(DEFAULT_ARS_GENERATIONS), EVAL_EVERY_FLAG, EVAL_EPISODES_FLAG, *CONTROLLER_FLAGS),
         budget_flag=True,
         presets={"zoo": "acvsdps.algos.ars.settings:zoo_settings"},
         budget_note=f", {DEFAULT_ARS_GENERATIONS} generations",

@@ -183,7 +183,7 @@ class ARS(Search):
         super().__init__(spec, env_factory)
 
     def make_strategy(self, x0: np.ndarray, rng: np.random.Generator) -> ARSStrategy:
-        return ARSStrategy(x0, rng, self.s, self.controller.n_in, self.controller.hidden[0])
+        return ARSStrategy(x0, rng, self.s, self.controller.n_in, self.controller.first_out if self.s.version.startswith("v2") else 0)
 
     def fitness(self, ev: dict[str, np.ndarray]) -> np.ndarray:
         """The family's fitness of the return with ``shift`` subtracted from every reward (ars.py:77)."""

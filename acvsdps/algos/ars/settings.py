@@ -87,9 +87,20 @@ class ARSSettings:
     0 for Swimmer and HalfCheetah, 1 for Hopper, Walker2d and Ant, 5 for Humanoid); the mean's evaluation
     logs its fitness with the same shift."""
 
+    controller: str = "mlp"
+    """The controller searched: ``mlp`` (the paper's network, ``--size``), ``linear`` (``out(W x + b)``) or ``dmp``
+    (an open-loop DMP; :mod:`acvsdps.core.controller`)."""
+    basis: int = 10
+    """The DMP's Gaussian basis functions per action (``controller = dmp``)."""
+    dmp_steps: int = 200
+    """The environment steps the DMP's movement lasts (its ``tau``); after them it settles on its goal."""
+
     def __post_init__(self):
         check_ranges(self, ARS_RANGES)
         check_top(self)
+        if self.version.startswith("v2") and self.controller == "dmp":
+            raise SettingError(("version", "controller"), f"v1 or v1t with controller dmp ({self.version} normalises the states the controller "
+                               "reads; an open-loop DMP reads none)", self.version)  # fmt: skip
 
 
 def ars_memory(spec: TrainSpec) -> int:

@@ -9,7 +9,16 @@ optimiser captured and restored for checkpoints.
 from __future__ import annotations
 
 from acvsdps.algos.cmaes.settings import CMAES_RANGES, DEFAULT_CMAES_GENERATIONS, CMAESSettings, cmaes_cost, cmaes_memory, cmaes_options, default_popsize
-from acvsdps.algos.settings import EVAL_EPISODES_FLAG, EVAL_EVERY_FLAG, generations_flag, popsize_flag, search_task_defaults
+from acvsdps.algos.settings import (
+    CONTROLLER_FLAGS,
+    CONTROLLER_GRID,
+    CONTROLLER_NEUTRAL,
+    EVAL_EPISODES_FLAG,
+    EVAL_EVERY_FLAG,
+    generations_flag,
+    popsize_flag,
+    search_task_defaults,
+)
 from acvsdps.core.registry import Algorithm, Flag, register
 
 ENTRY = register(
@@ -29,7 +38,8 @@ ENTRY = register(
         memory=cmaes_memory,
         cost=cmaes_cost,
         # added after runs were published: left out of the configuration's hash at these values
-        id_neutral={"diagonal": False, "episodes_per_candidate": 1, "eval_episodes": 0, "eval_every": 0},
+        id_neutral={**CONTROLLER_NEUTRAL, "diagonal": False, "episodes_per_candidate": 1, "eval_episodes": 0, "eval_every": 0},
+        grid_settings=CONTROLLER_GRID,
         flags=(
             generations_flag(DEFAULT_CMAES_GENERATIONS),
             popsize_flag("pycma's floor(4 + 3 ln n)"),
@@ -37,7 +47,7 @@ ENTRY = register(
                  train="{only}: pycma's separable CMA-ES (diagonal covariance, CMA_diagonal=True; linear memory, for large actors). [default: full covariance]",
                  sweep="{algo} jobs: pycma's separable CMA-ES (diagonal covariance). [default: full covariance]"),
             EVAL_EVERY_FLAG,
-            EVAL_EPISODES_FLAG,
+            EVAL_EPISODES_FLAG, *CONTROLLER_FLAGS,
         ),  # fmt: skip
         budget_flag=True,
         task_defaults=search_task_defaults,

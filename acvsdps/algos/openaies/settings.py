@@ -77,6 +77,14 @@ class OpenAIESSettings:
     """The mean's test episodes (``eval_episodes``) at the first generation end at or after every this many
     counted interactions, and at the run's end (0: at the run's end only)."""
 
+    controller: str = "mlp"
+    """The controller searched: ``mlp`` (the paper's network, ``--size``), ``linear`` (``out(W x + b)``) or ``dmp``
+    (an open-loop DMP; :mod:`acvsdps.core.controller`)."""
+    basis: int = 10
+    """The DMP's Gaussian basis functions per action (``controller = dmp``)."""
+    dmp_steps: int = 200
+    """The environment steps the DMP's movement lasts (its ``tau``); after them it settles on its goal."""
+
     def __post_init__(self):
         check_ranges(self, OPENAIES_RANGES)
 

@@ -9,7 +9,16 @@ settings, their ranges, memory and cost; ``backend.py``: the strategy (the famil
 from __future__ import annotations
 
 from acvsdps.algos.sepcmaes.settings import DEFAULT_SEPCMAES_GENERATIONS, SEPCMAES_RANGES, SepCMAESSettings, sepcmaes_cost, sepcmaes_memory
-from acvsdps.algos.settings import EVAL_EPISODES_FLAG, EVAL_EVERY_FLAG, generations_flag, popsize_flag, search_task_defaults
+from acvsdps.algos.settings import (
+    CONTROLLER_FLAGS,
+    CONTROLLER_GRID,
+    CONTROLLER_NEUTRAL,
+    EVAL_EPISODES_FLAG,
+    EVAL_EVERY_FLAG,
+    generations_flag,
+    popsize_flag,
+    search_task_defaults,
+)
 from acvsdps.core.registry import Algorithm, register
 
 ENTRY = register(
@@ -28,7 +37,11 @@ ENTRY = register(
         episodes={"paper": "mean", "train": "candidates", "eval": "mean", "candidates": "candidates", "mean": "mean"},
         memory=sepcmaes_memory,
         cost=sepcmaes_cost,
-        flags=(generations_flag(DEFAULT_SEPCMAES_GENERATIONS), popsize_flag("pycma's floor(4 + 3 ln n)"), EVAL_EVERY_FLAG, EVAL_EPISODES_FLAG),
+        # added after runs were published (the controller): left out of the configuration's hash at these values
+        id_neutral=CONTROLLER_NEUTRAL,
+        grid_settings=CONTROLLER_GRID,
+        flags=(generations_flag(DEFAULT_SEPCMAES_GENERATIONS), popsize_flag("pycma's floor(4 + 3 ln n)"), EVAL_EVERY_FLAG, EVAL_EPISODES_FLAG,
+               *CONTROLLER_FLAGS),
         budget_flag=True,
         task_defaults=search_task_defaults,
         budget_note=f", {DEFAULT_SEPCMAES_GENERATIONS} generations",
