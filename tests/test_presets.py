@@ -63,9 +63,11 @@ def test_td3_sac_and_ars_translate_the_zoo_as_sb3_runs_it():
     a = ars.settings
     assert (a["version"], a["directions"], a["top"], a["step_size"], a["noise"], a["shift"]) == ("v1t", 1, 1, 0.02, 0.01, 0.0)
     assert ars.budget == 2_000_000 and a["generations"] >= ars.budget // 2  # the budget ends the run
+    assert a["controller"] == "linear"  # its LinearPolicy: --controller linear (issue 20's controllers)
     assert "LinearPolicy" in " ".join(ars.notes) and "zero_policy" in " ".join(ars.notes)
     pend = presets.preset("zoo", "ars", "gym:Pendulum-v1").settings  # norm_obs: V2-t; n_delta 4, n_top 1
     assert (pend["version"], pend["directions"], pend["top"], pend["noise"], pend["step_size"]) == ("v2t", 4, 1, 0.1, 0.018)
+    assert "controller" not in pend  # an MlpPolicy of net_arch [16]: the controller preset, said in the notes
 
 
 @pytest.mark.parametrize("algo", ["ddpg", "td3", "sac", "ars"])

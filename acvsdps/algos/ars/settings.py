@@ -120,7 +120,8 @@ def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str]]:
     ``delta_std`` the noise, V2-t with the zoo's observation normalisation (``norm_obs``) and V1-t without,
     ``alive_bonus_offset`` as the reward shift (sb3-contrib adds it to every reward, the paper subtracts its
     shift), one episode per candidate; the budget (``n_timesteps``) ends the run, not a number of generations.
-    Not applied, and said: the zoo's policy (linear, or an MLP of its ``net_arch``) and ``zero_policy``."""
+    Its ``LinearPolicy`` is ``--controller linear``; not applied, and said: an MLP of its ``net_arch`` (the controller
+    preset instead) and ``zero_policy``."""
     directions = int(hp["n_delta"])
     top = hp.get("n_top")
     norm = "norm_obs=True" in str(hp.get("normalize", ""))
@@ -130,8 +131,11 @@ def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str]]:
         "noise": float(hp["delta_std"]), "version": "v2t" if norm else "v1t", "shift": -float(hp.get("alive_bonus_offset", 0)),
         "episodes_per_candidate": int(hp.get("n_eval_episodes", 1)), "fitness": "undiscounted", "generations": budget,
     }  # fmt: skip
-    policy = hp.get("policy_kwargs") or hp.get("policy")
-    notes = [f"policy: the controller preset (--size), not the zoo's {policy}"]
+    if hp.get("policy") == "LinearPolicy":  # the paper's policy class: --controller linear (with a bias; decision 64)
+        s["controller"] = "linear"
+        notes = ["policy: the linear controller (W x + b: the zoo's LinearPolicy has no bias)"]
+    else:
+        notes = [f"policy: the controller preset (--size), not the zoo's {hp.get('policy_kwargs') or hp.get('policy')}"]
     if hp.get("zero_policy", True):
-        notes.append("zero_policy not applied (the search starts from the preset's initialisation)")
+        notes.append("zero_policy not applied (the search starts from the controller's initialisation, each parameter U(+-3e-4) on the linear one)")
     return s, budget, notes
