@@ -44,7 +44,11 @@ CASES = [(a, e) for a in ALGOS for e in ENGINES if e in algorithms.get(a).engine
 #: The direct searches' other controllers (issues 19, 20: ``--controller linear``, ``--controller dmp``), on a
 #: few of them: the controller is the family's, so one algorithm per kind and ARS's state normalisation.
 CONTROLLER_CASES = [("cmaes", "numba", "dmp"), ("cem", "torch", "dmp"), ("sepcmaes", "numba", "linear"), ("ars", "numba", "linear")]
-ALL_CASES = [(a, e, "mlp") for a, e in CASES] + CONTROLLER_CASES
+#: The factor ladder's off-policy settings (issue 20) on DDPG, both engines: plain SGD, the updates every third
+#: interaction, a FIFO buffer that wraps within the run (M = 50 of 240 interactions; the checkpoint at 130, mid-cycle).
+LADDER = {"optimizer": "sgd", "train_freq": 3, "replay": "fifo", "buffer_size": 50, "buffer_keep": 0}
+LADDER_CASES = [("ddpg", "numba", "ladder"), ("ddpg", "torch", "ladder")]
+ALL_CASES = [(a, e, "mlp") for a, e in CASES] + CONTROLLER_CASES + LADDER_CASES
 #: The toys are registered only while this file's tests run: they share setting names with DDPG and CMA-ES
 #: (``minibatches``, ``generations``), and other files' messages name the algorithms that have a setting.
 TOYS = (toy_offpolicy.TOY_OFFPOLICY, toy_strategy.TOY_STRATEGY)
@@ -85,7 +89,9 @@ def test_a_familys_backend_follows_the_checkpointable_protocol(algo):
 
 def _spec(algo: str, engine: str, seeds: str, popsize: int | None = None, controller: str = "mlp"):
     tests = {"eval_episodes": TESTS} if _tests(algo) else {}
-    if controller != "mlp":
+    if controller == "ladder":  # not a controller: the off-policy settings of LADDER
+        tests.update(LADDER)
+    elif controller != "mlp":
         tests.update(controller=controller, basis=3, dmp_steps=7, **({"version": "v2"} if algo == "ars" else {}))
     if _family(algo) == "offpolicy":
         return make_spec(algo, seeds=seeds, budget=235, engine=engine, eval_every=50, **tests)

@@ -100,9 +100,19 @@ def flat_ref(actor, critic):
     return a.detach(), c.detach()
 
 
+def reference_optimizers(actor, critic, cfg):
+    """The reference's torch.optim optimisers of actor and critic: Adam (the paper) or, with ``optimizer=sgd``,
+    plain SGD (torch.optim.SGD's defaults: no momentum, dampening, weight decay or Nesterov), the same rates."""
+    if cfg.optimizer == "sgd":
+        return torch.optim.SGD(actor.parameters(), lr=cfg.actor_lr), torch.optim.SGD(critic.parameters(), lr=cfg.critic_lr)
+    return (torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, betas=cfg.adam_betas, eps=cfg.adam_eps),
+            torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, betas=cfg.adam_betas, eps=cfg.adam_eps))  # fmt: skip
+
+
 GPU = pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device here: the torch engine's GPU path is tested where one is present")
 
 
+@pytest.mark.parametrize("optimizer", ["adam", "sgd"])
 @pytest.mark.parametrize("engine", ["numba", "torch", pytest.param("torch-cuda", marks=GPU)])
 @pytest.mark.parametrize(
     "kw",
@@ -114,18 +124,19 @@ GPU = pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device h
         dict(protocol="original", env="gym:AcvsdpsPoint-v0", terminal_mask=True),
     ],
 )
-def test_batched_update_equals_plain_reference(kw, engine):
+def test_batched_update_equals_plain_reference(kw, engine, optimizer):
     """Both engines' update == the textbook autograd update, to 1e-6 (float32; different summation
-    orders, and the numba engine's rational tanh, max error 3.4e-7)."""
+    orders, and the numba engine's rational tanh, max error 3.4e-7), with either optimiser (``optimizer=sgd``:
+    torch.optim.SGD, the factor ladder's optimiser rung)."""
     torch.manual_seed(0)
     engine, _, device = engine.partition("-")
-    agent = DDPG(make_spec("ddpg", seeds="0-2", budget=1000, engine=engine, device=device or "cpu", **kw))
+    agent = DDPG(make_spec("ddpg", seeds="0-2", budget=1000, engine=engine, device=device or "cpu", optimizer=optimizer, **kw))
     cfg = agent.s
+    assert cfg.optimizer == optimizer
     b = 1
     actor, critic = load_reference(agent, b)
     actor_t, critic_t = copy.deepcopy(actor), copy.deepcopy(critic)
-    opt_a = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, betas=cfg.adam_betas, eps=cfg.adam_eps)
-    opt_c = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, betas=cfg.adam_betas, eps=cfg.adam_eps)
+    opt_a, opt_c = reference_optimizers(actor, critic, cfg)
     width = 2 * agent.actor.n_in + agent.actor.n_out + 2
     for _step in range(5):
         batch = torch.randn(3, 64, width)
@@ -143,13 +154,11 @@ def test_batched_update_equals_plain_reference(kw, engine):
 
 # -- several updates per call, and minibatch sizes that are not multiples of the kernels' eight lanes --
 def fresh_reference(agent: DDPG, b: int):
-    """Learner ``b``'s plain-torch twin before its first update: modules, targets (= the modules) and Adam."""
-    cfg = agent.s
+    """Learner ``b``'s plain-torch twin before its first update: modules, targets (= the modules) and its
+    optimisers (Adam, or SGD with ``optimizer=sgd``)."""
     actor, critic = load_reference(agent, b)
     actor_t, critic_t = copy.deepcopy(actor), copy.deepcopy(critic)
-    opt_a = torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, betas=cfg.adam_betas, eps=cfg.adam_eps)
-    opt_c = torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, betas=cfg.adam_betas, eps=cfg.adam_eps)
-    return actor, critic, actor_t, critic_t, opt_a, opt_c
+    return actor, critic, actor_t, critic_t, *reference_optimizers(actor, critic, agent.s)
 
 
 def flat_moment(actor, critic, opt_a, opt_c, key: str):
@@ -162,16 +171,17 @@ def flat_moment(actor, critic, opt_a, opt_c, key: str):
     return flat_ref(a2, c2)
 
 
-def check_train_steps_against_reference(engine: str, kw: dict, batch_size: int, minibatches: int, calls: int = 2) -> None:
+def check_train_steps_against_reference(engine: str, kw: dict, batch_size: int, minibatches: int, calls: int = 2, optimizer: str = "adam") -> None:
     """``calls`` environment steps' worth of updates (``DDPG.train_step``: ``minibatches`` full updates in ONE
     engine call) on a filled buffer == ``calls * minibatches`` sequential textbook updates, for every learner:
     minibatch ``k`` of a call is the ``k``-th block of ``batch_size`` indices drawn from the seed's ``batch``
-    stream, each update moves the targets, and Adam's step count advances by one per update."""
+    stream, each update moves the targets, and Adam's step count advances by one per update (``optimizer=sgd``:
+    torch.optim.SGD's steps, and the engine's Adam moments stay zeros)."""
     from acvsdps.core import rng as rngs
     from acvsdps.numerics import engines
 
     seeds = (0, 1, 2)
-    spec = make_spec("ddpg", seeds="0-2", budget=1000, engine=engine, batch_size=batch_size, minibatches=minibatches, **kw)
+    spec = make_spec("ddpg", seeds="0-2", budget=1000, engine=engine, batch_size=batch_size, minibatches=minibatches, optimizer=optimizer, **kw)
     agent = DDPG(spec)
     cfg, N = agent.s, batch_size
     width = 2 * agent.actor.n_in + agent.actor.n_out + 2
@@ -206,11 +216,15 @@ def check_train_steps_against_reference(engine: str, kw: dict, batch_size: int, 
         assert agent.updates == (c + 1) * minibatches
         agent_tensors = [t.cpu() for t in (agent.actor_theta, agent.critic_theta, agent.actor_target, agent.critic_target)]
         for b, (actor, critic, actor_t, critic_t, opt_a, opt_c) in enumerate(refs):
-            assert all(int(st["step"]) == agent.updates for st in (*opt_a.state.values(), *opt_c.state.values()))
+            if optimizer == "adam":
+                assert all(int(st["step"]) == agent.updates for st in (*opt_a.state.values(), *opt_c.state.values()))
             for got, ref in zip(agent_tensors, (*flat_ref(actor, critic), *flat_ref(actor_t, critic_t))):
                 torch.testing.assert_close(got[b], ref, rtol=1e-5, atol=1e-6)
             # the Adam moments too: a wrong step count shows in the parameters, a lost or doubled gradient here
             state = engines.row_state(agent.engine, b, 0)
+            if optimizer == "sgd":  # SGD keeps the state's layout, its moments never written
+                assert all(not np.asarray(state[k]).any() for k in ("m_a", "v_a", "m_c", "v_c"))
+                continue
             for key, names in (("exp_avg", ("m_a", "m_c")), ("exp_avg_sq", ("v_a", "v_c"))):
                 for name, ref in zip(names, flat_moment(actor, critic, opt_a, opt_c, key)):
                     torch.testing.assert_close(torch.from_numpy(np.asarray(state[name])), ref, rtol=1e-4, atol=1e-8)
@@ -222,12 +236,14 @@ REFERENCE_CONFIGS = [
 ]
 
 
+@pytest.mark.parametrize("optimizer", ["adam", "sgd"])
 @pytest.mark.parametrize("engine", ["numba", "torch"])
 @pytest.mark.parametrize("kw", REFERENCE_CONFIGS, ids=["paper", "original-point"])
-def test_four_updates_in_one_call_equal_four_sequential_reference_updates(engine, kw):
+def test_four_updates_in_one_call_equal_four_sequential_reference_updates(engine, kw, optimizer):
     """``--minibatches 4``: one engine call of 4 updates == 4 textbook updates on the matching index blocks,
-    twice (so Adam's bias correction at steps 5-8 depends on the count having advanced by 4, not 1)."""
-    check_train_steps_against_reference(engine, kw, batch_size=64, minibatches=4, calls=2)
+    twice (so Adam's bias correction at steps 5-8 depends on the count having advanced by 4, not 1); with
+    ``optimizer=sgd``, 4 torch.optim.SGD steps each time."""
+    check_train_steps_against_reference(engine, kw, batch_size=64, minibatches=4, calls=2, optimizer=optimizer)
 
 
 @pytest.mark.parametrize("engine", ["numba", "torch"])
@@ -486,6 +502,113 @@ def test_replay_buffer_fills_and_overwrites_during_a_run():
         np.testing.assert_array_equal(buf[b], expect)
         np.testing.assert_array_equal(buf[b, :F], rows[:F])  # the first F samples are kept
     assert not np.array_equal(buf[0, F:], buf[1, F:])  # each seed overwrites from its own stream
+
+
+# -- the factor ladder's family settings (issue 20): train_freq, replay=fifo --------------------------------------
+@pytest.mark.parametrize("algo,engine", [("ddpg", "numba"), ("ddpg", "torch"), ("td3", "numba"), ("sac", "numba")])
+def test_train_freq_updates_only_at_every_kth_counted_interaction(algo, engine):
+    """``train_freq=7, minibatches=2``: the step's 2 updates (one engine call) happen at the counted interactions
+    7k once the buffer holds more than ``learning_starts`` samples, at no other; the interactions, episodes and
+    their counts are those of ``train_freq=1``; each record's ``updates`` is 2 per multiple of 7 passed."""
+    from acvsdps.core.registry import get_backend
+
+    f, mb, starts, T, length = 7, 2, 30, 200, 10
+    warm = {"random_steps": 0} if algo != "ddpg" else {}
+
+    def run(train_freq):
+        spec = make_spec(algo, seeds="0-1", budget=T, engine=engine, learning_starts=starts, minibatches=mb, train_freq=train_freq, **warm)
+        agent = get_backend(algo)(spec, lambda n: FixedLengthEnv(n, length=length))
+        at, real = [], agent.engine.update
+
+        def spy(idx, n_updates, *args, **kwargs):
+            at.append((agent.count, n_updates, np.asarray(idx).shape))
+            return real(idx, n_updates, *args, **kwargs)
+
+        agent.engine.update = spy
+        recs = [r for ev in agent.run() for r in ev.records]
+        return agent, at, recs
+
+    agent, at, recs = run(f)
+    N = agent.s.batch_size
+    expect = [k * f for k in range(1, T // f + 1) if k * f > starts]
+    assert [c for c, _, _ in at] == expect  # exactly the steps k * train_freq, the first after learning_starts
+    assert all(n == mb and shape == (2, mb * N) for _, n, shape in at)
+    assert agent.updates == mb * len(expect) and agent.count == T
+    _, at1, recs1 = run(1)
+    assert [c for c, _, _ in at1] == list(range(starts + 1, T + 1))
+    strip = ("updates", "wall_time_s", "episode_return", "discounted_return", "action_abs_mean", "saturated_frac", "sigma_e")
+    assert [{k: v for k, v in r.items() if k not in strip} for r in recs] == [{k: v for k, v in r.items() if k not in strip} for r in recs1]
+    assert [r["env_steps"] for r in recs if r["seed"] == 0] == list(range(length, T + 1, length))  # interaction counts unchanged
+    for r in recs:
+        assert r["updates"] == mb * sum(1 for c in expect if c <= r["env_steps"])
+
+
+@pytest.mark.parametrize("engine", ["numba", "torch"])
+@pytest.mark.parametrize("F", [0, 20])
+def test_fifo_replay_overwrites_the_oldest_of_the_last_m_minus_f(engine, F):
+    """``replay=fifo``: after M + k stores the buffer holds the first F samples and the last M - F, in ring order
+    (slot F + (i - M) mod (M - F) for sample i >= M); with F = 0 exactly the last M, slot i mod M.  The replay
+    stream is still drawn once per store (lockstep with the random rule)."""
+    from acvsdps.core import rng
+
+    M, k = 50, 37
+    agent = DDPG(make_spec("ddpg", seeds="0-1", budget=10_000, engine=engine, buffer_size=M, buffer_keep=F, replay="fifo"))
+    n = M + k
+    for i in range(n):
+        agent.store(np.full((2, 7), float(i + 1)))
+    buf = agent.buffer
+    ids = (buf.cpu().numpy() if isinstance(buf, torch.Tensor) else np.asarray(buf))[..., 0]
+    assert agent.count == n
+    expect = np.zeros(M, dtype=np.float32)
+    for i in range(n):  # the rule as written in plain Python
+        expect[i if i < M else F + (i - M) % (M - F)] = i + 1
+    np.testing.assert_array_equal(ids, np.stack([expect, expect]))
+    np.testing.assert_array_equal(ids[:, :F], np.tile(np.arange(1, F + 1), (2, 1)))  # the first F kept
+    ring = np.roll(ids[:, F:], -((n - M) % (M - F)), axis=1)  # from the oldest of the rest to the newest
+    np.testing.assert_array_equal(ring, np.tile(np.arange(n - (M - F) + 1, n + 1), (2, 1)))  # the last M - F, oldest first
+    if F == 0:
+        assert sorted(ids[0]) == list(range(n - M + 1, n + 1))  # exactly the last M
+    nxt = agent.replay_u.take(1)[:, 0]  # one replay draw per store, as the random rule draws: the next is draw n
+    for b, seed in enumerate((0, 1)):
+        assert nxt[b] == rng.generator(seed, "replay").random(n + 1)[n]
+    # and the random rule, same stores, overwrites elsewhere (the setting is read)
+    other = DDPG(make_spec("ddpg", seeds="0-1", budget=10_000, engine=engine, buffer_size=M, buffer_keep=F))
+    for i in range(n):
+        other.store(np.full((2, 7), float(i + 1)))
+    assert not np.array_equal(np.asarray(other.buffer.cpu() if isinstance(other.buffer, torch.Tensor) else other.buffer)[..., 0], ids)
+
+
+def test_the_ladders_settings_are_settings_and_neutral_at_their_defaults():
+    """``optimizer``, ``train_freq`` and ``replay`` (issue 20): --set and sweep axes; at their defaults the
+    configuration is the one before they existed (its hash); another value is another configuration."""
+    import hashlib
+    import json
+
+    from acvsdps.cli import parse_set
+    from acvsdps.run.sweep import expand_grid
+
+    base = make_spec("ddpg", budget=300)
+    assert (base.settings.optimizer, base.settings.train_freq, base.settings.replay) == ("adam", 1, "random")
+    assert make_spec("ddpg", budget=300, optimizer="adam", train_freq=1, replay="random").config_id() == base.config_id()
+    d = base.config_dict()  # the hash without the settings added after runs were published (at their neutral values)
+    for k in ("random_steps", "sigma_schedule", "clip_actions", "eval_episodes", "optimizer", "train_freq", "replay"):
+        del d["settings"][k]
+    assert base.config_id() == hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:10]
+    others = [make_spec("ddpg", budget=300, **kw).config_id() for kw in (dict(optimizer="sgd"), dict(train_freq=64), dict(replay="fifo"))]
+    assert len({base.config_id(), *others}) == 4
+    for algo in ("td3", "sac"):  # the family's two: every off-policy algorithm has them
+        s = make_spec(algo, budget=300, train_freq=4, replay="fifo").settings
+        assert (s.train_freq, s.replay) == (4, "fifo")
+        assert make_spec(algo, budget=300, train_freq=1, replay="random").config_id() == make_spec(algo, budget=300).config_id()
+    # the sample-reuse rung: the 64 most recent transitions, one minibatch of 64 every 64 steps
+    s = make_spec("ddpg", buffer_size=64, buffer_keep=0, replay="fifo", train_freq=64).settings
+    assert (s.buffer_size, s.buffer_keep, s.replay, s.train_freq) == (64, 0, "fifo", 64)
+    assert parse_set(["optimizer=sgd", "train_freq=64", "replay=fifo"], ["ddpg"]) == {"optimizer": "sgd", "train_freq": 64, "replay": "fifo"}
+    axes = parse_set(["optimizer=adam,sgd", "train_freq=1,64", "replay=random,fifo"], ["ddpg"], several=True)
+    specs = expand_grid("ddpg", sizes="5x5", seeds="0", budget_ddpg=300, settings=axes)
+    got = {(x.settings.optimizer, x.settings.train_freq, x.settings.replay) for x in specs}
+    assert got == {(o, t, r) for o in ("adam", "sgd") for t in (1, 64) for r in ("random", "fifo")}
+    assert len({x.config_id() for x in specs}) == 8
 
 
 def test_flush_denormals_flushes_inside_and_restores_after():

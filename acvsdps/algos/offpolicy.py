@@ -8,9 +8,12 @@ budget.  One step, per learner::
 
     a   = mu(s) + n,   n <- theta n + scale sigma_e eps      (AR(1) noise per action dimension, reset
                                                               each episode; sigma_e = 1, then U(0, 1))
-    store (s, a, r, s', goal) in the buffer                  (spec §3: the first F slots kept once full)
-    repeat `minibatches` times, once the buffer holds > learning_starts samples:
-        the algorithm's update on a fresh minibatch          (uniform, with replacement)
+    store (s, a, r, s', goal) in the buffer                  (spec §3: the first F slots kept once full;
+                                                              `replay`: a random slot of the last M - F, or the oldest)
+    steps += 1                                               (counted interactions, the same for every learner)
+    if the buffer holds > learning_starts samples and steps % train_freq == 0:
+        repeat `minibatches` times:                          (`train_freq` 1, the paper: every step)
+            the algorithm's update on a fresh minibatch      (uniform, with replacement)
 
 The family owns all of that - the step loop, the replay rule and its lockstep draws, the exploration
 noise, the interaction accounting, the records, the noise-free evaluations, the divergence checks and
@@ -122,6 +125,10 @@ class OffPolicy:
         # per-episode sigma_e, and clipping the explored action into [-1, 1] (DDPG: on and off by default)
         self.sigma_schedule = bool(getattr(s, "sigma_schedule", self.SIGMA_SCHEDULE))
         self.clip_actions = bool(getattr(s, "clip_actions", False))
+        # the factor ladder's (issue 20; OFFPOLICY_NEUTRAL: the paper's loop): updates every train_freq-th counted
+        # interaction only, and which slot a new sample overwrites once the buffer is full
+        self.train_freq = int(getattr(s, "train_freq", 1))
+        self.fifo = getattr(s, "replay", "random") == "fifo"
         self.sigma_gens = [rngs.generator(x, "sigma") for x in self.seeds]
         self.env_gens = [rngs.generator(x, "env") for x in self.seeds]
         self.eval_gens = [rngs.generator(x, "eval_env") for x in self.seeds]
@@ -137,9 +144,12 @@ class OffPolicy:
     def store(self, rows: np.ndarray) -> None:
         """Store one transition ``[L, width]`` per learner."""
         M, F = self.s.buffer_size, self.s.buffer_keep
-        u = self.replay_u.take(1)[:, 0]  # drawn every step so the stream stays in lockstep
+        u = self.replay_u.take(1)[:, 0]  # drawn every step so the stream stays in lockstep (read by the random rule only)
         if self.count < M:
             slot = np.full(self.L, self.count, dtype=np.int64)
+        elif self.fifo:
+            # replay=fifo: once full, overwrite the oldest of the last M - F (a ring over slots F..M-1); the first F are kept
+            slot = np.full(self.L, F + (self.count - M) % (M - F), dtype=np.int64)
         else:
             # once full, overwrite a uniformly random slot among the last M - F; the first F are kept
             slot = F + np.minimum((u * (M - F)).astype(np.int64), M - F - 1)
@@ -249,7 +259,9 @@ class OffPolicy:
             obs2, r, term, trunc = env.step(action)
             self.store(np.concatenate([obs, action.reshape(self.L, -1), r[:, None], obs2, term[:, None]], axis=1))
             steps += 1
-            if self.count > s.learning_starts:
+            # the step's updates: after its transition is stored and counted, before its episode's end is handled; with
+            # train_freq > 1 only at the counted interactions k * train_freq (SB3 trains after collecting train_freq steps)
+            if self.count > s.learning_starts and (self.train_freq == 1 or steps % self.train_freq == 0):
                 self.train_step()
             stats.add(r, mu)
 

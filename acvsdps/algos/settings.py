@@ -32,7 +32,8 @@ class OffPolicySettings(Protocol):
     eval_episodes: int
     """K test episodes (:data:`EVAL_EPISODES`) at each evaluation point (every ``eval_every``) and at the end."""
     # optional (read with these defaults when an algorithm has no such field): random_steps (0;
-    # :data:`RANDOM_STEPS`), sigma_schedule (the class's SIGMA_SCHEDULE), clip_actions (False)
+    # :data:`RANDOM_STEPS`), sigma_schedule (the class's SIGMA_SCHEDULE), clip_actions (False),
+    # train_freq (1) and replay ("random") (:data:`OFFPOLICY_NEUTRAL`)
 
 
 #: ``eval_episodes`` (both families): K test episodes of the current policy (the search distribution's
@@ -55,7 +56,17 @@ OFFPOLICY_RANGES: dict[str, Check] = {
     "noise_scale": (number(0), "a finite number >= 0 (the scale of the exploration noise)"),
     "eval_every": (integer(0), "an integer >= 0 (interactions between noise-free evaluation episodes; 0 = none)"),
     "eval_episodes": EVAL_EPISODES,
+    "train_freq": (integer(1), "a positive integer (environment steps between two rounds of the minibatches updates; 1 = every step)"),
+    "replay": (one_of("random", "fifo"), "random or fifo (once the buffer is full, a new sample overwrites a random slot of the last M - F, or the oldest)"),
 }
+
+#: The family's settings added for the factor ladder (issue 20), at their neutral values (the paper's loop; left
+#: out of a configuration's hash at them, so that runs published before they existed keep their ids):
+#: ``train_freq`` - the ``minibatches`` updates of a step happen only at the steps ``k * train_freq`` (counted
+#: interactions per learner; Stable-Baselines3's ``train_freq``); ``replay`` - once the buffer is full, each new
+#: sample overwrites a uniformly random slot among the last M - F (``random``, spec §3) or the oldest of them
+#: (``fifo``, a ring over slots F..M-1; with F = 0 SB3's replay buffer).  An algorithm without the fields reads these.
+OFFPOLICY_NEUTRAL = {"train_freq": 1, "replay": "random"}
 
 
 #: The range of ``random_steps``, a family setting an algorithm may have (TD3, SAC; DDPG has none: 0):

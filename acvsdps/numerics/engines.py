@@ -280,6 +280,23 @@ class TorchAdam:
         self.theta.addcdiv_(self.m, denom, value=-self.lr / bc1)
 
 
+class TorchSGD:
+    """Plain SGD on one flat ``[L, P]`` tensor, ``theta <- theta - lr g`` (torch.optim.SGD without momentum,
+    dampening, weight decay or Nesterov: its ``param.add_(grad, alpha=-lr)``), with :class:`TorchAdam`'s state
+    (moments ``m``, ``v``: zeros, never read, so that the state and the checkpoints have one layout; the step
+    count ``t``, the engine's update count)."""
+
+    def __init__(self, theta: torch.Tensor, lr: float):
+        self.theta, self.lr = theta, lr
+        self.m = torch.zeros_like(theta)
+        self.v = torch.zeros_like(theta)
+        self.t = 0
+
+    def step(self, g: torch.Tensor) -> None:
+        self.t += 1
+        self.theta.add_(g, alpha=-self.lr)
+
+
 def sample_sum(parts: list) -> torch.Tensor:
     """``sum_n`` over the samples of every per-sample gradient term at once.
 

@@ -11,10 +11,11 @@ that an algorithm's update composes them without copying them (DDPG's: :mod:`acv
   :func:`tanh32` (the rational tanh), :func:`softplus`, :func:`sigmoid`;
 - :func:`actor_forward` (the controller, keeping what the backward pass needs), :func:`critic_hidden`
   and :func:`critic_out` (the critic, the action joining its second layer);
-- :func:`adam` (torch.optim.Adam's arithmetic, elementwise) and :func:`polyak` (soft target update).
+- :func:`adam` (torch.optim.Adam's arithmetic, elementwise), :func:`sgd` (torch.optim.SGD's, no momentum) and
+  :func:`polyak` (soft target update).
 
 The torch engine's counterparts are :mod:`acvsdps.numerics.nets` (``contract``, ``affine``, ``fixed_sum``, the
-activations) and :mod:`acvsdps.numerics.engines` (``TorchAdam``, ``polyak_``, ``sample_sum``, ``d_relu``).
+activations) and :mod:`acvsdps.numerics.engines` (``TorchAdam``, ``TorchSGD``, ``polyak_``, ``sample_sum``, ``d_relu``).
 
 Conventions
 -----------
@@ -222,6 +223,14 @@ def adam(theta, g, m, v, lr_t, b1c, b2, b2c, bc2_sqrt, eps):
         m[p] = mp
         v[p] = vp
         theta[p] = theta[p] - lr_t * (mp / (F32(math.sqrt(vp)) / bc2_sqrt + eps))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sgd(theta, g, lr):
+    """torch.optim.SGD without momentum, dampening, weight decay or Nesterov, elementwise in float32:
+    theta <- theta - lr g  (``lr`` a float32)."""
+    for p in range(theta.shape[0]):
+        theta[p] = theta[p] - lr * g[p]
 
 
 @njit(cache=True, inline="always", error_model="numpy")

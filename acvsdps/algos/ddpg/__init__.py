@@ -8,7 +8,7 @@ the family's loop.
 from __future__ import annotations
 
 from acvsdps.algos.ddpg.settings import DDPG_RANGES, DEFAULT_DDPG_BUDGET, DDPGSettings, ddpg_cost, ddpg_memory
-from acvsdps.algos.settings import offpolicy_flags
+from acvsdps.algos.settings import OFFPOLICY_NEUTRAL, offpolicy_flags
 from acvsdps.core.registry import Algorithm, register
 
 ENTRY = register(
@@ -32,7 +32,7 @@ ENTRY = register(
         flags=offpolicy_flags(terminal_mask_default="off"),
         budget_flag=True,
         # added after runs were published: left out of the configuration's hash at these values
-        id_neutral={"random_steps": 0, "sigma_schedule": True, "clip_actions": False, "eval_episodes": 0},
+        id_neutral={"random_steps": 0, "sigma_schedule": True, "clip_actions": False, "eval_episodes": 0, "optimizer": "adam", **OFFPOLICY_NEUTRAL},
         presets={"zoo": "acvsdps.algos.ddpg.settings:zoo_settings"},
     )
 )

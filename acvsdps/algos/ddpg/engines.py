@@ -1,5 +1,6 @@
 """DDPG's learners on each engine (:class:`acvsdps.algos.offpolicy.Learners`): the networks, targets, Adam
-moments and replay buffers of every learner, and the update.
+moments and replay buffers of every learner, and the update (Adam, or plain SGD with ``optimizer=sgd``: then
+the moments are kept, zeros, so that the state and the checkpoints have one layout).
 
 ``numba`` (default, CPU)
     numpy arrays updated by :func:`acvsdps.algos.ddpg.kernels.ddpg_update` (one call: all the updates of
@@ -19,7 +20,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.ddpg import kernels as K
-from acvsdps.numerics.engines import ACT_GRAD, FTZ, NumbaPolicy, TorchAdam, TorchPolicy, codes, finite_rows, polyak_, row_width, sample_sum
+from acvsdps.numerics.engines import ACT_GRAD, FTZ, NumbaPolicy, TorchAdam, TorchPolicy, TorchSGD, codes, finite_rows, polyak_, row_width, sample_sum
 from acvsdps.numerics.nets import Controller, Critic, affine, contract, views
 
 #: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic).
@@ -44,7 +45,7 @@ class NumbaDDPG:
         self.m_c, self.v_c = np.zeros_like(self.critic_theta), np.zeros_like(self.critic_theta)
         L = self.actor_theta.shape[0]
         self.buffer = np.zeros((L, capacity, row_width(actor)), dtype=np.float32)
-        self.steps = 0  # Adam steps taken (the same for every learner)
+        self.steps = 0  # optimiser steps taken (the same for every learner)
         self._rows = np.arange(L)
         self._tensors: dict[str, torch.Tensor] | None = None
         self.policy = NumbaPolicy(actor, self.actor_theta)  # shares memory: always the current actor
@@ -53,7 +54,7 @@ class NumbaDDPG:
             *actor.hidden, *critic.hidden, *codes(s.activation, s.actor_output),
             s.inverting_gradients, float(s.invert_bounds[0]), float(s.invert_bounds[1]), s.terminal_mask,
             s.gamma, s.tau, s.critic_l2, s.actor_lr, s.critic_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps,
-            actor.n_in, actor.n_out,
+            s.optimizer == "sgd", actor.n_in, actor.n_out,
         )  # fmt: skip
 
     def act(self, obs: np.ndarray) -> np.ndarray:
@@ -98,8 +99,11 @@ class TorchDDPG:
         self.critic_theta = critic_theta.to(self.device).clone()
         self.actor_target = self.actor_theta.clone()
         self.critic_target = self.critic_theta.clone()
-        self.actor_opt = TorchAdam(self.actor_theta, s.actor_lr, s.adam_betas, s.adam_eps)
-        self.critic_opt = TorchAdam(self.critic_theta, s.critic_lr, s.adam_betas, s.adam_eps)
+        if s.optimizer == "sgd":
+            self.actor_opt, self.critic_opt = TorchSGD(self.actor_theta, s.actor_lr), TorchSGD(self.critic_theta, s.critic_lr)
+        else:
+            self.actor_opt = TorchAdam(self.actor_theta, s.actor_lr, s.adam_betas, s.adam_eps)
+            self.critic_opt = TorchAdam(self.critic_theta, s.critic_lr, s.adam_betas, s.adam_eps)
         self._d_act = ACT_GRAD[s.activation]
         # per-layer views, made once: every update writes these flat tensors in place, so the views stay valid
         self.actor_v = views(self.actor_theta, actor.shapes)

@@ -1,6 +1,6 @@
 """DDPG's update as a numba kernel (spec §3), composed of the building blocks of :mod:`acvsdps.numerics.kernels`
-(dense forward and backward, the critic's layers, the fixed-order sums, Adam, Polyak averaging, the
-rational tanh): the algorithm's arithmetic, written once for the numba engine.
+(dense forward and backward, the critic's layers, the fixed-order sums, Adam or SGD, Polyak averaging,
+the rational tanh): the algorithm's arithmetic, written once for the numba engine.
 
 The conventions are those of :mod:`acvsdps.numerics.kernels`: one learner at a time, samples innermost,
 activations ``[features, samples]``, float32, a fixed summation order (so a learner's numbers do not
@@ -28,6 +28,7 @@ from acvsdps.numerics.kernels import (
     critic_out,
     grad_dense,
     polyak,
+    sgd,
 )
 
 
@@ -35,17 +36,18 @@ from acvsdps.numerics.kernels import (
 def ddpg_update(
     actor, critic, actor_t, critic_t, m_a, v_a, m_c, v_c, t0, n_updates, buffer, idx,
     h1, h2, c1, c2, act_kind, out_kind, invert, inv_lo, inv_hi, terminal_mask,
-    gamma, tau, l2, lr_a, lr_c, beta1, beta2, eps, ds, da,
+    gamma, tau, l2, lr_a, lr_c, beta1, beta2, eps, use_sgd, ds, da,
 ):  # fmt: skip
-    """``n_updates`` full DDPG updates (spec §3) for every learner ``l``, the k-th with Adam step ``t0 + k + 1``.
+    """``n_updates`` full DDPG updates (spec §3) for every learner ``l``, the k-th with Adam step ``t0 + k + 1``
+    (``use_sgd``: plain SGD steps ``theta -= lr grad`` instead, the moments untouched: ``optimizer=sgd``).
 
     States have ``ds`` dimensions and actions ``da`` (2 and 1 on the mountain car); a replay row is
     ``s (ds) | a (da) | r | s' (ds) | goal``.  Update ``k`` of learner ``l`` uses the minibatch ``buffer[l, idx[l, kN:(k+1)N]]``
     (``N = idx.shape[1] // n_updates``; the indices are drawn by the algorithm), then
 
         y      = r + gamma Q'(s', mu'(s'))                  (times 1 - goal with the terminal mask)
-        critic : Adam on  mean_N (Q(s,a) - y)^2 + l2 (|W2|^2 + |b2|^2)
-        actor  : Adam on -mean_N Q(s, mu(s)) through the updated critic (inverting gradients optional)
+        critic : Adam (or SGD) on  mean_N (Q(s,a) - y)^2 + l2 (|W2|^2 + |b2|^2)
+        actor  : Adam (or SGD) on -mean_N Q(s, mu(s)) through the updated critic (inverting gradients optional)
         targets: theta' <- theta' + tau (theta - theta')
     """
     L = actor.shape[0]
@@ -79,6 +81,7 @@ def ddpg_update(
     fgamma, ftau, fl2x2 = f(gamma), f(tau), f(2.0 * l2)
     b1c, fb2, b2c, feps = f(1.0 - beta1), f(beta2), f(1.0 - beta2), f(eps)
     two_over_n, m_one_over_n = f(2.0 / N), f(-1.0 / N)
+    flr_c, flr_a = f(lr_c), f(lr_a)  # SGD's step sizes
     lo, hi, span = f(inv_lo), f(inv_hi), f(inv_hi - inv_lo)
     # critic offsets (internal layout)
     cW2 = (ds + 1) * c1
@@ -143,7 +146,10 @@ def ddpg_update(
             for p in range(cW2, cWa):
                 gc[p] += fl2x2 * th_c[p]
             grad_dense(gc, cW3, cb3, H2, DQ, c2, 1, N)
-            adam(th_c, gc, m_c[l], v_c[l], lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
+            if use_sgd:
+                sgd(th_c, gc, flr_c)
+            else:
+                adam(th_c, gc, m_c[l], v_c[l], lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
             # actor step: ascend Q(s, mu(s)) through the updated critic
             actor_forward(th_a, S, X1, G1, X2, G2, X3, API, h1, h2, N, act_kind, out_kind, ds, da)
             critic_hidden(th_c, S, API, Z1, H1, Z2, H2, c1, c2, N, act_kind, ds, da)
@@ -176,13 +182,17 @@ def ddpg_update(
             grad_dense(ga, 0, ds * h1, S, DX1, ds, h1, N)
             grad_dense(ga, aW2, ab2, G1, DX2, h1, h2, N)
             grad_dense(ga, aW3, ab3, G2, DX3, h2, da, N)
-            adam(th_a, ga, m_a[l], v_a[l], lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
+            if use_sgd:
+                sgd(th_a, ga, flr_a)
+            else:
+                adam(th_a, ga, m_a[l], v_a[l], lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
             polyak(ta, th_a, ftau)
             polyak(tc, th_c, ftau)
 
 
 def warm_up() -> None:
-    """Compile (or load from the on-disk cache) DDPG's update once per activation and output, on tiny inputs."""
+    """Compile (or load from the on-disk cache) DDPG's update once per activation and output, on tiny inputs (one
+    compilation serves both optimisers: ``use_sgd`` is a runtime flag)."""
     f = np.float32
     for act in (RELU, SOFTPLUS):
         for out in (OUT_TANH, OUT_LINEAR):
@@ -191,4 +201,4 @@ def warm_up() -> None:
             buf = np.zeros((1, 4, 7), f)
             ddpg_update(a, c, a.copy(), c.copy(), a.copy(), a.copy(), c.copy(), c.copy(), 0, 1, buf, np.zeros((1, 8), np.int64),
                         5, 5, 20, 10, act, out, act == SOFTPLUS, -1.2, 1.2, False, 0.99, 0.001, 0.0064, 0.01, 0.005,
-                        0.9, 0.999, 1e-8, 2, 1)  # fmt: skip
+                        0.9, 0.999, 1e-8, False, 2, 1)  # fmt: skip

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from acvsdps.algos.settings import OFFPOLICY_RANGES, RANDOM_STEPS, check_replay
 from acvsdps.config import TrainSpec, critic_n_params
-from acvsdps.core.ranges import ACTIVATION, OUTPUT, Check, check_ranges, flag, integer, number, pair
+from acvsdps.core.ranges import ACTIVATION, OUTPUT, Check, check_ranges, flag, integer, number, one_of, pair
 from acvsdps.envs import env_dims
 
 #: The range of every setting (issue 17): the family's (replay, noise, schedule), then DDPG's own.
@@ -21,6 +21,7 @@ DDPG_RANGES: dict[str, Check] = {
     "invert_bounds": (pair(number(), ordered=True), "two finite numbers lo,hi with lo < hi (the action bounds of inverting gradients)"),
     "critic_lr": (number(0, lo_open=True), "a finite number > 0 (the critic's Adam learning rate)"),
     "actor_lr": (number(0, lo_open=True), "a finite number > 0 (the actor's Adam learning rate)"),
+    "optimizer": (one_of("adam", "sgd"), "adam or sgd (the optimiser of actor and critic: Adam, the paper's, or plain SGD theta -= lr grad, no momentum)"),
     "adam_betas": (pair(number(0, 1, hi_open=True)), "two numbers b1,b2 in [0, 1) (Adam's moment decays)"),
     "adam_eps": (number(0, lo_open=True), "a finite number > 0 (Adam's epsilon)"),
     "tau": (number(0, 1, lo_open=True), "a number in (0, 1] (the soft target update factor)"),
@@ -54,6 +55,10 @@ class DDPGSettings:
     """Actor Adam learning rate (paper 0.01; original 0.005)."""
     adam_betas: tuple[float, float] = (0.9, 0.999)
     adam_eps: float = 1e-8
+    optimizer: str = "adam"
+    """``adam`` (the paper) or ``sgd``: plain SGD, ``theta <- theta - lr grad`` with the same ``actor_lr`` and
+    ``critic_lr``, no momentum (torch.optim.SGD's defaults; the Adam moments stay zero, ``adam_betas`` and
+    ``adam_eps`` unused): the factor ladder's optimiser rung (issue 20, deviation 67)."""
     gamma: float = 0.99
     """Discount factor, also used by the paper's CMA-ES fitness."""
     tau: float = 0.001
@@ -91,6 +96,12 @@ class DDPGSettings:
     clip_actions: bool = False
     """Clip ``mu(s) + noise`` into [-1, 1] before it is sent and stored (Stable-Baselines3); the paper's DDPG
     sends it unclipped (the car clips it for the dynamics, its reward uses it raw)."""
+    train_freq: int = 1
+    """The ``minibatches`` updates happen only at the counted interactions ``k * train_freq`` (the paper: 1, every
+    step; Stable-Baselines3's ``train_freq``; :data:`acvsdps.algos.settings.OFFPOLICY_NEUTRAL`)."""
+    replay: str = "random"
+    """Once the buffer is full, a new sample overwrites a uniformly random slot among the last M - F (``random``,
+    the paper's) or the oldest of them (``fifo``, a ring; with ``buffer_keep=0`` Stable-Baselines3's buffer)."""
 
     def __post_init__(self):
         check_ranges(self, DDPG_RANGES)
@@ -110,7 +121,7 @@ def ddpg_memory(spec: TrainSpec) -> int:
 def ddpg_cost(spec: TrainSpec) -> float:
     """Rough relative cost of a job (microseconds of the numba engine on one core), for sweep's balancing only."""
     per_update = 15.0 + 0.035 * (spec.n_params - 51)  # measured: 5x5 about 15 us, 20x10 about 23 us
-    return (spec.budget or 0) * len(spec.seeds) * (4.0 + spec.minibatches * per_update)
+    return (spec.budget or 0) * len(spec.seeds) * (4.0 + spec.minibatches * per_update / spec.settings.train_freq)
 
 
 def ddpg_settings(protocol: str = "paper", **overrides) -> DDPGSettings:

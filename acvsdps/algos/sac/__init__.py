@@ -9,7 +9,7 @@ family's loop; ``engines.py``, ``kernels.py``: its numba learners and update.
 from __future__ import annotations
 
 from acvsdps.algos.sac.settings import DEFAULT_SAC_BUDGET, SAC_RANGES, SACSettings, sac_cost, sac_memory
-from acvsdps.algos.settings import offpolicy_flags
+from acvsdps.algos.settings import OFFPOLICY_NEUTRAL, offpolicy_flags
 from acvsdps.core.registry import Algorithm, register
 
 ENTRY = register(
@@ -28,6 +28,8 @@ ENTRY = register(
         engines=("numba",),
         flags=offpolicy_flags(terminal_mask_default="on"),
         budget_flag=True,
+        # added after runs were published: left out of the configuration's hash at these values
+        id_neutral=OFFPOLICY_NEUTRAL,
         presets={"zoo": "acvsdps.algos.sac.settings:zoo_settings"},
     )
 )

@@ -102,6 +102,12 @@ class SACSettings:
     """y = r + gamma (1 - done) (...): no bootstrap from a termination (a time-limit truncation bootstraps)."""
     critic_hidden: tuple[int, int] = (20, 10)
     """The critics' hidden sizes (the tool's critic, the action joining after the first hidden layer; the paper: 256, 256)."""
+    train_freq: int = 1
+    """The ``minibatches`` updates happen only at the counted interactions ``k * train_freq`` (1: every step; the
+    family's, :data:`acvsdps.algos.settings.OFFPOLICY_NEUTRAL`; Stable-Baselines3's ``train_freq``)."""
+    replay: str = "random"
+    """Once the buffer is full, a new sample overwrites a random slot among the last M - F (``random``, the family's
+    rule) or the oldest of them (``fifo``: with ``buffer_keep=0`` Stable-Baselines3's buffer and the reference code's)."""
 
     def __post_init__(self):
         te = self.target_entropy
@@ -146,7 +152,7 @@ def sac_cost(spec: TrainSpec) -> float:
     """Rough relative cost of a job (microseconds of the numba engine on one core), for sweep's balancing only."""
     s = spec.settings
     per_update = 1.0 * s.batch_size  # measured on a loaded 2-core machine: 1.6-1.9 us per sample and update, 5x5 and 20x10 alike
-    return (spec.budget or 0) * len(spec.seeds) * (8.0 + s.minibatches * per_update)
+    return (spec.budget or 0) * len(spec.seeds) * (8.0 + s.minibatches * per_update / s.train_freq)
 
 
 def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str]]:

@@ -96,6 +96,12 @@ class TD3Settings:
     eval_episodes: int = 0
     """K test episodes from fixed starts (``reset(seed=0..K-1)``), noise-free, not counted, logged as
     ``phase=test`` at each evaluation point and at the run's end (0 = none; :mod:`acvsdps.algos.settings`)."""
+    train_freq: int = 1
+    """The ``minibatches`` updates happen only at the counted interactions ``k * train_freq`` (1: every step; the
+    family's, :data:`acvsdps.algos.settings.OFFPOLICY_NEUTRAL`; Stable-Baselines3's ``train_freq``)."""
+    replay: str = "random"
+    """Once the buffer is full, a new sample overwrites a random slot among the last M - F (``random``, the family's
+    rule) or the oldest of them (``fifo``: with ``buffer_keep=0`` Stable-Baselines3's buffer and the reference code's)."""
 
     def __post_init__(self):
         check_ranges(self, TD3_RANGES)
@@ -125,7 +131,7 @@ def td3_cost(spec: TrainSpec) -> float:
     and steps, the actor every second update: about three DDPG updates of 64 samples)."""
     s = spec.settings
     per_update = (50.0 + 0.045 * (spec.n_params - 51)) * s.batch_size / 100
-    return (spec.budget or 0) * len(spec.seeds) * (4.0 + spec.minibatches * per_update)
+    return (spec.budget or 0) * len(spec.seeds) * (4.0 + spec.minibatches * per_update / s.train_freq)
 
 
 def td3_settings(protocol: str = "paper", **overrides) -> TD3Settings:
