@@ -20,6 +20,7 @@ from acvsdps.algos.ddpg.engines import make_ddpg_kernels
 from acvsdps.algos.ddpg.settings import DDPGSettings
 from acvsdps.algos.offpolicy import OffPolicy
 from acvsdps.core import rng as rngs
+from acvsdps.core.errors import ConfigError
 from acvsdps.envs import env_dims
 from acvsdps.numerics.nets import Controller, Critic, flatten, views
 from acvsdps.numerics.rollout import SATURATION
@@ -48,7 +49,16 @@ class DDPG(OffPolicy):
         # actor first, then critic, from each seed's init stream; each network is one flat [L, P] tensor
         actor_theta = flatten(self.actor.init(gens))
         critic_theta = flatten(self.critic.init(gens))
-        return make_ddpg_kernels(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, critic_theta, capacity)
+        engine = make_ddpg_kernels(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, critic_theta, capacity)
+        if s.actor_update == "cem":  # the actor improved gradient-free on the critic (issue 20): its normal draws, a lockstep stream
+            from acvsdps.algos.ddpg.actor_search import ActorSearch, cem_settings
+
+            if spec.engine != "numba":
+                raise ConfigError("actor_update=cem runs on the numba engine (--engine numba)")
+            self.actor_eps = rngs.Lockstep([rngs.generator(x, "actor_cem") for x in self.seeds], "normal")
+            self.STREAMS = (*OffPolicy.STREAMS, "actor_eps")  # checkpointed with the family's
+            engine.search = ActorSearch(engine, cem_settings(s.actor_popsize), self.actor_eps)
+        return engine
 
     def update(self, batch) -> None:
         """One full update of every learner on the given minibatch ``[L, N, width]`` (tests: the reference check)."""

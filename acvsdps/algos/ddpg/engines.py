@@ -54,8 +54,13 @@ class NumbaDDPG:
             *actor.hidden, *critic.hidden, *codes(s.activation, s.actor_output),
             s.inverting_gradients, float(s.invert_bounds[0]), float(s.invert_bounds[1]), s.terminal_mask,
             s.gamma, s.tau, s.critic_l2, s.actor_lr, s.critic_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps,
-            s.optimizer == "sgd", actor.n_in, actor.n_out,
+            s.optimizer == "sgd", s.actor_update == "gradient", actor.n_in, actor.n_out,
         )  # fmt: skip
+        self.codes = codes(s.activation, s.actor_output)
+        #: ``actor_update=cem``: the actor's gradient-free search (:class:`acvsdps.algos.ddpg.actor_search.ActorSearch`,
+        #: set by the backend), one generation after each critic update; its distributions in ``extra_state``
+        self.search = None
+        self.extra_state: dict[str, np.ndarray] = {}
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.policy(obs)
@@ -66,9 +71,18 @@ class NumbaDDPG:
     def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None) -> None:
         """``n_updates`` full updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``."""
         buf = self.buffer if buffer is None else buffer
+        idx = np.ascontiguousarray(idx, dtype=np.int64)
         with FTZ:
-            K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
-                          self.m_c, self.v_c, self.steps, n_updates, buf, np.ascontiguousarray(idx, dtype=np.int64), *self._cfg)  # fmt: skip
+            if self.search is None:
+                K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
+                              self.m_c, self.v_c, self.steps, n_updates, buf, idx, *self._cfg)  # fmt: skip
+            else:  # each update: the critic's step (the kernel, the actor left alone), then the actor's search on the updated critic
+                N = idx.shape[1] // n_updates
+                for k in range(n_updates):
+                    part = np.ascontiguousarray(idx[:, k * N : (k + 1) * N])
+                    K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
+                                  self.m_c, self.v_c, self.steps + k, 1, buf, part, *self._cfg)  # fmt: skip
+                    self.search.step(part, buf)
         self.steps += n_updates
 
     def set_steps(self, steps: int) -> None:
@@ -78,7 +92,7 @@ class NumbaDDPG:
         return finite_rows(self)
 
     def state_arrays(self) -> dict[str, np.ndarray]:
-        return {k: getattr(self, k) for k in STATE}
+        return {**{k: getattr(self, k) for k in STATE}, **self.extra_state}
 
     def tensors(self) -> dict[str, torch.Tensor]:
         """The networks as torch tensors ``[L, P]`` sharing the arrays' memory (updated in place, so made once)."""

@@ -36,10 +36,12 @@ from acvsdps.numerics.kernels import (
 def ddpg_update(
     actor, critic, actor_t, critic_t, m_a, v_a, m_c, v_c, t0, n_updates, buffer, idx,
     h1, h2, c1, c2, act_kind, out_kind, invert, inv_lo, inv_hi, terminal_mask,
-    gamma, tau, l2, lr_a, lr_c, beta1, beta2, eps, use_sgd, ds, da,
+    gamma, tau, l2, lr_a, lr_c, beta1, beta2, eps, use_sgd, update_actor, ds, da,
 ):  # fmt: skip
     """``n_updates`` full DDPG updates (spec §3) for every learner ``l``, the k-th with Adam step ``t0 + k + 1``
-    (``use_sgd``: plain SGD steps ``theta -= lr grad`` instead, the moments untouched: ``optimizer=sgd``).
+    (``use_sgd``: plain SGD steps ``theta -= lr grad`` instead, the moments untouched: ``optimizer=sgd``;
+    ``update_actor`` false: the critic's step and its target's only, the actor left to a gradient-free search,
+    ``actor_update=cem``, :mod:`acvsdps.algos.ddpg.actor_search`).
 
     States have ``ds`` dimensions and actions ``da`` (2 and 1 on the mountain car); a replay row is
     ``s (ds) | a (da) | r | s' (ds) | goal``.  Update ``k`` of learner ``l`` uses the minibatch ``buffer[l, idx[l, kN:(k+1)N]]``
@@ -150,49 +152,50 @@ def ddpg_update(
                 sgd(th_c, gc, flr_c)
             else:
                 adam(th_c, gc, m_c[l], v_c[l], lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
-            # actor step: ascend Q(s, mu(s)) through the updated critic
-            actor_forward(th_a, S, X1, G1, X2, G2, X3, API, h1, h2, N, act_kind, out_kind, ds, da)
-            critic_hidden(th_c, S, API, Z1, H1, Z2, H2, c1, c2, N, act_kind, ds, da)
-            for j in range(da):
-                for n in range(N):
-                    DX3[j, n] = ZERO
-                for kk in range(c2):
-                    w = th_c[cW3 + kk] * th_c[cWa + j * c2 + kk]
+            polyak(tc, th_c, ftau)  # (the actor step below reads the updated critic, not its target: the order of the two soft updates is free)
+            if update_actor:
+                # actor step: ascend Q(s, mu(s)) through the updated critic
+                actor_forward(th_a, S, X1, G1, X2, G2, X3, API, h1, h2, N, act_kind, out_kind, ds, da)
+                critic_hidden(th_c, S, API, Z1, H1, Z2, H2, c1, c2, N, act_kind, ds, da)
+                for j in range(da):
                     for n in range(N):
-                        h = H2[kk, n]
-                        DX3[j, n] += (ONE - h * h) * w  # dQ/da_j
-                for n in range(N):
-                    dqa = DX3[j, n]
-                    a_jn = API[j, n]
-                    if invert:  # Hausknecht & Stone: scale by the room left towards the bound it pushes to
-                        dqa = dqa * (hi - a_jn) / span if dqa > ZERO else dqa * (a_jn - lo) / span
-                    dx = dqa * m_one_over_n
-                    if out_kind == OUT_TANH:
-                        dx = dx * (ONE - a_jn * a_jn)
-                    DX3[j, n] = dx
-            for kk in range(h2):
-                for n in range(N):
-                    g = G2[kk, n]
-                    d = DX3[0, n] * th_a[aW3 + kk * da]  # the first action's term alone: one action is as before
-                    for j in range(1, da):
-                        d += DX3[j, n] * th_a[aW3 + kk * da + j]
-                    DX2[kk, n] = d * (ONE - g * g)
-            back_dense(th_a, aW2, DX2, h1, h2, DX1, N)
-            back_act_rows(DX1, X1, h1, N, act_kind)
-            grad_dense(ga, 0, ds * h1, S, DX1, ds, h1, N)
-            grad_dense(ga, aW2, ab2, G1, DX2, h1, h2, N)
-            grad_dense(ga, aW3, ab3, G2, DX3, h2, da, N)
-            if use_sgd:
-                sgd(th_a, ga, flr_a)
-            else:
-                adam(th_a, ga, m_a[l], v_a[l], lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
-            polyak(ta, th_a, ftau)
-            polyak(tc, th_c, ftau)
+                        DX3[j, n] = ZERO
+                    for kk in range(c2):
+                        w = th_c[cW3 + kk] * th_c[cWa + j * c2 + kk]
+                        for n in range(N):
+                            h = H2[kk, n]
+                            DX3[j, n] += (ONE - h * h) * w  # dQ/da_j
+                    for n in range(N):
+                        dqa = DX3[j, n]
+                        a_jn = API[j, n]
+                        if invert:  # Hausknecht & Stone: scale by the room left towards the bound it pushes to
+                            dqa = dqa * (hi - a_jn) / span if dqa > ZERO else dqa * (a_jn - lo) / span
+                        dx = dqa * m_one_over_n
+                        if out_kind == OUT_TANH:
+                            dx = dx * (ONE - a_jn * a_jn)
+                        DX3[j, n] = dx
+                for kk in range(h2):
+                    for n in range(N):
+                        g = G2[kk, n]
+                        d = DX3[0, n] * th_a[aW3 + kk * da]  # the first action's term alone: one action is as before
+                        for j in range(1, da):
+                            d += DX3[j, n] * th_a[aW3 + kk * da + j]
+                        DX2[kk, n] = d * (ONE - g * g)
+                back_dense(th_a, aW2, DX2, h1, h2, DX1, N)
+                back_act_rows(DX1, X1, h1, N, act_kind)
+                grad_dense(ga, 0, ds * h1, S, DX1, ds, h1, N)
+                grad_dense(ga, aW2, ab2, G1, DX2, h1, h2, N)
+                grad_dense(ga, aW3, ab3, G2, DX3, h2, da, N)
+                if use_sgd:
+                    sgd(th_a, ga, flr_a)
+                else:
+                    adam(th_a, ga, m_a[l], v_a[l], lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
+                polyak(ta, th_a, ftau)
 
 
 def warm_up() -> None:
     """Compile (or load from the on-disk cache) DDPG's update once per activation and output, on tiny inputs (one
-    compilation serves both optimisers: ``use_sgd`` is a runtime flag)."""
+    compilation serves both optimisers: ``use_sgd`` is a runtime flag), and ``actor_update=cem``'s scoring kernel."""
     f = np.float32
     for act in (RELU, SOFTPLUS):
         for out in (OUT_TANH, OUT_LINEAR):
@@ -201,4 +204,7 @@ def warm_up() -> None:
             buf = np.zeros((1, 4, 7), f)
             ddpg_update(a, c, a.copy(), c.copy(), a.copy(), a.copy(), c.copy(), c.copy(), 0, 1, buf, np.zeros((1, 8), np.int64),
                         5, 5, 20, 10, act, out, act == SOFTPLUS, -1.2, 1.2, False, 0.99, 0.001, 0.0064, 0.01, 0.005,
-                        0.9, 0.999, 1e-8, False, 2, 1)  # fmt: skip
+                        0.9, 0.999, 1e-8, False, True, 2, 1)  # fmt: skip
+            from acvsdps.algos.ddpg.actor_search import critic_objective  # actor_update=cem's scoring of the candidates
+
+            critic_objective(np.zeros((1, 2, 51), f), c, buf, np.zeros((1, 8), np.int64), 5, 5, 20, 10, act, out, 2, 1)

@@ -22,6 +22,9 @@ DDPG_RANGES: dict[str, Check] = {
     "critic_lr": (number(0, lo_open=True), "a finite number > 0 (the critic's Adam learning rate)"),
     "actor_lr": (number(0, lo_open=True), "a finite number > 0 (the actor's Adam learning rate)"),
     "optimizer": (one_of("adam", "sgd"), "adam or sgd (the optimiser of actor and critic: Adam, the paper's, or plain SGD theta -= lr grad, no momentum)"),
+    "actor_update": (one_of("gradient", "cem"), "gradient or cem (how the actor ascends the critic: its analytic gradient, the paper's, or one "
+                     "generation of CEM-RL's cross-entropy method per update on the same mean Q)"),
+    "actor_popsize": (lambda v: integer(2)(v) and v % 2 == 0, "an even integer >= 2 (candidate actors per update of actor_update=cem; mirrored pairs)"),
     "adam_betas": (pair(number(0, 1, hi_open=True)), "two numbers b1,b2 in [0, 1) (Adam's moment decays)"),
     "adam_eps": (number(0, lo_open=True), "a finite number > 0 (Adam's epsilon)"),
     "tau": (number(0, 1, lo_open=True), "a number in (0, 1] (the soft target update factor)"),
@@ -59,6 +62,14 @@ class DDPGSettings:
     """``adam`` (the paper) or ``sgd``: plain SGD, ``theta <- theta - lr grad`` with the same ``actor_lr`` and
     ``critic_lr``, no momentum (torch.optim.SGD's defaults; the Adam moments stay zero, ``adam_betas`` and
     ``adam_eps`` unused): the factor ladder's optimiser rung (issue 20, deviation 67)."""
+    actor_update: str = "gradient"
+    """``gradient`` (the paper: Adam or SGD on ``-mean_N Q(s, mu(s))``) or ``cem``: after each critic update, one
+    generation of CEM-RL's cross-entropy method (the ``cem`` algorithm's strategy, its defaults: variance 1e-3,
+    added variance 1e-3 decaying to 1e-5) over the actor's parameters, scoring ``actor_popsize`` candidates by
+    the updated critic's mean ``Q(s, mu(s))`` over the update's minibatch: the factor ladder's analytic-gradient
+    rung (issue 20, :mod:`acvsdps.algos.ddpg.actor_search`; numba engine)."""
+    actor_popsize: int = 10
+    """Candidate actors per update with ``actor_update=cem`` (CEM-RL's population, 10; even: mirrored pairs)."""
     gamma: float = 0.99
     """Discount factor, also used by the paper's CMA-ES fitness."""
     tau: float = 0.001
