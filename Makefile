@@ -14,7 +14,7 @@ TEST_WORKERS ?= 2
 # rewrites every test file's asserts again in each of its workers (collection 9 s instead of 5.5 s here)
 unexport PYTHONDONTWRITEBYTECODE
 
-.PHONY: help setup lint test test-slow demo reproduce reproduce-tasks reproduce-algorithms bench bench-quick bench-ray clean
+.PHONY: help setup lint test test-slow demo reproduce reproduce-tasks reproduce-algorithms reproduce-factors bench bench-quick bench-ray clean
 
 help:
 	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 4 minutes)"
@@ -24,6 +24,7 @@ help:
 	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
 	@echo "make reproduce-tasks  DDPG and CMA-ES on gym:Pendulum-v1 (10 seeds) and gym:Swimmer-v5 (5 seeds), report into docs/results/tasks (installs the mujoco extra; about 6 minutes)"
 	@echo "make reproduce-algorithms  TD3, SAC, sep-CMA-ES, CEM, ARS, OpenAI-ES beside DDPG and CMA-ES: defaults, zoo presets, ARS on Swimmer; reports into docs/results/algorithms (installs the mujoco extra)"
+	@echo "make reproduce-factors  the factor ladder (docs/factors.md): every rung of the study factors on 10 seeds at the paper's budgets, report into docs/results/factors"
 	@echo "make bench      acvsdps beside Stable-Baselines3 and pycma, same settings (installs the bench extra; ~8 min)"
 	@echo "make bench-ray  sweep's Ray executor beside the local one on this machine: wall time, bytes per job, identical logs (~8 min)"
 	@echo "make clean      remove the virtualenv and demo outputs"
@@ -109,6 +110,21 @@ reproduce-algorithms: setup $(VENV)/.mujoco
 	$(ACV) report $(ALGO_RUNS)/defaults/runs --study none --out $(ALGO_RUNS)/defaults
 	$(ACV) report $(ALGO_RUNS)/zoo/runs --study none --out $(ALGO_RUNS)/zoo
 	$(ACV) report $(ALGO_RUNS)/swimmer/runs --study none --out $(ALGO_RUNS)/swimmer
+
+# What explains DDPG's advantage? (issue 20; docs/factors.md)  The factor ladder, the study factors: each rung (CMA-ES on
+# an open-loop DMP and on a linear controller, the paper's CMA-ES and DDPG, DDPG with each sample used once, with one
+# sample per update, with plain SGD and with 4 minibatches per step) on FACTOR_SEEDS at the paper's budgets (DDPG
+# 200,000 interactions, CMA-ES 200 generations) in one sweep (resumable), then the report: its section "What explains
+# DDPG's advantage?" and the ladder figure.
+# FACTOR_BUDGETS shrinks it for a check, e.g. make reproduce-factors FACTOR_SEEDS=0-1
+# FACTOR_BUDGETS="--budget ddpg=3000 --generations 3" FACTOR_RUNS=/tmp/factors/runs FACTOR_RESULTS=/tmp/factors
+FACTOR_RUNS ?= docs/results/factors/runs
+FACTOR_RESULTS ?= docs/results/factors
+FACTOR_SEEDS ?= 0-9
+FACTOR_BUDGETS ?=
+reproduce-factors: setup
+	$(ACV) sweep --study factors --seeds $(FACTOR_SEEDS) --seeds-per-job 5 $(FACTOR_BUDGETS) --out $(FACTOR_RUNS)
+	$(ACV) report $(FACTOR_RUNS) --study factors --out $(FACTOR_RESULTS)
 
 # acvsdps beside Stable-Baselines3 DDPG and pycma, same settings, one core each (docs/performance.md).
 $(VENV)/.bench: $(VENV)/.installed

@@ -3,7 +3,8 @@
 1. :mod:`.episodes` - configurations (columns, labels, order) and which episodes are used;
 2. :mod:`.curves` - per-run curves on a common grid of interactions, aggregates with bootstrap bands;
 3. :mod:`.complexity` - censored sample complexity (first success, "stays"), Kaplan-Meier, and the
-   one pairwise comparison (probability of improvement, Mann-Whitney U, common horizon);
+   one pairwise comparison (probability of improvement, Mann-Whitney U, common horizon); :mod:`.ladder`
+   - a factor ladder of configurations on those (medians, their ratios to the endpoints, rung over rung);
 4. :mod:`.outcomes` - what each run ended as, its stability, the run that stands for a configuration.
 
 :mod:`.options` holds the one options object (:class:`Options`, the :class:`StayRule` among it),
@@ -42,6 +43,7 @@ from acvsdps.analysis.complexity import (
 from acvsdps.analysis.curves import STAT_FUNCS, aggregate_curves, bootstrap_ci, interaction_grid, pooled_curve, run_curves, statistic
 from acvsdps.analysis.episodes import (
                                          CONFIG_KEYS,
+                                         FREE_SETTINGS,
                                          OTHER_COLORS,
                                          RUN_KEYS,
                                          Config,
@@ -51,16 +53,20 @@ from acvsdps.analysis.episodes import (
                                          config_label,
                                          config_order,
                                          configs_table,
+                                         default_settings,
                                          meta_label,
                                          ordered_episodes,
                                          ordered_labels,
                                          resolve,
+                                         row_settings,
                                          run_table,
                                          select_episodes,
+                                         settings_match,
                                          size_params,
                                          with_labels,
 )
 from acvsdps.analysis.format import FORMATTER, format_count
+from acvsdps.analysis.ladder import Ladder, Ratio, Step, factor_ladder, median_ratio
 from acvsdps.analysis.options import (
                                          EPISODE_DESCRIPTIONS,
                                          EPISODE_VIEWS,

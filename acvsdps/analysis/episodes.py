@@ -12,6 +12,7 @@ names exactly one configuration.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import zlib
@@ -127,19 +128,26 @@ def ordered_labels(frame: pd.DataFrame) -> list[str]:
 
 #: Longest settings text a label may carry (:func:`cfg_names`); a longer one is replaced by the hash.
 MAX_CFG_NAME = 48
+#: Longest text of the second way of naming (the settings off the defaults, :func:`cfg_names`).
+MAX_CFG_NAME_OFF_DEFAULTS = 60
 
 
 def cfg_names(metas: list[dict[str, Any]]) -> dict[str, str]:
     """For the configuration hashes (``cfg``) that share a label, the settings in which they differ, as
     ``"k=v, k=v"`` (the budget and the algorithm's settings by name, from each run's ``_run.json``), for
     :func:`with_labels`: a legend then says what tells two configurations apart.  Where one of a label's
-    texts would be empty, longer than :data:`MAX_CFG_NAME` characters or not unique, all of that label's
-    configurations keep their hashes."""
+    texts would be empty, longer than :data:`MAX_CFG_NAME` characters or not unique, each of that label's
+    configurations is named instead by its settings off the algorithm's defaults (:func:`default_settings`;
+    the budget when it is not the default one), ``"defaults"`` for the one that has none, as long as every
+    such text is unique and at most :data:`MAX_CFG_NAME_OFF_DEFAULTS` characters (a factor ladder's DDPG rungs:
+    ``defaults``, ``batch_size=1``, ``optimizer=sgd``...); else all of them keep their hashes."""
     by_label: dict[str, dict[str, dict[str, Any]]] = {}
+    configs: dict[str, dict[str, Any]] = {}
     for m in metas:
         c, cid = m.get("config"), m.get("config_id")
         if isinstance(c, dict) and cid:
             by_label.setdefault(meta_label(m), {})[str(cid)] = {"budget": c.get("budget"), **(c.get("settings") or {})}
+            configs[str(cid)] = c
     out: dict[str, str] = {}
     for cfgs in by_label.values():
         if len(cfgs) < 2:
@@ -148,8 +156,33 @@ def cfg_names(metas: list[dict[str, Any]]) -> dict[str, str]:
         differ = [k for k in keys if len({json.dumps(f.get(k), sort_keys=True) for f in cfgs.values()}) > 1]
         texts = {cid: ", ".join(f"{k}={_setting_text(f.get(k))}" for k in differ) for cid, f in cfgs.items()}
         ok = len(set(texts.values())) == len(texts) and all(0 < len(t) <= MAX_CFG_NAME for t in texts.values())
+        if not ok:
+            off = _off_defaults([configs[cid] for cid in cfgs])
+            if off is not None and all(len(t) <= MAX_CFG_NAME_OFF_DEFAULTS for t in off) and len(set(off)) == len(off):
+                texts, ok = dict(zip(cfgs, off)), True
         out.update({cid: t if ok else cid for cid, t in texts.items()})  # all by their settings, or all by their hashes
     return out
+
+
+def _off_defaults(configs: list[Mapping[str, Any]]) -> list[str] | None:
+    """Each configuration's settings (its ``_run.json``'s ``config``) that are not its algorithm's defaults at its
+    protocol and env, ``"k=v, k=v"`` (the budget first when it is not the default), leaving out the ones the
+    columns say (:data:`COLUMN_SETTINGS`) and those off the defaults in every one of ``configs`` alike (they tell
+    none apart); ``"defaults"`` for one without any.  None when an algorithm is not registered."""
+    from acvsdps.core.registry import find
+
+    offs = []
+    for config in configs:
+        algo, protocol, env = str(config.get("algo")), str(config.get("protocol", "paper")), str(config.get("env", "mountaincar"))
+        base, entry = default_settings(algo, protocol, env), find(algo)
+        if base is None or entry is None:
+            return None
+        off = {"budget": _setting_text(config.get("budget"))} if config.get("budget") != entry.default_budget else {}
+        off.update({k: _setting_text(v) for k, v in sorted((config.get("settings") or {}).items())
+                    if k in base and k not in COLUMN_SETTINGS and _plain(v) != base[k]})  # fmt: skip
+        offs.append(off)
+    alike = {k for k, v in offs[0].items() if all(o.get(k) == v for o in offs[1:])}
+    return [", ".join(f"{k}={v}" for k, v in o.items() if k not in alike) or "defaults" for o in offs]
 
 
 def _setting_text(v: Any) -> str:
@@ -196,44 +229,135 @@ def meta_label(meta: dict[str, Any]) -> str:
                         c.get("settings"))  # fmt: skip
 
 
+#: Settings a study's configuration matches at any value unless it names them: how long a run goes (a search's
+#: ``generations``; the interaction budget is no setting) and how it is tested (``eval_every``, ``eval_episodes``:
+#: episodes that are not counted), so that a short run of a configuration is still that configuration.
+FREE_SETTINGS = ("generations", "eval_every", "eval_episodes")
+#: Settings the configuration columns already say: ``minibatches``, and the controller's kind and basis (its ``size``:
+#: ``linear``, ``dmp10``).
+COLUMN_SETTINGS = ("minibatches", "controller", "basis")
+
+
 @dataclass(frozen=True)
 class Config:
-    """A configuration as a study names it, by column values: ``Config("ddpg", "5x5", minibatches=1)``.
-    It stands for every configuration hash (``cfg``) with those columns at a protocol and env."""
+    """A configuration as a study names it, by column values and, where it is not the algorithm's default, by
+    settings: ``Config("ddpg", "5x5", minibatches=1)`` (the paper's DDPG: every setting at its default),
+    ``Config("ddpg", "5x5", 1, settings=(("batch_size", 1),))`` (the same with one sample per minibatch),
+    ``Config("cmaes", "dmp10")`` (the controller is in the size).  It stands for every configuration hash
+    (``cfg``) with those columns at a protocol and env whose settings (its runs' ``_run.json``) are the
+    algorithm's defaults at that protocol and env but for the ``settings`` named (:func:`settings_match`;
+    :data:`FREE_SETTINGS` at any value): a configuration with a non-default setting is never taken for one
+    that names none."""
 
     algo: str
     size: str
     minibatches: int = 0
+    settings: tuple[tuple[str, Any], ...] = ()
+    """The settings it names, ``(name, value)`` pairs (a tuple setting's value a tuple); every other one at its default."""
+
+    def __post_init__(self) -> None:
+        items = self.settings.items() if isinstance(self.settings, Mapping) else self.settings
+        pairs = tuple((str(k), tuple(v) if isinstance(v, list) else v) for k, v in items)
+        if len({k for k, _ in pairs}) != len(pairs):
+            raise AnalysisError(f"{self.algo} {self.size}: a setting named twice in {pairs!r}")
+        object.__setattr__(self, "settings", pairs)
 
     def label(self, protocol: str = "paper", env: str = "mountaincar") -> str:
-        return config_label(self.algo, self.minibatches, self.size, protocol, env)
+        """Its label as the runs' would read (:func:`config_label`), its named settings appended:
+        ``DDPG x1 5x5 [batch_size=1]``."""
+        base = config_label(self.algo, self.minibatches, self.size, protocol, env)
+        return base + (f" [{settings_text(self.settings)}]" if self.settings else "")
 
-    def matches(self, algo: Any, minibatches: Any, size: Any, protocol: Any, env: Any, at: tuple[str, str]) -> bool:
-        """Whether a configuration's columns are this one's at ``at = (protocol, env)``."""
+    def matches(self, algo: Any, minibatches: Any, size: Any, protocol: Any, env: Any, at: tuple[str, str],
+                settings: Mapping[str, Any] | None = None) -> bool:  # fmt: skip
+        """Whether a configuration's columns are this one's at ``at = (protocol, env)`` and its ``settings``
+        (by name, from its ``_run.json``; None: not known) are this one's (:func:`settings_match`)."""
         return (str(algo) == self.algo and str(size) == self.size and int(minibatches) == self.minibatches
-                and (str(protocol), str(env)) == tuple(at))
+                and (str(protocol), str(env)) == tuple(at) and settings_match(self, settings, str(protocol), str(env)))
 
 
-def configs_table(df: pd.DataFrame) -> pd.DataFrame:
+def settings_text(pairs: tuple[tuple[str, Any], ...]) -> str:
+    """``batch_size=1, optimizer=sgd``: named settings as labels write them."""
+    return ", ".join(f"{k}={_setting_text(v)}" for k, v in pairs)
+
+
+def _plain(v: Any) -> Any:
+    """A setting's value as ``_run.json`` holds it (tuples as lists)."""
+    return json.loads(json.dumps(v))
+
+
+def default_settings(algo: str, protocol: str, env: str, named: tuple[tuple[str, Any], ...] = ()) -> dict[str, Any] | None:
+    """Every setting of ``algo`` at ``protocol`` and ``env`` as ``make_spec`` would make it with the ``named``
+    settings and no other (the protocol's, then the task's defaults: :class:`acvsdps.core.registry.Algorithm`), as
+    ``_run.json`` holds them; None when the algorithm is not registered or refuses them (a setting it does not have)."""
+    from acvsdps.core.registry import find
+
+    entry = find(algo)
+    if entry is None:
+        return None
+    given = dict(named)
+    try:
+        if entry.task_defaults is not None and protocol in entry.protocols:
+            given = {**{k: v for k, v in entry.task_defaults(env).items() if k not in entry.protocols[protocol]}, **given}
+        made = entry.make_settings(protocol, given)
+    except (ConfigError, TypeError, ValueError):
+        return None
+    return _plain(dataclasses.asdict(made))
+
+
+def settings_match(want: Config, settings: Mapping[str, Any] | None, protocol: str = "paper", env: str = "mountaincar") -> bool:
+    """Whether a configuration whose settings are ``settings`` (by name, from its runs' ``_run.json``) is ``want``:
+    every setting ``want`` names has its value, and every other one its default at ``protocol`` and ``env``
+    (:func:`default_settings`), except :data:`COLUMN_SETTINGS` (the columns say them) and :data:`FREE_SETTINGS`
+    (any value).  A setting the runs' ``_run.json`` lacks (it was added after they ran) counts at its default; one
+    this code does not know is left out.  ``settings`` None (no ``_run.json``: hand-made logs): only a configuration
+    that names no setting matches, by its columns alone."""
+    if settings is None:
+        return not want.settings
+    named = dict(want.settings)
+    base = default_settings(want.algo, protocol, env)
+    expected = default_settings(want.algo, protocol, env, want.settings)
+    if base is None or expected is None:  # not registered here, or a setting it does not have: the named ones only
+        return all(k in settings and _plain(settings[k]) == _plain(v) for k, v in named.items())
+    for k, v in expected.items():
+        if k in COLUMN_SETTINGS or (k in FREE_SETTINGS and k not in named):
+            continue
+        if _plain(settings.get(k, base[k])) != v:
+            return False
+    return True
+
+
+def configs_table(df: pd.DataFrame, settings: Mapping[str, Mapping[str, Any]] | None = None) -> pd.DataFrame:
     """One row per configuration of a labelled table (episodes or runs): its columns, ``label``,
-    ``n_runs`` (distinct seeds), in :func:`config_order`."""
-    cols = [*CONFIG_KEYS, "label", "n_runs"]
+    ``n_runs`` (distinct seeds), ``settings`` (its settings by name as JSON text, from ``settings``: each
+    configuration hash's, :func:`cfg_settings`; None where not known), in :func:`config_order`."""
+    cols = [*CONFIG_KEYS, "label", "n_runs", "settings"]
     if df is None or len(df) == 0:
         return pd.DataFrame(columns=cols)
     df = with_labels(df)
     t = df.groupby([*CONFIG_KEYS, "label"], sort=False, dropna=False)["seed"].nunique().rename("n_runs").reset_index()
+    known = settings or {}
+    t["settings"] = [json.dumps(known[str(c)], sort_keys=True) if str(c) in known else None for c in t["cfg"]]
     order = {lab: i for i, lab in enumerate(ordered_labels(t))}
     return t.assign(_o=t["label"].map(order)).sort_values("_o").drop(columns="_o").reset_index(drop=True)[cols]
+
+
+def row_settings(row: Any) -> dict[str, Any] | None:
+    """A configuration's settings by name from its row of :func:`configs_table` (None where not known)."""
+    text = getattr(row, "settings", None)
+    return json.loads(text) if isinstance(text, str) else None
 
 
 def resolve(configs: pd.DataFrame, want: Config, protocol: str = "paper", env: str = "mountaincar") -> tuple[str | None, str]:
     """The label of the configuration of ``configs`` (:func:`configs_table`) that ``want`` names at
     ``protocol``/``env``, and the label wanted; when several configuration hashes match, the one with
-    the most runs (then the larger label).  ``(None, wanted)`` if none does."""
+    the most runs (then the larger label).  ``(None, wanted)`` if none does.  A configuration is ``want``
+    by its columns and, where ``configs`` has them, by its settings (:meth:`Config.matches`)."""
     wanted = want.label(protocol, env)
     if configs is None or len(configs) == 0:
         return None, wanted
-    hit = [r for r in configs.itertuples(index=False) if want.matches(r.algo, r.minibatches, r.size, r.protocol, r.env, (protocol, env))]
+    hit = [r for r in configs.itertuples(index=False)
+           if want.matches(r.algo, r.minibatches, r.size, r.protocol, r.env, (protocol, env), row_settings(r))]  # fmt: skip
     if not hit:
         return None, wanted
     return max(hit, key=lambda r: (int(r.n_runs), r.label)).label, wanted

@@ -252,12 +252,18 @@ Examples:
   acvsdps sweep --algos ddpg,cmaes --sizes 5x5 --seeds 0-2 --budget-ddpg 20000 --budget-cmaes 200000
   acvsdps sweep --algos ddpg --seeds 0-4 --set tau=0.001,0.01 --set critic_hidden=[20,10],[40,20]
   acvsdps sweep --sizes 5x5,20x10 --seeds 0-29 --seeds-per-job 5 --executor ray --address auto
+  acvsdps sweep --study factors --seeds 0-9 --out runs/factors/
 """
+
+STUDY_HELP = ("Run a study's own grid instead of one given by --algos, --sizes and the settings: factors (the factor ladder, "
+              "docs/factors.md: every rung at its budget) or paper2016 (alias paper: the paper's grid, as make reproduce). "
+              "--seeds, --budget (e.g. ddpg=20000) and --generations shrink it; the options that shape a grid are refused with it.")
 
 
 @app.command(epilog=SWEEP_EPILOG)
 @_shortcuts("sweep", after="budget")
 def sweep(
+    ctx: typer.Context,
     algos: str = typer.Option("ddpg,cmaes", "--algos", help="Comma list of algorithms."),
     sizes: str = typer.Option("5x5", "--sizes", help="Comma list of controller sizes, e.g. 5x5,20x10."),
     seeds: str = typer.Option("0-9", "--seeds", "-s", help="Seeds of every configuration: N, A-B or a list; run together as one batched job."),
@@ -278,6 +284,7 @@ def sweep(
     config: Optional[str] = typer.Option(None, "--config", help=CONFIG_HELP),
     preset: Optional[str] = typer.Option(None, "--preset", help=PRESET_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No live table."),
+    study: Optional[str] = typer.Option(None, "--study", help=STUDY_HELP),
     **shortcuts: Any,
 ) -> None:
     """Run a grid of configurations (each configuration's seeds as one batched job) over worker processes or a Ray cluster."""
@@ -288,14 +295,17 @@ def sweep(
         raise ConfigError(f"--workers must be >= 0, got {workers}")
     if retries < 0:
         raise ConfigError(f"--retries must be >= 0, got {retries}")
-    algo_list = [a.strip() for a in algos.split(",") if a.strip()]
     given = _given(shortcuts)
-    settings = parse_set(set_, algo_list, several=True)
-    file = read_settings_file(config, algo_list).without(set(settings) | set(given))  # the command line wins
-    pre = _preset(preset, algo_list, [e.strip() for e in env.split(",") if e.strip()])
-    with naming_set(set_, {**_preset_labels(pre), **file.labels}):
-        specs = expand_grid(algos, sizes, seeds, protocol=protocol, env=env, engine=engine, device=device, budget=budget,
-                            settings=settings, algo_settings={a: file.for_algo(a) for a in file.algos()} if config else None, preset=preset, **given)  # fmt: skip
+    if study is not None:
+        specs = _study_specs(ctx, study, seeds, budget, given, engine=engine, device=device)
+    else:
+        algo_list = [a.strip() for a in algos.split(",") if a.strip()]
+        settings = parse_set(set_, algo_list, several=True)
+        file = read_settings_file(config, algo_list).without(set(settings) | set(given))  # the command line wins
+        pre = _preset(preset, algo_list, [e.strip() for e in env.split(",") if e.strip()])
+        with naming_set(set_, {**_preset_labels(pre), **file.labels}):
+            specs = expand_grid(algos, sizes, seeds, protocol=protocol, env=env, engine=engine, device=device, budget=budget,
+                                settings=settings, algo_settings={a: file.for_algo(a) for a in file.algos()} if config else None, preset=preset, **given)  # fmt: skip
     try:
         jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet, checkpoint_every=checkpoint_every,
                          restart=restart, executor=executor, address=address)  # fmt: skip
@@ -308,6 +318,51 @@ def sweep(
         for j in failed:
             print(f"acvsdps: job failed after {j.attempts} attempt(s): {j.label}: {j.error.splitlines()[-1] if j.error else ''}", file=sys.stderr)
         raise typer.Exit(1)
+
+
+#: The sweep options that shape a grid, refused beside --study (it runs the study's own): parameter -> flag.
+_GRID_OPTIONS = {"algos": "--algos", "sizes": "--sizes", "protocol": "--protocol", "env": "--envs", "set_": "--set", "config": "--config",
+                 "preset": "--preset"}  # fmt: skip
+
+
+def _study_specs(ctx: Any, name: str, seeds: str, budget: str | None, given: dict[str, Any], **common: Any) -> list:
+    """The jobs of ``sweep --study NAME`` (:func:`acvsdps.studies.sweep_grid`): the study's own grid on ``seeds``;
+    ``--budget`` and ``--generations`` replace its budgets.  A study that runs nothing, or an option that shapes a
+    grid beside it, is a one-line ConfigError."""
+    from acvsdps import studies
+    from acvsdps.run.sweep import parse_budgets
+
+    runnable = [s for s in studies.registered() if s.planned()]
+    names = ", ".join(s.name + (f" (or {', '.join(s.aliases)})" if s.aliases else "") for s in runnable)
+    try:
+        chosen = studies.get(name)
+    except ConfigError:
+        raise ConfigError(f"unknown study {name!r} for sweep: choose one of {names}") from None
+    if not chosen.planned():
+        raise ConfigError(f"study {name!r} names nothing to run: choose one of {names}")
+    for param, flag in _GRID_OPTIONS.items():
+        source = ctx.get_parameter_source(param)  # typer vendors click: its ParameterSource, matched by name
+        if source is not None and source.name != "DEFAULT":
+            raise ConfigError(f"--study {name} runs the study's own grid: {flag} does not apply (only --seeds, --budget and --generations change it)")
+    for setting in given:
+        if setting != "generations" and not setting.startswith("budget_"):
+            raise ConfigError(f"--study {name} runs the study's own grid: {registry.setting_flag(setting)} does not apply "
+                              "(only --seeds, --budget and --generations change it)")
+    algos = list(dict.fromkeys(p.config.algo for p in chosen.planned()))
+    for item in (budget or "").split(","):
+        algo = item.partition("=")[0].strip() if "=" in item else ""
+        if algo and algo not in algos:
+            raise ConfigError(f"--budget {item.strip()!r}: the {chosen.name} study runs no {algo} (it runs {', '.join(algos)})")
+    budgets = parse_budgets(budget, algos)
+    for setting, value in given.items():
+        if setting.startswith("budget_"):
+            algo = setting[len("budget_"):]
+            if algo not in algos:
+                raise ConfigError(f"--budget-{algo}: the {chosen.name} study runs no {algo}")
+            if algo in budgets:
+                raise ConfigError(f"--budget-{algo} and --budget both give {algo}'s budget: give one")
+            budgets[algo] = value
+    return studies.sweep_grid(chosen, seeds, budgets, given.get("generations"), **common)
 
 
 BENCH_EPILOG = """\b

@@ -49,7 +49,7 @@ _SKIP_BAD = typer.Option(False, "--skip-bad", help="Leave out runs whose files c
 
 
 _TASK_THRESHOLD = typer.Option(None, "--task-threshold", help="A Gymnasium task's return threshold, TASK=RETURN (repeatable), e.g. gym:Pendulum-v1=-150: an episode succeeds when its return reaches it. Default: the task spec's reward_threshold, else a documented value (docs/deviations.md #31).")
-_STUDY = typer.Option(None, "--study", help="The study whose figures and claims to show: paper2016 (the paper's grid, Figs. 1-4 and its six claims), or none (any runs, generically). Default: the study whose grid the runs are, else none.")
+_STUDY = typer.Option(None, "--study", help="The study whose figures and claims to show: paper2016 (alias paper: the paper's grid, Figs. 1-4 and its six claims), factors (the factor ladder: the section 'What explains DDPG's advantage?' and its figure; docs/factors.md), or none (any runs, generically). Default: the study whose grid the runs cover most, else none.")
 
 
 def _options(**kw: Any):

@@ -547,7 +547,86 @@ def _draw_profiles(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list
                  f"tasks: {tasks}"] + across.left_out
 
 
-_DRAW = {"policies": _draw_policies, "curves": _draw_curves, "km": _draw_km, "outcomes": _draw_outcomes, "profiles": _draw_profiles}
+def _short_steps(x: float) -> str:
+    """An interaction count in three significant digits: ``199``, ``1.96k``, ``43.9k``, ``1.2M``."""
+    if abs(x) >= 1e6:
+        return f"{x / 1e6:.3g}M"
+    return f"{x / 1e3:.3g}k" if abs(x) >= 1e3 else f"{x:.0f}"
+
+
+def plot_ladder(lad: Any, ax: Axes | None = None, colors: Mapping[str, str] | None = None, labels: bool = True) -> Axes:
+    """A factor ladder on one measure (:class:`acvsdps.analysis.ladder.Ladder`): one row per rung, bottom rung at
+    the bottom; a dot at its KM median with its bootstrap CI as a bar, on a log axis of interactions; a median not
+    reached as an open triangle at the rung's largest time (the median lies beyond it), a CI unbounded above as an
+    arrow at the axes' right edge; the endpoints as stars, a dotted line at each one's median."""
+    ax = _new_ax(ax, figsize=(6.0, 4.4))
+    t = lad.rows.reset_index(drop=True)
+    vals = np.concatenate([t[c].to_numpy(float) for c in ("median", "median_lo", "median_hi", "largest")]) if len(t) else np.zeros(0)
+    finite = vals[np.isfinite(vals) & (vals > 0)]
+    lo_x, hi_x = (float(finite.min()) / 2.5, float(finite.max()) * 2.5) if len(finite) else (1.0, 1e6)
+    ax.set_xscale("log")
+    ax.set_xlim(lo_x, hi_x)
+    for y, r in t.iterrows():
+        if not isinstance(r["label"], str) or pd.isna(r["n"]):
+            ax.text(lo_x * 1.15, y, "no runs", va="center", ha="left", fontsize=8, color="gray")
+            continue
+        color = _color(colors, r["label"])
+        med, lo, hi, largest = (float(r[c]) for c in ("median", "median_lo", "median_hi", "largest"))
+        if np.isfinite(lo):
+            right = hi if np.isfinite(hi) else hi_x
+            ax.plot([lo, right], [y, y], color=color, lw=2.2, alpha=0.55, solid_capstyle="butt", zorder=2)
+            if not np.isfinite(hi):
+                ax.annotate("", xy=(hi_x, y), xytext=(hi_x / 1.6, y), arrowprops=dict(arrowstyle="->", color=color, lw=1.4), zorder=3)
+            else:
+                ax.plot([hi, hi], [y - 0.15, y + 0.15], color=color, lw=1.2, zorder=2)
+            ax.plot([lo, lo], [y - 0.15, y + 0.15], color=color, lw=1.2, zorder=2)
+        marker = "*" if r["endpoint"] else "o"
+        if np.isfinite(med):
+            ax.plot(med, y, marker, color=color, ms=13 if r["endpoint"] else 7, mec="black", mew=0.6, zorder=4)
+            ax.annotate(_short_steps(med), (med, y), xytext=(0, 6), textcoords="offset points", ha="center", va="bottom", fontsize=7)
+        else:  # not reached: the median lies beyond the largest time
+            ax.plot(largest, y, ">", color="white", mec=color, mew=1.6, ms=8, zorder=4)
+            ax.annotate(f"> {_short_steps(largest)}", (largest, y), xytext=(0, 6), textcoords="offset points", ha="center", va="bottom", fontsize=7)
+        if r["endpoint"] and np.isfinite(med):
+            ax.axvline(med, color=color, ls=":", lw=1.0, zorder=1)
+    ax.set_yticks(range(len(t)))
+    if labels:
+        names = [f"{n} (n={int(k)})" if not pd.isna(k) else f"{n} (no runs)" for n, k in zip(t["rung"], t["n"])]
+        ax.set_yticklabels(names, fontsize=8)
+        for tick, e in zip(ax.get_yticklabels(), t["endpoint"]):
+            if e:
+                tick.set_fontweight("bold")
+    else:
+        ax.set_yticklabels([])
+    ax.set_ylim(-0.7, len(t) - 0.3)
+    _style_x(ax, True)
+    ax.set_xlabel("interactions with the environment (KM median, log scale)")
+    ax.grid(True, axis="x", alpha=0.25, which="both")
+    return ax
+
+
+def _draw_ladder(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]:
+    """A study's factor ladder (:func:`plot_ladder`): (a) first success, (b) stays; rungs as rows."""
+    o = res.options
+    first, stay = fig_data.panels
+    n = len(stay.rows)
+    fig, axes = _figure(2, width=5.6, height=1.6 + 0.42 * max(n, 3))
+    plot_ladder(first, ax=axes[0], colors=res.colors)
+    plot_ladder(stay, ax=axes[1], colors=res.colors, labels=False)
+    axes[0].set_title("(a) first success: first chosen episode that reaches the goal", fontsize=10)
+    axes[1].set_title(f"(b) stays at or under {o.stay.threshold:g} steps ({o.stay.describe(short=True)})", fontsize=10)
+    fig.suptitle(fig_data.title, fontsize=11)
+    bottom, top = stay.endpoints
+    lines = [f"rows: the rungs, from the CMA-ES side (bottom) to the DDPG side (top); bold and a star: the endpoints ({bottom}, {top}), a "
+             "dotted line at each one's median",
+             f"dot: Kaplan-Meier median of the rung's runs (censored at their end); bar: {int(round(o.confidence * 100))}% percentile-bootstrap CI "
+             f"({o.n_resamples} resamples of runs), an arrow where it is unbounded; open triangle '> N': median not reached, it lies beyond N",
+             o.episodes_text(), "n = runs per rung: " + (_n_text(res, fig_data.present) or "none")]
+    return fig, lines + _missing_text(fig_data.missing)
+
+
+_DRAW = {"policies": _draw_policies, "curves": _draw_curves, "km": _draw_km, "outcomes": _draw_outcomes, "profiles": _draw_profiles,
+         "ladder": _draw_ladder}
 
 
 def render(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]:

@@ -155,6 +155,129 @@ def compare_display(cmp: pd.DataFrame) -> pd.DataFrame:
 
 
 
+def _times(x: float) -> str:
+    """A ratio of interaction counts: ``92.8x``, ``533x``, ``0.17x``; +inf "unbounded"; NaN ``-``."""
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    if math.isinf(x):
+        return "unbounded"
+    return f"{x:,.0f}x" if abs(x) >= 100 else f"{x:.3g}x"
+
+
+def ratio_text(value: float, lo: float, hi: float, kind: Any, a: str = "the rung's", b: str = "the endpoint's") -> str:
+    """A ratio of medians (:class:`acvsdps.analysis.ladder.Ratio`'s fields) in words: ``2.5x [1.1x, 6x]`` (both
+    medians reached: the value and its bootstrap CI), ``> 1.7x (a bound: ...)`` (``a``'s median, the numerator's, not
+    reached), ``< 0.01x (a bound: ...)`` (``b``'s, the denominator's), ``-`` (neither reached), ``1 (itself)``."""
+    if not isinstance(kind, str):
+        return "-"
+    if kind == "itself":
+        return "1 (itself)"
+    if kind == "undefined":
+        return "- (neither median reached)"
+    if kind == "lower bound":
+        return f"> {_times(value)} (a bound: {a} median is not reached)"
+    if kind == "upper bound":
+        return f"< {_times(value)} (a bound: {b} median is not reached)"
+    if lo is None or (isinstance(lo, float) and math.isnan(lo)):
+        return _times(value)
+    return f"{_times(value)} [{_times(lo)}, {_times(hi)}]"
+
+
+def ladder_display(lad: Any, study: Any) -> pd.DataFrame:
+    """One measure of a factor ladder (:func:`acvsdps.analysis.factor_ladder`) for reading: per rung its KM median
+    (a bound when not reached) and CI, its ratio to each endpoint, and its comparison with the rung below."""
+    t = lad.rows
+    names = {r.name: r for r in study.ladder}
+    bottom, top = lad.endpoints
+
+    def median(m: float, largest: float) -> str:
+        if m is None or (isinstance(m, float) and math.isnan(m)):
+            return "-" if largest is None or math.isnan(largest) else f"not reached (> {_n(largest)})"
+        return _n(m)
+
+    return pd.DataFrame({
+        "rung": [f"{n} (endpoint)" if e else n for n, e in zip(t["rung"], t["endpoint"])],
+        "configuration": [lab if isinstance(lab, str) else f"{names[n].config.label()} (no runs)" for n, lab in zip(t["rung"], t["label"])],
+        "n": ["-" if pd.isna(n) else f"{int(n)}" for n in t["n"]],
+        "reached": ["-" if pd.isna(n) else f"{int(k)} ({_pct(k / n)})" for n, k in zip(t["n"], t["n_reached"])],
+        "KM median": [median(m, x) for m, x in zip(t["median"].astype(float), t["largest"].astype(float))],
+        "95% CI (bootstrap)": [_ci(lo, hi) for lo, hi in zip(t["median_lo"].astype(float), t["median_hi"].astype(float))],
+        f"median / {bottom}'s (95% CI)": [ratio_text(*x) for x in zip(t["ratio0"], t["ratio0_lo"], t["ratio0_hi"], t["ratio0_kind"])],
+        f"median / {top}'s (95% CI)": [ratio_text(*x) for x in zip(t["ratio1"], t["ratio1_lo"], t["ratio1_hi"], t["ratio1_kind"])],
+        "vs the rung below": [b if isinstance(b, str) else "-" for b in t["below"]],
+        "P(fewer than below)": ["-" if pd.isna(x) else f"{x:.2f}" for x in t["poi_below"]],
+        "Mann-Whitney p": [_p(x) for x in t["p_below"].astype(float)],
+        "within (horizon)": ["-" if pd.isna(x) else _n(x) for x in t["horizon_below"]],
+    })
+
+
+def ladder_gap_text(lad: Any, what: str, alpha: float = 0.05) -> str:
+    """Which way the gap between a ladder's endpoints points on one measure, with its numbers."""
+    g = lad.gap
+    bottom, top = lad.endpoints
+    if not g:
+        return f"{what}: an endpoint has no runs, so the gap is not measured."
+    r = g["ratio"]
+    lead = {"top": f"{top} needs fewer interactions than {bottom}", "bottom": f"{bottom} needs fewer interactions than {top}",
+            "none": f"neither {top} nor {bottom} needs fewer interactions"}[g["direction"]]
+    sig = f"significant at {alpha:g}" if g["p"] < alpha else f"not significant at {alpha:g}"
+    ratio = ratio_text(r.value, r.lo, r.hi, r.kind, f"{bottom}'s", f"{top}'s")
+    return (f"{what}: {lead} - KM median {top} {FORMATTER.format('{m:count}', m=g['median_top'])} vs {bottom} "
+            f"{FORMATTER.format('{m:count}', m=g['median_bottom'])}, {bottom}'s median / {top}'s {ratio}; "
+            f"P({top} needs fewer) = {g['top_fewer']:.2f}, Mann-Whitney p = {_p(g['p'])} ({sig}; both censored at "
+            f"{_n(g['horizon'])}).")
+
+
+def rungs_table(study: Any, res: Any) -> pd.DataFrame:
+    """The rungs of a study's ladder as data: what each neutralises, what else it changes, its settings, budget and source."""
+    from acvsdps.analysis.episodes import default_settings, settings_text
+    from acvsdps.studies import config_settings
+
+    rows = []
+    for i, r in enumerate(study.ladder, 1):
+        c = r.config
+        lab, want = A.resolve(res.configs, c, res.options.protocol, res.options.env)
+        base = default_settings(c.algo, res.options.protocol, res.options.env) or {}
+        named = [(k, v) for k, v in config_settings(c)[1].items() if k not in base or base[k] != (list(v) if isinstance(v, tuple) else v)]
+        budget = ", ".join(x for x in ((f"{r.budget:,} interactions" if r.budget else ""), (f"{r.generations} generations" if r.generations else "")) if x)
+        rows.append({"#": i, "rung": r.name + (" (endpoint)" if r.endpoint else ""), "configuration": lab or f"{want} (no runs)",
+                     "settings off the defaults": settings_text(tuple(named)) or "-", "the study's budget": budget or "default",
+                     "neutralises": r.factor, "also changes": r.changes or "-", "source": r.source})
+    return pd.DataFrame(rows)
+
+
+def _ladder_blocks(res: R.Results) -> list[tuple]:
+    """A study's factor ladder: its rungs, then per measure the gap between the endpoints and the rungs' numbers."""
+    study, o = res.study, res.options
+    B: list[tuple] = [("h2", study.ladder_title or "Factor ladder")]
+    if study.ladder_note:
+        B.append(("p", study.ladder_note))
+    B.append(("h3", "The rungs"))
+    B.append(("table", rungs_table(study, res)))
+    stays = f"stay at or under {o.stay.threshold:g} steps"
+    words = {"stay": f"Interactions until the chosen episodes {stays} (the report's default measure)",
+             "first_success": "Interactions until the first success"}
+    B.append(("p", "Which way the gap between the endpoints points, per measure: "
+                   + " ".join(ladder_gap_text(res.ladder[m], w.split(" (")[0], o.alpha) for m, w in words.items())))
+    for m in ("stay", "first_success"):
+        B.append(("h3", words[m]))
+        B.append(("table", ladder_display(res.ladder[m], study)))
+    conf = f"{int(round(o.confidence * 100))}%"
+    B.append(("p", f"KM median: Kaplan-Meier median over the rung's runs, runs that never got there right-censored at their end (as in "
+                   f"Sample complexity); 'not reached (> N)': the KM estimate stays under 1/2, so the median lies beyond N, the rung's "
+                   f"largest time - a bound, not a number. {conf} CI: percentile bootstrap over runs ({o.n_resamples} resamples, seed "
+                   f"{o.boot_seed}). Median / an endpoint's: the rung's KM median over the endpoint's, with a {conf} percentile bootstrap "
+                   "CI (the runs of both resampled independently; a median not reached in a resample counts as +infinity, so the ratio "
+                   "is unbounded or 0, and a resample in which neither is reached is left out); '>' when only the rung's median is not "
+                   "reached (its largest time over the endpoint's median: a lower bound), '<' when only the endpoint's is not (an upper "
+                   "bound). P(fewer than below) = P(T_rung < T_below) + 0.5 P(tie) over all pairs of runs of the rung and of the nearest "
+                   "rung below it with runs, both censored at their common horizon (the shorter of their shortest runs), censored runs "
+                   "ranked after every observed one; Mann-Whitney U two-sided p-value. Definitions: docs/analysis.md, docs/factors.md."))
+    if res.ladder_missing:
+        B.append(("p", "Rungs without runs: " + ", ".join(res.ladder_missing) + " (acvsdps sweep --study " + study.name + " runs every rung)."))
+    return B
+
+
 def claims_table(results: list[Any]) -> pd.DataFrame:
     """The claims' findings (:func:`acvsdps.studies.evaluate`) in words: one row per claim, ``claim,
     text, verdict, statistic, n, explanation``; each claim's numbers rendered with its templates
@@ -391,7 +514,9 @@ def render(res: R.Results, runs_dir: str | Path, out_dir: Path) -> None:
                    f"{len(res.configs)} configurations; generated {datetime.now(timezone.utc).isoformat(timespec='seconds')}."))
     B.append(("h2", "Warnings"))
     B.append(("ul", warns, "warn"))
-    if study is not None:
+    if study is not None and res.ladder:
+        B += _ladder_blocks(res)
+    if study is not None and study.claims:
         B.append(("h2", "Claims of the paper, tested on these runs"))
         claims = claims_table(res.claims)
         B.append(("table", claims.rename(columns={"claim": "#", "text": "claim"})[["#", "claim", "verdict", "statistic", "n", "explanation"]]))

@@ -27,11 +27,13 @@ from acvsdps.analysis.episodes import (
     configs_table,
     ordered_labels,
     resolve,
+    row_settings,
     run_table,
     select_episodes,
     with_labels,
 )
 from acvsdps.analysis.evaluation import final_scores, final_table, published_table
+from acvsdps.analysis.ladder import Ladder, Step, factor_ladder
 from acvsdps.analysis.options import MEASURES, STAT_NAMES, Options
 from acvsdps.analysis.outcomes import learned_runs, outcome_counts, outcome_labels, representative_seed
 from acvsdps.analysis.policies import PolicyView, policy_view
@@ -132,6 +134,10 @@ class Results:
     """Per configuration: the final evaluation (:func:`acvsdps.analysis.evaluation.final_table`)."""
     published: pd.DataFrame | None = None
     """Published references beside the final evaluation (:func:`acvsdps.analysis.evaluation.published_table`)."""
+    ladder: dict[str, Ladder] = field(default_factory=dict)
+    """Per measure: the study's factor ladder (:func:`acvsdps.analysis.factor_ladder`), when it has one."""
+    ladder_missing: list[str] = field(default_factory=list)
+    """The ladder's rungs without runs (their configurations' labels)."""
 
     @functools.cached_property
     def colors(self) -> dict[str, str]:
@@ -161,7 +167,9 @@ def _colors(configs: pd.DataFrame, study: Any, options: Options) -> list[str]:
     at = (options.protocol, options.env)
     fixed, used = [], set()
     for r in configs.itertuples(index=False):
-        hit = [color for c, color in (study.colors.items() if study is not None else ()) if c.matches(r.algo, r.minibatches, r.size, r.protocol, r.env, at)]
+        mine = row_settings(r)
+        hit = [color for c, color in (study.colors.items() if study is not None else ())
+               if c.matches(r.algo, r.minibatches, r.size, r.protocol, r.env, at, mine)]  # fmt: skip
         fixed.append(hit[0] if hit else None)
         used.update(hit[:1])
     out = []
@@ -304,9 +312,10 @@ def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = T
     o = options or Options()
     df, metas = runs
     skipped = dict(df.attrs.get("skipped", {}))
-    df = with_labels(df, cfg_names(metas), cfg_settings(metas))
+    settings = cfg_settings(metas)
+    df = with_labels(df, cfg_names(metas), settings)
     df.attrs["skipped"] = skipped
-    configs = configs_table(df)
+    configs = configs_table(df, settings)
     study = S.pick(configs, o)
     configs["color"] = _colors(configs, study, o) if len(configs) else []
     success = success_rules(configs["env"], o) if len(configs) else {}
@@ -321,6 +330,14 @@ def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = T
         outcomes=outcomes, outcome_counts=outcome_counts(outcomes), km={m: km_curves(sc, m, km_labels) for m in MEASURES}, figures=[],
         success=success,
     )
+    if study is not None and study.ladder:
+        steps = []
+        for r in study.ladder:
+            lab, want = resolve(configs, r.config, o.protocol, o.env)
+            steps.append(Step(r.name, lab, r.endpoint))
+            if lab is None:
+                res.ladder_missing.append(want)
+        res.ladder = {m: factor_ladder(sc, steps, m, **kw) for m in MEASURES}
     envs = list(dict.fromkeys(configs["env"])) if len(configs) else []
     if len(envs) > 1:
         res.across = across_tasks(df, o, success)
@@ -349,6 +366,10 @@ def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = T
         elif spec.kind == "km":
             present, missing = _present(configs, spec.configs or None, o)
             res.figures.append(FigureData(spec, spec.title, [res.km["first_success"], res.km["stay"]], km_labels, missing))
+        elif spec.kind == "ladder":
+            if res.ladder:
+                present = [x for x in res.ladder["stay"].rows["label"] if isinstance(x, str)]
+                res.figures.append(FigureData(spec, spec.title, [res.ladder["first_success"], res.ladder["stay"]], present, list(res.ladder_missing)))
         elif spec.kind == "profiles":
             if res.across is not None and len(res.across.groups):
                 res.figures.append(FigureData(spec, spec.title, [res.across], list(res.across.groups["group"]), []))
@@ -359,15 +380,16 @@ def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = T
     if claims and study is not None:
         if study.generalization:
             res.gen = policy_generalization(metas, configs=_generalization_configs(study, configs, o))
-        res.claims = S.evaluate(study, S.Evidence(sc, df, o, res.gen))
+        res.claims = S.evaluate(study, S.Evidence(sc, df, o, res.gen, settings=settings))
         res.sensitivity = [("as above", res.claims)]
         if o.measure != "first_success":
-            res.sensitivity.append(("first success", S.evaluate(study, S.Evidence(sc, df, o.replace(measure="first_success"), res.gen, memory=False))))
+            first = S.Evidence(sc, df, o.replace(measure="first_success"), res.gen, memory=False, settings=settings)
+            res.sensitivity.append(("first success", S.evaluate(study, first)))
         if o.stay.stay_window != 1:
             strict = o.replace(stay=o.stay.strict(), measure="stay")
             res.sensitivity.append((f"strict stay (every episode <= {o.stay.threshold:g})",
                                     S.evaluate(study, S.Evidence(sample_complexity(df, o.episodes, strict.stay, success), df, strict, res.gen,
-                                                                 memory=False))))
+                                                                 memory=False, settings=settings))))
         if study.generalization:
-            res.gen_sensitivity = S.generalization_sensitivity(study, res.gen, sc, o)
+            res.gen_sensitivity = S.generalization_sensitivity(study, res.gen, sc, o, settings)
     return res

@@ -233,19 +233,45 @@ def job_labels(specs: list[TrainSpec], with_seeds: bool = False) -> list[str]:
     """Each job's :func:`job_label`.  Jobs of configurations that share one (two values of a ``--set``
     axis: ``ddpg x1 5x5``) get the settings in which those configurations differ, as the analysis's
     labels do (:func:`acvsdps.analysis.cfg_names`; no brackets, which the live table would read as
-    markup): ``ddpg x1 5x5 tau=0.001``, ``ddpg x1 5x5 tau=0.01``.  A grid without such configurations keeps
-    its labels as they were."""
+    markup): ``ddpg x1 5x5 tau=0.001``, ``ddpg x1 5x5 tau=0.01``; when those are more than
+    :data:`MAX_JOB_DIFFER` characters, each by its settings off the defaults (those all share left out;
+    ``defaults`` for none): ``ddpg x1 5x5 batch_size=1``, ``ddpg x1 5x5 defaults``.  A grid without such
+    configurations keeps its labels as they were."""
     groups: dict[str, dict[str, dict[str, Any]]] = {}
     for spec in specs:
         groups.setdefault(job_label(spec), {})[spec.config_id()] = {"budget": spec.budget, **dataclasses.asdict(spec.settings)}
     differ: dict[str, str] = {}
+    by_id = {spec.config_id(): spec for spec in specs}
     for cfgs in groups.values():
         if len(cfgs) < 2:
             continue
         keys = sorted({k for f in cfgs.values() for k in f})
         keys = [k for k in keys if len({repr(f.get(k)) for f in cfgs.values()}) > 1]
-        differ.update({cid: " ".join(f"{k}={_value_text(f.get(k))}" for k in keys) for cid, f in cfgs.items()})
+        texts = {cid: " ".join(f"{k}={_value_text(f.get(k))}" for k in keys) for cid, f in cfgs.items()}
+        if any(len(t) > MAX_JOB_DIFFER for t in texts.values()):  # too many: each by its settings off the defaults, as the analysis
+            off = {cid: _off_defaults(by_id[cid]) for cid in cfgs}
+            alike = {k for k, v in next(iter(off.values())).items() if all(o.get(k) == v for o in off.values())}
+            off_texts = {cid: " ".join(f"{k}={v}" for k, v in o.items() if k not in alike) or "defaults" for cid, o in off.items()}
+            if len(set(off_texts.values())) == len(off_texts):
+                texts = off_texts
+        differ.update(texts)
     return [job_label(spec, with_seeds, differ.get(spec.config_id(), "")) for spec in specs]
+
+
+#: Longest text of the settings in which jobs sharing a label differ before :func:`job_labels` names each by its
+#: settings off the defaults instead (a factor ladder's DDPG rungs differ in six).
+MAX_JOB_DIFFER = 48
+
+
+def _off_defaults(spec: TrainSpec) -> dict[str, str]:
+    """The settings of ``spec`` that are not its algorithm's defaults at its protocol and env (``make_spec``'s), as
+    texts by name (the budget first when it is not the default); the ones the log partitions say left out."""
+    entry = get_algorithm(spec.algo)
+    base = dataclasses.asdict(make_spec(spec.algo, protocol=spec.protocol, env=spec.env).settings)
+    have = dataclasses.asdict(spec.settings)
+    out = {"budget": _value_text(spec.budget)} if spec.budget != entry.default_budget else {}
+    out.update({k: _value_text(v) for k, v in sorted(have.items()) if k not in ("minibatches", "controller", "basis") and v != base.get(k)})
+    return out
 
 
 def _value_text(v: Any) -> str:

@@ -1,6 +1,6 @@
 """Studies: a paper's grid, colours, figures and claims, as data (no torch).
 
-A :class:`Study` names its configurations by column values (:class:`acvsdps.analysis.Config`), lists
+A :class:`Study` names its configurations by column values and non-default settings (:class:`acvsdps.analysis.Config`), lists
 its figures as :class:`FigureSpec` and its claims as :class:`Claim` - ``Claim(id, text, needs, test)``
 plus the prose templates the report renders the claim's numbers with.  :func:`evaluate` tests every
 claim in one loop: a claim whose configurations are missing or thin is inconclusive before its test
@@ -8,12 +8,15 @@ runs; a test gets the runs of what it needs and returns a :class:`Finding` (a ve
 numbers - no prose).  The report (:mod:`acvsdps.report.render`) renders the findings.
 
 :func:`pick` chooses the study whose grid the runs are; ``acvsdps report --study NAME`` chooses one,
-``--study none`` reports any runs generically.  A new study is a module with one :class:`Study`,
-added to :data:`STUDIES` by :func:`register`.
+``--study none`` reports any runs generically.  A study may also say what it runs (:attr:`Study.runs`, or
+the rungs of a factor ladder, :class:`Rung`): ``acvsdps sweep --study NAME`` expands them into one grid
+(:func:`sweep_grid`).  A new study is a module with one :class:`Study`, added to :data:`STUDIES` by
+:func:`register`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 from collections.abc import Callable, Mapping
@@ -47,8 +50,9 @@ class FigureSpec:
     """A figure: its file ``name``, ``title`` (``{view}`` is replaced by the curve statistic or "pooled
     view") and ``kind``: ``curves`` (one axes per :class:`Panel`), ``policies`` (one final policy per
     configuration of ``configs``, Fig. 1), ``km`` (Kaplan-Meier curves of both sample-complexity
-    measures), ``outcomes`` (run outcomes) or ``profiles`` (across tasks: performance profiles, drawn
-    only when the runs span two tasks or more)."""
+    measures), ``outcomes`` (run outcomes), ``profiles`` (across tasks: performance profiles, drawn
+    only when the runs span two tasks or more) or ``ladder`` (a study's factor ladder: one row per rung, its KM
+    medians with their CIs)."""
 
     name: str
     title: str
@@ -104,6 +108,41 @@ class GenVariant:
 
 
 @dataclass(frozen=True)
+class Planned:
+    """One configuration a study runs (``acvsdps sweep --study NAME``): ``config`` with the interaction
+    ``budget`` (None: the algorithm's default, DDPG's 200,000) and, for a search, its ``generations`` (None:
+    the default, CMA-ES's 200)."""
+
+    config: Config
+    budget: int | None = None
+    generations: int | None = None
+
+
+@dataclass(frozen=True)
+class Rung:
+    """One rung of a factor ladder (:attr:`Study.ladder`): a configuration in which one candidate source of an
+    advantage is neutralised (or added), as data.  ``name`` is how the ladder's table and figure call it;
+    ``factor``: what it neutralises (or adds); ``changes``: what else it changes; ``source``: where it comes
+    from (a section of the paper, a reference); ``endpoint``: one of the two configurations whose gap the
+    ladder explains."""
+
+    name: str
+    factor: str
+    config: Config
+    source: str
+    changes: str = ""
+    budget: int | None = None
+    generations: int | None = None
+    endpoint: bool = False
+    color: str = ""
+    """Its colour in every figure (empty: one picked from its label, :func:`acvsdps.analysis.config_color`)."""
+
+    @property
+    def planned(self) -> Planned:
+        return Planned(self.config, self.budget, self.generations)
+
+
+@dataclass(frozen=True)
 class Study:
     """A paper as data: see the module docstring."""
 
@@ -127,11 +166,37 @@ class Study:
     """How the report's generalization table names the two sides."""
     sensitivity_note: str = ""
     """What the report says above its sensitivity table (which claims use the measure)."""
+    runs: tuple[Planned, ...] = ()
+    """What ``acvsdps sweep --study NAME`` runs (:func:`sweep_grid`); a study with a :attr:`ladder` runs its rungs."""
+    ladder: tuple[Rung, ...] = ()
+    """A factor ladder, bottom rung first (:class:`Rung`; two of them endpoints): the report's ladder section
+    (:func:`acvsdps.analysis.factor_ladder`) and figure (a :class:`FigureSpec` of kind ``ladder``)."""
+    ladder_title: str = ""
+    """The ladder section's heading."""
+    ladder_note: str = ""
+    """What the report says above the ladder's tables."""
+    aliases: tuple[str, ...] = ()
+    """Other names ``--study`` takes for it (``paper`` for ``paper2016``)."""
 
     def applies(self, configs: pd.DataFrame, options: Options) -> bool:
         """Whether the runs are this study's grid: at least one of its configurations is there (at the
         options' protocol and env)."""
-        return any(resolve(configs, c, options.protocol, options.env)[0] for c in self.grid)
+        return self.coverage(configs, options) > 0
+
+    def coverage(self, configs: pd.DataFrame, options: Options) -> int:
+        """How many configurations of its grid the runs have (at the options' protocol and env)."""
+        return sum(1 for c in self.grid if resolve(configs, c, options.protocol, options.env)[0])
+
+    def planned(self) -> tuple[Planned, ...]:
+        """What ``sweep --study`` runs: :attr:`runs`, else the ladder's rungs."""
+        return self.runs or tuple(r.planned for r in self.ladder)
+
+    def endpoints(self) -> tuple[Rung, Rung]:
+        """The ladder's two endpoints, bottom first."""
+        ends = [r for r in self.ladder if r.endpoint]
+        if len(ends) != 2:
+            raise ValueError(f"study {self.name}: a ladder has two endpoints, this one {len(ends)}")
+        return ends[0], ends[1]
 
     def policy_configs(self) -> tuple[Config, ...]:
         """The configurations whose final policies its generalization comparisons run."""
@@ -153,8 +218,8 @@ GENERIC_FIGURES = (
 )
 
 STUDIES: dict[str, Study] = {}
-#: The built-in studies' modules, imported by name on first use.
-BUILTIN = ("acvsdps.studies.paper2016",)
+#: The built-in studies' modules, imported by name on first use (in this order: the first wins a tie in :func:`pick`).
+BUILTIN = ("acvsdps.studies.paper2016", "acvsdps.studies.factors")
 
 
 def register(study: Study) -> Study:
@@ -164,10 +229,20 @@ def register(study: Study) -> Study:
 
 
 def get(name: str) -> Study:
+    """The study called ``name`` (or one of its :attr:`Study.aliases`); AnalysisError (one line) for another name."""
     _load()
-    if name not in STUDIES:
+    if name in STUDIES:
+        return STUDIES[name]
+    alias = next((s for s in STUDIES.values() if name in s.aliases), None)
+    if alias is None:
         raise AnalysisError(f"unknown study {name!r}: choose one of {', '.join([*STUDIES, 'none'])}")
-    return STUDIES[name]
+    return alias
+
+
+def registered() -> list[Study]:
+    """Every registered study (the built-ins loaded), in registration order."""
+    _load()
+    return list(STUDIES.values())
 
 
 def _load() -> None:
@@ -176,14 +251,61 @@ def _load() -> None:
 
 
 def pick(configs: pd.DataFrame, options: Options) -> Study | None:
-    """The study of ``options.study`` (``"none"``: no study); without one, the first registered study
-    whose grid the runs are (:meth:`Study.applies`), or None."""
+    """The study of ``options.study`` (``"none"``: no study); without one, the registered study whose grid
+    the runs cover most (:meth:`Study.coverage`: the most of its configurations there, then the larger share of
+    its grid; the first registered on a tie), or None when the runs have none of any study's configurations.
+    The paper's runs are the paper's study (5 of its 5 configurations, 3 of the factor ladder's), the ladder's
+    runs the ladder's."""
     _load()
     if options.study == "none":
         return None
     if options.study is not None:
         return get(options.study)
-    return next((s for s in STUDIES.values() if s.applies(configs, options)), None)
+    scored = [(s.coverage(configs, options), s) for s in STUDIES.values()]
+    best = max(scored, key=lambda t: (t[0], t[0] / max(1, len(t[1].grid))), default=(0, None))  # max keeps the first of equals
+    return best[1] if best[0] > 0 else None
+
+
+def config_settings(c: Config) -> tuple[str, dict[str, Any]]:
+    """What ``train`` takes for a study's configuration: its ``--size`` and its settings by name - the ones it
+    names, the controller its size names (``linear``; ``dmpK``: ``controller=dmp, basis=K``; the size then 5x5)
+    and ``minibatches`` where the algorithm has it."""
+    from acvsdps.core.registry import get as get_algorithm
+
+    fields = {f.name for f in dataclasses.fields(get_algorithm(c.algo).settings)}
+    settings: dict[str, Any] = dict(c.settings)
+    size = c.size
+    if c.size == "linear" or c.size.startswith("dmp"):
+        settings["controller"] = "linear" if c.size == "linear" else "dmp"
+        if c.size != "linear":
+            settings["basis"] = int(c.size[3:])
+        size = "5x5"
+    if "minibatches" in fields:
+        settings["minibatches"] = c.minibatches
+    return size, settings
+
+
+def sweep_grid(study: Study, seeds: str, budget: Mapping[str, int] | None = None, generations: int | None = None,
+               **common: Any) -> list:  # fmt: skip
+    """The jobs of ``acvsdps sweep --study NAME``: each configuration the study runs (:meth:`Study.planned`)
+    expanded by :func:`acvsdps.run.sweep.expand_grid` on ``seeds`` - one grid, one sweep, resumable as any.
+    ``budget`` (algorithm -> interactions) and ``generations`` replace the study's own (a smaller run of the same
+    grid); ``common``: expand_grid's other keywords (``engine``, ``device``).  A configuration's size names its
+    controller (``linear``, ``dmpK``: ``--controller``, ``--basis``), its ``minibatches`` DDPG's setting."""
+    from acvsdps.core.registry import get as get_algorithm
+    from acvsdps.run.sweep import expand_grid
+
+    specs = []
+    for p in study.planned():
+        c, entry = p.config, get_algorithm(p.config.algo)
+        fields = {f.name for f in dataclasses.fields(entry.settings)}
+        size, settings = config_settings(c)
+        gens = generations if generations is not None else p.generations
+        if gens is not None and "generations" in fields:
+            settings["generations"] = gens
+        n = (budget or {}).get(c.algo, p.budget)
+        specs += expand_grid(c.algo, size, seeds, budget=n, settings=settings, **common)
+    return specs
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -202,11 +324,14 @@ class Evidence:
     options: Options
     gen: pd.DataFrame | None = None
     memory: bool = True
+    settings: Mapping[str, Mapping[str, Any]] | None = None
+    """Each configuration hash's settings (:func:`acvsdps.analysis.cfg_settings`), by which configurations that
+    name settings are found (:class:`acvsdps.analysis.Config`); None: by their columns alone."""
 
     @functools.cached_property
     def configs(self) -> pd.DataFrame:
         """The configurations of ``sc`` (made once per evidence, not once per claim)."""
-        return configs_table(self.sc)
+        return configs_table(self.sc, self.settings)
 
     def need(self, needs: tuple[Config, ...]) -> tuple[list[tuple[str, pd.DataFrame]], str, list[str]]:
         """``(found, n, problems)``: per need its label and runs, the runs per configuration in words,
@@ -240,7 +365,7 @@ def evaluate(study: Study, evidence: Evidence) -> list[ClaimResult]:
     """Test every claim of ``study`` on ``evidence``, in one loop (see the module docstring)."""
     out = []
     sc = evidence.sc[evidence.sc["n_episodes"] > 0]
-    evidence = Evidence(sc, evidence.episodes, evidence.options, evidence.gen, evidence.memory)
+    evidence = Evidence(sc, evidence.episodes, evidence.options, evidence.gen, evidence.memory, evidence.settings)
     for claim in study.claims:
         found, n, problems = evidence.need(claim.needs)
         if problems:
@@ -268,16 +393,17 @@ def generalization_verdict(r: Mapping[str, Any], alpha: float = 0.05, min_runs: 
     return NOT_SUPPORTED, "not better"
 
 
-def generalization_sensitivity(study: Study, gen: pd.DataFrame, sc: pd.DataFrame, options: Options) -> pd.DataFrame:
+def generalization_sensitivity(study: Study, gen: pd.DataFrame, sc: pd.DataFrame, options: Options,
+                               settings: Mapping[str, Mapping[str, Any]] | None = None) -> pd.DataFrame:  # fmt: skip
     """Every generalization variant of ``study`` (:class:`GenVariant`) in one loop: one row per
     variant, ``variant, a, b, column, learned_only`` and the numbers of
     :func:`acvsdps.analysis.compare_generalization` (NaN when a configuration is missing), ``verdict``
     and ``why`` (:func:`generalization_verdict`; ``missing`` when a configuration is).  ``learned_only``:
-    the runs whose ``options.measure`` was observed."""
+    the runs whose ``options.measure`` was observed; ``settings``: as :class:`Evidence`'s."""
     from acvsdps.analysis.policies import compare_generalization
 
     sc = sc[sc["n_episodes"] > 0]
-    configs = configs_table(sc)
+    configs = configs_table(sc, settings)
     m = options.measure
     rows = []
     for v in study.generalization:

@@ -56,6 +56,7 @@ from acvsdps.studies import (
     Finding,
     GenVariant,
     Panel,
+    Planned,
     Study,
     generalization_verdict,
     register,
@@ -70,6 +71,10 @@ CMAES_20 = Config("cmaes", "20x10")
 
 #: The paper's grid of configurations (protocol ``paper``, env ``mountaincar``): Figs. 2-4.
 GRID = (DDPG_X1_5, DDPG_X4_5, DDPG_X1_20, CMAES_5, CMAES_20)
+
+#: What ``acvsdps sweep --study paper2016`` runs (``make reproduce``'s grid): DDPG with 1 and 4 minibatches and
+#: CMA-ES, both sizes, at the paper's budgets (200,000 interactions; 200 generations).
+RUNS = tuple(Planned(c) for c in (DDPG_X1_5, DDPG_X4_5, DDPG_X1_20, DDPG_X4_20, CMAES_5, CMAES_20))
 
 #: Fixed colours of the paper's configurations (the same in every figure).
 COLORS = {
@@ -327,6 +332,8 @@ STUDY = register(Study(
                         "comparison on the mean episode length over the grid, on the runs that learned only, and on the 20x10 actors. "
                         "P(DDPG better) = P(x_DDPG better than x_CMA-ES) + 0.5 P(tie) over all pairs of policies; two-sided Mann-Whitney U.",
     generalization_pair=("DDPG", "CMA-ES"),
+    runs=RUNS,
+    aliases=("paper",),
     sensitivity_note="The same tests with another measure of convergence (claims 1 and 3-5; claims 2 and 6 do not use it). "
                      "Memory is not re-measured here (claim 5 uses the covariance's n^2 size).",
 ))
