@@ -312,6 +312,7 @@ BAD_SETTINGS: dict[str, dict[str, list]] = {
         "actor_popsize": [0, 1, 3, 7, -2, 4.0, True],
         "train_freq": [0, -1, 1.5, True, None],
         "replay": ["lifo", "FIFO", "ring", "", None, 0],
+        "batch_norm": [1, 0, "true", None],
     },
     "cmaes": {
         "sigma0": [0.0, -0.5, NAN, INF, True],
@@ -339,7 +340,8 @@ EDGE_SETTINGS = {
              dict(adam_betas=(0.0, 0.0)), dict(critic_hidden=(1, 1)), dict(optimizer="sgd"),
              dict(actor_update="cem", actor_popsize=2), dict(train_freq=1), dict(train_freq=10**6),
              dict(replay="fifo"), dict(replay="fifo", buffer_size=64, buffer_keep=0, train_freq=64), dict(replay="fifo", buffer_size=2, buffer_keep=1),
-             dict(invert_bounds=(-1, 1)), dict(critic_lr=1, actor_lr=1e-9), dict(activation="softplus", actor_output="linear", inverting_gradients=True)],
+             dict(invert_bounds=(-1, 1)), dict(critic_lr=1, actor_lr=1e-9), dict(activation="softplus", actor_output="linear", inverting_gradients=True),
+             dict(batch_norm=True), dict(batch_norm=True, batch_size=2, optimizer="sgd", inverting_gradients=True, terminal_mask=True)],
     "cmaes": [dict(controller="linear"), dict(controller="dmp", basis=1, dmp_steps=1),
               dict(popsize=None), dict(popsize=2), dict(generations=1), dict(gamma=0.0), dict(gamma=1.0), dict(sigma0=1e-9), dict(fitness="undiscounted"),
               dict(diagonal=True), dict(episodes_per_candidate=1),

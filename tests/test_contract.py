@@ -47,7 +47,7 @@ CONTROLLER_CASES = [("cmaes", "numba", "dmp"), ("cem", "torch", "dmp"), ("sepcma
 #: The factor ladder's off-policy settings (issue 20) on DDPG, both engines: plain SGD, the updates every third
 #: interaction, a FIFO buffer that wraps within the run (M = 50 of 240 interactions; the checkpoint at 130, mid-cycle).
 LADDER = {"optimizer": "sgd", "train_freq": 3, "replay": "fifo", "buffer_size": 50, "buffer_keep": 0}
-LADDER_CASES = [("ddpg", "numba", "ladder"), ("ddpg", "torch", "ladder"), ("ddpg", "numba", "cem")]
+LADDER_CASES = [("ddpg", "numba", "ladder"), ("ddpg", "torch", "ladder"), ("ddpg", "numba", "cem"), ("ddpg", "numba", "bn")]
 ALL_CASES = [(a, e, "mlp") for a, e in CASES] + CONTROLLER_CASES + LADDER_CASES
 #: The toys are registered only while this file's tests run: they share setting names with DDPG and CMA-ES
 #: (``minibatches``, ``generations``), and other files' messages name the algorithms that have a setting.
@@ -93,6 +93,8 @@ def _spec(algo: str, engine: str, seeds: str, popsize: int | None = None, contro
         tests.update(LADDER)
     elif controller == "cem":  # nor this: DDPG's actor improved by CEM on its critic (actor_update=cem)
         tests.update(actor_update="cem", actor_popsize=4, minibatches=2)
+    elif controller == "bn":  # nor this: DDPG with batch normalization (batch_norm=true), its state checkpointed with the rest
+        tests.update(batch_norm=True, minibatches=2)
     elif controller != "mlp":
         tests.update(controller=controller, basis=3, dmp_steps=7, **({"version": "v2"} if algo == "ars" else {}))
     if _family(algo) == "offpolicy":

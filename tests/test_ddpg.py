@@ -61,10 +61,13 @@ def load_reference(agent: DDPG, b: int):
 
 
 def reference_update(actor, critic, actor_t, critic_t, opt_a, opt_c, batch, cfg):
-    """The textbook DDPG update of spec §3, one learner, written with autograd."""
+    """The textbook DDPG update of spec §3, one learner, written with autograd.  With batch normalization
+    (``tests/test_batch_norm.py``'s modules) the modes are rllab's: the targets, and the critic inside the actor
+    step, in inference mode; the soft update moves the running statistics too (both no-ops without it)."""
     ds, da = actor.l1.in_features, actor.l3.out_features
     s, a, r = batch[:, 0:ds], batch[:, ds : ds + da], batch[:, ds + da : ds + da + 1]
     s2, d = batch[:, ds + da + 1 : 2 * ds + da + 1], batch[:, 2 * ds + da + 1 :]
+    actor_t.eval(), critic_t.eval()
     with torch.no_grad():
         q2 = critic_t(s2, actor_t(s2))
         if cfg.terminal_mask:
@@ -76,7 +79,9 @@ def reference_update(actor, critic, actor_t, critic_t, opt_a, opt_c, batch, cfg)
     opt_c.step()
     opt_a.zero_grad()
     a_pi = actor(s)
+    critic.eval()
     q = critic(s, a_pi)
+    critic.train()
     if cfg.inverting_gradients:
         (g,) = torch.autograd.grad(q.sum(), a_pi, retain_graph=True)
         lo, hi = cfg.invert_bounds
@@ -87,8 +92,14 @@ def reference_update(actor, critic, actor_t, critic_t, opt_a, opt_c, batch, cfg)
     opt_a.step()
     with torch.no_grad():
         for net, tgt in ((actor, actor_t), (critic, critic_t)):
-            for p, pt in zip(net.parameters(), tgt.parameters()):
+            for p, pt in zip(soft_updated(net), soft_updated(tgt)):
                 pt.mul_(1 - cfg.tau).add_(cfg.tau * p)
+
+
+def soft_updated(net: nn.Module) -> list[torch.Tensor]:
+    """What a target follows: every parameter, and the running statistics of a batch normalization (its float
+    buffers: rllab's soft update covers every value of the network; none without batch normalization)."""
+    return [*net.parameters(), *(b for b in net.buffers() if b.is_floating_point())]
 
 
 def flat_ref(actor, critic):
@@ -591,7 +602,8 @@ def test_the_ladders_settings_are_settings_and_neutral_at_their_defaults():
     assert (base.settings.optimizer, base.settings.train_freq, base.settings.replay) == ("adam", 1, "random")
     assert make_spec("ddpg", budget=300, optimizer="adam", train_freq=1, replay="random").config_id() == base.config_id()
     d = base.config_dict()  # the hash without the settings added after runs were published (at their neutral values)
-    for k in ("random_steps", "sigma_schedule", "clip_actions", "eval_episodes", "optimizer", "train_freq", "replay"):
+    for k in ("random_steps", "sigma_schedule", "clip_actions", "eval_episodes", "optimizer", "train_freq", "replay", "actor_update", "actor_popsize",
+              "batch_norm"):
         del d["settings"][k]
     assert base.config_id() == hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:10]
     others = [make_spec("ddpg", budget=300, **kw).config_id() for kw in (dict(optimizer="sgd"), dict(train_freq=64), dict(replay="fifo"))]

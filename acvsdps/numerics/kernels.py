@@ -12,7 +12,10 @@ that an algorithm's update composes them without copying them (DDPG's: :mod:`acv
 - :func:`actor_forward` (the controller, keeping what the backward pass needs), :func:`critic_hidden`
   and :func:`critic_out` (the critic, the action joining its second layer);
 - :func:`adam` (torch.optim.Adam's arithmetic, elementwise), :func:`sgd` (torch.optim.SGD's, no momentum) and
-  :func:`polyak` (soft target update).
+  :func:`polyak` (soft target update);
+- batch normalization (DDPG's ``batch_norm``): :func:`bn_train`, :func:`bn_eval`, :func:`bn_back`, the
+  normalised networks :func:`actor_forward_bn` and :func:`critic_hidden_bn`, and :func:`fold_bn_actor` (an actor
+  in inference mode as a plain controller).
 
 The torch engine's counterparts are :mod:`acvsdps.numerics.nets` (``contract``, ``affine``, ``fixed_sum``, the
 activations) and :mod:`acvsdps.numerics.engines` (``TorchAdam``, ``TorchSGD``, ``polyak_``, ``sample_sum``, ``d_relu``).
@@ -288,6 +291,167 @@ def critic_out(th, H2, Q, c1, c2, N, ds, da):
         w = th[oW3 + k]
         for n in range(N):
             Q[n] += w * H2[k, n]
+
+
+# -- batch normalization (Ioffe & Szegedy 2015; DDPG's ``batch_norm``, Lillicrap et al. 2016) ------------------
+# A normalised layer's units are numbered within its network: unit ``u`` has gamma ``bn[u]`` and beta ``bn[U + u]``
+# (``bn [2U]``, the network's trainable normalisation parameters, ``U`` units in all), running mean ``st[u]`` and
+# running variance ``st[U + u]`` (``st [2U]``); a layer of ``rows`` units starts at unit ``u0``.  Its rows of
+# ``X`` are the layer's pre-normalisation values ``[rows, N]``, ``Y`` its output.  torch.nn.BatchNorm1d's arithmetic.
+@njit(cache=True, inline="always", error_model="numpy")
+def bn_train(X, Y, XH, INV, rows, N, bn, st, u0, U, eps, momentum):
+    """Training mode: ``Y = gamma (X - mean_N X) / sqrt(var_N X + eps) + beta`` with the minibatch's mean and
+    biased variance (both by the fixed-order sums); keeps ``XH`` (the normalised values) and ``INV[u0 + j] =
+    1 / sqrt(var + eps)`` for :func:`bn_back`, and moves the running statistics ``r <- (1 - m) r + m x``
+    towards the minibatch's mean and its unbiased variance (``sum (x - mean)^2 / (N - 1)``).  ``eps``,
+    ``momentum`` float32; ``N >= 2``."""
+    fN, fN1 = F32(N), F32(N - 1)
+    keep = ONE - momentum
+    for j in range(rows):
+        u = u0 + j
+        mean = rowsum(X, j, N) / fN
+        for n in range(N):
+            XH[j, n] = X[j, n] - mean
+        ss = dot(XH, j, XH, j, N)
+        inv = ONE / F32(math.sqrt(ss / fN + eps))
+        g, b = bn[u], bn[U + u]
+        for n in range(N):
+            xh = XH[j, n] * inv
+            XH[j, n] = xh
+            Y[j, n] = g * xh + b
+        INV[u] = inv
+        st[u] = keep * st[u] + momentum * mean
+        st[U + u] = keep * st[U + u] + momentum * (ss / fN1)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def bn_eval(X, Y, rows, N, bn, st, u0, U, eps):
+    """Inference mode, the running statistics: ``Y = X k + (beta - mean k)``, ``k = gamma / sqrt(var + eps)``
+    (an affine map per unit: torch's CPU ``batch_norm`` in eval mode computes it so)."""
+    for j in range(rows):
+        u = u0 + j
+        k = bn[u] * (ONE / F32(math.sqrt(st[U + u] + eps)))
+        c = bn[U + u] - st[u] * k
+        for n in range(N):
+            Y[j, n] = X[j, n] * k + c
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def bn_back(DY, XH, INV, rows, N, bn, gb, u0, U, DX, need_dx):
+    """Backward of :func:`bn_train`: ``dgamma = sum_n DY XH``, ``dbeta = sum_n DY`` into ``gb`` (``bn``'s layout),
+    and, when ``need_dx``, ``DX = gamma INV ((DY - dbeta / N) - XH dgamma / N)`` (may be ``DY`` itself)."""
+    fN = F32(N)
+    for j in range(rows):
+        u = u0 + j
+        db = rowsum(DY, j, N)
+        dg = dot(DY, j, XH, j, N)
+        gb[u] = dg
+        gb[U + u] = db
+        if need_dx:
+            k = bn[u] * INV[u]
+            mb, mg = db / fN, dg / fN
+            for n in range(N):
+                DX[j, n] = k * ((DY[j, n] - mb) - XH[j, n] * mg)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def bn_layer(X, Y, XH, INV, rows, N, bn, st, u0, U, eps, momentum, train):
+    """:func:`bn_train` (``train``) or :func:`bn_eval`."""
+    if train:
+        bn_train(X, Y, XH, INV, rows, N, bn, st, u0, U, eps, momentum)
+    else:
+        bn_eval(X, Y, rows, N, bn, st, u0, U, eps)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def actor_forward_bn(th, bn, st, S, U0, XH0, X1, XH1, Y1, G1, X2, XH2, Y2, G2, X3, A, INV, h1, h2, N, act_kind, out_kind, ds, da,
+                     train, eps, momentum):  # fmt: skip
+    """:func:`actor_forward` with batch normalization (rllab's ``DeterministicMLPPolicy(bn=True)``): on the state
+    input, and after each hidden layer's affine map before its nonlinearity (units ``0..ds``, ``ds..ds+h1``,
+    ``ds+h1..ds+h1+h2`` of ``bn`` and ``st``); the output layer is not normalised.  The normalised layers' biases
+    ``b1``, ``b2`` are held at zero (beta replaces them).  ``train``: the minibatch's statistics (``XH*``,
+    ``INV`` kept, the running statistics moved); else the running ones."""
+    U = ds + h1 + h2
+    ob1 = ds * h1
+    oW2 = ob1 + h1
+    ob2 = oW2 + h1 * h2
+    oW3 = ob2 + h2
+    ob3 = oW3 + h2 * da
+    bn_layer(S, U0, XH0, INV, ds, N, bn, st, 0, U, eps, momentum, train)
+    dense(th, 0, ob1, U0, ds, h1, X1, N)
+    bn_layer(X1, Y1, XH1, INV, h1, N, bn, st, ds, U, eps, momentum, train)
+    act_rows(Y1, G1, h1, N, act_kind)
+    dense(th, oW2, ob2, G1, h1, h2, X2, N)
+    bn_layer(X2, Y2, XH2, INV, h2, N, bn, st, ds + h1, U, eps, momentum, train)
+    tanh_rows(Y2, G2, h2, N)
+    dense(th, oW3, ob3, G2, h2, da, X3, N)
+    for j in range(da):
+        for n in range(N):
+            A[j, n] = tanh32(X3[j, n]) if out_kind == OUT_TANH else X3[j, n]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def critic_hidden_bn(th, bn, st, S, Avec, U0, XH0, Z1, XH1, Y1, H1, Z2, H2, INV, c1, c2, N, act_kind, ds, da, train, eps, momentum):
+    """:func:`critic_hidden` with batch normalization on the state input and on the first hidden layer's affine
+    map before its nonlinearity (units ``0..ds`` and ``ds..ds+c1``): every layer before the action joins (rllab's
+    ``ContinuousMLPQFunction(bn=True)``); the second layer and the output are not normalised.  ``b1`` is held
+    at zero."""
+    U = ds + c1
+    ob1 = ds * c1
+    oW2 = ob1 + c1
+    oWa = oW2 + c1 * c2
+    bn_layer(S, U0, XH0, INV, ds, N, bn, st, 0, U, eps, momentum, train)
+    dense(th, 0, ob1, U0, ds, c1, Z1, N)
+    bn_layer(Z1, Y1, XH1, INV, c1, N, bn, st, ds, U, eps, momentum, train)
+    act_rows(Y1, H1, c1, N, act_kind)
+    dense(th, oW2, oWa + da * c2, H1, c1, c2, Z2, N)
+    for j in range(da):
+        for k in range(c2):
+            wa = th[oWa + j * c2 + k]
+            for n in range(N):
+                Z2[k, n] += wa * Avec[j, n]
+    tanh_rows(Z2, H2, c2, N)
+
+
+@njit(cache=True, error_model="numpy")
+def fold_bn_actor(theta, bn, st, out, h1, h2, ds, da, eps):
+    """The controllers ``out [L, P]`` (float32, internal layout) that act as the actors ``theta`` with batch
+    normalization in inference mode (:func:`actor_forward_bn`, ``train`` off): each normalised unit is then the
+    affine map ``y = k x + c`` (``k = gamma / sqrt(var + eps)``, ``c = beta - mean k``, the running statistics),
+    folded into the layer around it (torch.nn.utils.fusion's ``fuse_linear_bn_eval``, and the input's map into
+    the first layer)::
+
+        W1'[i, j] = k1_j W1[i, j] k0_i    b1'_j = k1_j (b1_j + sum_i W1[i, j] c0_i) + c1_j
+        W2'[j, m] = W2[j, m] k2_m         b2'_m = k2_m b2_m + c2_m                       W3', b3' = W3, b3
+
+    computed in float64 (the sum over ``i`` in order), rounded once to float32."""
+    U = ds + h1 + h2
+    ob1 = ds * h1
+    oW2 = ob1 + h1
+    ob2 = oW2 + h1 * h2
+    oW3 = ob2 + h2
+    k = np.empty(U)
+    c = np.empty(U)
+    for r in range(theta.shape[0]):
+        th, b, s, o = theta[r], bn[r], st[r], out[r]
+        for u in range(U):
+            k[u] = np.float64(b[u]) / math.sqrt(np.float64(s[U + u]) + eps)
+            c[u] = np.float64(b[U + u]) - np.float64(s[u]) * k[u]
+        for j in range(h1):
+            kj = k[ds + j]
+            acc = np.float64(th[ob1 + j])
+            for i in range(ds):
+                w = np.float64(th[i * h1 + j])
+                o[i * h1 + j] = F32(kj * (w * k[i]))
+                acc += w * c[i]
+            o[ob1 + j] = F32(kj * acc + c[ds + j])
+        for j in range(h1):
+            for m in range(h2):
+                o[oW2 + j * h2 + m] = F32(k[ds + h1 + m] * np.float64(th[oW2 + j * h2 + m]))
+        for m in range(h2):
+            o[ob2 + m] = F32(k[ds + h1 + m] * np.float64(th[ob2 + m]) + c[ds + h1 + m])
+        for p in range(oW3, theta.shape[1]):
+            o[p] = th[p]
 
 
 @njit(cache=True, inline="always", error_model="numpy")

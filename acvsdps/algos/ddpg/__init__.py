@@ -33,7 +33,7 @@ ENTRY = register(
         budget_flag=True,
         # added after runs were published: left out of the configuration's hash at these values
         id_neutral={"random_steps": 0, "sigma_schedule": True, "clip_actions": False, "eval_episodes": 0, "optimizer": "adam", "actor_update": "gradient",
-                    "actor_popsize": 10, **OFFPOLICY_NEUTRAL},
+                    "actor_popsize": 10, "batch_norm": False, **OFFPOLICY_NEUTRAL},
         presets={"zoo": "acvsdps.algos.ddpg.settings:zoo_settings"},
     )
 )

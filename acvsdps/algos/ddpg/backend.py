@@ -45,6 +45,8 @@ class DDPG(OffPolicy):
         s, spec = self.s, self.spec
         self.actor = Controller(spec.hidden, s.activation, s.actor_output, n_obs, n_act)
         self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act)
+        if s.batch_norm and spec.engine != "numba":
+            raise ConfigError("batch_norm=true runs on the numba engine (--engine numba)")
         gens = [rngs.torch_generator(seed, "init") for seed in self.seeds]
         # actor first, then critic, from each seed's init stream; each network is one flat [L, P] tensor
         actor_theta = flatten(self.actor.init(gens))
@@ -83,7 +85,12 @@ class DDPG(OffPolicy):
         return views(self.critic_theta, self.critic.shapes)
 
     def actor_vectors(self) -> np.ndarray:
-        """Actor parameters as flat vectors in the nn.Linear layout (spec §2 order)."""
+        """Actor parameters as flat vectors in the nn.Linear layout (spec §2 order).  With ``batch_norm``: the
+        controller the learner acts with, its normalisation in inference mode folded into its layers (the
+        engine's ``controller_theta``; ``docs/deviations.md`` 80)."""
+        if self.s.batch_norm:
+            theta = torch.from_numpy(self.engine.controller_theta().copy())
+            return self.actor.to_vectors(views(theta, self.actor.shapes)).double().numpy()
         return self.actor.to_vectors(views(self.actor_theta.cpu(), self.actor.shapes)).double().numpy()
 
 

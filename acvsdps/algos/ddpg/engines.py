@@ -5,10 +5,13 @@ the moments are kept, zeros, so that the state and the checkpoints have one layo
 ``numba`` (default, CPU)
     numpy arrays updated by :func:`acvsdps.algos.ddpg.kernels.ddpg_update` (one call: all the updates of
     a step, every learner).
+    With ``batch_norm=true``: :func:`acvsdps.algos.ddpg.kernels.ddpg_bn_update` instead, the normalisation's
+    state in ``extra_state`` (:data:`BN_STATE`), and the policy the actors with their normalisation folded in
+    (:meth:`NumbaDDPG.controller_theta`; ``docs/deviations.md`` 77-80).
 ``torch`` (CPU or ``--device cuda``)
     torch tensors with a leading learner dimension, updated by batched elementwise ops with hand-written
     gradients (no matrix product: the numbers do not depend on the batch), from the building blocks of
-    :mod:`acvsdps.numerics.nets` and :mod:`acvsdps.numerics.engines`.
+    :mod:`acvsdps.numerics.nets` and :mod:`acvsdps.numerics.engines`.  No batch normalization (refused).
 
 Both hold the networks in the same flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.numerics.nets.views`)
 and are checked against the same plain ``torch.nn`` + autograd reference (``tests/test_ddpg.py``).
@@ -20,6 +23,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.ddpg import kernels as K
+from acvsdps.numerics import kernels as NK
 from acvsdps.numerics.engines import ACT_GRAD, FTZ, NumbaPolicy, TorchAdam, TorchPolicy, TorchSGD, codes, finite_rows, polyak_, row_width, sample_sum
 from acvsdps.numerics.nets import Controller, Critic, affine, contract, views
 
@@ -28,6 +32,15 @@ NETWORKS = ("actor_theta", "critic_theta", "actor_target", "critic_target")
 #: Everything of a DDPG engine's learner state but the replay buffer and the Adam step count:
 #: the networks and the Adam moments (first m, second v) of actor and critic.
 STATE = NETWORKS + ("m_a", "v_a", "m_c", "v_c")
+#: ``batch_norm=true`` (numba engine): the normalisation's state, each ``[L, 2U]`` (``U`` normalised units of the
+#: network: actor ``obs + h1 + h2``, critic ``obs + c1``), in the engine's ``extra_state`` (checkpointed with the
+#: rest): ``bn_*`` ``[gamma | beta]`` and their targets ``bn_*_t``, their Adam moments ``m_bn_*``, ``v_bn_*``,
+#: and the running statistics ``st_*`` ``[mean | var]`` and the targets' ``st_*_t``.
+BN_STATE = ("bn_a", "bn_c", "bn_a_t", "bn_c_t", "st_a", "st_c", "st_a_t", "st_c_t", "m_bn_a", "v_bn_a", "m_bn_c", "v_bn_c")
+#: Batch normalization's constants: torch.nn.BatchNorm1d's defaults (eps added to the variance; the running
+#: statistics' weight of each minibatch, ``r <- (1 - m) r + m x``), which lasagne's (rllab's) alpha = 0.1 shares.
+BN_EPS = 1e-5
+BN_MOMENTUM = 0.1
 
 
 class NumbaDDPG:
@@ -61,6 +74,63 @@ class NumbaDDPG:
         #: set by the backend), one generation after each critic update; its distributions in ``extra_state``
         self.search = None
         self.extra_state: dict[str, np.ndarray] = {}
+        self.batch_norm = bool(getattr(s, "batch_norm", False))
+        if self.batch_norm:
+            self._init_batch_norm()
+
+    def _init_batch_norm(self) -> None:
+        """``batch_norm=true``: gammas 1, betas 0, running means 0 and variances 1 (torch.nn.BatchNorm1d's and
+        lasagne's initial values), the targets copies, the moments zeros; the normalised layers' biases (actor
+        b1, b2; critic b1) set to zero and held there (beta replaces them: Ioffe & Szegedy 2015 section 3.2,
+        lasagne's ``batch_norm`` removes them).  The policy acts as the folded controller (:meth:`controller_theta`)."""
+        a, c = self.actor, self.critic
+        (ds, h1), (_, h2) = a.layer_shapes[0], a.layer_shapes[1]
+        c1 = c.hidden[0]
+        L = self.actor_theta.shape[0]
+        for theta in (self.actor_theta, self.actor_target):
+            theta[:, ds * h1 : (ds + 1) * h1] = 0.0
+            theta[:, (ds + 1) * h1 + h1 * h2 : (ds + 1) * h1 + h1 * h2 + h2] = 0.0
+        for theta in (self.critic_theta, self.critic_target):
+            theta[:, ds * c1 : (ds + 1) * c1] = 0.0
+        x = self.extra_state
+        for net, U in (("a", ds + h1 + h2), ("c", ds + c1)):
+            ones_zeros = np.concatenate([np.ones((L, U), np.float32), np.zeros((L, U), np.float32)], axis=1)
+            x[f"bn_{net}"], x[f"bn_{net}_t"] = ones_zeros.copy(), ones_zeros.copy()
+            x[f"st_{net}"], x[f"st_{net}_t"] = ones_zeros[:, ::-1].copy(), ones_zeros[:, ::-1].copy()  # [mean 0 | var 1]
+            x[f"m_bn_{net}"], x[f"v_bn_{net}"] = np.zeros((L, 2 * U), np.float32), np.zeros((L, 2 * U), np.float32)
+        self._bn_args = tuple(x[k] for k in BN_STATE)  # in ddpg_bn_update's order
+        s = self.s
+        self._bn_cfg = (
+            *a.hidden, *c.hidden, *self.codes, s.inverting_gradients, float(s.invert_bounds[0]), float(s.invert_bounds[1]), s.terminal_mask,
+            s.gamma, s.tau, s.critic_l2, s.actor_lr, s.critic_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps, s.optimizer == "sgd",
+            a.n_in, a.n_out, BN_EPS, BN_MOMENTUM,
+        )  # fmt: skip
+        self._folded = np.empty_like(self.actor_theta)
+        self._bn_policy = NumbaPolicy(a, self._folded)  # shares memory with the folded controllers
+
+    def controller_theta(self) -> np.ndarray:
+        """``[L, P]`` float32, internal layout: the controllers the learners act with (noise-free actions, evaluations,
+        tests, ``final_params``): the current actors, or with ``batch_norm`` the current actors with their batch
+        normalization in inference mode folded into their affine layers (:func:`acvsdps.numerics.kernels.fold_bn_actor`,
+        made afresh at every call, so that it follows every change of the state: updates, restores)."""
+        if not self.batch_norm:
+            return self.actor_theta
+        x = self.extra_state
+        h1, h2 = self.actor.hidden
+        NK.fold_bn_actor(self.actor_theta, x["bn_a"], x["st_a"], self._folded, h1, h2, self.actor.n_in, self.actor.n_out, float(np.float32(BN_EPS)))
+        return self._folded
+
+    @property
+    def policy(self) -> NumbaPolicy:
+        """The current actors as a compiled policy (with ``batch_norm``, the folded controllers, refolded now)."""
+        if self.batch_norm:
+            self.controller_theta()
+            return self._bn_policy
+        return self._policy
+
+    @policy.setter
+    def policy(self, value: NumbaPolicy) -> None:
+        self._policy = value
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.policy(obs)
@@ -73,7 +143,10 @@ class NumbaDDPG:
         buf = self.buffer if buffer is None else buffer
         idx = np.ascontiguousarray(idx, dtype=np.int64)
         with FTZ:
-            if self.search is None:
+            if self.batch_norm:
+                K.ddpg_bn_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a, self.m_c,
+                                 self.v_c, *self._bn_args, self.steps, n_updates, buf, idx, *self._bn_cfg)  # fmt: skip
+            elif self.search is None:
                 K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
                               self.m_c, self.v_c, self.steps, n_updates, buf, idx, *self._cfg)  # fmt: skip
             else:  # each update: the critic's step (the kernel, the actor left alone), then the actor's search on the updated critic

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from acvsdps.algos.settings import OFFPOLICY_RANGES, RANDOM_STEPS, check_replay
 from acvsdps.config import TrainSpec, critic_n_params
-from acvsdps.core.ranges import ACTIVATION, OUTPUT, Check, check_ranges, flag, integer, number, one_of, pair
+from acvsdps.core.ranges import ACTIVATION, OUTPUT, Check, SettingError, check_ranges, flag, integer, number, one_of, pair
 from acvsdps.envs import env_dims
 
 #: The range of every setting (issue 17): the family's (replay, noise, schedule), then DDPG's own.
@@ -34,6 +34,7 @@ DDPG_RANGES: dict[str, Check] = {
     "random_steps": RANDOM_STEPS,
     "sigma_schedule": (flag, "true or false (the paper's per-episode exploration scale sigma_e: 1, then U(0, 1) per episode; false: 1)"),
     "clip_actions": (flag, "true or false (clip the explored action into [-1, 1] before it is sent and stored, as Stable-Baselines3 does)"),
+    "batch_norm": (flag, "true or false (batch normalization of the actor and of the critic's layers before the action, Lillicrap et al. 2016)"),
 }
 
 DEFAULT_DDPG_BUDGET = 200_000  # interactions per seed when none is given: covers the paper's curves
@@ -113,10 +114,29 @@ class DDPGSettings:
     replay: str = "random"
     """Once the buffer is full, a new sample overwrites a uniformly random slot among the last M - F (``random``,
     the paper's) or the oldest of them (``fifo``, a ring; with ``buffer_keep=0`` Stable-Baselines3's buffer)."""
+    batch_norm: bool = False
+    """Batch normalization (Ioffe & Szegedy 2015) as Lillicrap et al. 2016 use it (section 7) and rllab's DDPG
+    implements it: on the actor's state input and before each of its hidden nonlinearities, on the critic's state
+    input and before its first nonlinearity (every layer before the action joins); the minibatch's statistics in
+    the update, the running ones (torch.nn.BatchNorm1d's eps 1e-5, momentum 0.1) for acting, evaluations and the
+    targets.  The paper left it out (section 3); numba engine; ``final_params`` is the actor with its
+    normalisation folded in (``docs/deviations.md`` 77-80)."""
 
     def __post_init__(self):
         check_ranges(self, DDPG_RANGES)
         check_replay(self)
+        check_batch_norm(self)
+
+
+def check_batch_norm(settings: DDPGSettings) -> None:
+    """The rules of ``batch_norm=true`` with other settings (after each one's range): a minibatch of at least two
+    samples (its unbiased variance), and the actor's analytic gradient (``actor_update=gradient``)."""
+    if not settings.batch_norm:
+        return
+    if settings.batch_size < 2:
+        raise SettingError(("batch_size", "batch_norm"), "at least 2 with batch_norm=true (the minibatch's variance)", settings.batch_size)
+    if settings.actor_update != "gradient":
+        raise SettingError(("batch_norm", "actor_update"), "false with actor_update=cem (batch normalization is DDPG's gradient actor's)", True)
 
 
 def ddpg_memory(spec: TrainSpec) -> int:
@@ -126,12 +146,15 @@ def ddpg_memory(spec: TrainSpec) -> int:
     s, n = spec.settings, spec.n_params
     ds, da = env_dims(spec.env)
     cap = s.buffer_size if spec.budget is None else min(s.buffer_size, spec.budget + 1000)
-    return cap * (2 * ds + da + 2) * 4 + (8192 + 8192 + 65536) * 8 + 8 * (n + critic_n_params(s.critic_hidden, ds, da)) * 4
+    bn = 6 * 2 * (ds + sum(spec.hidden) + ds + s.critic_hidden[0]) * 4 + n * 4 if s.batch_norm else 0  # BN_STATE (6 [2U] per network), the folded actor
+    return cap * (2 * ds + da + 2) * 4 + (8192 + 8192 + 65536) * 8 + 8 * (n + critic_n_params(s.critic_hidden, ds, da)) * 4 + bn
 
 
 def ddpg_cost(spec: TrainSpec) -> float:
     """Rough relative cost of a job (microseconds of the numba engine on one core), for sweep's balancing only."""
     per_update = 15.0 + 0.035 * (spec.n_params - 51)  # measured: 5x5 about 15 us, 20x10 about 23 us
+    if spec.settings.batch_norm:  # measured: about 1.25 times the update's time (5x5)
+        per_update *= 1.25
     return (spec.budget or 0) * len(spec.seeds) * (4.0 + spec.minibatches * per_update / spec.settings.train_freq)
 
 
