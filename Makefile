@@ -37,7 +37,7 @@ $(VENV)/.installed: pyproject.toml
 
 # compile the numba kernels once (about 30 s here; cached on disk in the packages' __pycache__ folders, and again after a
 # change of the kernels: acvsdps.algos.warm_up compiles every registered algorithm's), so that neither the tests nor the first run pay it
-$(VENV)/.compiled: $(VENV)/.installed acvsdps/numerics/kernels.py acvsdps/envs/dynamics.py acvsdps/envs/constants.py acvsdps/algos/ddpg/kernels.py acvsdps/algos/td3/kernels.py acvsdps/algos/sac/kernels.py
+$(VENV)/.compiled: $(VENV)/.installed acvsdps/numerics/kernels.py acvsdps/envs/dynamics.py acvsdps/envs/constants.py acvsdps/algos/ddpg/kernels.py acvsdps/algos/ddpg/actor_search.py acvsdps/algos/td3/kernels.py acvsdps/algos/sac/kernels.py
 	$(PY) -c "from acvsdps.algos import warm_up; warm_up()"
 	touch $@
 
@@ -105,8 +105,8 @@ reproduce-algorithms: setup $(VENV)/.mujoco
 	$(ACV) sweep --algos $(SEARCHES) --envs mountaincar,gymnasium --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 50000 $(TESTS) --out $(ALGO_RUNS)/defaults/runs
 	$(ACV) sweep --algos $(OFFPOLICY) --envs gym:Pendulum-v1 --preset zoo --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 2000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
 	$(ACV) sweep --algos $(OFFPOLICY) --envs gym:MountainCarContinuous-v0 --preset zoo --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 10000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
-	$(ACV) sweep --algos ars --envs gym:Pendulum-v1,gym:MountainCarContinuous-v0 --preset zoo --budget 500000 --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 25000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
-	$(ACV) sweep --algos ars --envs gym:Swimmer-v5 --set version=v1,v2t --generations 500 --seeds $(SWIMMER_SEEDS) --eval-every 50000 $(TESTS) --out $(ALGO_RUNS)/swimmer/runs
+	$(ACV) sweep --algos ars --envs gym:Pendulum-v1,gym:MountainCarContinuous-v0 --preset zoo --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 25000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
+	$(ACV) sweep --algos ars --envs gym:Swimmer-v5 --set version=v1,v2t --controller mlp,linear --generations 500 --seeds $(SWIMMER_SEEDS) --eval-every 50000 $(TESTS) --out $(ALGO_RUNS)/swimmer/runs
 	$(ACV) report $(ALGO_RUNS)/defaults/runs --study none --out $(ALGO_RUNS)/defaults
 	$(ACV) report $(ALGO_RUNS)/zoo/runs --study none --out $(ALGO_RUNS)/zoo
 	$(ACV) report $(ALGO_RUNS)/swimmer/runs --study none --out $(ALGO_RUNS)/swimmer

@@ -162,10 +162,11 @@ def _colors(configs: pd.DataFrame, study: Any, options: Options) -> list[str]:
     """Each configuration's colour: the study's for a configuration of its grid (every configuration
     hash of it, at the options' protocol and env); for any other, the hash colour of its label
     (:func:`acvsdps.analysis.config_color`), or, if another configuration of this analysis has that
-    colour already (another task, or other settings under the same label), the next free one of the
-    palette, so that no two configurations share a colour while the palette lasts."""
+    colour already (another task, or other settings under the same label) or it is one of the study's, the
+    next free one of the palette, so that no two configurations share a colour while the palette lasts."""
     at = (options.protocol, options.env)
-    fixed, used = [], set()
+    # the study's colours are its configurations' even where these runs lack them: no other configuration takes one
+    fixed, used = [], set(study.colors.values()) if study is not None else set()
     for r in configs.itertuples(index=False):
         mine = row_settings(r)
         hit = [color for c, color in (study.colors.items() if study is not None else ())

@@ -45,6 +45,15 @@ RUNGS: tuple[Rung, ...] = (
          generations=CMAES_GENERATIONS, color="#e377c2"),
     Rung("CMA-ES", "none: the paper's direct policy search, its 51-parameter network (an endpoint)", CMAES_5,
          "the paper §2.2, §4 (Figs. 2-4)", generations=CMAES_GENERATIONS, endpoint=True, color=COLORS[CMAES_5]),
+    Rung("DDPG, gradient-free actor",
+         "the analytic gradient (§5 'analytic gradient descent versus stochastic gradient-free search'): the actor ascends the "
+         "critic by one generation of CEM-RL's cross-entropy method per update instead of its gradient step",
+         Config("ddpg", "5x5", 1, settings=(("actor_update", "cem"),)),
+         "the paper §5; CEM-RL's CEM (Pourchot & Sigaud 2019); deviations 75-76",
+         changes="10 candidate actors per update scored by the updated critic's mean Q over the minibatch (the critic learns as "
+                 "DDPG's); steps of the elites' spread (std about 0.03 decaying to 0.003) instead of Adam's; about 15 times the "
+                 "computation per update",
+         budget=DDPG_BUDGET, color="#7f7f7f"),
     Rung("DDPG, each sample once",
          "reuse of samples (§5 'better reuse of sample data'): a buffer of the 64 most recent transitions and one minibatch of 64 "
          "every 64 steps, so that each transition takes part in one update only (drawn once on average)",
@@ -72,6 +81,15 @@ RUNGS: tuple[Rung, ...] = (
          budget=DDPG_BUDGET, color="#17becf"),
     Rung("DDPG", "none: the paper's actor-critic, its 51-parameter actor, 1 minibatch of 64 per step (an endpoint)", DDPG_X1_5,
          "the paper §2.1, §4 (Figs. 2-4)", budget=DDPG_BUDGET, endpoint=True, color=COLORS[DDPG_X1_5]),
+    Rung("DDPG, batch normalisation",
+         "adds the mechanism of DDPG the paper left out (§3, §6): batch normalisation of the actor's state input and hidden "
+         "layers and of the critic's layers before the action, as Lillicrap et al. 2016 used it",
+         Config("ddpg", "5x5", 1, settings=(("batch_norm", True),)),
+         "the paper §6; Lillicrap et al. 2016 §7; rllab's DDPG (bn=True); deviations 77-80",
+         changes="a learnt scale and shift per normalised unit (63 learnt values instead of 51 in the actor, 313 instead of 291 "
+                 "in the critic) and the biases of normalised layers held at zero; acting and the targets use running "
+                 "statistics; about 23 % more computation per update",
+         budget=DDPG_BUDGET, color="#393b79"),
     Rung("DDPG, 4 minibatches per step",
          "more reuse of samples: 4 minibatches of 64 per step, each stored transition drawn about 256 times",
          DDPG_X4_5, "the paper §4, Fig. 3 (its claim 3)",
