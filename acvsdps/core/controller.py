@@ -205,7 +205,7 @@ def linear_forward(params: Any, obs: Any, output: str = "tanh", n_in: int = 2, n
     n_out * (n_in + 1)]`` laid out ``W [n_out, n_in]`` row-major, then ``b`` (``torch.nn.Linear``'s layout, as
     the MLP's first layer), and ``obs [..., N, n_in]`` -> ``[..., N]`` (``[..., N, n_out]`` when ``n_out > 1``),
     as :func:`forward`.  float64 with fixed-order sums (:func:`_fixed_affine`); the engines use this very
-    function (:class:`acvsdps.numerics.engines.LinearPolicy`)."""
+    function (:class:`acvsdps.numerics.engines.FlatPolicy`, through :func:`policy`)."""
     import numpy as np
 
     p = np.asarray(params, dtype=np.float64)
@@ -238,7 +238,7 @@ class DMP:
     """``L`` open-loop DMPs advanced one environment step at a time, float64 (:func:`dmp_trajectory` says
     the equations).  ``params [..., n_out * (basis + 1)]``; :meth:`next` returns the output ``[..., n_out]``
     of the current step (before the squashing) and advances.  The engines act with it
-    (:class:`acvsdps.numerics.engines.DMPPolicy`) and the figures draw it: one implementation."""
+    (:class:`acvsdps.numerics.engines.FlatPolicy`, through :func:`policy`) and the figures draw it: one implementation."""
 
     def __init__(self, params: Any, basis: int, steps: int, n_out: int = 1):
         import numpy as np
@@ -306,12 +306,9 @@ def describe(kind: str, hidden: Sequence[int], basis: int = 10, steps: int = 200
 
 
 def described_n_params(desc: Sequence, n_in: int = 2, n_out: int = 1) -> int:
-    """The parameter count of a controller :func:`describe` gave."""
-    if desc and desc[0] == "linear":
-        return linear_n_params(n_in, n_out)
-    if desc and desc[0] == "dmp":
-        return dmp_n_params(desc[1], n_out)
-    return n_params(desc, n_in, n_out)
+    """The parameter count of a controller :func:`describe` gave (:func:`kind_n_params` of its kind)."""
+    kind = desc[0] if desc and isinstance(desc[0], str) else "mlp"
+    return kind_n_params(kind, desc, n_in, n_out, basis=desc[1] if kind == "dmp" else 10)
 
 
 def open_loop(desc: Sequence) -> bool:

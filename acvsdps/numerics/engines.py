@@ -99,41 +99,29 @@ class TorchPolicy:
             return (y[:, 0] if self.controller.n_out == 1 else y).to(torch.float64).cpu().numpy()
 
 
-class LinearPolicy:
-    """``n`` linear controllers (:func:`acvsdps.core.controller.linear_forward`, float64, fixed-order sums)."""
+class FlatPolicy:
+    """``n`` linear controllers or open-loop DMPs acting as the analysis draws them: the one
+    :func:`acvsdps.core.controller.policy` (float64, fixed-order sums, the engines' tanh32), each row one
+    controller with one observation per step.  A DMP counts the calls (one per step), so one policy serves one
+    batch of episodes that start together, as :func:`acvsdps.numerics.rollout.rollout` runs them."""
 
     def __init__(self, controller: FlatController, vecs: np.ndarray):
-        self.controller, self.vecs = controller, np.asarray(vecs, dtype=np.float64)
+        self.controller = c = controller
+        vecs = np.asarray(vecs, dtype=np.float64)
+        self.n = len(vecs)
+        self.act = C.policy(vecs, C.describe(c.kind, (), c.basis, c.steps), c.activation, c.output, c.n_in, c.n_out)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         c = self.controller
-        x = np.asarray(obs, dtype=np.float64).reshape(len(self.vecs), 1, c.n_in)
-        y = C.linear_forward(self.vecs, x, c.output, c.n_in, c.n_out)
+        y = self.act(np.asarray(obs, dtype=np.float64).reshape(self.n, 1, c.n_in))
         return y[:, 0] if c.n_out == 1 else y[:, 0, :]
-
-
-class DMPPolicy:
-    """``n`` open-loop DMPs (:class:`acvsdps.core.controller.DMP`): each call is the next step's action of every
-    row, whatever the observation, so one policy serves one batch of episodes that start together (as
-    :func:`acvsdps.numerics.rollout.rollout` runs them: a fresh policy per batch)."""
-
-    def __init__(self, controller: FlatController, vecs: np.ndarray):
-        self.controller = controller
-        self.dmp = C.DMP(np.asarray(vecs, dtype=np.float64), controller.basis, controller.steps, controller.n_out)
-
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        c = self.controller
-        y = C.squash(self.dmp.next(), c.output)
-        return y[:, 0] if c.n_out == 1 else y
 
 
 def make_policy(engine: str, controller: Controller | FlatController, vecs: np.ndarray, device: str = "cpu") -> Policy:
     """A policy for ``vecs [n, P]`` (flat vectors, nn.Linear layout: CMA-ES candidates, saved actors).  The
     linear and DMP controllers act in NumPy whatever the engine (a few operations per step)."""
-    if controller.kind == "linear":
-        return LinearPolicy(controller, vecs)
-    if controller.kind == "dmp":
-        return DMPPolicy(controller, vecs)
+    if controller.kind != "mlp":
+        return FlatPolicy(controller, vecs)
     params = controller.from_vectors(vecs)
     if engine == "numba":
         return NumbaPolicy(controller, flatten(params).numpy())
