@@ -79,6 +79,7 @@ def sample_complexity(
     episodes: str = "paper",
     stay: StayRule = StayRule(),
     success: Mapping[str, Success] | None = None,
+    x: str = "env_steps",
 ) -> pd.DataFrame:
     """Per run: interactions until the first success and until the chosen episodes stay under a threshold.
 
@@ -95,6 +96,9 @@ def sample_complexity(
     * A run where the event does not happen is right-censored at its final interaction count ``end``
       (``<measure>`` = ``end``, ``<measure>_observed`` = False): never dropped.
 
+    ``x``: the column the times are read from (default ``env_steps``; :mod:`acvsdps.analysis.walltime`'s
+    seconds for the wall-clock figures), ``end`` its largest value in the run.
+
     Runs with no chosen episode at all (e.g. DDPG with ``episodes="eval"`` but no evals) have
     ``n_episodes = 0`` and NaN times; tables leave them out.
 
@@ -102,21 +106,21 @@ def sample_complexity(
     first_success_observed, stay, stay_observed``.
     """
     rows = []
-    for r, g in chosen_by_run(df, episodes):
+    for r, g in chosen_by_run(df, episodes, x):
         row = {k: getattr(r, k) for k in ("label",) + RUN_KEYS + ("n_params", "end")}
         if g is None:
             row.update(n_episodes=0, first_success=np.nan, first_success_observed=False, stay=np.nan, stay_observed=False)
             rows.append(row)
             continue
-        x = g["env_steps"].to_numpy()
+        at = g[x].to_numpy()
         goal, ok = episode_success(g, stay, rule_of(success, r.env))
         i_goal = int(np.argmax(goal)) if goal.any() else None
         i_stay = _stretches(ok, stay)[0]
         row.update(
             n_episodes=len(g),
-            first_success=float(x[i_goal]) if i_goal is not None else float(r.end),
+            first_success=float(at[i_goal]) if i_goal is not None else float(r.end),
             first_success_observed=i_goal is not None,
-            stay=float(x[i_stay]) if i_stay is not None else float(r.end),
+            stay=float(at[i_stay]) if i_stay is not None else float(r.end),
             stay_observed=i_stay is not None,
         )
         rows.append(row)

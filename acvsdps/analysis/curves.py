@@ -16,20 +16,23 @@ from acvsdps.analysis.episodes import RUN_KEYS, ordered_episodes, ordered_labels
 from acvsdps.analysis.options import AnalysisError, check_stat
 
 
-def interaction_grid(df: pd.DataFrame, n_points: int = 300, log: bool = False, episodes: str = "paper") -> np.ndarray:
+def interaction_grid(df: pd.DataFrame, n_points: int = 300, log: bool = False, episodes: str = "paper", x: str = "env_steps") -> np.ndarray:
     """A grid of counted interactions covering every run in ``df``: ``n_points`` points from 0 (log:
-    from the first chosen episode's count) to the largest run end, linear or geometric, as integers."""
-    runs = run_table(df)
+    from the first chosen episode's count) to the largest run end, linear or geometric, as integers.
+    With ``x`` another column (:mod:`acvsdps.analysis.walltime`'s seconds), the same grid over its values,
+    not rounded (``log``: from the first chosen episode's value, at least 1e-3)."""
+    runs = run_table(df, x)
     if runs.empty:
         return np.zeros(0, dtype=np.int64)
     hi = float(runs["end"].max())
+    floor = 1.0 if x == "env_steps" else 1e-3
     if log:
         sel = select_episodes(df, episodes)
-        lo = float(max(1.0, sel["env_steps"].min() if len(sel) else 1.0))
-        grid = np.geomspace(lo, max(hi, lo + 1), n_points)
+        lo = float(max(floor, sel[x].min() if len(sel) else floor))
+        grid = np.geomspace(lo, max(hi, lo + floor), n_points)
     else:
         grid = np.linspace(0.0, hi, n_points)
-    return np.unique(np.round(grid).astype(np.int64))
+    return np.unique(np.round(grid).astype(np.int64)) if x == "env_steps" else np.unique(grid)
 
 
 def run_curves(
@@ -39,21 +42,26 @@ def run_curves(
     grid: np.ndarray | None = None,
     n_points: int = 300,
     log: bool = False,
+    x: str = "env_steps",
+    last: int = 1,
 ) -> pd.DataFrame:
     """Per-run step curves of ``metric`` on a common grid of counted interactions.
 
     At grid point ``x`` a run's value is the ``metric`` of its last chosen episode that finished at or
     before ``x`` (``env_steps <= x``); NaN before its first chosen episode and past the run's end
     (``x > end``, the run's final interaction count).  Runs of unequal length therefore simply stop.
+    With ``last`` > 1, the mean ``metric`` of its last ``last`` chosen episodes finished by then (fewer at
+    the start).  ``x``: the column the grid is on (``env_steps``, or :mod:`acvsdps.analysis.walltime`'s
+    seconds); the episodes keep the order they finished in.
 
-    Returns a long table: ``label, <config keys>, seed, env_steps, value`` (``env_steps`` = grid point).
+    Returns a long table: ``label, <config keys>, seed, <x>, value`` (``<x>`` = grid point).
     """
     if metric not in df.columns:
         raise AnalysisError(f"unknown metric {metric!r}")
     df = with_labels(df)
-    runs = run_table(df)
+    runs = run_table(df, x)
     if grid is None:
-        grid = interaction_grid(df, n_points=n_points, log=log, episodes=episodes)
+        grid = interaction_grid(df, n_points=n_points, log=log, episodes=episodes, x=x)
     grid = np.asarray(grid)
     sel = select_episodes(df, episodes)
     parts = []
@@ -64,16 +72,18 @@ def run_curves(
         g = by_run.get(key)
         if g is not None and len(g):
             g = ordered_episodes(g)
-            x = g["env_steps"].to_numpy()
+            at = g[x].to_numpy()
             y = g[metric].to_numpy(dtype=float)
-            idx = np.searchsorted(x, grid, side="right") - 1  # last episode finished at or before x
+            if last > 1:
+                y = pd.Series(y).rolling(last, min_periods=1).mean().to_numpy()
+            idx = np.searchsorted(at, grid, side="right") - 1  # last episode finished at or before x
             vals = np.where(idx >= 0, y[np.clip(idx, 0, None)], np.nan)
         vals[grid > r.end] = np.nan  # past the run's end
-        part = pd.DataFrame({"env_steps": grid, "value": vals})
+        part = pd.DataFrame({x: grid, "value": vals})
         for k in ("label",) + RUN_KEYS:
             part[k] = getattr(r, k)
         parts.append(part)
-    cols = ["label", *RUN_KEYS, "env_steps", "value"]
+    cols = ["label", *RUN_KEYS, x, "value"]
     if not parts:
         return pd.DataFrame(columns=cols)
     return pd.concat(parts, ignore_index=True)[cols]
@@ -124,6 +134,7 @@ def aggregate_curves(
     confidence: float = 0.95,
     n_resamples: int = 1000,
     seed: int = 0,
+    x: str = "env_steps",
 ) -> pd.DataFrame:
     """Aggregate per-run curves (from :func:`run_curves`) over seeds, per configuration and grid point.
 
@@ -132,14 +143,15 @@ def aggregate_curves(
     (runs resampled with replacement, ``n_resamples`` times, generator seeded by ``seed``; NaN when
     ``n < 2``).  Grid points that share the same set of runs are bootstrapped together.
 
-    Returns ``label, env_steps, n, n_runs, value, lo, hi`` (``n_runs``: runs of the configuration).
+    Returns ``label, <x>, n, n_runs, value, lo, hi`` (``n_runs``: runs of the configuration; ``<x>``: the
+    curves' grid column, ``env_steps`` by default).
     """
     check_stat(stat)
     rng = np.random.default_rng(seed)
     out = []
     for label in ordered_labels(curves) if len(curves) else []:
         c = curves[curves["label"] == label]
-        wide = c.pivot_table(index="seed", columns="env_steps", values="value", aggfunc="first", dropna=False)
+        wide = c.pivot_table(index="seed", columns=x, values="value", aggfunc="first", dropna=False)
         grid = np.asarray(wide.columns)
         M = wide.to_numpy(dtype=float)
         have = ~np.isnan(M)
@@ -157,34 +169,34 @@ def aggregate_curves(
             value[cols] = statistic(block, stat, axis=0)
             l, h = bootstrap_ci(block, stat, confidence, n_resamples, rng)
             lo[cols], hi[cols] = l, h
-        out.append(pd.DataFrame({"label": label, "env_steps": grid, "n": n, "n_runs": M.shape[0], "value": value, "lo": lo, "hi": hi}))
+        out.append(pd.DataFrame({"label": label, x: grid, "n": n, "n_runs": M.shape[0], "value": value, "lo": lo, "hi": hi}))
     if not out:
-        return pd.DataFrame(columns=["label", "env_steps", "n", "n_runs", "value", "lo", "hi"])
+        return pd.DataFrame(columns=["label", x, "n", "n_runs", "value", "lo", "hi"])
     return pd.concat(out, ignore_index=True)
 
 
-def pooled_curve(df: pd.DataFrame, metric: str = "length", episodes: str = "paper", window: int = 50) -> pd.DataFrame:
+def pooled_curve(df: pd.DataFrame, metric: str = "length", episodes: str = "paper", window: int = 50, x: str = "env_steps") -> pd.DataFrame:
     """The original code's view (spec §6): per configuration, all chosen episodes of all runs pooled
     into one sequence, sorted by counted interactions (ties: seed, then episode), cut at the shortest
     run's final interaction count (episodes with ``env_steps > min(end)`` dropped), then smoothed by a
     trailing sliding mean over ``window`` consecutive pooled episodes (fewer at the start).
 
-    Returns ``label, env_steps, value, raw, n_runs``.
+    Returns ``label, <x>, value, raw, n_runs`` (``x``: the column the episodes are sorted, cut and drawn by).
     """
     if window < 1:
         raise AnalysisError(f"window must be a positive number of episodes, got {window}")
     df = with_labels(df)
-    runs = run_table(df)
+    runs = run_table(df, x)
     sel = select_episodes(df, episodes)
     out = []
     for label in ordered_labels(runs):
         cut = runs.loc[runs["label"] == label, "end"].min()
-        s = sel[(sel["label"] == label) & (sel["env_steps"] <= cut)]
-        s = s.sort_values(["env_steps", "seed", "episode"], kind="stable")
+        s = sel[(sel["label"] == label) & (sel[x] <= cut)]
+        s = s.sort_values([x, "seed", "episode"], kind="stable")
         raw = s[metric].to_numpy(dtype=float)
         smooth = pd.Series(raw).rolling(window, min_periods=1).mean().to_numpy()
-        out.append(pd.DataFrame({"label": label, "env_steps": s["env_steps"].to_numpy(), "value": smooth, "raw": raw,
+        out.append(pd.DataFrame({"label": label, x: s[x].to_numpy(), "value": smooth, "raw": raw,
                                  "n_runs": int((runs["label"] == label).sum())}))
     if not out:
-        return pd.DataFrame(columns=["label", "env_steps", "value", "raw", "n_runs"])
+        return pd.DataFrame(columns=["label", x, "value", "raw", "n_runs"])
     return pd.concat(out, ignore_index=True)

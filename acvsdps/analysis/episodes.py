@@ -405,14 +405,15 @@ def select_episodes(df: pd.DataFrame, episodes: str = "paper") -> pd.DataFrame:
     return df[mask]
 
 
-def run_table(df: pd.DataFrame) -> pd.DataFrame:
+def run_table(df: pd.DataFrame, x: str = "env_steps") -> pd.DataFrame:
     """One row per run: configuration keys, ``label``, ``seed``, ``n_params`` and ``end`` (the run's
-    final counted interaction count = the largest ``env_steps`` of any of its episodes)."""
+    final counted interaction count = the largest ``env_steps`` of any of its episodes; with ``x``
+    another column, its largest value: :mod:`acvsdps.analysis.walltime`'s seconds)."""
     df = with_labels(df)
     if df.empty:
         return pd.DataFrame(columns=list(RUN_KEYS) + ["label", "n_params", "end"])
     g = df.groupby(list(RUN_KEYS) + ["label"], sort=False)
-    out = g.agg(n_params=("n_params", "first"), end=("env_steps", "max")).reset_index()
+    out = g.agg(n_params=("n_params", "first"), end=(x, "max")).reset_index()
     return sort_runs(out)
 
 
@@ -429,13 +430,13 @@ def ordered_episodes(g: pd.DataFrame) -> pd.DataFrame:
     return g.sort_values(["env_steps", "episode"], kind="stable")
 
 
-def chosen_by_run(df: pd.DataFrame, episodes: str = "paper") -> Iterator[tuple[Any, pd.DataFrame | None]]:
+def chosen_by_run(df: pd.DataFrame, episodes: str = "paper", x: str = "env_steps") -> Iterator[tuple[Any, pd.DataFrame | None]]:
     """Per run, in :func:`run_table` order: ``(its row of the run table, its chosen episodes in the order
-    they finished)``, None for a run with no chosen episode."""
+    they finished)``, None for a run with no chosen episode; the row's ``end`` is the largest ``x``."""
     df = with_labels(df)
     sel = select_episodes(df, episodes)
     by_run = {k: ordered_episodes(g) for k, g in sel.groupby(list(RUN_KEYS), sort=False)}
-    for r in run_table(df).itertuples(index=False):
+    for r in run_table(df, x).itertuples(index=False):
         g = by_run.get(tuple(getattr(r, k) for k in RUN_KEYS))
         yield r, (g if g is not None and len(g) else None)
 

@@ -46,12 +46,21 @@ STAT_NAMES = {"mean": "mean", "median": "median", "iqm": "IQM (25% trimmed mean)
 METRICS = {"length": "time per episode (steps)", "episode_return": "reward per episode"}
 MEASURES = ("first_success", "stay")
 VIEWS = ("per-run", "pooled")
+#: The x axis of the curve and Kaplan-Meier figures: counted ``interactions`` (``env_steps``), or wall-clock ``time``
+#: (each seed's share of its job's clock, :mod:`acvsdps.analysis.walltime`).
+X_AXES = ("interactions", "time")
 
 
 def check_episodes(episodes: str) -> str:
     if episodes not in EPISODE_VIEWS:
         raise AnalysisError(f"unknown episode view {episodes!r}: choose one of {', '.join(EPISODE_VIEWS)}")
     return episodes
+
+
+def check_x(x: str) -> str:
+    if x not in X_AXES:
+        raise AnalysisError(f"unknown --x {x!r}: choose one of {', '.join(X_AXES)}")
+    return x
 
 
 def check_stat(stat: str) -> str:
@@ -162,6 +171,9 @@ class Options:
     """The sample-complexity measure the claims use for "converges" (:data:`MEASURES`)."""
     log_x: bool = False
     """Interactions on a log scale (figures; the curves' grid is geometric)."""
+    x: str = "interactions"
+    """The x axis of the curve and Kaplan-Meier figures (:data:`X_AXES`): counted interactions, or each seed's
+    wall-clock seconds (:mod:`acvsdps.analysis.walltime`); tables and claims stay in interactions."""
     seed: int | None = None
     """The seed Fig. 1 shows (None: the median run among those that learned)."""
     view: str = "per-run"
@@ -199,6 +211,7 @@ class Options:
         check_episodes(self.episodes)
         check_stat(self.stat)
         check_measure(self.measure)
+        check_x(self.x)
         if self.view not in VIEWS:
             raise AnalysisError(f"unknown view {self.view!r}: choose one of {', '.join(VIEWS)}")
         if not isinstance(self.stay, StayRule):
