@@ -20,6 +20,7 @@ Examples:
   acvsdps plot runs/ --out figures/ --stat iqm --log-x
   acvsdps plot runs/ --out figures/ --view pooled --window 100
   acvsdps plot runs/ --out figures/ --episodes train --threshold 150 --seed 3
+  acvsdps plot runs/ --out figures/ --x time
 """
 
 REPORT_EPILOG = """\b
@@ -41,6 +42,7 @@ _MIN_AFTER = typer.Option(5, "--min-after", help="A run 'stays' only over a fina
 _STAY_WINDOW = typer.Option(20, "--stay-window", help="'Stays': from then on, in every this many consecutive chosen episodes ...")
 _STAY_FRAC = typer.Option(0.5, "--stay-frac", help="... at least this fraction are within the threshold (--stay-window 1: every episode, the strict rule).")
 _LOG_X = typer.Option(False, "--log-x", help="Interactions on a log scale.")
+_X = typer.Option("interactions", "--x", help="The x axis of the curve and sample-complexity (Kaplan-Meier) figures: interactions (counted env steps) or time (wall-clock seconds per seed: its job's clock divided among the job's seeds still running; files *_time.png). plot only: the report stays in interactions.")
 _SEED = typer.Option(None, "--seed", help="Seed shown in Fig. 1 (default: the run with the median sample complexity among the runs that learned).")
 _WINDOW = typer.Option(50, "--window", help="Sliding-window size (episodes) of the pooled view.")
 _N_RESAMPLES = typer.Option(1000, "--resamples", help="Bootstrap resamples.")
@@ -89,8 +91,9 @@ def _report(runs_dir: str, out: str, o: Any, skip_bad: bool) -> None:
     _note_older_figures(written)
 
 
-def _command(app: typer.Typer, name: str, out_default: str, out_help: str, view_help: str, epilog: str, doc: str, run) -> None:
-    """Add the command ``name`` (plot or report) with the shared analysis flags, defined once."""
+def _command(app: typer.Typer, name: str, out_default: str, out_help: str, view_help: str, epilog: str, doc: str, run,
+             with_x: bool = False) -> None:
+    """Add the command ``name`` (plot or report) with the shared analysis flags, defined once (``--x``: only ``with_x``)."""
 
     def command(
         runs_dir: str = typer.Argument(..., help="Runs folder written by `acvsdps train` (Hive-partitioned Parquet logs)."),
@@ -102,6 +105,7 @@ def _command(app: typer.Typer, name: str, out_default: str, out_help: str, view_
         stay_window: int = _STAY_WINDOW,
         stay_frac: float = _STAY_FRAC,
         log_x: bool = _LOG_X,
+        x: str = _X,
         seed: Optional[int] = _SEED,
         view: str = typer.Option("per-run", "--view", help=view_help),
         window: int = _WINDOW,
@@ -111,8 +115,10 @@ def _command(app: typer.Typer, name: str, out_default: str, out_help: str, view_
         study: Optional[str] = _STUDY,
         skip_bad: bool = _SKIP_BAD,
     ) -> None:
+        if not isinstance(x, str):  # report has no --x: the parameter keeps its (typer) default
+            x = "interactions"
         o = _options(episodes=episodes, stat=stat, threshold=threshold, min_after=min_after, stay_frac=stay_frac, stay_window=stay_window,
-                     log_x=log_x, seed=seed, view=view, window=window, n_resamples=n_resamples, boot_seed=boot_seed,
+                     log_x=log_x, x=x, seed=seed, view=view, window=window, n_resamples=n_resamples, boot_seed=boot_seed,
                      task_thresholds=tuple(task_threshold or ()), study=study)
         if study is not None and study != "none":
             from acvsdps.studies import get
@@ -121,6 +127,11 @@ def _command(app: typer.Typer, name: str, out_default: str, out_help: str, view_
         run(runs_dir, out, o, skip_bad)
 
     command.__doc__ = doc
+    if not with_x:  # report: no --x (its tables are in interactions, and so are its figures)
+        import inspect
+
+        sig = inspect.signature(command)
+        command.__signature__ = sig.replace(parameters=[p for p in sig.parameters.values() if p.name != "x"])  # type: ignore[attr-defined]
     app.command(name, epilog=epilog)(command)
 
 
@@ -129,7 +140,7 @@ def register(app: typer.Typer) -> None:
     _command(app, "plot", "figures", "Folder for the figures (PNG and PDF each).",
              "per-run: curves on a common grid with bootstrap CIs; pooled: the original code's pooled, smoothed view.", PLOT_EPILOG,
              "Draw the study's figures (the paper's Figures 1-4, or generic curves) and the sample-complexity and outcome figures from a runs folder.",
-             _plot)
+             _plot, with_x=True)
     _command(app, "report", "report", "Folder for report.md, report.html and figures/.", "per-run or pooled (see `acvsdps plot --help`).",
              REPORT_EPILOG, "Write report.md and a self-contained report.html: setup, figures, sample complexity, comparisons, claims, outcomes.",
              _report)

@@ -34,6 +34,7 @@ from matplotlib.figure import Figure
 
 from acvsdps import analysis as A
 from acvsdps.analysis import generalization as G
+from acvsdps.analysis.walltime import X_COLUMNS, X_LABELS
 from acvsdps.core.errors import ConfigError
 from acvsdps.report import results as R
 
@@ -56,13 +57,14 @@ def _fmt_steps(x: float, _pos=None) -> str:
     return f"{x:g}"
 
 
-def _style_x(ax: Axes, log_x: bool) -> None:
+def _style_x(ax: Axes, log_x: bool, x_axis: str = "interactions") -> None:
+    """The x axis of a curve or Kaplan-Meier panel: ``x_axis`` (:data:`acvsdps.analysis.options.X_AXES`) named on its label."""
     from matplotlib.ticker import FuncFormatter
 
     if log_x:
         ax.set_xscale("log")
     ax.xaxis.set_major_formatter(FuncFormatter(_fmt_steps))
-    ax.set_xlabel("interactions with the environment (counted env steps)" + (", log scale" if log_x else ""))
+    ax.set_xlabel(X_LABELS[x_axis] + (", log scale" if log_x else ""))
     ax.grid(True, alpha=0.25, which="major")
 
 
@@ -80,11 +82,14 @@ def plot_curves(
     min_frac: float = 0.5,
     ylabel: str = "time per episode (steps)",
     colors: Mapping[str, str] | None = None,
+    x_axis: str = "interactions",
 ) -> Axes:
     """Aggregate curves (:func:`acvsdps.analysis.aggregate_curves`) with their CI band, one colour per
     configuration: solid with its band where all of a configuration's runs have data, dashed (no band)
     where only some do but at least ``min_frac`` of them.  With
-    ``curves`` (:func:`~acvsdps.analysis.run_curves`), each run is drawn faintly underneath."""
+    ``curves`` (:func:`~acvsdps.analysis.run_curves`), each run is drawn faintly underneath.  ``x_axis``:
+    what the grid is (:data:`acvsdps.analysis.walltime.X_COLUMNS`), named on the axis."""
+    x = X_COLUMNS[x_axis]
     ax = _new_ax(ax)
     labels = list(labels) if labels is not None else list(dict.fromkeys(agg["label"]))
     for label in labels:
@@ -96,15 +101,15 @@ def plot_curves(
         if curves is not None:
             c = curves[curves["label"] == label]
             for _, g in c.groupby("seed"):
-                ax.step(g["env_steps"], g["value"], where="post", color=color, alpha=0.18, lw=0.6, zorder=1)
+                ax.step(g[x], g["value"], where="post", color=color, alpha=0.18, lw=0.6, zorder=1)
         full = a["n"] == n_runs
         some = a["n"] >= max(1, math.ceil(min_frac * n_runs))
         # dashed where only some of the runs have data (before the last run's first episode, past the
         # shortest run's end), solid with its band where all n do
-        ax.step(a["env_steps"], a["value"].where(some), where="post", color=color, lw=1.1, ls=(0, (3, 2)), zorder=3)
-        ax.fill_between(a["env_steps"], a["lo"].where(full), a["hi"].where(full), color=color, alpha=0.22, lw=0, step="post", zorder=2)
-        ax.step(a["env_steps"], a["value"].where(full), where="post", color=color, lw=1.8, label=f"{label} (n={n_runs})", zorder=4)
-    _style_x(ax, log_x)
+        ax.step(a[x], a["value"].where(some), where="post", color=color, lw=1.1, ls=(0, (3, 2)), zorder=3)
+        ax.fill_between(a[x], a["lo"].where(full), a["hi"].where(full), color=color, alpha=0.22, lw=0, step="post", zorder=2)
+        ax.step(a[x], a["value"].where(full), where="post", color=color, lw=1.8, label=f"{label} (n={n_runs})", zorder=4)
+    _style_x(ax, log_x, x_axis)
     ax.set_ylabel(ylabel)
     if labels:
         ax.legend(fontsize=8, loc="best")
@@ -114,10 +119,12 @@ def plot_curves(
 def plot_pooled(
     pooled: pd.DataFrame, labels: Sequence[str] | None = None, ax: Axes | None = None, log_x: bool = False,
     ylabel: str = "time per episode (steps)", show_raw: bool = True, colors: Mapping[str, str] | None = None,
+    x_axis: str = "interactions",
 ) -> Axes:
     """The original code's pooled, smoothed view (:func:`acvsdps.analysis.pooled_curve`); the pooled
     raw episodes as faint dots when ``show_raw``."""
     ax = _new_ax(ax)
+    x = X_COLUMNS[x_axis]
     labels = list(labels) if labels is not None else list(dict.fromkeys(pooled["label"]))
     for label in labels:
         p = pooled[pooled["label"] == label]
@@ -125,9 +132,9 @@ def plot_pooled(
             continue
         color = _color(colors, label)
         if show_raw:
-            ax.scatter(p["env_steps"], p["raw"], s=5, color=color, alpha=0.3, lw=0, zorder=1, rasterized=True)
-        ax.plot(p["env_steps"], p["value"], color=color, lw=1.6, label=f"{label} (pooled n={int(p['n_runs'].iloc[0])})", zorder=3)
-    _style_x(ax, log_x)
+            ax.scatter(p[x], p["raw"], s=5, color=color, alpha=0.3, lw=0, zorder=1, rasterized=True)
+        ax.plot(p[x], p["value"], color=color, lw=1.6, label=f"{label} (pooled n={int(p['n_runs'].iloc[0])})", zorder=3)
+    _style_x(ax, log_x, x_axis)
     ax.set_ylabel(ylabel)
     if labels:
         ax.legend(fontsize=8, loc="best")
@@ -193,14 +200,15 @@ def plot_policy(
 
 def plot_km(
     curves: Sequence[A.KMCurve], ax: Axes | None = None, log_x: bool = False, band: bool = True,
-    colors: Mapping[str, str] | None = None,
+    colors: Mapping[str, str] | None = None, x_axis: str = "interactions",
 ) -> Axes:
     """Kaplan-Meier curves (:func:`acvsdps.analysis.km_curves`): the estimated fraction of runs whose
-    measure happened by each interaction count (step curves), 95% pointwise CI band (Greenwood,
-    log-log), censored runs as ``|`` ticks."""
+    measure happened by each interaction count (step curves; ``x_axis="time"``: by each seed's
+    wall-clock seconds), 95% pointwise CI band (Greenwood, log-log), censored runs as ``|`` ticks."""
     ax = _new_ax(ax)
     firsts = [float(np.min(c.km.t)) for c in curves if len(c.km.t)]
-    x0 = 0.0 if not log_x else max(1.0, 0.5 * min(firsts)) if firsts else 1.0  # one start for all
+    floor = 1.0 if x_axis == "interactions" else 1e-3
+    x0 = 0.0 if not log_x else max(floor, 0.5 * min(firsts)) if firsts else floor  # one start for all
     for c in curves:
         km, color = c.km, _color(colors, c.label)
         x = np.concatenate([[x0], km.t, [c.end]])
@@ -212,7 +220,7 @@ def plot_km(
             ax.fill_between(x, lo, hi, step="post", color=color, alpha=0.15, lw=0)
         if len(c.censored):
             ax.plot(c.censored, c.at_censored, "|", color=color, ms=9, mew=1.4)
-    _style_x(ax, log_x)
+    _style_x(ax, log_x, x_axis)
     ax.set_ylim(-0.02, 1.02)
     ax.set_ylabel("fraction of runs (Kaplan-Meier)")
     if curves:
@@ -276,6 +284,8 @@ class FigureInfo:
     caption: str
     paths: list[Path] = field(default_factory=list)
     missing: list[str] = field(default_factory=list)
+    kind: str = ""
+    """The figure's kind (:class:`acvsdps.studies.FigureSpec`)."""
 
     @property
     def png(self) -> Path:
@@ -415,12 +425,12 @@ def _curves_panel(ax: Axes, panel: R.CurvePanel, o: A.Options, colors: Mapping[s
     if panel.state == "no runs":
         ax.text(0.5, 0.5, "no runs", transform=ax.transAxes, ha="center", va="center", fontsize=12, color="gray")
         _empty_y(ax, panel.metric)
-        _style_x(ax, o.log_x)
+        _style_x(ax, o.log_x, o.x)
         ax.set_xticks([])
         ax.set_ylabel(ylabel)
         return
     if panel.pooled is not None:
-        plot_pooled(panel.pooled, panel.labels, ax=ax, log_x=o.log_x, ylabel=ylabel, colors=colors)
+        plot_pooled(panel.pooled, panel.labels, ax=ax, log_x=o.log_x, ylabel=ylabel, colors=colors, x_axis=o.x)
         return
     if panel.state == "no episodes":
         ax.text(0.5, 0.5, f"no episodes of the chosen kind ({panel.episodes})\nin these runs", transform=ax.transAxes,
@@ -430,11 +440,11 @@ def _curves_panel(ax: Axes, panel: R.CurvePanel, o: A.Options, colors: Mapping[s
         ax.legend(fontsize=8, loc="best")
         ax.set_xlim(1 if o.log_x else 0, max(10, panel.xmax))
         _empty_y(ax, panel.metric)
-        _style_x(ax, o.log_x)
+        _style_x(ax, o.log_x, o.x)
         ax.set_ylabel(ylabel)
         return
     plot_curves(panel.agg, panel.labels, ax=ax, curves=panel.curves if o.show_runs else None, log_x=o.log_x, min_frac=o.min_frac,
-                ylabel=ylabel, colors=colors)
+                ylabel=ylabel, colors=colors, x_axis=o.x)
     v = (panel.curves if panel.curves is not None else panel.agg)["value"].to_numpy(float)
     v = v[np.isfinite(v)]
     if panel.metric == "length" and len(v) and v.min() == v.max():  # a flat line (e.g. Pendulum's fixed horizon): say so
@@ -494,23 +504,33 @@ def _draw_curves(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[s
     if any(getattr(p, "episodes", None) == "test" for p in fig_data.panels):
         lines.append(f"test return: {A.EPISODE_DESCRIPTIONS['test']}; not counted, at each evaluation point and at each run's end")
     lines.append("n = runs per configuration: " + (_n_text(res, fig_data.present) or "none"))
-    return fig, lines + _missing_text(fig_data.missing)
+    return fig, lines + _time_text(o) + _missing_text(fig_data.missing)
+
+
+def _time_text(o: A.Options) -> list[str]:
+    """The wall-clock axis in words (``--x time``), for a figure's caption."""
+    if o.x != "time":
+        return []
+    return ["x: each seed's wall-clock seconds - its job's clock (wall_time_s; the seeds of a job run together) with every stretch "
+            "divided among the job's seeds still running then (a job of n seeds that all run to its end: its clock / n; "
+            "docs/analysis.md 'Wall-clock axis')"]
 
 
 def _draw_km(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]:
     o = res.options
     fig, axes = _figure(2)
     first, stay = fig_data.panels
-    plot_km(first, ax=axes[0], log_x=o.log_x, colors=res.colors)
+    plot_km(first, ax=axes[0], log_x=o.log_x, colors=res.colors, x_axis=o.x)
     axes[0].set_title("(a) first success: first chosen episode that " + ("succeeds" if res.by_return else "reaches the goal"), fontsize=10)
-    plot_km(stay, ax=axes[1], log_x=o.log_x, colors=res.colors)
+    plot_km(stay, ax=axes[1], log_x=o.log_x, colors=res.colors, x_axis=o.x)
     what = "stays successful (each task's definition)" if res.by_return else f"stays at or under {o.stay.threshold:g} steps"
     axes[1].set_title(f"(b) {what} ({o.stay.describe(short=True)})", fontsize=10)
-    lines = ["step: Kaplan-Meier estimate (runs that never got there are right-censored at their last interaction, ticks |); "
+    end = "last interaction" if o.x == "interactions" else "end (its last record's time)"
+    lines = [f"step: Kaplan-Meier estimate (runs that never got there are right-censored at their {end}, ticks |); "
              "band: 95% pointwise CI (Greenwood, log-log)", f"stays: from the first episode of the final stretch with {res.options.stay_words(res.by_return)}",
              o.episodes_text(), "n = runs per configuration: " + (_n_text(res, fig_data.present) or "none")]
     fig.suptitle(fig_data.title, fontsize=11)
-    return fig, lines + _missing_text(fig_data.missing)
+    return fig, lines + _time_text(o) + _missing_text(fig_data.missing)
 
 
 def _draw_outcomes(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]:
@@ -545,6 +565,27 @@ def _draw_profiles(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list
     return fig, [f"score: a run's mean {'return or length'} over its last 10 chosen episodes, normalised per task (docs/analysis.md 'Across tasks')",
                  f"band: {int(round(o.confidence * 100))}% stratified percentile bootstrap ({o.n_resamples} resamples of runs within each task)",
                  f"tasks: {tasks}"] + across.left_out
+
+
+def _draw_aggregate(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]:
+    """Across tasks: each algorithm configuration's IQM of normalised scores against interactions (rliable's
+    sample-efficiency curve; :func:`acvsdps.analysis.across.iqm_curves`), its stratified-bootstrap band."""
+    (across,) = fig_data.panels
+    o = res.options
+    fig, axes = _figure(1, width=7.0, height=4.4)
+    ax = axes[0]
+    colors = {g: A.OTHER_COLORS[i % len(A.OTHER_COLORS)] for i, g in enumerate(across.groups["group"])}  # as the profiles figure
+    plot_curves(across.curves, list(across.groups["group"]), ax=ax, log_x=o.log_x, min_frac=o.min_frac,
+                ylabel="IQM of normalised scores", colors=colors)
+    ax.set_ylim(top=max(ax.get_ylim()[1], 1.12))  # room for the threshold's label
+    _threshold_line(ax, 1.0, "success threshold (score 1; 0: where the runs started)")
+    fig.suptitle(fig_data.title, fontsize=11)
+    tasks = ", ".join(f"{t.task} ({t.runs} runs)" for t in across.tasks.itertuples(index=False))
+    return fig, ["score at x: a run's mean return or length over its last 10 chosen episodes finished by x, normalised per task as in "
+                 "the summary (docs/analysis.md 'Across tasks'); line: IQM over the runs of every task with a score at x",
+                 f"band: {int(round(o.confidence * 100))}% stratified percentile bootstrap ({o.n_resamples} resamples of runs within each task); "
+                 f"solid where all n runs have data, dashed where only >= {int(o.min_frac * 100)}% do (runs stop at their end)",
+                 f"tasks: {tasks}", o.episodes_text()] + across.left_out
 
 
 def _short_steps(x: float) -> str:
@@ -626,14 +667,14 @@ def _draw_ladder(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[s
 
 
 _DRAW = {"policies": _draw_policies, "curves": _draw_curves, "km": _draw_km, "outcomes": _draw_outcomes, "profiles": _draw_profiles,
-         "ladder": _draw_ladder}
+         "ladder": _draw_ladder, "aggregate": _draw_aggregate}
 
 
 def render(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]:
     """One figure of ``res`` (:class:`acvsdps.report.results.FigureData`), drawn, with its caption lines
     (what is drawn, n, the band, what is missing) under the axes; not written anywhere."""
     fig, lines = _DRAW[fig_data.spec.kind](fig_data, res)
-    if fig_data.spec.kind in ("curves", "km", "profiles"):
+    if fig_data.spec.kind in ("curves", "km", "profiles", "aggregate"):
         _legends_above(fig, fig.axes)
     _footer(fig, lines)
     return fig, lines
@@ -642,7 +683,7 @@ def render(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]:
 def draw_figure(fig_data: R.FigureData, res: R.Results, out_dir: str | Path) -> FigureInfo:
     """Draw one figure of ``res`` (:func:`render`) and write it to ``out_dir`` as PNG and PDF."""
     fig, lines = render(fig_data, res)
-    info = FigureInfo(fig_data.spec.name, fig_data.title, ". ".join(lines), missing=list(fig_data.missing))
+    info = FigureInfo(fig_data.spec.name, fig_data.title, ". ".join(lines), missing=list(fig_data.missing), kind=fig_data.spec.kind)
     info.paths = _save(fig, Path(out_dir), info.name)
     return info
 

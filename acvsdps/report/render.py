@@ -414,8 +414,9 @@ def generalization_display(t: pd.DataFrame, o: A.Options, study: Any) -> pd.Data
     })
 
 
-def _across_blocks(res: R.Results) -> list[tuple]:
-    """The cross-task summary (:mod:`acvsdps.analysis.across`) as report blocks."""
+def _across_blocks(res: R.Results, infos: list | None = None) -> list[tuple]:
+    """The cross-task summary (:mod:`acvsdps.analysis.across`) as report blocks; ``infos``: the drawn figures,
+    of which the sample-efficiency one (kind ``aggregate``) is placed here."""
     ac, o = res.across, res.options
     B: list[tuple] = [("h2", "Across tasks")]
     B.append(("p", "Each run's score is its mean return (a Gymnasium task) or length (the paper's cars) over its last 10 chosen episodes, "
@@ -435,6 +436,34 @@ def _across_blocks(res: R.Results) -> list[tuple]:
                                          "P(A scores higher)": [f"{x:.2f}" for x in ac.poi["poi"]]})))
     if ac.left_out:
         B.append(("ul", ac.left_out))
+    B += _efficiency_blocks(res, [i for i in infos or [] if i.kind == "aggregate"])
+    return B
+
+
+def _efficiency_blocks(res: R.Results, infos: list) -> list[tuple]:
+    """The sample-efficiency curves across tasks (:func:`acvsdps.analysis.across.iqm_curves`): text, figure, table."""
+    from acvsdps.analysis.across import curve_checkpoints
+
+    ac, o = res.across, res.options
+    if ac.curves.empty:
+        return []
+    B: list[tuple] = [("h3", "Sample efficiency across tasks")]
+    B.append(("p", "The IQM of the normalised scores against interactions, as rliable draws sample-efficiency curves: at each of "
+                   f"{o.n_points} interaction counts, each run's score so far (its mean return or length over its last 10 chosen episodes "
+                   "finished by then, normalised per task as above), the IQM over the runs of every task that have a score there, and a "
+                   f"{int(round(o.confidence * 100))}% stratified percentile bootstrap (runs resampled within each task). A run stops at its "
+                   "end, so past the shortest budget of a configuration the IQM is over fewer runs and tasks (dashed in the figure, "
+                   "not drawn below half of them). The table: at each configuration's last count where all its runs have a score, and "
+                   "at 1/4 and 1/2 of the smallest of those."))
+    for info in infos:
+        B.append(("img", info.png, f"figures/{info.png.name}", info.title, f"{info.title}. {info.caption}"))
+    t = curve_checkpoints(ac.curves)
+    rows = {}
+    for r in t.itertuples(index=False):
+        ci = f" [{r.lo:.2f}, {r.hi:.2f}]" if np.isfinite(r.lo) else ""
+        rows.setdefault(r.env_steps, {"interactions": _n(r.env_steps)})[r.label] = (
+            f"{r.value:.2f}{ci} ({r.n}/{r.n_runs} runs)" if np.isfinite(r.value) else f"- (0/{r.n_runs} runs)")
+    B.append(("table", pd.DataFrame(list(rows.values())).fillna("-")))
     return B
 
 
@@ -541,7 +570,8 @@ def render(res: R.Results, runs_dir: str | Path, out_dir: Path) -> None:
                                     "study: none (no study's grid among these runs, or --study none): no claims are tested"]))
     B.append(("h2", "Figures"))
     for info in infos:
-        B.append(("img", info.png, f"figures/{info.png.name}", info.title, f"{info.title}. {info.caption}"))
+        if info.kind != "aggregate":  # the sample-efficiency curves across tasks: in their section (_across_blocks)
+            B.append(("img", info.png, f"figures/{info.png.name}", info.title, f"{info.title}. {info.caption}"))
     B += _final_blocks(res)
     env_of = dict(zip(res.configs["label"], res.configs["env"]))
     tasks = list(dict.fromkeys(res.configs["env"]))
@@ -575,7 +605,7 @@ def render(res: R.Results, runs_dir: str | Path, out_dir: Path) -> None:
         B.append(("h3", f"{at}Time to first success"))
         B.append(("table", compare_display(of(res.comparisons["first_success"], task, "a"))))
     if res.across is not None and len(res.across.groups):
-        B += _across_blocks(res)
+        B += _across_blocks(res, infos)
     B.append(("h2", "Run outcomes"))
     B.append(("table", res.outcome_counts.reset_index().rename(columns={"label": "configuration"})))
     k = o.stay.need

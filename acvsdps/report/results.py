@@ -39,6 +39,7 @@ from acvsdps.analysis.outcomes import learned_runs, outcome_counts, outcome_labe
 from acvsdps.analysis.policies import PolicyView, policy_view
 from acvsdps.analysis.runs import Runs
 from acvsdps.analysis.success import Success, success_rules
+from acvsdps.analysis.walltime import X_COLUMNS, with_seed_time
 
 
 @dataclass
@@ -186,17 +187,18 @@ def _colors(configs: pd.DataFrame, study: Any, options: Options) -> list[str]:
 
 def _curve_panel(df: pd.DataFrame, labels: list[str], metric: str, title: str | None, o: Options, episodes: str | None = None) -> CurvePanel:
     view = episodes or o.episodes
+    x = X_COLUMNS[o.x]  # the x axis: env_steps, or each seed's wall-clock seconds (o.x == "time")
     sub = df[df["label"].isin(labels)]
     n_runs = {l: int(sub.loc[sub["label"] == l, "seed"].nunique()) for l in labels}
     if sub.empty:
         return CurvePanel(metric, title, labels, "no runs", n_runs, episodes=view)
     if o.view == "pooled":
-        return CurvePanel(metric, title, labels, "ok", n_runs, pooled=pooled_curve(sub, metric, view, o.window), episodes=view)
+        return CurvePanel(metric, title, labels, "ok", n_runs, pooled=pooled_curve(sub, metric, view, o.window, x=x), episodes=view)
     if select_episodes(sub, view).empty:
-        return CurvePanel(metric, title, labels, "no episodes", n_runs, xmax=float(sub["env_steps"].max()), episodes=view)
-    grid = interaction_grid(sub, n_points=o.n_points, log=o.log_x, episodes=view)
-    curves = run_curves(sub, metric, view, grid=grid)
-    agg = aggregate_curves(curves, o.stat, o.confidence, o.n_resamples, o.boot_seed)
+        return CurvePanel(metric, title, labels, "no episodes", n_runs, xmax=float(sub[x].max()), episodes=view)
+    grid = interaction_grid(sub, n_points=o.n_points, log=o.log_x, episodes=view, x=x)
+    curves = run_curves(sub, metric, view, grid=grid, x=x)
+    agg = aggregate_curves(curves, o.stat, o.confidence, o.n_resamples, o.boot_seed, x=x)
     return CurvePanel(metric, title, labels, "ok", n_runs, agg=agg, curves=curves, episodes=view)
 
 
@@ -301,6 +303,12 @@ def _generalization_configs(study: Any, configs: pd.DataFrame, o: Options) -> se
     return out
 
 
+def _over_time(spec: Any) -> Any:
+    """A curve or Kaplan-Meier figure's spec drawn over wall-clock time: ``<name>_time``, its title saying so."""
+    title = spec.title.replace(", over interactions", "")
+    return replace(spec, name=f"{spec.name}_time", title=f"{title} - over wall-clock seconds per seed")
+
+
 def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = True) -> Results:
     """Every number of the analysis of ``runs`` (what :func:`acvsdps.analysis.load_runs` returned) under
     ``options``: the configurations and their colours, sample complexity per run, its tables and
@@ -315,6 +323,8 @@ def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = T
     skipped = dict(df.attrs.get("skipped", {}))
     settings = cfg_settings(metas)
     df = with_labels(df, cfg_names(metas), settings)
+    if o.x == "time":  # the figures' wall-clock axis: each seed's share of its job's clock (acvsdps.analysis.walltime)
+        df = with_seed_time(df, metas)
     df.attrs["skipped"] = skipped
     configs = configs_table(df, settings)
     study = S.pick(configs, o)
@@ -350,7 +360,12 @@ def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = T
     specs = [(f, generic_tasks if f.kind == "curves" else None) for f in (study.figures if study is not None else S.GENERIC_FIGURES)]
     others = [e for e in envs if e != o.env] if study is not None else []
     if others:  # tasks outside the study's: their own curve figures, and the summary across tasks
-        specs += [(f, others if f.kind == "curves" else None) for f in S.GENERIC_FIGURES if f.kind in ("curves", "profiles")]
+        specs += [(f, others if f.kind == "curves" else None) for f in S.GENERIC_FIGURES if f.kind in ("curves", "profiles", "aggregate")]
+    km_figure = res.km
+    if o.x == "time":  # the curve and Kaplan-Meier figures over each seed's wall-clock seconds; their files say so
+        sc_time = sample_complexity(df, o.episodes, o.stay, success, x=X_COLUMNS["time"])
+        km_figure = {m: km_curves(sc_time, m, km_labels) for m in MEASURES}
+        specs = [(_over_time(f), tasks) if f.kind in ("curves", "km") else (f, tasks) for f, tasks in specs]
     for spec, tasks in specs:
         if spec.kind == "curves" and tasks:
             for e in tasks:
@@ -366,12 +381,12 @@ def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = T
             res.figures.append(policy_figure(df, metas, configs, sc, spec, o))
         elif spec.kind == "km":
             present, missing = _present(configs, spec.configs or None, o)
-            res.figures.append(FigureData(spec, spec.title, [res.km["first_success"], res.km["stay"]], km_labels, missing))
+            res.figures.append(FigureData(spec, spec.title, [km_figure["first_success"], km_figure["stay"]], km_labels, missing))
         elif spec.kind == "ladder":
             if res.ladder:
                 present = [x for x in res.ladder["stay"].rows["label"] if isinstance(x, str)]
                 res.figures.append(FigureData(spec, spec.title, [res.ladder["first_success"], res.ladder["stay"]], present, list(res.ladder_missing)))
-        elif spec.kind == "profiles":
+        elif spec.kind in ("profiles", "aggregate"):
             if res.across is not None and len(res.across.groups):
                 res.figures.append(FigureData(spec, spec.title, [res.across], list(res.across.groups["group"]), []))
         elif spec.kind == "outcomes":

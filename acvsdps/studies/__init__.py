@@ -51,7 +51,8 @@ class FigureSpec:
     view") and ``kind``: ``curves`` (one axes per :class:`Panel`), ``policies`` (one final policy per
     configuration of ``configs``, Fig. 1), ``km`` (Kaplan-Meier curves of both sample-complexity
     measures), ``outcomes`` (run outcomes), ``profiles`` (across tasks: performance profiles, drawn
-    only when the runs span two tasks or more) or ``ladder`` (a study's factor ladder: one row per rung, its KM
+    only when the runs span two tasks or more), ``aggregate`` (across tasks: the IQM of normalised scores
+    against interactions, likewise) or ``ladder`` (a study's factor ladder: one row per rung, its KM
     medians with their CIs)."""
 
     name: str
@@ -215,6 +216,7 @@ GENERIC_FIGURES = (
     FigureSpec("sample_complexity", "Sample complexity - fraction of runs that got there, over interactions", "km"),
     FigureSpec("outcomes", "Run outcomes per configuration", "outcomes"),
     FigureSpec("profiles", "Across tasks - performance profiles of threshold-normalised scores", "profiles"),
+    FigureSpec("sample_efficiency", "Across tasks - IQM of threshold-normalised scores over interactions", "aggregate"),
 )
 
 STUDIES: dict[str, Study] = {}
