@@ -18,7 +18,8 @@ import pandas as pd
 from scipy import stats
 
 from acvsdps.analysis.episodes import RUN_KEYS, chosen_by_run, ordered_labels
-from acvsdps.analysis.options import StayRule, check_measure
+from acvsdps.analysis.options import StayRule, check_measure, check_test
+from acvsdps.analysis.significance import two_sample, value_p
 from acvsdps.analysis.success import Success, episode_success, rule_of
 
 # sample complexity: time to first success, time to stay under a threshold (right-censored)
@@ -326,7 +327,7 @@ class Pair:
     poi: float
     """P(T_A < T_B) + 0.5 P(T_A = T_B): A needs fewer interactions."""
     p: float
-    """Two-sided Mann-Whitney U p-value."""
+    """Two-sided p-value of ``test``."""
     median_a: float
     """KM median of A from all of its data (no horizon); NaN: not reached."""
     median_b: float
@@ -334,41 +335,71 @@ class Pair:
     """``median_b / median_a``; NaN when a median is not reached."""
     ratio_lower: float
     """When only B's median is not reached: ``max_end_b / median_a``, a lower bound of the ratio."""
+    test: str = "mann-whitney"
+    """The test of ``p`` (:data:`acvsdps.analysis.options.TESTS`)."""
+    mwu_p: float = float("nan")
+    """The two-sided Mann-Whitney U p-value, whatever ``test`` is."""
 
 
-def compare_pair(a: pd.DataFrame, b: pd.DataFrame, measure: str = "stay", common_horizon: bool = True) -> Pair:
+Sides = tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray], float]
+
+
+def horizon_sides(a: pd.DataFrame, b: pd.DataFrame, measure: str = "stay", common_horizon: bool = True) -> Sides:
+    """The two sides of :func:`compare_pair` as it tests them: ``((times_a, observed_a), (times_b, observed_b),
+    horizon)``, both censored at the common horizon (:func:`at_horizon`; +inf without one)."""
+    check_measure(measure)
+    ta, oa = a[measure].to_numpy(float), a[f"{measure}_observed"].to_numpy(bool)
+    tb, ob = b[measure].to_numpy(float), b[f"{measure}_observed"].to_numpy(bool)
+    horizon = min(float(a["end"].min()), float(b["end"].min())) if common_horizon else float("inf")
+    return at_horizon(ta, oa, horizon), at_horizon(tb, ob, horizon), horizon
+
+
+def compare_pair(a: pd.DataFrame, b: pd.DataFrame, measure: str = "stay", common_horizon: bool = True, test: str = "mann-whitney") -> Pair:
     """The one comparison of two configurations' runs (rows of :func:`sample_complexity`) on
     ``measure``, used by the pairwise table and by every claim: censored times count as larger than any
     observed one; with ``common_horizon`` (default) both are first censored at ``horizon`` = the shorter
     of their shortest runs (:func:`at_horizon`), so that a configuration with a larger budget does not
     win only because its runs went on longer (e.g. DDPG's 200k interactions vs CMA-ES's 200
-    generations, ~3M): an event after the horizon counts as "not within the horizon" for both."""
-    check_measure(measure)
-    ta, oa = a[measure].to_numpy(float), a[f"{measure}_observed"].to_numpy(bool)
-    tb, ob = b[measure].to_numpy(float), b[f"{measure}_observed"].to_numpy(bool)
-    horizon = min(float(a["end"].min()), float(b["end"].min())) if common_horizon else float("inf")
-    xa = censored_values(*at_horizon(ta, oa, horizon))
-    xb = censored_values(*at_horizon(tb, ob, horizon))
-    ma, mb = km_quantile(ta, oa), km_quantile(tb, ob)
+    generations, ~3M): an event after the horizon counts as "not within the horizon" for both.
+    ``test``: the test of ``p`` (default Mann-Whitney U; ``log-rank``, ``welch``:
+    :mod:`acvsdps.analysis.significance`)."""
+    check_test(test)
+    (ta, oa), (tb, ob), horizon = horizon_sides(a, b, measure, common_horizon)
+    xa, xb = censored_values(ta, oa), censored_values(tb, ob)
+    ma = km_quantile(a[measure].to_numpy(float), a[f"{measure}_observed"].to_numpy(bool))
+    mb = km_quantile(b[measure].to_numpy(float), b[f"{measure}_observed"].to_numpy(bool))
     ratio = mb / ma if not (math.isnan(ma) or math.isnan(mb)) else float("nan")
     lower = float(b["end"].max()) / ma if not math.isnan(ma) and math.isnan(mb) else float("nan")
-    return Pair(len(a), len(b), horizon, probability_of_improvement(xa, xb), mann_whitney_p(xa, xb), ma, mb, ratio, lower)
+    mwu = mann_whitney_p(xa, xb)
+    p = mwu if test == "mann-whitney" else two_sample(test, (ta, oa), (tb, ob))[1]
+    return Pair(len(a), len(b), horizon, probability_of_improvement(xa, xb), p, ma, mb, ratio, lower, test, mwu)
 
 
-def compare_values(a: np.ndarray, b: np.ndarray, larger_is_better: bool = False) -> tuple[float, float]:
+def compare_values(a: np.ndarray, b: np.ndarray, larger_is_better: bool = False, test: str = "mann-whitney") -> tuple[float, float]:
     """Per-run values of A vs B (no censoring): ``(PoI, p)`` with PoI = P(A better) + 0.5 P(tie)
-    (better = smaller, or larger with ``larger_is_better``) and the two-sided Mann-Whitney U p-value."""
+    (better = smaller, or larger with ``larger_is_better``) and the two-sided p-value of ``test`` (default
+    Mann-Whitney U; the log-rank test takes the better value as the earlier one)."""
+    check_test(test)
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     poi = probability_of_improvement(-a, -b) if larger_is_better else probability_of_improvement(a, b)
-    return poi, mann_whitney_p(a, b)
+    if test == "mann-whitney":
+        return poi, mann_whitney_p(a, b)
+    return poi, value_p(test, -a, -b) if larger_is_better else value_p(test, a, b)
 
 
-def compare_configs(sc: pd.DataFrame, measure: str = "stay", labels: Sequence[str] | None = None, common_horizon: bool = True) -> pd.DataFrame:
+def compare_configs(sc: pd.DataFrame, measure: str = "stay", labels: Sequence[str] | None = None, common_horizon: bool = True,
+                    test: str = "mann-whitney", alpha: float = 0.05, power: bool = True, n_resamples: int = 1000, seed: int = 0) -> pd.DataFrame:  # fmt: skip
     """Pairwise comparisons of configurations on a sample-complexity measure (one row per pair A, B of
     the same task, in table order: interactions on two tasks are not comparable), each by
-    :func:`compare_pair`: ``a, b`` and the fields of :class:`Pair`, with ``p_a_better`` for its ``poi``
-    and ``mwu_p`` for its ``p``."""
+    :func:`compare_pair`: ``a, b`` and the fields of :class:`Pair`, with ``p_a_better`` for its ``poi``,
+    ``mwu_p`` for its Mann-Whitney p-value and ``p`` for the p-value of ``test`` (the same with the default).
+    With ``power``, also the power of ``test`` at ``alpha`` and the seeds per side for 80% of it
+    (:func:`acvsdps.analysis.power.resampling_power`, ``n_resamples`` resamples from ``seed``): ``effect_name,
+    effect, power, n_needed`` (None: more than ``n_max``), ``n_max``, ``target``; and ``test``, ``alpha``."""
+    from acvsdps.analysis.power import N_MAX, TARGET, resampling_power
+
     check_measure(measure)
+    check_test(test)
     sc = sc[sc["n_episodes"] > 0]
     labels = [l for l in (labels or ordered_labels(sc)) if (sc["label"] == l).any()]
     task = dict(zip(sc["label"], sc["env"]))
@@ -377,8 +408,18 @@ def compare_configs(sc: pd.DataFrame, measure: str = "stay", labels: Sequence[st
         for b in labels[i + 1 :]:
             if task[a] != task[b]:
                 continue
-            r = compare_pair(sc[sc["label"] == a], sc[sc["label"] == b], measure, common_horizon)
-            rows.append({"a": a, "b": b, "n_a": r.n_a, "n_b": r.n_b, "horizon": r.horizon, "p_a_better": r.poi, "mwu_p": r.p,
-                         "median_a": r.median_a, "median_b": r.median_b, "ratio": r.ratio, "ratio_lower": r.ratio_lower})
-    cols = ["a", "b", "n_a", "n_b", "horizon", "p_a_better", "mwu_p", "median_a", "median_b", "ratio", "ratio_lower"]
+            sa, sb = sc[sc["label"] == a], sc[sc["label"] == b]
+            r = compare_pair(sa, sb, measure, common_horizon, test)
+            row = {"a": a, "b": b, "n_a": r.n_a, "n_b": r.n_b, "horizon": r.horizon, "p_a_better": r.poi, "mwu_p": r.mwu_p,
+                   "median_a": r.median_a, "median_b": r.median_b, "ratio": r.ratio, "ratio_lower": r.ratio_lower, "test": test, "p": r.p,
+                   "alpha": alpha}
+            if power:
+                side_a, side_b, _ = horizon_sides(sa, sb, measure, common_horizon)
+                pw = resampling_power(side_a, side_b, test, alpha, resamples=n_resamples, seed=seed)
+                row.update(effect_name=pw.effect_name, effect=pw.effect, power=pw.power, n_needed=pw.n_needed, n_max=pw.n_max, target=pw.target)
+            else:
+                row.update(effect_name=None, effect=float("nan"), power=float("nan"), n_needed=None, n_max=N_MAX, target=TARGET)
+            rows.append(row)
+    cols = ["a", "b", "n_a", "n_b", "horizon", "p_a_better", "mwu_p", "median_a", "median_b", "ratio", "ratio_lower", "test", "p", "alpha",
+            "effect_name", "effect", "power", "n_needed", "n_max", "target"]
     return pd.DataFrame(rows, columns=cols)

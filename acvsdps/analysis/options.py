@@ -46,6 +46,14 @@ STAT_NAMES = {"mean": "mean", "median": "median", "iqm": "IQM (25% trimmed mean)
 METRICS = {"length": "time per episode (steps)", "episode_return": "reward per episode"}
 MEASURES = ("first_success", "stay")
 VIEWS = ("per-run", "pooled")
+#: The two-sample tests of the report's p-values (``--test``): ``mann-whitney`` (the default: ranks, censored runs
+#: ranked last), ``log-rank`` (censored times; on uncensored values every value is an event) and ``welch`` (Welch's
+#: t-test on means; a censored time counts as its censoring time, the common horizon: a restricted mean).
+#: :mod:`acvsdps.analysis.significance` computes them, docs/analysis.md defines them.
+TESTS = ("mann-whitney", "log-rank", "welch")
+#: Each test's name in the report's tables and prose.
+TEST_NAMES = {"mann-whitney": "Mann-Whitney", "log-rank": "log-rank", "welch": "Welch"}
+TEST_LONG = {"mann-whitney": "two-sided Mann-Whitney U", "log-rank": "two-sided log-rank", "welch": "two-sided Welch's t"}
 #: The x axis of the curve and Kaplan-Meier figures: counted ``interactions`` (``env_steps``), or wall-clock ``time``
 #: (each seed's share of its job's clock, :mod:`acvsdps.analysis.walltime`).
 X_AXES = ("interactions", "time")
@@ -61,6 +69,12 @@ def check_x(x: str) -> str:
     if x not in X_AXES:
         raise AnalysisError(f"unknown --x {x!r}: choose one of {', '.join(X_AXES)}")
     return x
+
+
+def check_test(test: str) -> str:
+    if test not in TESTS:
+        raise AnalysisError(f"unknown test {test!r}: choose one of {', '.join(TESTS)}")
+    return test
 
 
 def check_stat(stat: str) -> str:
@@ -197,7 +211,9 @@ class Options:
     env: str = "mountaincar"
     """The environment whose configurations a study's grid names."""
     alpha: float = 0.05
-    """Significance level of the two-sided Mann-Whitney U tests, in (0, 1)."""
+    """Significance level of the two-sided tests, in (0, 1)."""
+    test: str = "mann-whitney"
+    """The two-sample test of every p-value (:data:`TESTS`): comparisons, claims, power."""
     min_runs: int = 5
     """Fewer runs than this in a configuration is thin: flagged, and a claim that needs it is inconclusive."""
     task_thresholds: tuple[tuple[str, float], ...] = ()
@@ -278,7 +294,7 @@ class Options:
             f"{self.n_resamples} resamples, seed {self.boot_seed}; view: {self.view}{pooled}",
             f"sample complexity: first success = {first}; stay = first episode{within} "
             f"of the final stretch with {self.stay_words(by_return)}; runs that never get there are right-censored at their last interaction",
-            f"claims: measure {self.measure}, significance: two-sided Mann-Whitney U p < {self.alpha:g}, inconclusive below "
+            f"claims: measure {self.measure}, significance: {TEST_LONG[self.test]} p < {self.alpha:g}, inconclusive below "
             f"{self.min_runs} runs per configuration",
             "definitions: docs/analysis.md",
         ]
