@@ -72,7 +72,7 @@ def with_seed_time(df: pd.DataFrame, metas: Sequence[dict[str, Any]] = ()) -> pd
         out[SEED_TIME] = pd.Series(dtype=float)
         return out
     job = jobs_of(metas)
-    ends = df.groupby(list(RUN_KEYS), sort=False, observed=True)["wall_time_s"].max()
+    ends = df.groupby(list(RUN_KEYS), sort=False, observed=True, dropna=False)["wall_time_s"].max()
     groups: dict[tuple, list[tuple]] = {}
     sharers: dict[tuple, int] = {}
     for key, end in ends.items():
@@ -86,8 +86,8 @@ def with_seed_time(df: pd.DataFrame, metas: Sequence[dict[str, Any]] = ()) -> pd
         for key, _ in members:
             share_of_run[key] = (clock, share)
     t = out["wall_time_s"].to_numpy(dtype=float)
-    seed_time = np.empty(len(out))
-    for key, idx in out.groupby(list(RUN_KEYS), sort=False, observed=True).indices.items():
+    seed_time = np.full(len(out), np.nan)
+    for key, idx in out.groupby(list(RUN_KEYS), sort=False, observed=True, dropna=False).indices.items():
         clock, share = share_of_run[key]
         seed_time[idx] = np.interp(t[idx], clock, share)
     out[SEED_TIME] = seed_time
