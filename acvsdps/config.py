@@ -299,7 +299,10 @@ def make_spec(
         raise ConfigError(f"--size {size}: the sizes of the mlp controller's hidden layers; --controller {kind} has none (leave --size out)")
     if budget is None:
         budget = entry.default_budget
-    return TrainSpec(
+    spec = TrainSpec(
         algo=algo, hidden=hidden, protocol=protocol, env=env, seeds=tuple(seed_list), budget=budget, settings=settings_obj,
         engine=engine, device=device,
     )  # fmt: skip
+    if entry.spec_check is not None:
+        entry.spec_check(spec)
+    return spec

@@ -47,7 +47,10 @@ CONTROLLER_CASES = [("cmaes", "numba", "dmp"), ("cem", "torch", "dmp"), ("sepcma
 #: The factor ladder's off-policy settings (issue 20) on DDPG, both engines: plain SGD, the updates every third
 #: interaction, a FIFO buffer that wraps within the run (M = 50 of 240 interactions; the checkpoint at 130, mid-cycle).
 LADDER = {"optimizer": "sgd", "train_freq": 3, "replay": "fifo", "buffer_size": 50, "buffer_keep": 0}
-LADDER_CASES = [("ddpg", "numba", "ladder"), ("ddpg", "torch", "ladder"), ("ddpg", "numba", "cem"), ("ddpg", "numba", "bn")]
+LADDER_CASES = [("ddpg", "numba", "ladder"), ("ddpg", "torch", "ladder"), ("ddpg", "numba", "cem"), ("ddpg", "numba", "bn"),
+                ("cmaes", "numba", "critic")]
+#: The critic rung's CMA-ES (critic_runs): after the first generation only this many candidates are run.
+CRITIC_RUNS = 2
 ALL_CASES = [(a, e, "mlp") for a, e in CASES] + CONTROLLER_CASES + LADDER_CASES
 #: The toys are registered only while this file's tests run: they share setting names with DDPG and CMA-ES
 #: (``minibatches``, ``generations``), and other files' messages name the algorithms that have a setting.
@@ -95,13 +98,23 @@ def _spec(algo: str, engine: str, seeds: str, popsize: int | None = None, contro
         tests.update(actor_update="cem", actor_popsize=4, minibatches=2)
     elif controller == "bn":  # nor this: DDPG with batch normalization (batch_norm=true), its state checkpointed with the rest
         tests.update(batch_norm=True, minibatches=2)
+    elif controller == "critic":  # nor this: CMA-ES ranked by a critic (critic_runs), its critics and replays checkpointed with the rest
+        tests.update(critic_runs=CRITIC_RUNS)
     elif controller != "mlp":
         tests.update(controller=controller, basis=3, dmp_steps=7, **({"version": "v2"} if algo == "ars" else {}))
     if _family(algo) == "offpolicy":
         return make_spec(algo, seeds=seeds, budget=235, engine=engine, eval_every=50, **tests)
+    sizes = _generation_sizes(controller, popsize or 1)
     if tests:  # the mean's tests once two generations' interactions are counted, and at the end
-        tests["eval_every"] = 2 * LENGTH * (popsize or 1)
-    return make_spec(algo, seeds=seeds, budget=int(2.5 * LENGTH * (popsize or 1)), engine=engine, generations=50, **tests)  # 2.5 generations
+        tests["eval_every"] = LENGTH * (sizes[0] + sizes[1])
+    budget = LENGTH * (sizes[0] + sizes[1] + sizes[2] // 2)  # 2.5 generations
+    return make_spec(algo, seeds=seeds, budget=budget, engine=engine, generations=50, **tests)
+
+
+def _generation_sizes(controller: str, popsize: int) -> list[int]:
+    """The episodes of a search's first three generations: all its candidates, or with a critic ranking all of them
+    first, then ``critic_runs``."""
+    return [popsize, CRITIC_RUNS, CRITIC_RUNS] if controller == "critic" else [popsize] * 3
 
 
 def _backend(spec):
@@ -127,7 +140,8 @@ def _plain(recs):
 def _popsize(algo: str, engine: str, controller: str = "mlp") -> int | None:
     if _family(algo) != "search":
         return None
-    return _backend(make_spec(algo, seeds="0", engine=engine, **({} if controller == "mlp" else {"controller": controller, "basis": 3}))).popsize
+    plain = controller in ("mlp", "critic")  # (the critic ranking searches the paper's network)
+    return _backend(make_spec(algo, seeds="0", engine=engine, **({} if plain else {"controller": controller, "basis": 3}))).popsize
 
 
 @pytest.mark.parametrize("algo,engine,controller", ALL_CASES)
@@ -152,11 +166,16 @@ def test_counts_are_exact_and_the_run_ends_at_the_first_boundary_after_the_budge
             assert [r["env_steps"] for r in ev] == [50, 100, 150, 200]  # evaluations: logged, never counted
             assert [r["env_steps"] for r in te] == [x for x in (50, 100, 150, 200, 240) for _ in range(K)]  # tests too, and at the end
         else:
-            per_gen = LENGTH * lam
-            assert fin[seed].env_steps == 3 * per_gen  # the first generation boundary at or after 2.5 generations
-            assert [(r["generation"], r["candidate"]) for r in tr] == [(g, k) for g in range(3) for k in range(lam)]
-            assert [r["env_steps"] for r in ev] == [per_gen, 2 * per_gen, 3 * per_gen] and all(r["candidate"] == -1 for r in ev)
-            assert [r["env_steps"] for r in te] == [x for x in (2 * per_gen, 3 * per_gen) for _ in range(K)]  # at eval_every and at the end
+            sizes = _generation_sizes(controller, lam)
+            ends = [LENGTH * int(n) for n in np.cumsum(sizes)]
+            assert fin[seed].env_steps == ends[2]  # the first generation boundary at or after 2.5 generations
+            assert [r["generation"] for r in tr] == [g for g in range(3) for _ in range(sizes[g])]
+            assert [r["episode"] for r in tr] == list(range(len(tr)))
+            for g in range(3):  # every candidate once (with a critic ranking, those it picked), in the strategy's order
+                cands = [r["candidate"] for r in tr if r["generation"] == g]
+                assert cands == sorted(set(cands)) and set(cands) <= set(range(lam)) and len(cands) == sizes[g]
+            assert [r["env_steps"] for r in ev] == ends and all(r["candidate"] == -1 for r in ev)
+            assert [r["env_steps"] for r in te] == [x for x in ends[1:] for _ in range(K)]  # at eval_every and at the end
         assert len(fin[seed].final_params) == spec.n_params and np.isfinite(fin[seed].final_params).all()
 
 

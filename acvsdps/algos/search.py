@@ -116,17 +116,22 @@ class Search:
         self.eval_gens = [rngs.generator(x, "eval_env") for x in self.seeds]
         self.loop: dict | None = None  # the run's state between generations (see _fresh_loop)
         self._envs = EnvCache(spec.env, self.env_factory)
+        #: The critic ranking of the candidates (CMA-ES's ``critic_runs``, :mod:`acvsdps.algos.critic_rank`), or None: every
+        #: candidate is run.  With one, each generation after the first runs only the candidates it picks, every
+        #: run's transitions go to its seed's replay and the strategy is told the critic's ranks for the others.
+        self.ranking = None
 
     def fitness(self, ev: dict[str, np.ndarray]) -> np.ndarray:
         if self.s.fitness == "discounted":
             return -ev["discounted_return"]  # paper: -sum_t gamma^t r_t
         return 100.0 - ev["episode_return"]  # original code: 100 - sum_t r_t
 
-    def _rollout(self, vecs: np.ndarray, gens: list[np.random.Generator], per_gen: int, obs_stats: bool = False) -> dict[str, np.ndarray]:
+    def _rollout(self, vecs: np.ndarray, gens: list[np.random.Generator], per_gen: int, obs_stats: bool = False,
+                 transitions: bool = False) -> dict[str, np.ndarray]:
         env = self._envs.get(len(vecs))  # every row reset below
         pos = np.concatenate([env.start_positions(g, per_gen) for g in gens])
         policy = engines.make_policy(self.spec.engine, self.controller, vecs, self.spec.device)
-        return engines.episodes(policy, env, pos, self.s.gamma, obs_stats=obs_stats)
+        return engines.episodes(policy, env, pos, self.s.gamma, obs_stats=obs_stats, transitions=transitions)
 
     def test(self, means: np.ndarray) -> dict[str, np.ndarray]:
         """The ``eval_episodes`` test episodes of each mean of ``means [n, P]`` (not counted): noise-free,
@@ -134,6 +139,13 @@ class Search:
         ``i * K + k`` is mean ``i``'s from start ``k``."""
         K = int(self.s.eval_episodes)
         return engines.test_episodes(self.spec.engine, self.controller, means, self._envs.get(len(means) * K), K, self.s.gamma, self.spec.device)
+
+    def _first_episode(self, gen: int, per: int) -> int:
+        """The index of generation ``gen``'s first counted episode (``per`` of them per generation; with a critic
+        ranking all ``popsize`` candidates' episodes in generation 0, then ``per`` per generation)."""
+        if self.ranking is None or gen == 0:
+            return gen * per
+        return self.popsize * self.s.episodes_per_candidate + (gen - 1) * per
 
     def _fresh_loop(self) -> dict:
         n = len(self.seeds)
@@ -157,40 +169,54 @@ class Search:
         gen = st["gen"]
         t0 = time.perf_counter() - st["elapsed"]
         reps = s.episodes_per_candidate  # episodes per candidate, every one counted; the fitness is their mean
-        per = lam * reps  # episodes per seed and generation
         es = self.strategies
+        ranking = self.ranking
         while active:
             X = {b: es[b].ask() for b in active}
-            vecs = np.concatenate([np.asarray(X[b]) for b in active])
-            ev = self._rollout(vecs if reps == 1 else np.repeat(vecs, reps, axis=0), [self.env_gens[b] for b in active], per, self.obs_stats)
+            # the candidates run: all, or (critic ranking, after the first generation) those the critic ranks best
+            screened = ranking is not None and gen > 0
+            run, rest = {}, {}
+            for b in active:
+                run[b], rest[b] = ranking.choose(b, X[b]) if screened else (np.arange(lam), np.arange(0))
+            n_run = len(run[active[0]])  # the same for every seed
+            per = n_run * reps  # episodes per seed and generation
+            vecs = np.concatenate([np.asarray(X[b])[run[b]] for b in active])
+            ev = self._rollout(vecs if reps == 1 else np.repeat(vecs, reps, axis=0), [self.env_gens[b] for b in active], per, self.obs_stats,
+                               ranking is not None)  # fmt: skip
             fit_ep = self.fitness(ev)  # per episode
-            fit = fit_ep if reps == 1 else fit_ep.reshape(-1, reps).mean(axis=1)  # per candidate
+            fit = fit_ep if reps == 1 else fit_ep.reshape(-1, reps).mean(axis=1)  # per candidate run
+            ends = np.cumsum(ev["length"]) if ranking is not None else None  # the episodes' transitions, row after row
             records = []
             diverged = []
             now = time.perf_counter() - t0
+            first = self._first_episode(gen, per)
             for i, b in enumerate(active):
-                sl = slice(i * lam, (i + 1) * lam)
+                sl = slice(i * n_run, (i + 1) * n_run)
                 counted = env_steps[b] + np.cumsum(ev["length"][i * per : (i + 1) * per])  # as if run one after another
                 sigma = float(es[b].sigma)  # the step size the candidates were drawn with
                 for e in range(per):
-                    j, k = i * per + e, e // reps  # episode j of the batch is one of candidate k's
+                    j, k = i * per + e, e // reps  # episode j of the batch is one of candidate k's (run[b][k] of the strategy's)
                     if ev["reached_goal"][j] and first_goal[b] is None:
                         first_goal[b] = int(counted[e])
-                    records.append(self._record(b, gen * per + e, "train", int(counted[e]), ev, j, gen, k, now, fit[i * lam + k], sigma))
+                    records.append(self._record(b, first + e, "train", int(counted[e]), ev, j, gen, run[b][k], now, fit[i * n_run + k], sigma))
                 env_steps[b] = counted[-1]
                 if not (np.isfinite(vecs[sl]).all() and np.isfinite(fit[sl]).all()):
                     diverged.append(b)  # NaN or inf in a candidate or its fitness: this seed stops here (issue 7)
                     continue
-                k_best = int(np.argmin(fit[sl]))
+                k_best = int(np.argmin(fit[sl]))  # the best candidate run (the others' fitness is the critic's rank)
                 if fit[sl][k_best] < best[b][0]:
-                    best[b] = (float(fit[sl][k_best]), np.asarray(X[b][k_best]).copy())
+                    best[b] = (float(fit[sl][k_best]), np.asarray(X[b][run[b][k_best]]).copy())
+                told = ranking.fitness(fit[sl], run[b], rest[b]) if screened else fit[sl]
                 if self.obs_stats:
                     eps = slice(i * per, (i + 1) * per)  # this seed's episodes, in counting order
-                    es[b].tell(X[b], fit[sl], obs_stats={"count": ev["length"][eps], "sum": ev["obs_sum"][eps], "sq": ev["obs_sq"][eps]})
+                    es[b].tell(X[b], told, obs_stats={"count": ev["length"][eps], "sum": ev["obs_sum"][eps], "sq": ev["obs_sq"][eps]})
                 else:
-                    es[b].tell(X[b], fit[sl])
+                    es[b].tell(X[b], told)
                 if not (np.isfinite(es[b].mean).all() and np.isfinite(es[b].sigma)):
                     diverged.append(b)
+                elif ranking is not None:  # the episodes' transitions into the seed's replay; its critic learns towards the new mean
+                    lo = int(ends[i * per - 1]) if i else 0
+                    ranking.learn(b, ev["transitions"][lo : int(ends[(i + 1) * per - 1])], es[b].mean)
             # the distribution mean after the update: one noise-free episode each, logged, NOT counted
             told = [b for b in active if b not in diverged]
             if told:
@@ -272,6 +298,8 @@ class Search:
                                "eval_env": self.eval_gens[b].bit_generator.state},  # fmt: skip
                 "strategy": self.strategies[b].state(arrays, "es/"),
             }
+            if self.ranking is not None:
+                meta["ranking"] = self.ranking.state(b, arrays, "critic/")
             out[self.seeds[b]] = (meta, arrays)
         return out
 
@@ -290,6 +318,10 @@ class Search:
             self.eval_gens[b].bit_generator.state = meta["generators"]["eval_env"]
             try:
                 self.strategies[b].load_state(meta["strategy"], arrays)
+                if self.ranking is not None:
+                    if "ranking" not in meta:
+                        raise StateMismatch("no critic ranking state")
+                    self.ranking.load_state(b, meta["ranking"], arrays, "critic/")
             except StateMismatch as e:
                 raise CheckpointError(f"checkpoint of seed {self.seeds[b]} does not fit this {self.display} ({e}): pass --restart to discard it") from None
             loop["env_steps"][b] = meta["env_steps"]

@@ -87,6 +87,10 @@ class Algorithm:
     the others by their names)."""
     memory: Callable[[Any], int] | None = None
     """Bytes one seed's arrays grow to for a spec (to refuse a job that would not fit before allocating)."""
+    spec_check: Callable[[Any], None] | None = None
+    """Rules between its settings and the rest of a spec (the controller's size, the engine), raising
+    :class:`acvsdps.core.errors.ConfigError` (one line) when :func:`acvsdps.config.make_spec` makes a spec that
+    breaks one: checked before anything runs.  None: it has none."""
     cost: Callable[[Any], float] | None = None
     """A job's rough relative cost for a spec (sweep starts the longest first and balances split jobs by it;
     it never changes a log).  None: by its budget."""

@@ -136,7 +136,8 @@ def test_episodes(engine: str, controller: Controller, vecs: np.ndarray, env: Ba
     return episodes(policy, env, np.tile(env.test_starts(k), len(vecs)), gamma)
 
 
-def episodes(policy: Policy, env: BatchedEnv, positions: np.ndarray | None, gamma: float, obs_stats: bool = False) -> dict[str, np.ndarray]:
+def episodes(policy: Policy, env: BatchedEnv, positions: np.ndarray | None, gamma: float, obs_stats: bool = False,
+             transitions: bool = False) -> dict[str, np.ndarray]:
     """One noise-free episode per row (:func:`acvsdps.numerics.rollout.rollout`).
 
     On the paper's car with a compiled policy the whole episode runs in compiled code
@@ -146,7 +147,20 @@ def episodes(policy: Policy, env: BatchedEnv, positions: np.ndarray | None, gamm
     observations its policy acted on (``length`` of them: the reset's and every later one but the last,
     as ARS's ``Filter`` sees them) and of their squares, added in time order on every path (compiled or
     not, bit for bit the same); the other outputs are the same whether asked or not.
+
+    ``transitions``: also ``transitions`` ``[sum(length), width]`` float32, every step of every episode as a replay
+    row ``s | a | r | s' | goal`` (:func:`row_width`; DDPG's row, the action the noise-free one sent), episode after
+    episode in row order and each in time order (row ``i``'s ``length[i]`` rows after rows ``0 .. i-1``'s): the
+    critic of CMA-ES's critic ranking learns from them (``critic_runs``, :mod:`acvsdps.algos.critic_rank`).  They
+    are recorded on the step-by-step path (:func:`acvsdps.numerics.rollout.rollout`, equal bit for bit to the
+    compiled one); the other outputs are the same whether asked or not.
     """
+    if transitions:
+        if obs_stats:
+            raise ValueError("obs_stats and transitions are not asked together")
+        rec = _Recorded(policy, env)
+        out = rollout(rec, rec.env, positions, gamma)
+        return {**out, "transitions": rec.rows(out["length"])}
     if isinstance(policy, NumbaPolicy) and type(env) is MountainCar:
         n = env.n
         p0 = np.full(n, env.start_positions(None, 1)[0]) if positions is None else np.asarray(positions, dtype=np.float64)
@@ -190,6 +204,37 @@ class _Visited:
         self.sq[a] += o[a] * o[a]
         return self.policy(obs)
 
+    def stepped(self, obs, r, term, trunc) -> None:
+        self.alive &= ~(term | trunc)
+
+
+class _Recorded:
+    """A policy and its environment watched through one rollout: each step of each row whose episode still runs,
+    as a replay row ``s | a | r | s' | goal`` (float32, as a replay buffer stores it)."""
+
+    def __init__(self, policy: Policy, env: BatchedEnv):
+        self.policy = policy
+        self.env = _Watched(env, self)
+        self.n = env.n
+        self.steps: list[np.ndarray] = []
+        self._sa: tuple[np.ndarray, np.ndarray] | None = None
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        a = self.policy(obs)
+        self._sa = (np.asarray(obs, dtype=np.float64).reshape(self.n, -1), np.asarray(a, dtype=np.float64).reshape(self.n, -1))
+        return a
+
+    def stepped(self, obs, r, term, trunc) -> None:
+        s, a = self._sa
+        o2 = np.asarray(obs, dtype=np.float64).reshape(self.n, -1)
+        g = np.asarray(term, dtype=np.float64)[:, None]
+        self.steps.append(np.concatenate([s, a, np.asarray(r, dtype=np.float64)[:, None], o2, g], axis=1).astype(np.float32))
+
+    def rows(self, length: np.ndarray) -> np.ndarray:
+        """Each row's first ``length[i]`` steps (its episode), row after row."""
+        steps = np.stack(self.steps)  # [T, n, width]
+        return np.ascontiguousarray(np.concatenate([steps[: int(length[i]), i] for i in range(self.n)]))
+
 
 class _Watched:
     """``env`` as it is, its ``step`` telling :class:`_Visited` which rows' episodes ended (as ``rollout`` decides)."""
@@ -202,7 +247,7 @@ class _Watched:
 
     def step(self, action):
         obs, r, term, trunc = self._env.step(action)
-        self._seen.alive &= ~(term | trunc)
+        self._seen.stepped(obs, r, term, trunc)
         return obs, r, term, trunc
 
 

@@ -8,7 +8,16 @@ optimiser captured and restored for checkpoints.
 
 from __future__ import annotations
 
-from acvsdps.algos.cmaes.settings import CMAES_RANGES, DEFAULT_CMAES_GENERATIONS, CMAESSettings, cmaes_cost, cmaes_memory, cmaes_options, default_popsize
+from acvsdps.algos.cmaes.settings import (
+    CMAES_RANGES,
+    DEFAULT_CMAES_GENERATIONS,
+    CMAESSettings,
+    check_cmaes_spec,
+    cmaes_cost,
+    cmaes_memory,
+    cmaes_options,
+    default_popsize,
+)
 from acvsdps.algos.settings import (
     CONTROLLER_FLAGS,
     CONTROLLER_GRID,
@@ -37,8 +46,9 @@ ENTRY = register(
         episodes={"paper": "mean", "train": "candidates", "eval": "mean", "candidates": "candidates", "mean": "mean"},
         memory=cmaes_memory,
         cost=cmaes_cost,
+        spec_check=check_cmaes_spec,
         # added after runs were published: left out of the configuration's hash at these values
-        id_neutral={**CONTROLLER_NEUTRAL, "diagonal": False, "episodes_per_candidate": 1, "eval_episodes": 0, "eval_every": 0},
+        id_neutral={**CONTROLLER_NEUTRAL, "diagonal": False, "critic_runs": 0, "episodes_per_candidate": 1, "eval_episodes": 0, "eval_every": 0},
         grid_settings=CONTROLLER_GRID,
         flags=(
             generations_flag(DEFAULT_CMAES_GENERATIONS),

@@ -11,6 +11,7 @@ from typing import Any
 
 from acvsdps.algos.settings import SEARCH_RANGES
 from acvsdps.config import TrainSpec
+from acvsdps.core.errors import ConfigError
 from acvsdps.core.ranges import Check, check_ranges, flag, integer, number
 
 DEFAULT_CMAES_GENERATIONS = 200  # spec §4: "stop: 200 generations"
@@ -44,6 +45,7 @@ CMAES_RANGES: dict[str, Check] = {
     "sigma0": (number(0, lo_open=True), "a finite number > 0 (the initial step size)"),
     "popsize": (lambda v: v is None or integer(2)(v), "an integer >= 2, or none for pycma's default floor(4 + 3 ln n)"),
     "diagonal": (flag, "true or false (pycma's separable CMA-ES)"),
+    "critic_runs": (integer(0), "an integer >= 0 (candidates run per generation, the ones a critic ranks best; 0 = all, no critic)"),
 }
 
 
@@ -85,22 +87,50 @@ class CMAESSettings:
     """The DMP's Gaussian basis functions per action (``controller = dmp``)."""
     dmp_steps: int = 200
     """The environment steps the DMP's movement lasts (its ``tau``); after them it settles on its goal."""
+    critic_runs: int = 0
+    """0 (the paper): every candidate is run.  K >= 1: after the first generation only the K candidates that a critic
+    learned from all the seed's transitions ranks best are run, the others ranked by the critic alone (surrogate
+    pre-selection; DDPG's critic and its update; the factor ladder's critic rung, :mod:`acvsdps.algos.critic_rank`,
+    ``docs/deviations.md`` 95-98).  Numba engine, ``controller=mlp``, one episode per candidate, K < popsize."""
 
     def __post_init__(self):
         check_ranges(self, CMAES_RANGES)
+
+
+def check_cmaes_spec(spec: TrainSpec) -> None:
+    """The rules of ``critic_runs`` with the rest of the spec: fewer runs than candidates, the paper's network
+    controller, the numba engine (DDPG's critic kernel), one episode per candidate."""
+    s = spec.settings
+    k = s.critic_runs
+    if not k:
+        return
+    popsize = s.popsize or default_popsize(spec.n_params)
+    if k >= popsize:
+        raise ConfigError(f"critic_runs={k}: at most popsize - 1 ({popsize - 1}) candidates are run per generation (0: all, no critic)")
+    if s.controller != "mlp" or spec.engine != "numba" or s.episodes_per_candidate != 1:
+        raise ConfigError("critic_runs needs the paper's network controller (controller=mlp), the numba engine and episodes_per_candidate=1")
 
 
 def cmaes_memory(spec: TrainSpec) -> int:
     """One CMA-ES seed: pycma's ``n x n`` float64 matrices (C, B and two temporaries of their size in
     ``tell``; ``n`` with the diagonal variant) and a population of vectors."""
     n = spec.n_params
-    popsize = spec.settings.popsize or default_popsize(n)
-    return (n if spec.settings.diagonal else 4 * n * n) * 8 + 4 * popsize * n * 8
+    s = spec.settings
+    popsize = s.popsize or default_popsize(n)
+    critic = 0
+    if s.critic_runs:  # the critic's replay holds every transition: popsize + (generations - 1) K episodes of at most 999 steps,
+        # rows of 7 floats, in an array grown by doubling
+        critic = 2 * (popsize + (s.generations - 1) * s.critic_runs) * 999 * 7 * 4
+    return (n if s.diagonal else 4 * n * n) * 8 + 4 * popsize * n * 8 + critic
 
 
 def cmaes_cost(spec: TrainSpec) -> float:
     """Rough relative cost of a job (microseconds on one core), for sweep's balancing only."""
-    return spec.settings.generations * len(spec.seeds) * (1000.0 + 0.06 * spec.n_params**2)  # pycma's O(n^2) tell and decomposition dominate
+    s = spec.settings
+    per_gen = 1000.0 + 0.06 * spec.n_params**2  # pycma's O(n^2) tell and decomposition dominate
+    if s.critic_runs:  # a critic update (about 8 us) and a Python step (about 30 us for the batch) per interaction of the K episodes
+        per_gen += s.critic_runs * 600 * 10.0
+    return s.generations * len(spec.seeds) * per_gen
 
 
 def cmaes_settings(protocol: str = "paper", **overrides) -> CMAESSettings:

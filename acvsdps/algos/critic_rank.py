@@ -1,0 +1,167 @@
+"""CMA-ES whose candidates are ranked in part by a critic (issue 20, the factor ladder's *critic* rung):
+``--set critic_runs=K``.
+
+The paper's third explanation of DDPG's advantage (§5) is its critic, which "summarises" the performance of an
+action without running the trajectory that follows.  This gives a direct search the same: each seed keeps a
+critic ``Q(s, a)`` learned from every transition its real episodes have produced, and each generation only
+``K`` of the ``lambda`` candidates are run, the ``K`` the critic ranks best; the others are ranked by the critic
+alone.  This is surrogate pre-selection (pre-screening) as in metamodel-assisted evolution strategies
+(Emmerich, Giotis, Oezdemir, Baeck & Giannakoglou 2002; Jin 2005, *A comprehensive survey of fitness
+approximation in evolutionary computation*), with the surrogate an actor-critic's critic, as CEM-RL and ERL
+bring DDPG's critic to a population (Pourchot & Sigaud 2019; Khadka & Tumer 2018).
+
+Per seed and generation (after the first, whose ``lambda`` candidates are all run, the critic having seen nothing):
+
+    X [lambda, n]        = strategy.ask()
+    J_k                  = mean_m Q(s_m, mu_{X_k}(s_m))     over M = :data:`SCORE_STATES` states drawn uniformly
+                                                           from the replay (the same states for every candidate)
+    run                  = the K candidates of highest J (run in the strategy's order, every step counted)
+    f                    = their real fitness; the others ranked after them, in the order of J
+                           (fitness max(f_run) + 1, + 2, ...: pycma is rank-based)
+    strategy.tell(X, f)
+    replay += the K episodes' transitions ``s | a | r | s' | goal``
+    critic: one DDPG critic update per new transition (minibatch 64 drawn uniformly from the replay), its TD
+            target r + gamma Q'(s', mu_m(s')) with mu_m the strategy's new mean (the policy whose neighbourhood the
+            next generation samples)
+
+``J`` is DDPG's actor objective (the one the *gradient-free actor* rung's CEM ascends: the same compiled
+:func:`acvsdps.algos.ddpg.actor_search.critic_objective`); the critic update is DDPG's (spec §3: its network,
+Adam, L2, soft target and learning rate, the paper's settings) without the actor step: DDPG's kernel
+(:func:`acvsdps.algos.ddpg.kernels.ddpg_update` with ``update_actor`` false), so that the critic is written
+once.  ``docs/deviations.md`` 95-98 give the choices; numba engine, the paper's network controllers (``mlp``).
+
+A family-level module (pyproject.toml's import contract names its two imports from DDPG's folder).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from acvsdps.algos.ddpg.actor_search import critic_objective  # DDPG's actor objective, compiled once (the import contract says why)
+from acvsdps.algos.ddpg.kernels import ddpg_update  # DDPG's critic update, written once
+from acvsdps.core import rng as rngs
+from acvsdps.core.state import StateMismatch
+from acvsdps.numerics.engines import FTZ, codes, row_width
+from acvsdps.numerics.nets import Controller, Critic, flatten
+
+#: States of the replay each generation's candidates are scored on (drawn uniformly, with replacement, the same
+#: states for every candidate of the seed: common random numbers).
+SCORE_STATES = 1000
+#: The random stream of a seed's critic: its score states and its minibatch indices.
+STREAM = "critic_rank"
+
+
+def ddpg_critic_settings():
+    """DDPG's settings of the paper's protocol (spec §3): the critic's network, optimiser and targets."""
+    from acvsdps.core.registry import get
+
+    return get("ddpg").make_settings("paper", {})
+
+
+class CriticRanking:
+    """The critics of every seed of a search, their replays, and the pre-selection of the candidates to run.
+
+    ``controller``: the search's (the paper's network); ``gamma``: the search's discount (its fitness's).
+    """
+
+    def __init__(self, seeds: list[int], controller: Controller, gamma: float, runs: int, popsize: int):
+        d = ddpg_critic_settings()
+        self.runs, self.popsize = int(runs), int(popsize)
+        self.controller = controller
+        ds, da = controller.n_in, controller.n_out
+        self.net = Critic(d.critic_hidden, controller.activation, ds, da)
+        gens = [rngs.torch_generator(seed, "critic_init") for seed in seeds]
+        self.critic = flatten(self.net.init(gens)).numpy().copy()  # [L, P] float32, the internal layout
+        self.critic_t = self.critic.copy()
+        self.m, self.v = np.zeros_like(self.critic), np.zeros_like(self.critic)
+        L, P = len(seeds), controller.n_params
+        self.mean = np.zeros((L, P), np.float32)  # the target policy of each critic: its search's mean (internal layout)
+        self._m_a, self._v_a = np.zeros((1, P), np.float32), np.zeros((1, P), np.float32)  # DDPG's actor moments, not used
+        self.steps = np.zeros(L, np.int64)  # critic updates made (Adam's step count)
+        self.width = row_width(controller)
+        self.buffers = [np.zeros((4096, self.width), np.float32) for _ in seeds]
+        self.filled = np.zeros(L, np.int64)
+        self.rngs = [rngs.generator(seed, STREAM) for seed in seeds]
+        self.batch = int(d.batch_size)
+        act, out = codes(controller.activation, controller.output)
+        h1, h2 = controller.hidden
+        c1, c2 = self.net.hidden
+        self._score_cfg = (h1, h2, c1, c2, act, out, ds, da)
+        self._cfg = (
+            h1, h2, c1, c2, act, out, False, -1.0, 1.0, d.terminal_mask, float(gamma), d.tau, d.critic_l2, d.actor_lr, d.critic_lr,
+            d.adam_betas[0], d.adam_betas[1], d.adam_eps, d.optimizer == "sgd", False, ds, da,
+        )  # fmt: skip
+
+    def _internal(self, vecs: np.ndarray) -> np.ndarray:
+        """Flat controllers (the nn.Linear layout, float64) in the engines' internal layout, float32 ``[k, P]``."""
+        return np.ascontiguousarray(flatten(self.controller.from_vectors(np.asarray(vecs, dtype=np.float64))).numpy(), dtype=np.float32)
+
+    def scores(self, b: int, X: np.ndarray) -> np.ndarray:
+        """``J [lambda]`` (float64): seed ``b``'s critic's mean ``Q(s, mu_x(s))`` of each candidate of ``X``."""
+        filled = int(self.filled[b])
+        idx = self.rngs[b].integers(0, filled, size=(1, SCORE_STATES))
+        cands = self._internal(X)[None]
+        buf = self.buffers[b][None, :filled]
+        return critic_objective(cands, self.critic[b : b + 1], buf, idx, *self._score_cfg)[0]
+
+    def choose(self, b: int, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The indices of the ``runs`` candidates of ``X`` to run (ascending: the strategy's order) and the order of
+        the others (best ``J`` first; ties by index)."""
+        J = self.scores(b, X)
+        order = np.argsort(-J, kind="stable")
+        return np.sort(order[: self.runs]), order[self.runs :]
+
+    def fitness(self, real: np.ndarray, run: np.ndarray, rest: np.ndarray) -> np.ndarray:
+        """The fitness told for all ``lambda`` candidates: ``real`` for those run (``run``), then the others after the
+        worst of them in the critic's order (``rest``)."""
+        f = np.empty(self.popsize)
+        f[run] = real
+        f[rest] = float(np.max(real)) + 1.0 + np.arange(len(rest))
+        return f
+
+    def learn(self, b: int, rows: np.ndarray, mean: np.ndarray) -> None:
+        """Seed ``b``'s new transitions ``rows [T, width]`` into its replay, then ``T`` critic updates towards the
+        new mean ``mean`` (flat, nn.Linear layout)."""
+        filled, T = int(self.filled[b]), len(rows)
+        buf = self.buffers[b]
+        if filled + T > len(buf):
+            grown = np.zeros((max(2 * len(buf), filled + T), self.width), np.float32)
+            grown[:filled] = buf[:filled]
+            self.buffers[b] = buf = grown
+        buf[filled : filled + T] = rows
+        self.filled[b] = filled = filled + T
+        if T == 0:
+            return
+        self.mean[b] = self._internal(mean[None])[0]
+        idx = self.rngs[b].integers(0, filled, size=(1, T * self.batch))
+        a = self.mean[b : b + 1]
+        with FTZ:
+            ddpg_update(a, self.critic[b : b + 1], a, self.critic_t[b : b + 1], self._m_a, self._v_a, self.m[b : b + 1], self.v[b : b + 1],
+                        int(self.steps[b]), T, buf[None, :filled], idx, *self._cfg)  # fmt: skip
+        self.steps[b] += T
+
+    # -- checkpoints ------------------------------------------------------------------------------
+    def state(self, b: int, arrays: dict[str, np.ndarray], prefix: str) -> dict:
+        """Seed ``b``'s critic, target, moments and replay (arrays under ``prefix``), its update count and stream."""
+        for k in ("critic", "critic_t", "m", "v"):
+            arrays[prefix + k] = getattr(self, k)[b].copy()
+        arrays[prefix + "replay"] = self.buffers[b][: int(self.filled[b])].copy()
+        return {"steps": int(self.steps[b]), "generator": self.rngs[b].bit_generator.state}
+
+    def load_state(self, b: int, state: dict, arrays: dict[str, np.ndarray], prefix: str) -> None:
+        try:
+            for k in ("critic", "critic_t", "m", "v"):
+                a = getattr(self, k)
+                if arrays[prefix + k].shape != a[b].shape:
+                    raise StateMismatch(f"{k} of shape {arrays[prefix + k].shape}, not {a[b].shape}")
+                a[b] = arrays[prefix + k]
+            replay = arrays[prefix + "replay"]
+            if replay.ndim != 2 or replay.shape[1] != self.width:
+                raise StateMismatch(f"a replay of rows of {replay.shape[-1]}, not {self.width}")
+            self.steps[b] = int(state["steps"])
+        except KeyError as e:
+            raise StateMismatch(f"no critic ranking state ({e.args[0]})") from None
+        self.buffers[b] = np.zeros((max(4096, 2 * len(replay)), self.width), np.float32)
+        self.buffers[b][: len(replay)] = replay
+        self.filled[b] = len(replay)
+        self.rngs[b].bit_generator.state = state["generator"]
