@@ -30,6 +30,7 @@ from acvsdps.analysis.complexity import (
                                          compare_configs,
                                          compare_pair,
                                          compare_values,
+                                         horizon_sides,
                                          kaplan_meier,
                                          km_curves,
                                          km_median_ci,
@@ -75,6 +76,10 @@ from acvsdps.analysis.options import (
                                          STAT_NAMES,
                                          STATS,
                                          STAY_FIELDS,
+                                         TEST_LONG,
+                                         TEST_NAMES,
+                                         TEST_SHORT,
+                                         TESTS,
                                          VIEWS,
                                          AnalysisError,
                                          Options,
@@ -82,6 +87,7 @@ from acvsdps.analysis.options import (
                                          check_episodes,
                                          check_measure,
                                          check_stat,
+                                         check_test,
 )
 from acvsdps.analysis.outcomes import (
                                          COLLAPSED,
@@ -97,5 +103,7 @@ from acvsdps.analysis.outcomes import (
                                          stability,
 )
 from acvsdps.analysis.policies import GEN_MEASURES, PolicyView, compare_generalization, generalization_values, policy_map, policy_trajectory, policy_view
+from acvsdps.analysis.power import Power, resampling_power
 from acvsdps.analysis.runs import Runs, load_runs, metas_table, wall_time_table
+from acvsdps.analysis.sequential import Sequential, sequential_decisions, sequential_test
 from acvsdps.envs.mountaincar import GOAL_POSITION, MAX_STEPS

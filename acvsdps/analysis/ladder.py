@@ -107,7 +107,7 @@ class Ladder:
     rows: pd.DataFrame
     endpoints: tuple[str, str]
     gap: dict[str, Any] = field(default_factory=dict)
-    """``top_fewer``: P(T_top < T_bottom) (PoI, common horizon), ``p``: two-sided Mann-Whitney U, ``horizon``,
+    """``top_fewer``: P(T_top < T_bottom) (PoI, common horizon), ``p``: the two-sided test (``test``), ``horizon``,
     ``median_top``, ``median_bottom`` (NaN: not reached), ``ratio``: the bottom's median / the top's (a
     :class:`Ratio`: how many times the top endpoint's interactions the bottom one needs), ``direction``: ``top``
     (the top endpoint needs fewer: PoI > 0.5), ``bottom`` (PoI < 0.5) or ``none``; empty when an endpoint has no runs."""
@@ -120,15 +120,15 @@ LADDER_COLUMNS = ["rung", "label", "endpoint", "n", "n_reached", "median", "medi
 
 
 def factor_ladder(sc: pd.DataFrame, steps: Sequence[Step], measure: str = "stay", confidence: float = 0.95, n_resamples: int = 1000,
-           seed: int = 0) -> Ladder:  # fmt: skip
+           seed: int = 0, test: str = "mann-whitney") -> Ladder:  # fmt: skip
     """The ladder ``steps`` (bottom rung first, exactly two of them endpoints) on ``measure`` of ``sc``
     (:func:`acvsdps.analysis.sample_complexity`; runs without a chosen episode left out).  Per rung: ``n``,
     ``n_reached``, the KM ``median`` (NaN: not reached) with its bootstrap CI ``median_lo, median_hi``
     (:func:`acvsdps.analysis.km_median_ci`, as the sample-complexity table); ``largest``, its largest time (a
     median not reached lies beyond it); ``ratio{j}*``, its median over endpoint ``j``'s (0: the bottom one, 1:
     the top one; :func:`median_ratio`); ``below``, the nearest rung below it with runs, and ``poi_below`` =
-    P(T_rung < T_below) + 0.5 P(tie), ``p_below`` (two-sided Mann-Whitney U) and ``horizon_below``, both censored
-    at their common horizon (:func:`acvsdps.analysis.compare_pair`).  A rung without runs has NaNs."""
+    P(T_rung < T_below) + 0.5 P(tie), ``p_below`` (two-sided ``test``, Mann-Whitney U by default) and ``horizon_below``,
+    both censored at their common horizon (:func:`acvsdps.analysis.compare_pair`).  A rung without runs has NaNs."""
     check_measure(measure)
     sc = sc[sc["n_episodes"] > 0]
     ends = [i for i, s in enumerate(steps) if s.endpoint]
@@ -153,7 +153,7 @@ def factor_ladder(sc: pd.DataFrame, steps: Sequence[Step], measure: str = "stay"
             q = Ratio(1.0, 1.0, 1.0, "itself") if steps[e].label == s.label else median_ratio(r, other, measure, **kw)
             row.update({f"ratio{j}": q.value, f"ratio{j}_lo": q.lo, f"ratio{j}_hi": q.hi, f"ratio{j}_kind": q.kind})
         if below is not None:
-            pr = compare_pair(r, runs[below.label], measure)
+            pr = compare_pair(r, runs[below.label], measure, test=test)
             row.update(below=below.name, poi_below=pr.poi, p_below=pr.p, horizon_below=pr.horizon)
         below = s
         rows.append(row)
@@ -161,7 +161,7 @@ def factor_ladder(sc: pd.DataFrame, steps: Sequence[Step], measure: str = "stay"
     bottom, top = steps[ends[0]], steps[ends[1]]
     gap: dict[str, Any] = {}
     if bottom.label in runs and top.label in runs:
-        pr = compare_pair(runs[top.label], runs[bottom.label], measure)
+        pr = compare_pair(runs[top.label], runs[bottom.label], measure, test=test)
         gap = {"top_fewer": pr.poi, "p": pr.p, "horizon": pr.horizon, "median_top": pr.median_a, "median_bottom": pr.median_b,
                "ratio": median_ratio(runs[bottom.label], runs[top.label], measure, **kw),
                "direction": "top" if pr.poi > 0.5 else ("bottom" if pr.poi < 0.5 else "none")}

@@ -54,6 +54,8 @@ TESTS = ("mann-whitney", "log-rank", "welch")
 #: Each test's name in the report's tables and prose.
 TEST_NAMES = {"mann-whitney": "Mann-Whitney", "log-rank": "log-rank", "welch": "Welch"}
 TEST_LONG = {"mann-whitney": "two-sided Mann-Whitney U", "log-rank": "two-sided log-rank", "welch": "two-sided Welch's t"}
+#: Each test's abbreviation in the claims' statistics ("MWU p=0.014").
+TEST_SHORT = {"mann-whitney": "MWU", "log-rank": "log-rank", "welch": "Welch"}
 #: The x axis of the curve and Kaplan-Meier figures: counted ``interactions`` (``env_steps``), or wall-clock ``time``
 #: (each seed's share of its job's clock, :mod:`acvsdps.analysis.walltime`).
 X_AXES = ("interactions", "time")
@@ -228,6 +230,7 @@ class Options:
         check_stat(self.stat)
         check_measure(self.measure)
         check_x(self.x)
+        check_test(self.test)
         if self.view not in VIEWS:
             raise AnalysisError(f"unknown view {self.view!r}: choose one of {', '.join(VIEWS)}")
         if not isinstance(self.stay, StayRule):

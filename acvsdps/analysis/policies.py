@@ -80,11 +80,12 @@ def generalization_values(gen: pd.DataFrame, runs: pd.DataFrame, column: str = "
     return x[~np.isnan(x)]
 
 
-def compare_generalization(gen: pd.DataFrame, a: pd.DataFrame, b: pd.DataFrame, column: str = "success_frac") -> dict[str, Any]:
+def compare_generalization(gen: pd.DataFrame, a: pd.DataFrame, b: pd.DataFrame, column: str = "success_frac",
+                           test: str = "mann-whitney") -> dict[str, Any]:
     """Runs ``a`` vs runs ``b`` on a per-policy generalization measure (:data:`GEN_MEASURES`), by the
     shared value comparison (:func:`acvsdps.analysis.compare_values`): ``poi`` = P(A better) + 0.5 P(tie)
     over all pairs of one policy of each (better = larger ``success_frac``, smaller ``mean_length``),
-    ``p`` = two-sided Mann-Whitney U.  Also ``n``, ``median``, ``mean`` and ``full`` (policies that
+    ``p`` = two-sided ``test`` (Mann-Whitney U by default).  Also ``n``, ``median``, ``mean`` and ``full`` (policies that
     reach the goal from every start) of each, suffixed ``_a`` / ``_b``."""
     xa, xb = generalization_values(gen, a, column), generalization_values(gen, b, column)
     out: dict[str, Any] = {"column": column}
@@ -92,7 +93,7 @@ def compare_generalization(gen: pd.DataFrame, a: pd.DataFrame, b: pd.DataFrame, 
         out.update({f"n_{k}": len(x), f"median_{k}": float(np.median(x)) if len(x) else float("nan"),
                     f"mean_{k}": float(np.mean(x)) if len(x) else float("nan"),
                     f"full_{k}": int(np.sum(x >= 1.0)) if column == "success_frac" else 0})
-    out["poi"], out["p"] = compare_values(xa, xb, larger_is_better=GEN_MEASURES[column])
+    out["poi"], out["p"] = compare_values(xa, xb, larger_is_better=GEN_MEASURES[column], test=test)
     return out
 
 

@@ -58,13 +58,14 @@ class Power:
     resamples: int = 1000
 
     def effect_text(self) -> str:
-        """``P(A better) 0.82``, ``hazard ratio 3.1``, ``Cohen's d -0.4``."""
+        """``PoI 0.82`` (P(A better)), ``hazard ratio 3.1``, ``Cohen's d -0.4``."""
         e = self.effect
+        name = "PoI" if self.effect_name == "P(A better)" else self.effect_name
         if e is None or (isinstance(e, float) and math.isnan(e)):
-            return f"{self.effect_name} -"
+            return f"{name} -"
         if math.isinf(e):
-            return f"{self.effect_name} {'+' if e > 0 else '-'}inf"
-        return f"{self.effect_name} {e:.2f}" if self.effect_name == "P(A better)" else f"{self.effect_name} {e:.3g}"
+            return f"{name} {'+' if e > 0 else '-'}inf"
+        return f"{name} {e:.2f}" if name == "PoI" else f"{name} {e:.3g}"
 
     def power_text(self) -> str:
         return "-" if math.isnan(self.power) else f"{self.power:.0%}"

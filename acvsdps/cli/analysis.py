@@ -28,6 +28,7 @@ Examples:
   acvsdps report runs/ --out report/
   acvsdps report runs/ --out report/ --stat median --threshold 150
   acvsdps report runs/ --out report/ --study none
+  acvsdps report runs/ --out report/ --test log-rank
 """
 
 # Options shared by `plot` and `report` (one definition, one help text).
@@ -51,6 +52,7 @@ _SKIP_BAD = typer.Option(False, "--skip-bad", help="Leave out runs whose files c
 
 
 _TASK_THRESHOLD = typer.Option(None, "--task-threshold", help="A Gymnasium task's return threshold, TASK=RETURN (repeatable), e.g. gym:Pendulum-v1=-150: an episode succeeds when its return reaches it. Default: the task spec's reward_threshold, else a documented value (docs/deviations.md #31).")
+_TEST = typer.Option("mann-whitney", "--test", help="The two-sided test of every p-value of the report (comparisons, claims, their power and the seeds they need): mann-whitney (default; censored runs ranked last), log-rank (censored times), welch (Welch's t-test on means; a censored time counts as the common horizon: restricted means). report only.")
 _STUDY = typer.Option(None, "--study", help="The study whose figures and claims to show: paper2016 (alias paper: the paper's grid, Figs. 1-4 and its six claims), factors (the factor ladder: the section 'What explains DDPG's advantage?' and its figure; docs/factors.md), or none (any runs, generically). Default: the study whose grid the runs cover most, else none.")
 
 
@@ -113,13 +115,16 @@ def _command(app: typer.Typer, name: str, out_default: str, out_help: str, view_
         boot_seed: int = _BOOT_SEED,
         task_threshold: Optional[list[str]] = _TASK_THRESHOLD,
         study: Optional[str] = _STUDY,
+        test: str = _TEST,
         skip_bad: bool = _SKIP_BAD,
     ) -> None:
         if not isinstance(x, str):  # report has no --x: the parameter keeps its (typer) default
             x = "interactions"
+        if not isinstance(test, str):  # plot has no --test (it draws no p-value)
+            test = "mann-whitney"
         o = _options(episodes=episodes, stat=stat, threshold=threshold, min_after=min_after, stay_frac=stay_frac, stay_window=stay_window,
                      log_x=log_x, x=x, seed=seed, view=view, window=window, n_resamples=n_resamples, boot_seed=boot_seed,
-                     task_thresholds=tuple(task_threshold or ()), study=study)
+                     task_thresholds=tuple(task_threshold or ()), study=study, test=test)
         if study is not None and study != "none":
             from acvsdps.studies import get
 
@@ -127,11 +132,12 @@ def _command(app: typer.Typer, name: str, out_default: str, out_help: str, view_
         run(runs_dir, out, o, skip_bad)
 
     command.__doc__ = doc
-    if not with_x:  # report: no --x (its tables are in interactions, and so are its figures)
-        import inspect
+    import inspect
 
-        sig = inspect.signature(command)
-        command.__signature__ = sig.replace(parameters=[p for p in sig.parameters.values() if p.name != "x"])  # type: ignore[attr-defined]
+    # report: no --x (its tables are in interactions, and so are its figures); plot: no --test (no p-value)
+    drop = {"test"} if with_x else {"x"}
+    sig = inspect.signature(command)
+    command.__signature__ = sig.replace(parameters=[p for p in sig.parameters.values() if p.name not in drop])  # type: ignore[attr-defined]
     app.command(name, epilog=epilog)(command)
 
 

@@ -25,6 +25,7 @@ import pandas as pd
 from acvsdps import analysis as A
 from acvsdps.analysis import generalization as G
 from acvsdps.analysis.format import FORMATTER, duration, interval, p_value, percent, table_count
+from acvsdps.analysis.power import power_line
 from acvsdps.config import format_seeds
 from acvsdps.report import plots
 from acvsdps.report import results as R
@@ -134,8 +135,32 @@ def sc_display(table: pd.DataFrame) -> pd.DataFrame:
     })
 
 
+def _effect(name: Any, value: float) -> str:
+    """An effect size (:func:`acvsdps.analysis.significance.effect_size`) for reading: ``0.82`` (a probability of
+    improvement), ``HR 3.1``, ``d -0.41``."""
+    if not isinstance(name, str) or value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if math.isinf(value):
+        word = {"hazard ratio": "HR", "Cohen's d": "d"}.get(name, name)
+        return f"{word} {'+' if value > 0 else '-'}inf"
+    if name == "hazard ratio":
+        return f"HR {value:.3g}"
+    if name == "Cohen's d":
+        return f"d {value:.2f}"
+    return f"{value:.2f}"
+
+
+def _needed(n: Any, power: float, n_max: Any) -> str:
+    if power is None or (isinstance(power, float) and math.isnan(power)):
+        return "-"
+    return f"more than {int(n_max)}" if n is None or (isinstance(n, float) and math.isnan(n)) else f"{int(n)}"
+
+
 def compare_display(cmp: pd.DataFrame) -> pd.DataFrame:
-    """Pairwise comparisons (:func:`acvsdps.analysis.compare_configs`) formatted for reading."""
+    """Pairwise comparisons (:func:`acvsdps.analysis.compare_configs`) formatted for reading: the p-value of the
+    test they used (named in its column), and, with their power columns, the effect size, the power at the runs'
+    numbers and the seeds per side for 80% power."""
+    test = str(cmp["test"].iloc[0]) if "test" in cmp.columns and len(cmp) else "mann-whitney"
     ratio = []
     for r, lower in zip(cmp["ratio"], cmp["ratio_lower"]):
         if not math.isnan(r):
@@ -144,14 +169,40 @@ def compare_display(cmp: pd.DataFrame) -> pd.DataFrame:
             ratio.append(f"> {lower:.2f}x")
         else:
             ratio.append("-")
-    return pd.DataFrame({
+    out = pd.DataFrame({
         "A": cmp["a"], "B": cmp["b"], "n A / B": [f"{a} / {b}" for a, b in zip(cmp["n_a"], cmp["n_b"])],
         "within (horizon)": [_n(x) for x in cmp["horizon"]],
         "P(A needs fewer)": [f"{x:.2f}" for x in cmp["p_a_better"]],
-        "Mann-Whitney p": [_p(x) for x in cmp["mwu_p"]],
+        f"{A.TEST_NAMES[test]} p": [_p(x) for x in (cmp["p"] if "p" in cmp.columns else cmp["mwu_p"])],
         "median A": [_n(x) for x in cmp["median_a"]], "median B": [_n(x) for x in cmp["median_b"]],
         "median B / median A": ratio,
     })
+    if "power" in cmp.columns and cmp["power"].notna().any():
+        alpha, target = float(cmp["alpha"].iloc[0]), float(cmp["target"].iloc[0])
+        if test != "mann-whitney":  # Mann-Whitney's effect size is P(A needs fewer), shown already
+            out[_EFFECT_HEAD[test]] = [_effect(n, e) for n, e in zip(cmp["effect_name"], cmp["effect"])]
+        out[f"power (alpha {alpha:g})"] = ["-" if math.isnan(x) else f"{x:.0%}" for x in cmp["power"].astype(float)]
+        out[f"seeds per side for {target:.0%} power"] = [_needed(n, w, m) for n, w, m in zip(cmp["n_needed"], cmp["power"], cmp["n_max"])]
+    return out
+
+
+#: How each test treats a censored run, for the comparisons' note.
+_TEST_HOW = {"mann-whitney": "",
+             "log-rank": " (each run censored at the horizon is at risk up to it)",
+             "welch": " on the times within the horizon, a censored run counting as the horizon (a difference of restricted means)"}
+
+
+def _power_note(o: A.Options) -> str:
+    """What the power columns mean (claims and comparisons)."""
+    return (f"Power: the share of {o.n_resamples} resamples (seed {o.boot_seed}) of each side's runs, drawn with replacement at the "
+            f"runs' numbers, in which the {A.TEST_LONG[o.test]} test rejects at {o.alpha:g} in the observed direction; seeds per side "
+            "for 80% power: the fewest seeds per side at which that share reaches 80% ('more than 100': not at 100). They take the "
+            "observed runs for the configurations' distributions (censoring included); the power at the observed effect is a "
+            "function of the p-value, not evidence of no effect. docs/analysis.md, 'Power and seeds needed'.")
+
+
+#: The effect-size column's heading, by test.
+_EFFECT_HEAD = {"log-rank": "effect: hazard ratio A / B", "welch": "effect: Cohen's d (B - A)"}
 
 
 
@@ -183,7 +234,7 @@ def ratio_text(value: float, lo: float, hi: float, kind: Any, a: str = "the rung
     return f"{_times(value)} [{_times(lo)}, {_times(hi)}]"
 
 
-def ladder_display(lad: Any, study: Any) -> pd.DataFrame:
+def ladder_display(lad: Any, study: Any, test: str = "mann-whitney") -> pd.DataFrame:
     """One measure of a factor ladder (:func:`acvsdps.analysis.factor_ladder`) for reading: per rung its KM median
     (a bound when not reached) and CI, its ratio to each endpoint, and its comparison with the rung below."""
     t = lad.rows
@@ -206,12 +257,12 @@ def ladder_display(lad: Any, study: Any) -> pd.DataFrame:
         f"median / {top}'s (95% CI)": [ratio_text(*x) for x in zip(t["ratio1"], t["ratio1_lo"], t["ratio1_hi"], t["ratio1_kind"])],
         "vs the rung below": [b if isinstance(b, str) else "-" for b in t["below"]],
         "P(fewer than below)": ["-" if pd.isna(x) else f"{x:.2f}" for x in t["poi_below"]],
-        "Mann-Whitney p": [_p(x) for x in t["p_below"].astype(float)],
+        f"{A.TEST_NAMES[test]} p": [_p(x) for x in t["p_below"].astype(float)],
         "within (horizon)": ["-" if pd.isna(x) else _n(x) for x in t["horizon_below"]],
     })
 
 
-def ladder_gap_text(lad: Any, what: str, alpha: float = 0.05) -> str:
+def ladder_gap_text(lad: Any, what: str, alpha: float = 0.05, test: str = "mann-whitney") -> str:
     """Which way the gap between a ladder's endpoints points on one measure, with its numbers."""
     g = lad.gap
     bottom, top = lad.endpoints
@@ -224,7 +275,7 @@ def ladder_gap_text(lad: Any, what: str, alpha: float = 0.05) -> str:
     ratio = ratio_text(r.value, r.lo, r.hi, r.kind, f"{bottom}'s", f"{top}'s")
     return (f"{what}: {lead} - KM median {top} {FORMATTER.format('{m:count}', m=g['median_top'])} vs {bottom} "
             f"{FORMATTER.format('{m:count}', m=g['median_bottom'])}, {bottom}'s median / {top}'s {ratio}; "
-            f"P({top} needs fewer) = {g['top_fewer']:.2f}, Mann-Whitney p = {_p(g['p'])} ({sig}; both censored at "
+            f"P({top} needs fewer) = {g['top_fewer']:.2f}, {A.TEST_NAMES[test]} p = {_p(g['p'])} ({sig}; both censored at "
             f"{_n(g['horizon'])}).")
 
 
@@ -258,10 +309,10 @@ def _ladder_blocks(res: R.Results) -> list[tuple]:
     words = {"stay": f"Interactions until the chosen episodes {stays} (the report's default measure)",
              "first_success": "Interactions until the first success"}
     B.append(("p", "Which way the gap between the endpoints points, per measure: "
-                   + " ".join(ladder_gap_text(res.ladder[m], w.split(" (")[0], o.alpha) for m, w in words.items())))
+                   + " ".join(ladder_gap_text(res.ladder[m], w.split(" (")[0], o.alpha, o.test) for m, w in words.items())))
     for m in ("stay", "first_success"):
         B.append(("h3", words[m]))
-        B.append(("table", ladder_display(res.ladder[m], study)))
+        B.append(("table", ladder_display(res.ladder[m], study, o.test)))
     conf = f"{int(round(o.confidence * 100))}%"
     B.append(("p", f"KM median: Kaplan-Meier median over the rung's runs, runs that never got there right-censored at their end (as in "
                    f"Sample complexity); 'not reached (> N)': the KM estimate stays under 1/2, so the median lies beyond N, the rung's "
@@ -272,7 +323,7 @@ def _ladder_blocks(res: R.Results) -> list[tuple]:
                    "reached (its largest time over the endpoint's median: a lower bound), '<' when only the endpoint's is not (an upper "
                    "bound). P(fewer than below) = P(T_rung < T_below) + 0.5 P(tie) over all pairs of runs of the rung and of the nearest "
                    "rung below it with runs, both censored at their common horizon (the shorter of their shortest runs), censored runs "
-                   "ranked after every observed one; Mann-Whitney U two-sided p-value. Definitions: docs/analysis.md, docs/factors.md."))
+                   f"ranked after every observed one; {A.TEST_LONG[o.test]} p-value. Definitions: docs/analysis.md, docs/factors.md."))
     if res.ladder_missing:
         B.append(("p", "Rungs without runs: " + ", ".join(res.ladder_missing) + " (acvsdps sweep --study " + study.name + " runs every rung)."))
     return B
@@ -280,16 +331,19 @@ def _ladder_blocks(res: R.Results) -> list[tuple]:
 
 def claims_table(results: list[Any]) -> pd.DataFrame:
     """The claims' findings (:func:`acvsdps.studies.evaluate`) in words: one row per claim, ``claim,
-    text, verdict, statistic, n, explanation``; each claim's numbers rendered with its templates
-    (a claim inconclusive for missing or thin configurations says which)."""
+    text, verdict, statistic, n, explanation, power``; each claim's numbers rendered with its templates
+    (a claim inconclusive for missing or thin configurations says which); ``power``: per comparison the claim's
+    test makes, its effect size, power and the seeds per side for 80% power (:func:`acvsdps.analysis.power.power_line`)."""
     rows = []
     for r in results:
         f, c = r.finding, r.claim
         says = {"thin": "{problems}", **c.explanations}
         statistic = "" if f.form == "none" else FORMATTER.format(c.statistic[f.form], **f.numbers)
         explanation = "; ".join(FORMATTER.format(says[w], **f.numbers) for w in f.why)
-        rows.append({"claim": c.id, "text": c.text, "verdict": f.verdict, "statistic": statistic, "n": r.n, "explanation": explanation})
-    return pd.DataFrame(rows, columns=["claim", "text", "verdict", "statistic", "n", "explanation"])
+        power = "; ".join(power_line(pw, what) for what, pw in f.numbers.get("power", ())) or "-"
+        rows.append({"claim": c.id, "text": c.text, "verdict": f.verdict, "statistic": statistic, "n": r.n, "explanation": explanation,
+                     "power": power})
+    return pd.DataFrame(rows, columns=["claim", "text", "verdict", "statistic", "n", "explanation", "power"])
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -408,7 +462,7 @@ def generalization_display(t: pd.DataFrame, o: A.Options, study: Any) -> pd.Data
         "policies": ["-" if pd.isna(a) or pd.isna(b) else f"{int(a)} / {int(b)}" for a, b in zip(t["n_a"], t["n_b"])],
         "median": [f"{med(a, c)} vs {med(b, c)}" for a, b, c in zip(t["median_a"], t["median_b"], t["column"])],
         f"P({a_name} better)": ["-" if math.isnan(x) else f"{x:.2f}" for x in t["poi"].astype(float)],
-        "Mann-Whitney p": [_p(x) for x in t["p"].astype(float)],
+        f"{A.TEST_NAMES[o.test]} p": [_p(x) for x in t["p"].astype(float)],
         "verdict": t["verdict"],
         "why inconclusive": [notes.get(w, "") for w in t["why"]],
     })
@@ -548,13 +602,15 @@ def render(res: R.Results, runs_dir: str | Path, out_dir: Path) -> None:
     if study is not None and study.claims:
         B.append(("h2", "Claims of the paper, tested on these runs"))
         claims = claims_table(res.claims)
-        B.append(("table", claims.rename(columns={"claim": "#", "text": "claim"})[["#", "claim", "verdict", "statistic", "n", "explanation"]]))
+        B.append(("table", claims.rename(columns={"claim": "#", "text": "claim"})[["#", "claim", "verdict", "statistic", "n", "explanation",
+                                                                                   "power"]]))
+        B.append(("p", _power_note(o)))
         B.append(("h3", "Sensitivity of the verdicts"))
         B.append(("p", study.sensitivity_note))
         B.append(("table", _sensitivity(res)))
     if res.gen_sensitivity is not None:
         B.append(("h3", f"Claim {study.generalization_claim}: other measures and runs"))
-        B.append(("p", study.generalization_note.format(n_pos=G.N_POS, n_vel=G.N_VEL)))
+        B.append(("p", study.generalization_note.format(n_pos=G.N_POS, n_vel=G.N_VEL, test=A.TEST_LONG[o.test])))
         B.append(("table", generalization_display(res.gen_sensitivity, o, study)))
     B.append(("h2", "Setup"))
     B.append(("table", _setup_table(res)))
@@ -594,9 +650,10 @@ def render(res: R.Results, runs_dir: str | Path, out_dir: Path) -> None:
     B.append(("h2", "Pairwise comparisons"))
     B.append(("p", "Both configurations are censored at a common horizon (the shorter of their shortest runs), so that a larger "
                    "budget does not win by itself. P(A needs fewer) = P(T_A < T_B) + 0.5 P(T_A = T_B) over all pairs of runs, "
-                   "censored runs ranked after every observed one; Mann-Whitney U two-sided p-value; "
+                   f"censored runs ranked after every observed one; {A.TEST_LONG[o.test]} p-value{_TEST_HOW[o.test]}; "
                    "median B / median A = how many times the interactions of A "
                    "that B needs ('>' when only B's median is not reached: a lower bound)." + (" Pairs of one task only." if per_task else "")))
+    B.append(("p", _power_note(o)))
     for task in tasks if per_task else [None]:
         at = f"{task}: " if per_task else ""
         stay = f"{at}Time to stay successful (each task's definition: Setup)" if res.by_return else f"{at}Time to stay at or under {o.stay.threshold:g} steps"

@@ -337,7 +337,8 @@ def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = T
     res = Results(
         options=o, study=study, episodes=df, metas=metas, configs=configs, runs=run_table(df), sc=sc,
         tables={m: sample_complexity_table(sc, m, **kw) for m in ("stay", "first_success")},
-        comparisons={m: compare_configs(sc, m) for m in ("stay", "first_success")},
+        comparisons={m: compare_configs(sc, m, test=o.test, alpha=o.alpha, n_resamples=o.n_resamples, seed=o.boot_seed)
+                     for m in ("stay", "first_success")},
         outcomes=outcomes, outcome_counts=outcome_counts(outcomes), km={m: km_curves(sc, m, km_labels) for m in MEASURES}, figures=[],
         success=success,
     )
@@ -348,7 +349,7 @@ def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = T
             steps.append(Step(r.name, lab, r.endpoint))
             if lab is None:
                 res.ladder_missing.append(want)
-        res.ladder = {m: factor_ladder(sc, steps, m, **kw) for m in MEASURES}
+        res.ladder = {m: factor_ladder(sc, steps, m, **kw, test=o.test) for m in MEASURES}
     envs = list(dict.fromkeys(configs["env"])) if len(configs) else []
     if len(envs) > 1:
         res.across = across_tasks(df, o, success)
@@ -399,13 +400,13 @@ def compute(runs: Runs | tuple, options: Options | None = None, claims: bool = T
         res.claims = S.evaluate(study, S.Evidence(sc, df, o, res.gen, settings=settings))
         res.sensitivity = [("as above", res.claims)]
         if o.measure != "first_success":
-            first = S.Evidence(sc, df, o.replace(measure="first_success"), res.gen, memory=False, settings=settings)
+            first = S.Evidence(sc, df, o.replace(measure="first_success"), res.gen, memory=False, settings=settings, power=False)
             res.sensitivity.append(("first success", S.evaluate(study, first)))
         if o.stay.stay_window != 1:
             strict = o.replace(stay=o.stay.strict(), measure="stay")
             res.sensitivity.append((f"strict stay (every episode <= {o.stay.threshold:g})",
                                     S.evaluate(study, S.Evidence(sample_complexity(df, o.episodes, strict.stay, success), df, strict, res.gen,
-                                                                 memory=False, settings=settings))))
+                                                                 memory=False, settings=settings, power=False))))
         if study.generalization:
             res.gen_sensitivity = S.generalization_sensitivity(study, res.gen, sc, o, settings)
     return res

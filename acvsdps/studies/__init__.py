@@ -327,6 +327,9 @@ class Evidence:
     gen: pd.DataFrame | None = None
     memory: bool = True
     settings: Mapping[str, Mapping[str, Any]] | None = None
+    power: bool = True
+    """Whether the claims' tests estimate their power and the seeds they need (:mod:`acvsdps.analysis.power`;
+    the sensitivity's re-tests do not)."""
     """Each configuration hash's settings (:func:`acvsdps.analysis.cfg_settings`), by which configurations that
     name settings are found (:class:`acvsdps.analysis.Config`); None: by their columns alone."""
 
@@ -367,7 +370,7 @@ def evaluate(study: Study, evidence: Evidence) -> list[ClaimResult]:
     """Test every claim of ``study`` on ``evidence``, in one loop (see the module docstring)."""
     out = []
     sc = evidence.sc[evidence.sc["n_episodes"] > 0]
-    evidence = Evidence(sc, evidence.episodes, evidence.options, evidence.gen, evidence.memory, evidence.settings)
+    evidence = Evidence(sc, evidence.episodes, evidence.options, evidence.gen, evidence.memory, evidence.settings, evidence.power)
     for claim in study.claims:
         found, n, problems = evidence.need(claim.needs)
         if problems:
@@ -418,7 +421,7 @@ def generalization_sensitivity(study: Study, gen: pd.DataFrame, sc: pd.DataFrame
         a, b = sc[sc["label"] == la], sc[sc["label"] == lb]
         if v.learned_only:
             a, b = a[a[f"{m}_observed"].astype(bool)], b[b[f"{m}_observed"].astype(bool)]
-        r = compare_generalization(gen, a, b, v.column)
+        r = compare_generalization(gen, a, b, v.column, options.test)
         verdict, why = generalization_verdict(r, options.alpha, options.min_runs)
         rows.append({**row, **{k: x for k, x in r.items() if k != "column"}, "verdict": verdict, "why": why})
     cols = ["variant", "a", "b", "column", "learned_only", "n_a", "n_b", "median_a", "median_b", "mean_a", "mean_b",

@@ -6,8 +6,8 @@ complexity and outcome figures) and its six claims (spec §6; the sixth is the p
 Fig. 1).  Each claim's test returns numbers; the templates below are the prose the report prints.
 "Converges" is the sample-complexity measure of the options (default ``stay``: time until the chosen
 episodes stay at or under the threshold, 200 steps), both configurations censored at their common
-horizon (:func:`acvsdps.analysis.compare_pair`); "significant" is a two-sided Mann-Whitney U p-value
-under ``options.alpha``; PoI is the probability of improvement.  The exact tests:
+horizon (:func:`acvsdps.analysis.compare_pair`); "significant" is a two-sided p-value of the options' test
+(``options.test``: Mann-Whitney U by default; log-rank, Welch) under ``options.alpha``; PoI is the probability of improvement.  The exact tests:
 
 1. DDPG x1 5x5 vs CMA-ES 5x5.  Faster: PoI(T_DDPG < T_CMA) > 0.5 and p < alpha.  Less variance:
    the KM interquartile range q75 - q25 of T is smaller for DDPG (a configuration whose q75 is not
@@ -42,10 +42,12 @@ import numpy as np
 import pandas as pd
 
 from acvsdps.algos.cmaes.settings import cmaes_options, default_popsize
-from acvsdps.analysis.complexity import compare_pair, compare_values, kaplan_meier
+from acvsdps.analysis.complexity import compare_pair, compare_values, horizon_sides, kaplan_meier
 from acvsdps.analysis.episodes import RUN_KEYS, Config
+from acvsdps.analysis.options import TEST_SHORT
 from acvsdps.analysis.outcomes import stability
-from acvsdps.analysis.policies import compare_generalization
+from acvsdps.analysis.policies import compare_generalization, generalization_values
+from acvsdps.analysis.power import resampling_power
 from acvsdps.studies import (
     INCONCLUSIVE,
     NOT_SUPPORTED,
@@ -134,9 +136,26 @@ def cmaes_memory_bytes(n: int, popsize: int | None = None) -> int:
 # ---------------------------------------------------------------------------------------------------
 
 
-def _pair(ev: Evidence, a: pd.DataFrame, b: pd.DataFrame) -> dict:
-    r = compare_pair(a, b, ev.options.measure)
-    return {"poi": r.poi, "p": r.p, "median_a": r.median_a, "median_b": r.median_b, "horizon": r.horizon}
+def _power(ev: Evidence, what: str, a: tuple, b: tuple) -> list:
+    """``[(what, Power)]`` of the options' test on sides ``a`` and ``b`` (smaller better), or ``[]`` when the
+    evidence asks for none (the sensitivity's re-tests)."""
+    o = ev.options
+    if not ev.power:
+        return []
+    return [(what, resampling_power(a, b, o.test, o.alpha, resamples=o.n_resamples, seed=o.boot_seed))]
+
+
+def _value_power(ev: Evidence, what: str, x: np.ndarray, y: np.ndarray, larger_is_better: bool = False) -> list:
+    x, y = (-x, -y) if larger_is_better else (x, y)
+    return _power(ev, what, (x, np.ones(len(x), bool)), (y, np.ones(len(y), bool)))
+
+
+def _pair(ev: Evidence, a: pd.DataFrame, b: pd.DataFrame, what: str = "") -> dict:
+    o = ev.options
+    r = compare_pair(a, b, o.measure, test=o.test)
+    side_a, side_b, _ = horizon_sides(a, b, o.measure)
+    return {"poi": r.poi, "p": r.p, "median_a": r.median_a, "median_b": r.median_b, "horizon": r.horizon, "tname": TEST_SHORT[o.test],
+            "power": _power(ev, what, side_a, side_b)}
 
 
 def _per_run(values: pd.Series, runs: pd.DataFrame) -> np.ndarray:
@@ -156,7 +175,7 @@ def _iqr(ev: Evidence, s: pd.DataFrame) -> tuple[float, str]:
 
 def _claim1(ev: Evidence, found) -> Finding:
     (ld, d), (lc, c) = found
-    n = {"a": ld, "b": lc, "what": ev.options.measure_text(), **_pair(ev, d, c)}
+    n = {"a": ld, "b": lc, "what": ev.options.measure_text(), **_pair(ev, d, c, "DDPG faster")}
     (vd, kd), (vc, kc) = _iqr(ev, d), _iqr(ev, c)
     n.update(iqr_a=vd, iqr_b=vc, iqr_a_lower=kd == "lower bound", iqr_b_lower=kc == "lower bound")
     # an IQR from an unreached q75 is only a lower bound on the spread: decide only what it can decide
@@ -179,9 +198,10 @@ def _claim2(ev: Evidence, found) -> Finding:
     (lc, c), (ld, d) = found
     best = ev.episodes.groupby(list(RUN_KEYS))["length"].min()
     bc, bd = _per_run(best, c), _per_run(best, d)
-    poi, p = compare_values(bc, bd)
+    poi, p = compare_values(bc, bd, test=ev.options.test)
     n = {"a": lc, "b": ld, "median_a": float(np.median(bc)), "min_a": float(bc.min()), "median_b": float(np.median(bd)),
-         "min_b": float(bd.min()), "poi": poi, "p": p}
+         "min_b": float(bd.min()), "poi": poi, "p": p, "tname": TEST_SHORT[ev.options.test],
+         "power": _value_power(ev, "CMA-ES's best shorter", bc, bd)}
     if poi > 0.5 and p >= ev.options.alpha:
         return Finding(SUPPORTED, ("supported",), n)
     return Finding(NOT_SUPPORTED, ("significantly" if poi > 0.5 else "not shorter",), n)
@@ -189,7 +209,7 @@ def _claim2(ev: Evidence, found) -> Finding:
 
 def _claim3(ev: Evidence, found) -> Finding:
     (l4, d4), (l1, d1) = found
-    n = {"a": l4, "b": l1, "what": ev.options.measure_text(), **_pair(ev, d4, d1)}
+    n = {"a": l4, "b": l1, "what": ev.options.measure_text(), **_pair(ev, d4, d1, "x4 fewer")}
     if n["poi"] > 0.5 and n["p"] < ev.options.alpha:
         return Finding(SUPPORTED, ("supported",), n)
     return Finding(NOT_SUPPORTED, ("not significantly" if n["poi"] > 0.5 else "not fewer",), n)
@@ -197,12 +217,13 @@ def _claim3(ev: Evidence, found) -> Finding:
 
 def _claim4(ev: Evidence, found) -> Finding:
     (_, d5), (_, d20), (_, c5), (_, c20) = found
-    pd_, pc = _pair(ev, d5, d20), _pair(ev, c5, c20)
+    pd_, pc = _pair(ev, d5, d20, "(a) DDPG 5x5 vs 20x10"), _pair(ev, c5, c20, "(b) CMA-ES 5x5 vs 20x10")
     stab = stability(ev.episodes, ev.options.episodes)
     s5, s20 = _per_run(stab, c5), _per_run(stab, c20)
     s5, s20 = s5[~np.isnan(s5)], s20[~np.isnan(s20)]
-    poi_s, p_s = compare_values(s5, s20)
-    n = {"what": ev.options.measure_text(), "md5": pd_["median_a"], "md20": pd_["median_b"], "poi_d": pd_["poi"], "p_d": pd_["p"],
+    poi_s, p_s = compare_values(s5, s20, test=ev.options.test)
+    n = {"tname": pd_["tname"], "power": pd_["power"] + pc["power"] + _value_power(ev, "(b) CMA-ES stability", s5, s20),
+         "what": ev.options.measure_text(), "md5": pd_["median_a"], "md20": pd_["median_b"], "poi_d": pd_["poi"], "p_d": pd_["p"],
          "hz_d": pd_["horizon"], "mc5": pc["median_a"], "mc20": pc["median_b"], "poi_c": pc["poi"], "p_c": pc["p"], "hz_c": pc["horizon"],
          "sd5": float(np.median(s5)) if len(s5) else float("nan"), "sd20": float(np.median(s20)) if len(s20) else float("nan"),
          "poi_s": poi_s, "p_s": p_s}
@@ -213,7 +234,7 @@ def _claim4(ev: Evidence, found) -> Finding:
 
 def _claim5(ev: Evidence, found) -> Finding:
     (l5, c5), (l20, c20) = found
-    n = {"a": l5, "b": l20, "what": ev.options.measure_text(), **_pair(ev, c5, c20)}
+    n = {"a": l5, "b": l20, "what": ev.options.measure_text(), **_pair(ev, c5, c20, "(a) CMA-ES 5x5 faster")}
     n5, n20 = int(c5["n_params"].iloc[0]), int(c20["n_params"].iloc[0])
     n.update(n5=n5, n20=n20, cov5_kb=8 * n5 * n5 / 1e3, cov20_kb=8 * n20 * n20 / 1e3)
     if ev.memory:
@@ -235,12 +256,16 @@ def _claim6(ev: Evidence, found) -> Finding:
     (ld, d), (lc, c) = found
     if ev.gen is None:
         return Finding(INCONCLUSIVE, ("not run",), {}, "none")
-    r = compare_generalization(ev.gen, d, c, "success_frac")
-    r_len = compare_generalization(ev.gen, d, c, "mean_length")
+    r = compare_generalization(ev.gen, d, c, "success_frac", ev.options.test)
+    r_len = compare_generalization(ev.gen, d, c, "mean_length", ev.options.test)
     verdict, why = generalization_verdict(r, ev.options.alpha, ev.options.min_runs)
     grid = ev.gen.attrs.get("grid", {})
     n = {**r, "a": ld, "b": lc, "len_a": r_len["median_a"], "len_b": r_len["median_b"], "min_runs": ev.options.min_runs,
-         "n_pos": grid.get("n_pos"), "n_vel": grid.get("n_vel"), "n_starts": grid["n_pos"] * grid["n_vel"] if grid else None}
+         "n_pos": grid.get("n_pos"), "n_vel": grid.get("n_vel"), "n_starts": grid["n_pos"] * grid["n_vel"] if grid else None,
+         "tname": TEST_SHORT[ev.options.test]}
+    if min(r["n_a"], r["n_b"]) >= 2:
+        n["power"] = _value_power(ev, "DDPG generalises more", generalization_values(ev.gen, d, "success_frac"),
+                                  generalization_values(ev.gen, c, "success_frac"), larger_is_better=True)
     form = "none" if why == "thin" and not min(r["n_a"], r["n_b"]) else ("grid" if grid else "no grid")
     return Finding(verdict, ("few policies" if why == "thin" else why,), n, form)
 
@@ -249,7 +274,7 @@ _KM_PAIR = "{what}: KM median {a} {median_a:count} vs {b} {median_b:count}"
 
 CLAIMS = (
     Claim(1, "DDPG converges in fewer interactions than CMA-ES, with less variance across runs.", (DDPG_X1_5, CMAES_5), _claim1,
-          {"": _KM_PAIR + "; PoI(DDPG<CMA-ES)={poi:.2f}, MWU p={p:p} (within {horizon:count}); "
+          {"": _KM_PAIR + "; PoI(DDPG<CMA-ES)={poi:.2f}, {tname} p={p:p} (within {horizon:count}); "
                "KM IQR {iqr_a:count}{iqr_a_lower:ge} vs {iqr_b:count}{iqr_b_lower:ge}"},
           {"not significantly faster": "DDPG is not significantly faster (PoI={poi:.2f}, p={p:p})",
            "not faster": "DDPG is not faster (PoI={poi:.2f}, p={p:p})",
@@ -258,20 +283,20 @@ CLAIMS = (
            "spreads more": "DDPG is significantly faster, but its runs do not spread less than CMA-ES's"}),
     Claim(2, "The best CMA-ES evaluation is slightly better than DDPG's, but not significantly.", (CMAES_5, DDPG_X1_5), _claim2,
           {"": "best episode length (all logged episodes): median {a} {median_a:.0f} (min {min_a:.0f}) vs "
-               "{b} {median_b:.0f} (min {min_b:.0f}); PoI(CMA-ES<DDPG)={poi:.2f}, MWU p={p:p}"},
+               "{b} {median_b:.0f} (min {min_b:.0f}); PoI(CMA-ES<DDPG)={poi:.2f}, {tname} p={p:p}"},
           {"supported": "CMA-ES's best episodes tend to be shorter than DDPG's, and the difference is not significant",
            "significantly": "CMA-ES's best episodes are significantly shorter than DDPG's (the paper says: not significantly)",
            "not shorter": "CMA-ES's best episodes are not shorter than DDPG's"}),
     Claim(3, "DDPG with 4 minibatches per step needs fewer interactions than with 1.", (DDPG_X4_5, DDPG_X1_5), _claim3,
-          {"": _KM_PAIR + "; PoI(x4<x1)={poi:.2f}, MWU p={p:p} (within {horizon:count})"},
+          {"": _KM_PAIR + "; PoI(x4<x1)={poi:.2f}, {tname} p={p:p} (within {horizon:count})"},
           {"supported": "4 minibatches per step need significantly fewer interactions than 1",
            "not significantly": "4 minibatches tend to need fewer interactions, but not significantly (p={p:p})",
            "not fewer": "4 minibatches do not need fewer interactions than 1"}),
     Claim(4, "The 281-parameter actor changes nothing for DDPG, and is slightly worse for CMA-ES in convergence and stability.",
           (DDPG_X1_5, DDPG_X1_20, CMAES_5, CMAES_20), _claim4,
-          {"": "DDPG {what}: KM median 5x5 {md5:count} vs 20x10 {md20:count}, PoI(5x5<20x10)={poi_d:.2f}, p={p_d:p} (within {hz_d:count}); "
-               "CMA-ES: KM median 5x5 {mc5:count} vs 20x10 {mc20:count}, PoI(5x5<20x10)={poi_c:.2f}, p={p_c:p} (within {hz_c:count}); "
-               "CMA-ES long-run length SD: median 5x5 {sd5:.0f} vs 20x10 {sd20:.0f}, PoI(5x5<20x10)={poi_s:.2f}, p={p_s:p}"},
+          {"": "DDPG {what}: KM median 5x5 {md5:count} vs 20x10 {md20:count}, PoI(5x5<20x10)={poi_d:.2f}, {tname} p={p_d:p} (within {hz_d:count}); "
+               "CMA-ES: KM median 5x5 {mc5:count} vs 20x10 {mc20:count}, PoI(5x5<20x10)={poi_c:.2f}, {tname} p={p_c:p} (within {hz_c:count}); "
+               "CMA-ES long-run length SD: median 5x5 {sd5:.0f} vs 20x10 {sd20:.0f}, PoI(5x5<20x10)={poi_s:.2f}, {tname} p={p_s:p}"},
           {"ddpg changes": "the 20x10 actor significantly changes DDPG's {what} (p={p_d:p})",
            "cmaes not later": "CMA-ES 20x10 does not converge later than 5x5",
            "cmaes not less stable": "CMA-ES 20x10 is not less stable on the long run than 5x5",
@@ -279,7 +304,7 @@ CLAIMS = (
                         "CMA-ES 20x10 converges later and varies more on the long run"}),
     Claim(5, "CMA-ES is slower to converge with larger actors and its memory grows quadratically with the parameter count.",
           (CMAES_5, CMAES_20), _claim5,
-          {form: "CMA-ES " + _KM_PAIR + ", PoI(5x5<20x10)={poi:.2f}, MWU p={p:p} (within {horizon:count}); "
+          {form: "CMA-ES " + _KM_PAIR + ", PoI(5x5<20x10)={poi:.2f}, {tname} p={p:p} (within {horizon:count}); "
                  "covariance {cov5_kb:.1f} kB (n={n5}) vs {cov20_kb:.1f} kB (n={n20}); " + mem
            for form, mem in (("measured", "pycma memory measured {mem_lo_mb:.2f} MB at n={size_lo}, {mem_hi_mb:.2f} MB at n={size_hi}: "
                                           "log-log slope {slope:.2f}"),
@@ -292,7 +317,7 @@ CLAIMS = (
           (DDPG_X1_5, CMAES_5), _claim6,
           {form: "fraction of " + starts + " over the whole plane from which the final policy reaches the goal: median {a} "
                  "{median_a:.0%} (mean {mean_a:.0%}; {full_a}/{n_a} from every start) vs {b} {median_b:.0%} "
-                 "(mean {mean_b:.0%}; {full_b}/{n_b}); PoI(DDPG>CMA-ES)={poi:.2f}, MWU p={p:p}; "
+                 "(mean {mean_b:.0%}; {full_b}/{n_b}); PoI(DDPG>CMA-ES)={poi:.2f}, {tname} p={p:p}; "
                  "mean episode length over the grid (a failure counts 999): median {len_a:.0f} vs {len_b:.0f} steps"
            for form, starts in (("grid", "{n_starts} starts ({n_pos} x {n_vel})"), ("no grid", "the grid's starts"))},
           {"not run": "the final policies were not run from the start grid (no run metadata)",
@@ -330,7 +355,7 @@ STUDY = register(Study(
                         "(position from the left wall to the goal, velocity over its clip range; docs/analysis.md), to the goal or the "
                         "999-step limit. Claim 6 compares the share of starts from which each policy reaches the goal; below, the same "
                         "comparison on the mean episode length over the grid, on the runs that learned only, and on the 20x10 actors. "
-                        "P(DDPG better) = P(x_DDPG better than x_CMA-ES) + 0.5 P(tie) over all pairs of policies; two-sided Mann-Whitney U.",
+                        "P(DDPG better) = P(x_DDPG better than x_CMA-ES) + 0.5 P(tie) over all pairs of policies; {test}.",
     generalization_pair=("DDPG", "CMA-ES"),
     runs=RUNS,
     aliases=("paper",),
