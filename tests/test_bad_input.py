@@ -330,6 +330,7 @@ BAD_SETTINGS: dict[str, dict[str, list]] = {
         "basis": [0, -2, 2.5, True],
         "dmp_steps": [0, -1, 1.5, True],
         "critic_runs": [-1, 1.5, True, None],
+        "ranker": ["Critic", "", None, 1],
     },
 }
 
@@ -346,6 +347,7 @@ EDGE_SETTINGS = {
     "cmaes": [dict(controller="linear"), dict(controller="dmp", basis=1, dmp_steps=1),
               dict(popsize=None), dict(popsize=2), dict(generations=1), dict(gamma=0.0), dict(gamma=1.0), dict(sigma0=1e-9), dict(fitness="undiscounted"),
               dict(diagonal=True), dict(episodes_per_candidate=1), dict(critic_runs=0), dict(critic_runs=1), dict(critic_runs=14),
+              dict(critic_runs=2, ranker="random", controller="linear"),
               dict(eval_episodes=7), dict(eval_every=1), dict(activation="softplus", actor_output="linear")],
 }
 
@@ -465,8 +467,11 @@ SET_TRAIN = [
     (["--algo", "cmaes", "--set", "critic_runs=-1"], "--set critic_runs=-1: critic_runs must be an integer >= 0 (candidates run per generation"),
     (["--algo", "cmaes", "--set", "critic_runs=15"], "critic_runs=15: at most popsize - 1 (14) candidates are run per generation"),  # pycma's 15 for 51
     (["--algo", "cmaes", "--popsize", "4", "--set", "critic_runs=4"], "critic_runs=4: at most popsize - 1 (3) candidates"),
-    (["--algo", "cmaes", "--controller", "linear", "--set", "critic_runs=3"], "critic_runs needs the paper's network controller (controller=mlp), the numba"),
-    (["--algo", "cmaes", "--engine", "torch", "--set", "critic_runs=3"], "critic_runs needs the paper's network controller (controller=mlp), the numba"),
+    (["--algo", "cmaes", "--controller", "linear", "--set", "critic_runs=3"], "critic_runs with its critic needs the paper's network controller"),
+    (["--algo", "cmaes", "--engine", "torch", "--set", "critic_runs=3"], "critic_runs with its critic needs the paper's network controller (controller=mlp)"),
+    (["--algo", "cmaes", "--set", "critic_runs=3", "--set", "episodes_per_candidate=2"], "critic_runs runs one episode per candidate (episodes_per_candidate"),
+    (["--algo", "cmaes", "--set", "ranker=random"], "ranker=random ranks the candidates of critic_runs=K: give critic_runs too"),
+    (["--algo", "cmaes", "--set", "ranker=best"], "--set ranker=best: ranker must be critic or random"),
     # several values are a grid (sweep); train runs one configuration (issue 18, item 4)
     (["--set", "tau=0.001,0.01"], "--set tau=0.001,0.01: 2 values of tau, but train runs one configuration: use acvsdps sweep"),
     (["--set", "critic_hidden=[20,10],[40,20]"], "--set critic_hidden=[20,10],[40,20]: 2 values of critic_hidden, but train runs one configuration"),

@@ -82,7 +82,10 @@ def test_the_study_resolves_its_rungs_from_the_runs_and_is_picked_for_them(swept
     labels = [A.resolve(res.configs, r.config)[0] for r in factors.RUNGS]
     assert None not in labels and len(set(labels)) == len(labels) == len(res.configs)  # each rung is one of the runs' configurations
     named = dict(zip([r.name for r in factors.RUNGS], labels))
-    assert (named["CMA-ES, open-loop DMP"], named["CMA-ES"], named["DDPG, 4 minibatches per step"]) == ("CMA-ES dmp10", "CMA-ES 5x5", "DDPG x4 5x5")
+    assert (named["CMA-ES, open-loop DMP"], named["DDPG, 4 minibatches per step"]) == ("CMA-ES dmp10", "DDPG x4 5x5")
+    # the CMA-ES 5x5 rungs (the endpoint, the critic's and their controls) by the settings in which they differ
+    assert (named["CMA-ES"], named["CMA-ES, wholly ranked by a critic"], named["CMA-ES, 5 of 15 run, at random"]) == (
+        "CMA-ES 5x5 [critic_runs=0, ranker=critic]", "CMA-ES 5x5 [critic_runs=1, ranker=critic]", "CMA-ES 5x5 [critic_runs=5, ranker=random]")
     # configurations that share DDPG x1 5x5 are named by their settings off the defaults (the ones that differ are too many)
     assert (named["DDPG"], named["DDPG, one sample per update"]) == ("DDPG x1 5x5 [defaults]", "DDPG x1 5x5 [batch_size=1]")
     assert list(res.ladder["stay"].rows["label"]) == labels and res.ladder_missing == []
@@ -111,7 +114,8 @@ def test_a_rung_with_a_non_default_setting_is_not_taken_for_the_endpoint(swept, 
     (c1,) = [c for c in S.evaluate(paper2016.STUDY, evidence) if c.claim.id == 1]
     assert c1.finding.verdict == S.INCONCLUSIVE and "DDPG x1 5x5 missing" in c1.finding.numbers["problems"]
     colors = dict(zip(res.configs["label"], R._colors(res.configs, paper2016.STUDY, FAST)))
-    assert colors[got] != paper2016.COLORS[paper2016.DDPG_X1_5] and colors["CMA-ES 5x5"] == paper2016.COLORS[paper2016.CMAES_5]
+    cmaes, _ = A.resolve(res.configs, paper2016.CMAES_5)  # beside the critic rungs' CMA-ES 5x5, named by its settings
+    assert colors[got] != paper2016.COLORS[paper2016.DDPG_X1_5] and colors[cmaes] == paper2016.COLORS[paper2016.CMAES_5]
     # settings by name: a named one must have its value, every other its default (free ones at any value)
     d = default_settings("ddpg", "paper", "mountaincar")
     assert settings_match(paper2016.DDPG_X1_5, d) and not settings_match(paper2016.DDPG_X1_5, {**d, "batch_size": 1})

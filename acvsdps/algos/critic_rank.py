@@ -58,11 +58,51 @@ def ddpg_critic_settings():
     return get("ddpg").make_settings("paper", {})
 
 
+def fitness_told(popsize: int, real: np.ndarray, run: np.ndarray, rest: np.ndarray) -> np.ndarray:
+    """The fitness told for all ``popsize`` candidates: ``real`` for those run (``run``), then the others after the
+    worst of them in the ranking's order (``rest``): ``max(real) + 1, + 2, ...`` (pycma is rank-based)."""
+    f = np.empty(popsize)
+    f[run] = real
+    f[rest] = float(np.max(real)) + 1.0 + np.arange(len(rest))
+    return f
+
+
+class RandomRanking:
+    """The critic ranking's control (``ranker=random``): the same pre-selection with the critic's ranks replaced by a
+    uniformly random order (a permutation per seed and generation from the seed's :data:`STREAM`); no critic, no
+    replay.  What remains is the effect of running ``runs`` of the ``popsize`` candidates and telling the others'
+    ranks without information."""
+
+    learns = False
+
+    def __init__(self, seeds: list[int], runs: int, popsize: int):
+        self.runs, self.popsize = int(runs), int(popsize)
+        self.rngs = [rngs.generator(seed, STREAM) for seed in seeds]
+
+    def choose(self, b: int, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        order = self.rngs[b].permutation(self.popsize)
+        return np.sort(order[: self.runs]), order[self.runs :]
+
+    def fitness(self, real: np.ndarray, run: np.ndarray, rest: np.ndarray) -> np.ndarray:
+        return fitness_told(self.popsize, real, run, rest)
+
+    def state(self, b: int, arrays: dict[str, np.ndarray], prefix: str) -> dict:
+        return {"generator": self.rngs[b].bit_generator.state}
+
+    def load_state(self, b: int, state: dict, arrays: dict[str, np.ndarray], prefix: str) -> None:
+        if "generator" not in state or "steps" in state:
+            raise StateMismatch("not a random ranking's state")
+        self.rngs[b].bit_generator.state = state["generator"]
+
+
 class CriticRanking:
     """The critics of every seed of a search, their replays, and the pre-selection of the candidates to run.
 
     ``controller``: the search's (the paper's network); ``gamma``: the search's discount (its fitness's).
     """
+
+    learns = True
+    """Its search records the episodes' transitions and calls :meth:`learn` (:class:`RandomRanking`: no)."""
 
     def __init__(self, seeds: list[int], controller: Controller, gamma: float, runs: int, popsize: int):
         d = ddpg_critic_settings()
@@ -112,12 +152,8 @@ class CriticRanking:
         return np.sort(order[: self.runs]), order[self.runs :]
 
     def fitness(self, real: np.ndarray, run: np.ndarray, rest: np.ndarray) -> np.ndarray:
-        """The fitness told for all ``lambda`` candidates: ``real`` for those run (``run``), then the others after the
-        worst of them in the critic's order (``rest``)."""
-        f = np.empty(self.popsize)
-        f[run] = real
-        f[rest] = float(np.max(real)) + 1.0 + np.arange(len(rest))
-        return f
+        """The fitness told for all ``lambda`` candidates (:func:`fitness_told`, ``rest`` in the critic's order)."""
+        return fitness_told(self.popsize, real, run, rest)
 
     def learn(self, b: int, rows: np.ndarray, mean: np.ndarray) -> None:
         """Seed ``b``'s new transitions ``rows [T, width]`` into its replay, then ``T`` critic updates towards the
@@ -159,7 +195,7 @@ class CriticRanking:
             if replay.ndim != 2 or replay.shape[1] != self.width:
                 raise StateMismatch(f"a replay of rows of {replay.shape[-1]}, not {self.width}")
             self.steps[b] = int(state["steps"])
-        except KeyError as e:
+        except (KeyError, TypeError) as e:
             raise StateMismatch(f"no critic ranking state ({e.args[0]})") from None
         self.buffers[b] = np.zeros((max(4096, 2 * len(replay)), self.width), np.float32)
         self.buffers[b][: len(replay)] = replay

@@ -181,11 +181,12 @@ class Search:
             n_run = len(run[active[0]])  # the same for every seed
             per = n_run * reps  # episodes per seed and generation
             vecs = np.concatenate([np.asarray(X[b])[run[b]] for b in active])
+            learns = ranking is not None and ranking.learns  # a critic: the episodes' transitions are recorded for it
             ev = self._rollout(vecs if reps == 1 else np.repeat(vecs, reps, axis=0), [self.env_gens[b] for b in active], per, self.obs_stats,
-                               ranking is not None)  # fmt: skip
+                               learns)  # fmt: skip
             fit_ep = self.fitness(ev)  # per episode
             fit = fit_ep if reps == 1 else fit_ep.reshape(-1, reps).mean(axis=1)  # per candidate run
-            ends = np.cumsum(ev["length"]) if ranking is not None else None  # the episodes' transitions, row after row
+            ends = np.cumsum(ev["length"]) if learns else None  # the episodes' transitions, row after row
             records = []
             diverged = []
             now = time.perf_counter() - t0
@@ -214,7 +215,7 @@ class Search:
                     es[b].tell(X[b], told)
                 if not (np.isfinite(es[b].mean).all() and np.isfinite(es[b].sigma)):
                     diverged.append(b)
-                elif ranking is not None:  # the episodes' transitions into the seed's replay; its critic learns towards the new mean
+                elif learns:  # the episodes' transitions into the seed's replay; its critic learns towards the new mean
                     lo = int(ends[i * per - 1]) if i else 0
                     ranking.learn(b, ev["transitions"][lo : int(ends[(i + 1) * per - 1])], es[b].mean)
             # the distribution mean after the update: one noise-free episode each, logged, NOT counted

@@ -141,12 +141,16 @@ def cfg_names(metas: list[dict[str, Any]]) -> dict[str, str]:
     the budget when it is not the default one), ``"defaults"`` for the one that has none, as long as every
     such text is unique and at most :data:`MAX_CFG_NAME_OFF_DEFAULTS` characters (a factor ladder's DDPG rungs:
     ``defaults``, ``batch_size=1``, ``optimizer=sgd``...); else all of them keep their hashes."""
+    from acvsdps.core.registry import find
+
     by_label: dict[str, dict[str, dict[str, Any]]] = {}
     configs: dict[str, dict[str, Any]] = {}
     for m in metas:
         c, cid = m.get("config"), m.get("config_id")
         if isinstance(c, dict) and cid:
-            by_label.setdefault(meta_label(m), {})[str(cid)] = {"budget": c.get("budget"), **(c.get("settings") or {})}
+            entry = find(str(c.get("algo")))
+            neutral = _plain(dict(entry.id_neutral)) if entry is not None else {}  # a setting added later: as runs before it ran
+            by_label.setdefault(meta_label(m), {})[str(cid)] = {"budget": c.get("budget"), **neutral, **(c.get("settings") or {})}
             configs[str(cid)] = c
     out: dict[str, str] = {}
     for cfgs in by_label.values():

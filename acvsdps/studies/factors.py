@@ -24,6 +24,9 @@ from acvsdps.studies.paper2016 import CMAES_5, COLORS, DDPG_X1_5, DDPG_X4_5, THR
 
 #: The paper's budgets (spec §6): DDPG 200,000 interactions, CMA-ES 200 generations.
 DDPG_BUDGET, CMAES_GENERATIONS = 200_000, 200
+#: The critic rungs' real episodes per generation (``critic_runs``; deviation 97): a third of pycma's 15 (the critic ranks
+#: the other ten), and one (the critic ranks them all).
+IN_PART, WHOLLY = 5, 1
 
 #: The rungs, bottom (the CMA-ES side) first.  A rung's ``config`` names its settings that are not the defaults
 #: (:class:`acvsdps.analysis.Config`): a run with any other setting off its default is not that rung.
@@ -45,6 +48,37 @@ RUNGS: tuple[Rung, ...] = (
          generations=CMAES_GENERATIONS, color="#e377c2"),
     Rung("CMA-ES", "none: the paper's direct policy search, its 51-parameter network (an endpoint)", CMAES_5,
          "the paper §2.2, §4 (Figs. 2-4)", generations=CMAES_GENERATIONS, endpoint=True, color=COLORS[CMAES_5]),
+    Rung("CMA-ES, 5 of 15 run, at random",
+         "the control of the next rung: the same pre-selection with the critic's ranks replaced by a random order (no critic), "
+         "so that what running fewer candidates does alone is measured",
+         Config("cmaes", "5x5", settings=(("critic_runs", IN_PART), ("ranker", "random"))),
+         "deviation 98 (the control of a surrogate's pre-selection)",
+         changes=f"{IN_PART} real episodes per generation instead of 15 (the first generation: 15); the other 10 candidates told "
+                 "after them in a random order",
+         generations=CMAES_GENERATIONS, color="#c49c94"),
+    Rung("CMA-ES, 10 of 15 ranked by a critic",
+         "the critic, in part (§5 'a critic that summarises a trajectory's performance without running it'): each generation after the "
+         f"first runs only the {IN_PART} of its 15 candidates that a critic ranks best, the other 10 ranked by the critic alone; the "
+         "critic is DDPG's, learned from every transition the seed's episodes produced",
+         Config("cmaes", "5x5", settings=(("critic_runs", IN_PART),)),
+         "the paper §5; surrogate pre-selection (Emmerich et al. 2002); DDPG's critic and its actor objective (§2.1); deviations 95-98",
+         changes=f"{IN_PART} real episodes per generation instead of 15 (the first generation: 15); the candidates not run take the "
+                 "ranks after those run, in the critic's order (its mean Q(s, mu(s)) over 1,000 replay states); one critic update "
+                 "(minibatch 64) per real interaction, towards the search's mean policy",
+         generations=CMAES_GENERATIONS, color="#ff9896"),
+    Rung("CMA-ES, 1 of 15 run, at random",
+         "the control of the next rung: one candidate per generation run, the order of the 15 random (no critic)",
+         Config("cmaes", "5x5", settings=(("critic_runs", WHOLLY), ("ranker", "random"))),
+         "deviation 98",
+         changes="1 real episode per generation instead of 15 (the first generation: 15); the ranks told carry no information",
+         generations=CMAES_GENERATIONS, color="#dbdb8d"),
+    Rung("CMA-ES, wholly ranked by a critic",
+         "the critic, wholly: each generation after the first the critic ranks all 15 candidates and only its best is run (its real "
+         "fitness is not needed to rank it: its episode feeds the critic)",
+         Config("cmaes", "5x5", settings=(("critic_runs", WHOLLY),)),
+         "the paper §5; deviations 95-98",
+         changes="1 real episode per generation instead of 15 (the first generation: 15); the update follows the critic's ranks alone",
+         generations=CMAES_GENERATIONS, color="#843c39"),
     Rung("DDPG, gradient-free actor",
          "the analytic gradient (§5 'analytic gradient descent versus stochastic gradient-free search'): the actor ascends the "
          "critic by one generation of CEM-RL's cross-entropy method per update instead of its gradient step",

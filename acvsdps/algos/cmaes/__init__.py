@@ -48,7 +48,8 @@ ENTRY = register(
         cost=cmaes_cost,
         spec_check=check_cmaes_spec,
         # added after runs were published: left out of the configuration's hash at these values
-        id_neutral={**CONTROLLER_NEUTRAL, "diagonal": False, "critic_runs": 0, "episodes_per_candidate": 1, "eval_episodes": 0, "eval_every": 0},
+        id_neutral={**CONTROLLER_NEUTRAL, "diagonal": False, "critic_runs": 0, "ranker": "critic", "episodes_per_candidate": 1, "eval_episodes": 0,
+                    "eval_every": 0},
         grid_settings=CONTROLLER_GRID,
         flags=(
             generations_flag(DEFAULT_CMAES_GENERATIONS),

@@ -24,9 +24,12 @@ class CMAES(Search):
         assert isinstance(spec.settings, CMAESSettings), "CMA-ES needs CMAESSettings"
         super().__init__(spec, env_factory)
         if self.s.critic_runs:  # the factor ladder's critic rung (issue 20): candidates pre-selected by a critic (its rules: check_cmaes_spec)
-            from acvsdps.algos.critic_rank import CriticRanking
+            from acvsdps.algos.critic_rank import CriticRanking, RandomRanking
 
-            self.ranking = CriticRanking(self.seeds, self.controller, self.s.gamma, self.s.critic_runs, self.popsize)
+            if self.s.ranker == "random":  # its control: the same pre-selection in a random order, no critic
+                self.ranking = RandomRanking(self.seeds, self.s.critic_runs, self.popsize)
+            else:
+                self.ranking = CriticRanking(self.seeds, self.controller, self.s.gamma, self.s.critic_runs, self.popsize)
 
     def make_strategy(self, x0: np.ndarray, rng: np.random.Generator) -> PycmaStrategy:
         popsize = self.s.popsize or default_popsize(len(x0))

@@ -12,7 +12,7 @@ from typing import Any
 from acvsdps.algos.settings import SEARCH_RANGES
 from acvsdps.config import TrainSpec
 from acvsdps.core.errors import ConfigError
-from acvsdps.core.ranges import Check, check_ranges, flag, integer, number
+from acvsdps.core.ranges import Check, check_ranges, flag, integer, number, one_of
 
 DEFAULT_CMAES_GENERATIONS = 200  # spec §4: "stop: 200 generations"
 
@@ -46,6 +46,7 @@ CMAES_RANGES: dict[str, Check] = {
     "popsize": (lambda v: v is None or integer(2)(v), "an integer >= 2, or none for pycma's default floor(4 + 3 ln n)"),
     "diagonal": (flag, "true or false (pycma's separable CMA-ES)"),
     "critic_runs": (integer(0), "an integer >= 0 (candidates run per generation, the ones a critic ranks best; 0 = all, no critic)"),
+    "ranker": (one_of("critic", "random"), "critic or random (what ranks the candidates with critic_runs: the critic, or a random order: the control)"),
 }
 
 
@@ -92,6 +93,9 @@ class CMAESSettings:
     learned from all the seed's transitions ranks best are run, the others ranked by the critic alone (surrogate
     pre-selection; DDPG's critic and its update; the factor ladder's critic rung, :mod:`acvsdps.algos.critic_rank`,
     ``docs/deviations.md`` 95-98).  Numba engine, ``controller=mlp``, one episode per candidate, K < popsize."""
+    ranker: str = "critic"
+    """What ranks the candidates with ``critic_runs``: ``critic`` (its mean Q) or ``random`` (the control: a uniformly random
+    order, no critic learned; what running K of the candidates does without the critic's information)."""
 
     def __post_init__(self):
         check_ranges(self, CMAES_RANGES)
@@ -103,12 +107,16 @@ def check_cmaes_spec(spec: TrainSpec) -> None:
     s = spec.settings
     k = s.critic_runs
     if not k:
+        if s.ranker != "critic":
+            raise ConfigError(f"ranker={s.ranker} ranks the candidates of critic_runs=K: give critic_runs too")
         return
     popsize = s.popsize or default_popsize(spec.n_params)
     if k >= popsize:
         raise ConfigError(f"critic_runs={k}: at most popsize - 1 ({popsize - 1}) candidates are run per generation (0: all, no critic)")
-    if s.controller != "mlp" or spec.engine != "numba" or s.episodes_per_candidate != 1:
-        raise ConfigError("critic_runs needs the paper's network controller (controller=mlp), the numba engine and episodes_per_candidate=1")
+    if s.episodes_per_candidate != 1:
+        raise ConfigError(f"critic_runs runs one episode per candidate (episodes_per_candidate=1, not {s.episodes_per_candidate})")
+    if s.ranker == "critic" and (s.controller != "mlp" or spec.engine != "numba"):
+        raise ConfigError("critic_runs with its critic needs the paper's network controller (controller=mlp) and the numba engine")
 
 
 def cmaes_memory(spec: TrainSpec) -> int:
@@ -118,7 +126,7 @@ def cmaes_memory(spec: TrainSpec) -> int:
     s = spec.settings
     popsize = s.popsize or default_popsize(n)
     critic = 0
-    if s.critic_runs:  # the critic's replay holds every transition: popsize + (generations - 1) K episodes of at most 999 steps,
+    if s.critic_runs and s.ranker == "critic":  # the critic's replay holds every transition: popsize + (generations - 1) K episodes of at most 999 steps,
         # rows of 7 floats, in an array grown by doubling
         critic = 2 * (popsize + (s.generations - 1) * s.critic_runs) * 999 * 7 * 4
     return (n if s.diagonal else 4 * n * n) * 8 + 4 * popsize * n * 8 + critic
@@ -128,7 +136,7 @@ def cmaes_cost(spec: TrainSpec) -> float:
     """Rough relative cost of a job (microseconds on one core), for sweep's balancing only."""
     s = spec.settings
     per_gen = 1000.0 + 0.06 * spec.n_params**2  # pycma's O(n^2) tell and decomposition dominate
-    if s.critic_runs:  # a critic update (about 8 us) and a Python step (about 30 us for the batch) per interaction of the K episodes
+    if s.critic_runs and s.ranker == "critic":  # a critic update (about 8 us) and a Python step (about 30 us for the batch) per interaction of the K episodes
         per_gen += s.critic_runs * 600 * 10.0
     return s.generations * len(spec.seeds) * per_gen
 
