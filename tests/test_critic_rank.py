@@ -176,3 +176,17 @@ def test_on_the_paper_car_every_real_interaction_is_stored_once_and_the_critics_
         assert fin[seed].env_steps == steps == tr[-1]["env_steps"]
         assert be.ranking.filled[b] == steps and be.ranking.steps[b] == steps  # every interaction stored and learned from once
     assert len(picks) == 4  # generations 1 and 2, two seeds: the first generation runs every candidate
+
+
+def test_the_random_control_runs_a_random_k_of_the_candidates_and_learns_nothing():
+    from acvsdps.algos.critic_rank import STREAM, RandomRanking
+    from acvsdps.core import rng as rngs
+
+    be = CMAES(make_spec("cmaes", seeds="0-1", generations=3, critic_runs=3, ranker="random"))
+    assert isinstance(be.ranking, RandomRanking) and not be.ranking.learns
+    recs = [r for ev in be.run() for r in ev.records if r["phase"] == "train"]
+    for seed in (0, 1):
+        twin = rngs.generator(seed, STREAM)
+        want = [sorted(twin.permutation(15)[:3].tolist()) for _ in (1, 2)]
+        got = [[r["candidate"] for r in recs if r["seed"] == seed and r["generation"] == g] for g in (1, 2)]
+        assert got == want and len([r for r in recs if r["seed"] == seed and r["generation"] == 0]) == 15
