@@ -14,7 +14,7 @@ TEST_WORKERS ?= 2
 # rewrites every test file's asserts again in each of its workers (collection 9 s instead of 5.5 s here)
 unexport PYTHONDONTWRITEBYTECODE
 
-.PHONY: help setup lint test test-slow demo reproduce reproduce-tasks reproduce-algorithms reproduce-factors bench bench-quick bench-ray clean
+.PHONY: help setup lint test test-slow demo reproduce reproduce-tasks reproduce-algorithms reproduce-factors bench bench-quick bench-ray bench-stats clean
 
 help:
 	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 4 minutes)"
@@ -27,6 +27,7 @@ help:
 	@echo "make reproduce-factors  the factor ladder (docs/factors.md): every rung of the study factors on 10 seeds at the paper's budgets, report into docs/results/factors"
 	@echo "make bench      acvsdps beside Stable-Baselines3 and pycma, same settings (installs the bench extra; ~8 min)"
 	@echo "make bench-ray  sweep's Ray executor beside the local one on this machine: wall time, bytes per job, identical logs (~8 min)"
+	@echo "make bench-stats  are the report's statistics right? 1,000 simulated comparisons per scenario, censored as the paper's grid: the sequential test's false positives and power, fixed-n power, the closed form (docs/results/stats; ~3 min)"
 	@echo "make clean      remove the virtualenv and demo outputs"
 
 $(VENV)/.installed: pyproject.toml
@@ -145,3 +146,9 @@ bench-ray: setup
 
 clean:
 	rm -rf $(VENV) $(DEMO)
+
+# Are the report's statistics right? (issue 21 part 3; docs/analysis.md, "Power and seeds needed")  Simulated comparisons
+# drawn from the committed runs' sample complexity (docs/results/runs): the sequential procedure's false-positive rate
+# under the null and its power under a known effect, the fixed-n tests, the bootstrap power, the closed form.
+bench-stats: setup
+	$(PY) -m acvsdps.bench.stats --out docs/results/stats

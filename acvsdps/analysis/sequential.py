@@ -20,8 +20,9 @@ decided", and docs/deviations.md 85-87 say why each choice):
 * **Boundaries by permutation, not by the normal approximation.**  Under the null hypothesis (A's and B's
   values have one distribution), the runs of one block are exchangeable, whatever the censoring and ties.
   So look ``k``'s boundary ``c_k`` is calibrated on the permutations of the labels *within each block* of
-  ``1..k`` (all of them when there are at most ``permutations``, else that many drawn at random from
-  ``numpy.random.default_rng([seed, k])``): ``c_k`` is the smallest value such that the share of
+  ``1..k`` (all of them when there are at most ``permutations``, else the observed assignment and that many drawn at
+  random from ``numpy.random.default_rng([seed, k])``, the observed one counted among them, Phipson and Smyth 2010):
+  ``c_k`` is the smallest value such that the share of
   permutations that did not cross an earlier boundary (``|Z_j| < c_j``, each ``Z_j`` on the permutation's
   blocks ``1..j``) and have ``|Z_k| >= c_k`` is at most ``alpha(t_k)`` minus what was spent before.  What is
   actually spent is that share (at most the planned increment; ties in ``Z`` make it smaller, and the rest
@@ -168,7 +169,8 @@ class Sequential:
 def _assignments(blocks: list[tuple[int, int]], limit: int, rng: np.random.Generator) -> tuple[np.ndarray, bool]:
     """Within-block label assignments (True: side A) over the runs of ``blocks`` [(a_j, b_j)], laid out block
     after block, A's runs first in each: every one when there are at most ``limit`` (the first row is the
-    observed assignment), else ``limit`` drawn at random (each block's labels permuted)."""
+    observed assignment), else the observed assignment and ``limit`` drawn at random (each block's labels permuted):
+    counting the observed one among the draws makes a Monte Carlo permutation test exact (Phipson and Smyth 2010)."""
     sizes = [a + b for a, b in blocks]
     count = 1
     for (a, _), s in zip(blocks, sizes):
@@ -191,7 +193,7 @@ def _assignments(blocks: list[tuple[int, int]], limit: int, rng: np.random.Gener
         base = np.zeros(s, bool)
         base[:a] = True
         keys = rng.random((limit, s))
-        cols.append(base[np.argsort(keys, axis=1)])
+        cols.append(np.vstack([base[None, :], base[np.argsort(keys, axis=1)]]))  # the observed assignment first, then the draws
     return np.concatenate(cols, axis=1), False
 
 
