@@ -596,6 +596,21 @@ SWEEP = [
      "--generations applies to CMA-ES, sep-CMA-ES, CEM, ARS and OpenAI-ES only, and --algos 'ddpg' has no cmaes, sepcmaes, cem, ars, openaies"),
     (["--algos", "ddpg", "--budget-cmaes", "1000"], "--budget-cmaes applies to CMA-ES only"),
     (["--algos", "ddpg", "--cma-diagonal"], "--cma-diagonal applies to CMA-ES only"),
+    # sweep --until-decided (issue 21 part 2): its options alone, a cap under the first round, a step of 0, a comparison
+    # of a configuration the grid has not, or none at all
+    (["--max-seeds", "30"], "--max-seeds applies to --until-decided only"),
+    (["--seeds-step", "5"], "--seeds-step applies to --until-decided only"),
+    (["--compare", "DDPG x1 5x5:CMA-ES 5x5"], "--compare applies to --until-decided only"),
+    (["--until-decided", "--max-seeds", "5"], "--max-seeds 5 is smaller than the first round: --seeds gives 10 seeds"),
+    (["--until-decided", "--max-seeds", "1", "--seeds", "0"], "--max-seeds must be at least 2"),
+    (["--until-decided", "--seeds-step", "0"], "--seeds-step must be at least 1, got 0"),
+    (["--until-decided", "--compare", "DDPG x4 5x5:CMA-ES 5x5"],
+     "--compare 'DDPG x4 5x5:CMA-ES 5x5': 'DDPG x4 5x5' is not a configuration of the grid (its labels: DDPG x1 5x5, CMA-ES 5x5)"),
+    (["--until-decided", "--compare", "DDPG x1 5x5"], "malformed --compare 'DDPG x1 5x5': give A:B"),
+    (["--until-decided", "--compare", "CMA-ES 5x5:CMA-ES 5x5"], "compares a configuration with itself"),
+    (["--until-decided", "--algos", "ddpg"],
+     "--until-decided: no study's claims compare configurations that the grid holds: name the comparisons with --compare A:B"),
+    (["--until-decided", "--study", "factors"], "--until-decided: the factors study names no comparison"),
 ]
 
 

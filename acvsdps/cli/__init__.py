@@ -285,6 +285,10 @@ def sweep(
     preset: Optional[str] = typer.Option(None, "--preset", help=PRESET_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No live table."),
     study: Optional[str] = typer.Option(None, "--study", help=STUDY_HELP),
+    until_decided: bool = typer.Option(False, "--until-decided", help="Run the seeds in rounds: the first round is --seeds, each later round adds --seeds-step seeds to every configuration of a comparison still undecided, until each comparison is decided by a group-sequential test whose error rate is alpha (0.05) over all the looks, or --max-seeds is reached. The comparisons: the study's claims (of --study, or of the study whose configurations the grid holds), or those of --compare. The record: until_decided.json in --out, which acvsdps report reads; the same command resumes (docs/analysis.md)."),
+    max_seeds: Optional[int] = typer.Option(None, "--max-seeds", help="--until-decided: the most seeds per configuration (the cap the error spending is planned over). [default: 30]", show_default=False),
+    seeds_step: Optional[int] = typer.Option(None, "--seeds-step", help="--until-decided: seeds added per round. [default: 5]", show_default=False),
+    compare: Optional[list[str]] = typer.Option(None, "--compare", help="--until-decided: a comparison to decide, A:B with A and B configuration labels as the report writes them, e.g. --compare 'DDPG x1 5x5:CMA-ES 5x5' (repeatable). [default: the study's claims]", show_default=False),
     **shortcuts: Any,
 ) -> None:
     """Run a grid of configurations (each configuration's seeds as one batched job) over worker processes or a Ray cluster."""
@@ -306,6 +310,16 @@ def sweep(
         with naming_set(set_, {**_preset_labels(pre), **file.labels}):
             specs = expand_grid(algos, sizes, seeds, protocol=protocol, env=env, engine=engine, device=device, budget=budget,
                                 settings=settings, algo_settings={a: file.for_algo(a) for a in file.algos()} if config else None, preset=preset, **given)  # fmt: skip
+    if not until_decided:
+        for value, flag in ((max_seeds, "--max-seeds"), (seeds_step, "--seeds-step"), (compare, "--compare")):
+            if value is not None:
+                raise ConfigError(f"{flag} applies to --until-decided only")
+    if seeds_per_job < 0:
+        raise ConfigError(f"--seeds-per-job must be >= 0, got {seeds_per_job}")
+    if until_decided:
+        _until_decided(specs, out, study, max_seeds, seeds_step, compare, seeds_per_job, quiet=quiet, workers=workers or None, retries=retries,
+                       checkpoint_every=checkpoint_every, restart=restart, executor=executor, address=address)
+        return
     try:
         jobs = run_sweep(split_jobs(specs, seeds_per_job), out, workers=workers or None, retries=retries, quiet=quiet, checkpoint_every=checkpoint_every,
                          restart=restart, executor=executor, address=address)  # fmt: skip
@@ -313,11 +327,57 @@ def sweep(
         if e.errno not in WRITE_ERRNOS:
             raise
         raise write_error(e, out) from None
+    _failed(jobs)
+
+
+def _failed(jobs: list) -> None:
+    """Each failed job in one line on stderr, then exit 1."""
     failed = [j for j in jobs if j.state == "failed"]
     if failed:
         for j in failed:
             print(f"acvsdps: job failed after {j.attempts} attempt(s): {j.label}: {j.error.splitlines()[-1] if j.error else ''}", file=sys.stderr)
         raise typer.Exit(1)
+
+
+def _until_decided(specs: list, out: str, study: str | None, max_seeds: int | None, seeds_step: int | None, compare: list[str] | None,
+                   seeds_per_job: int, quiet: bool, **run_kw: Any) -> None:  # fmt: skip
+    """``sweep --until-decided`` (:mod:`acvsdps.studies.decided`): the plan checked (one line, before any work),
+    then the rounds; each round's jobs through the sweep (complete runs skipped), failed jobs as a sweep's."""
+    from acvsdps import studies
+    from acvsdps.run.logs import command_line
+    from acvsdps.run.runner import ensure_writable
+    from acvsdps.run.sweep import run_sweep, split_jobs
+    from acvsdps.studies import decided
+
+    plan = decided.make_plan(specs, specs[0].seeds if specs else (), max_seeds, seeds_step, compare,
+                             studies.get(study) if study is not None else None)  # fmt: skip
+    if len(specs) > len({s.config_id() for s in specs}):
+        raise ConfigError("--until-decided: two configurations of the grid are the same")
+    for s in specs:  # each job of the largest round must fit, before anything is written
+        check_memory(s.with_seeds(range(plan.max_seeds)) if not seeds_per_job else s.with_seeds(range(min(seeds_per_job, plan.max_seeds))))
+    decided.check_record(out, plan)
+    ensure_writable(out)
+    failed: list = []
+
+    def run(round_specs: list) -> bool:
+        try:
+            jobs = run_sweep(split_jobs(round_specs, seeds_per_job), out, quiet=quiet, **run_kw)
+        except OSError as e:
+            if e.errno not in WRITE_ERRNOS:
+                raise
+            raise write_error(e, out) from None
+        failed.extend(j for j in jobs if j.state == "failed")
+        return not failed
+
+    def say(line: str) -> None:
+        if not quiet:
+            print(f"acvsdps: {line}", file=sys.stderr)
+
+    rec = decided.until_decided(specs, out, plan, run, command=command_line(), say=say)
+    if failed:
+        _failed(failed)
+    if not quiet:
+        print(f"acvsdps: until decided: {rec['state']}; the record: {os.path.join(out, decided.RECORD)}", file=sys.stderr)
 
 
 #: The sweep options that shape a grid, refused beside --study (it runs the study's own): parameter -> flag.

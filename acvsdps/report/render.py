@@ -582,6 +582,33 @@ def write_report(runs_dir: str | Path, out_dir: str | Path = "report", skip_bad:
     return out_dir / "report.md", out_dir / "report.html"
 
 
+def _decided_blocks(runs_dir: str | Path, o: A.Options) -> list[tuple]:
+    """The section "Seeds added until decided", from the runs folder's ``until_decided.json`` (``sweep
+    --until-decided``; :mod:`acvsdps.studies.decided`); nothing without one."""
+    from acvsdps.studies import decided
+
+    rec = decided.read_record(runs_dir)
+    if rec is None:
+        return []
+    B: list[tuple] = [("h2", "Seeds added until decided"), ("p", decided.record_note(rec))]
+    opts = rec.get("options") or {}
+    if (opts.get("measure"), opts.get("episodes"), opts.get("threshold")) != (o.measure, o.episodes, o.stay.threshold):
+        B.append(("p", f"Note: the sweep decided with measure {opts.get('measure')}, episodes {opts.get('episodes')}, threshold "
+                       f"{opts.get('threshold')}; this report's options differ (Analysis options)."))
+    B.append(("table", decided.record_table(rec)))
+    need = decided.claims_needed(rec)
+    if len(need):
+        B.append(("h3", "Seeds each claim needed"))
+        B.append(("p", "Per claim, the seeds per side its comparisons needed to be decided (the most of them). The verdicts in "
+                       "'Claims of the paper' above are the fixed-n tests on every run there; the decisions here are the "
+                       "sequential test's, whose error rate holds over the looks."))
+        B.append(("table", need))
+    B.append(("h3", "Rounds"))
+    B.append(("table", pd.DataFrame([{"round": r["round"], "seeds": decided._seeds(r["seeds"]), "configurations": ", ".join(r["configurations"])}
+                                     for r in rec.get("rounds") or []])))  # fmt: skip
+    return B
+
+
 def render(res: R.Results, runs_dir: str | Path, out_dir: Path) -> None:
     """Draw the figures of ``res`` into ``out_dir/figures`` and write ``report.md`` and ``report.html``."""
     o, study, df, metas, sc = res.options, res.study, res.episodes, res.metas, res.sc
@@ -612,6 +639,7 @@ def render(res: R.Results, runs_dir: str | Path, out_dir: Path) -> None:
         B.append(("h3", f"Claim {study.generalization_claim}: other measures and runs"))
         B.append(("p", study.generalization_note.format(n_pos=G.N_POS, n_vel=G.N_VEL, test=A.TEST_LONG[o.test])))
         B.append(("table", generalization_display(res.gen_sensitivity, o, study)))
+    B += _decided_blocks(runs_dir, o)
     B.append(("h2", "Setup"))
     B.append(("table", _setup_table(res)))
     B.append(("p", f"Total wall time: {_dur(float(wall['wall_time_s'].sum()) if len(wall) else float('nan'))} "

@@ -178,6 +178,9 @@ class Study:
     """What the report says above the ladder's tables."""
     aliases: tuple[str, ...] = ()
     """Other names ``--study`` takes for it (``paper`` for ``paper2016``)."""
+    decide: tuple[Any, ...] = ()
+    """The comparisons its claims rest on, which ``sweep --until-decided`` adds seeds to until each is decided
+    (:class:`acvsdps.studies.decided.Comparison`)."""
 
     def applies(self, configs: pd.DataFrame, options: Options) -> bool:
         """Whether the runs are this study's grid: at least one of its configurations is there (at the

@@ -48,6 +48,7 @@ from acvsdps.analysis.options import TEST_SHORT
 from acvsdps.analysis.outcomes import stability
 from acvsdps.analysis.policies import compare_generalization, generalization_values
 from acvsdps.analysis.power import resampling_power
+from acvsdps.analysis.sequential import NO_DIFFERENCE
 from acvsdps.studies import (
     INCONCLUSIVE,
     NOT_SUPPORTED,
@@ -63,6 +64,7 @@ from acvsdps.studies import (
     generalization_verdict,
     register,
 )
+from acvsdps.studies.decided import Comparison
 
 DDPG_X1_5 = Config("ddpg", "5x5", 1)
 DDPG_X4_5 = Config("ddpg", "5x5", 4)
@@ -340,6 +342,19 @@ GENERALIZATION = (
     GenVariant("20x10", DDPG_X1_20, CMAES_20, "success_frac", text="share of the grid's starts; the 20x10 actors (281 parameters)"),
 )
 
+#: The comparisons the claims rest on, which ``sweep --until-decided`` adds seeds to until each is decided (claim 1's
+#: spread, and claim 5's memory, are no comparison of runs; claim 4 asks only the direction of its (b) parts, the
+#: sequential test their significance).
+DECIDE = (
+    Comparison("claim 1: DDPG faster", DDPG_X1_5, CMAES_5, "measure", (1,), text="time to stay"),
+    Comparison("claim 2: CMA-ES's best episode", CMAES_5, DDPG_X1_5, "best", (2,), NO_DIFFERENCE, "best episode length"),
+    Comparison("claim 3: x4 faster", DDPG_X4_5, DDPG_X1_5, "measure", (3,), text="time to stay"),
+    Comparison("claim 4 (a): DDPG 5x5 vs 20x10", DDPG_X1_5, DDPG_X1_20, "measure", (4,), NO_DIFFERENCE, "time to stay"),
+    Comparison("claims 4 (b), 5 (a): CMA-ES 5x5 faster", CMAES_5, CMAES_20, "measure", (4, 5), text="time to stay"),
+    Comparison("claim 4 (b): CMA-ES 5x5 more stable", CMAES_5, CMAES_20, "stability", (4,), text="long-run episode-length SD"),
+    Comparison("claim 6: DDPG generalises more", DDPG_X1_5, CMAES_5, "generalization", (6,), text="share of the start grid reached"),
+)
+
 STUDY = register(Study(
     name="paper2016",
     title="DDPG vs CMA-ES sample complexity on continuous mountain car",
@@ -358,6 +373,7 @@ STUDY = register(Study(
                         "P(DDPG better) = P(x_DDPG better than x_CMA-ES) + 0.5 P(tie) over all pairs of policies; {test}.",
     generalization_pair=("DDPG", "CMA-ES"),
     runs=RUNS,
+    decide=DECIDE,
     aliases=("paper",),
     sensitivity_note="The same tests with another measure of convergence (claims 1 and 3-5; claims 2 and 6 do not use it). "
                      "Memory is not re-measured here (claim 5 uses the covariance's n^2 size).",
