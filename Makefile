@@ -14,7 +14,7 @@ TEST_WORKERS ?= 2
 # rewrites every test file's asserts again in each of its workers (collection 9 s instead of 5.5 s here)
 unexport PYTHONDONTWRITEBYTECODE
 
-.PHONY: help setup lint test test-slow demo reproduce reproduce-tasks reproduce-algorithms reproduce-factors bench bench-quick bench-ray bench-stats clean
+.PHONY: help setup lint test test-slow demo reproduce reproduce-decided reproduce-tasks reproduce-algorithms reproduce-factors bench bench-quick bench-ray bench-stats clean
 
 help:
 	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 4 minutes)"
@@ -22,6 +22,7 @@ help:
 	@echo "make test       set up, lint and run the default test suite (about 4 minutes on 2 cores, set-up excluded; TEST_WORKERS=0: one process)"
 	@echo "make test-slow  the long checks (pytest -m slow): learning, 28 real kill trials, sweeps stopped by signals (about 10 minutes)"
 	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
+	@echo "make reproduce-decided  the paper's grid with seeds added until each claim's comparison is decided (sequential test, 5 seeds a round from 0-4 to at most 30), report into docs/results/decided"
 	@echo "make reproduce-tasks  DDPG and CMA-ES on gym:Pendulum-v1 (10 seeds) and gym:Swimmer-v5 (5 seeds), report into docs/results/tasks (installs the mujoco extra; about 6 minutes)"
 	@echo "make reproduce-algorithms  TD3, SAC, sep-CMA-ES, CEM, ARS, OpenAI-ES beside DDPG and CMA-ES: defaults, zoo presets, ARS on Swimmer; reports into docs/results/algorithms (installs the mujoco extra)"
 	@echo "make reproduce-factors  the factor ladder (docs/factors.md): every rung of the study factors on 10 seeds at the paper's budgets, report into docs/results/factors"
@@ -72,6 +73,18 @@ reproduce: setup
 	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds 0-9 --seeds-per-job 5 --out $(RUNS)
 	$(ACV) plot $(RUNS) --out $(RESULTS)/figures
 	$(ACV) report $(RUNS) --out $(RESULTS)
+
+# The paper's grid, decided (issue 21 part 5; docs/reproduce.md, docs/analysis.md "Adding seeds until decided"): the grid at
+# the paper's budgets on seeds 0-4, then 5 more seeds a round to every configuration of a claim's comparison still
+# undecided, to at most 30, each comparison tested after each round by the group-sequential test (error rate 0.05 over
+# all the looks); the record DECIDED_RUNS/until_decided.json, then figures and report.  Resumes (complete runs are
+# skipped, the decisions recomputed); the committed runs regenerate the report without running anything new.
+DECIDED_RUNS ?= docs/results/decided/runs
+DECIDED ?= docs/results/decided
+reproduce-decided: setup
+	$(ACV) sweep --study paper --seeds 0-4 --until-decided --max-seeds 30 --seeds-step 5 --seeds-per-job 5 --out $(DECIDED_RUNS)
+	$(ACV) plot $(DECIDED_RUNS) --out $(DECIDED)/figures
+	$(ACV) report $(DECIDED_RUNS) --out $(DECIDED)
 
 # Does it learn beyond the mountain car? (issue 9; docs/learning.md)  DDPG and CMA-ES on Gymnasium's Pendulum-v1
 # (10 seeds: DDPG 50,000 interactions; CMA-ES 100 generations of one episode per candidate, about 320,000, and
