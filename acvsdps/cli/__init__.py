@@ -253,6 +253,7 @@ Examples:
   acvsdps sweep --algos ddpg --seeds 0-4 --set tau=0.001,0.01 --set critic_hidden=[20,10],[40,20]
   acvsdps sweep --sizes 5x5,20x10 --seeds 0-29 --seeds-per-job 5 --executor ray --address auto
   acvsdps sweep --study factors --seeds 0-9 --out runs/factors/
+  acvsdps sweep --study paper --seeds 0-4 --until-decided --max-seeds 30 --seeds-per-job 5 --out runs/decided/
 """
 
 STUDY_HELP = ("Run a study's own grid instead of one given by --algos, --sizes and the settings: factors (the factor ladder, "
@@ -288,7 +289,7 @@ def sweep(
     until_decided: bool = typer.Option(False, "--until-decided", help="Run the seeds in rounds: the first round is --seeds, each later round adds --seeds-step seeds to every configuration of a comparison still undecided, until each comparison is decided by a group-sequential test whose error rate is alpha (0.05) over all the looks, or --max-seeds is reached. The comparisons: the study's claims (of --study, or of the study whose configurations the grid holds), or those of --compare. The record: until_decided.json in --out, which acvsdps report reads; the same command resumes (docs/analysis.md)."),
     max_seeds: Optional[int] = typer.Option(None, "--max-seeds", help="--until-decided: the most seeds per configuration (the cap the error spending is planned over). [default: 30]", show_default=False),
     seeds_step: Optional[int] = typer.Option(None, "--seeds-step", help="--until-decided: seeds added per round. [default: 5]", show_default=False),
-    compare: Optional[list[str]] = typer.Option(None, "--compare", help="--until-decided: a comparison to decide, A:B with A and B configuration labels as the report writes them, e.g. --compare 'DDPG x1 5x5:CMA-ES 5x5' (repeatable). [default: the study's claims]", show_default=False),
+    compare: Optional[list[str]] = typer.Option(None, "--compare", metavar="A:B", help="--until-decided: a comparison to decide, A:B with A and B configuration labels as the report writes them, e.g. --compare 'DDPG x1 5x5:CMA-ES 5x5' (repeatable). [default: the study's claims]", show_default=False),
     **shortcuts: Any,
 ) -> None:
     """Run a grid of configurations (each configuration's seeds as one batched job) over worker processes or a Ray cluster."""
