@@ -428,8 +428,10 @@ def record_table(rec: dict[str, Any]) -> pd.DataFrame:
         stat += f"; alpha spent {lk.get('spent', 0):.4f} of {lk.get('planned', 0):.4f} planned" if lk else ""
         expect = r.get("expect")
         agrees = ("-" if not expect else "not yet" if r["decision"] == UNDECIDED else "yes" if r["decision"] == expect else "no")
+        hz = r.get("horizon")
+        what = r.get("text", "") + (f", censored at {hz:,.0f}" if hz is not None else "")
         rows.append({"comparison": r["name"], "claims": ", ".join(str(c) for c in r.get("claims") or []) or "-", "A": r["a"], "B": r["b"],
-                     "compares": r.get("text", ""), "looks": len(looks), "decision": r["decision"], "decided": when,
+                     "compares": what, "looks": len(looks), "decision": r["decision"], "decided": when,
                      "statistic at the decision": stat, "the claim says": expect or "-", "agrees": agrees})  # fmt: skip
     return pd.DataFrame(rows)
 
@@ -466,8 +468,9 @@ def record_note(rec: dict[str, Any]) -> str:
             f"asks for no more seeds, and its decision is final. Error control: {ctl}; each comparison at alpha = {rec.get('alpha')} "
             f"(the error rate per comparison, as each claim is tested at alpha). 'A better': A needs fewer interactions (or has the "
             f"better value); 'no difference': not rejected with both sides at the cap. Sample complexity: the options' "
-            f"{(rec.get('options') or {}).get('measure', 'stay')} measure, censored at each comparison's horizon (the smaller "
-            f"budget, fixed before the first look). The record: {RECORD} in the runs folder.")
+            f"{(rec.get('options') or {}).get('measure', 'stay')} measure, censored at each comparison's horizon, fixed before the "
+            f"first look (the smaller interaction budget, else the shorter of the two configurations' shortest round-1 runs). "
+            f"The record: {RECORD} in the runs folder.")
 
 
 def _seeds(seeds: Sequence[int]) -> str:
