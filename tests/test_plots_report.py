@@ -268,3 +268,23 @@ def test_the_cli_defaults_of_the_stay_rule_are_stay_rules_defaults():
     rule = StayRule()
     got = {k: getattr(cli_analysis, f"_{k.upper()}").default for k in ("threshold", "min_after", "stay_window", "stay_frac")}
     assert got == {"threshold": rule.threshold, "min_after": rule.min_after, "stay_window": rule.stay_window, "stay_frac": rule.stay_frac}
+
+
+def test_a_long_legend_makes_the_figure_taller_instead_of_squeezing_the_axes():
+    """The factor ladder's 14 configurations, one per legend row, used to leave its Kaplan-Meier axes a sliver; the
+    figure now grows by the rows past LEGEND_ROOM, and a figure whose runs end far apart gets a log axis."""
+    from types import SimpleNamespace
+
+    heights = {}
+    for n in (2, 14):
+        fig, axes = plots._figure(2)
+        for ax in axes:
+            for i in range(n):
+                ax.plot([0, 1], [i, i], label=f"CMA-ES 5x5 [critic_runs={i}, ranker=critic] (10/10 reached)")
+            ax.legend()
+        plots._legends_above(fig, axes)
+        fig.canvas.draw()
+        heights[n] = axes[0].get_window_extent().height / fig.dpi
+    assert heights[14] > 2.0 and abs(heights[14] - heights[2]) < 0.5, heights  # the axes keep about their height
+    assert not plots._spread_ends([SimpleNamespace(end=200_000.0), SimpleNamespace(end=700_000.0)])  # the paper's grid: linear
+    assert plots._spread_ends([SimpleNamespace(end=200_000.0), SimpleNamespace(end=1_400_000.0)])  # the ladder: log

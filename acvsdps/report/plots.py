@@ -383,10 +383,17 @@ def _footer(fig: Figure, lines: list[str]) -> None:
     fig.supxlabel("\n".join(wrapped), fontsize=7.5, x=0.01, ha="left", color="#333333")
 
 
+#: Height of one row of a legend at 8 pt, in inches, and the rows a figure's height leaves room for above its axes;
+#: a longer legend makes the figure taller by its other rows, so that it never squeezes the axes (the factor
+#: ladder's 14 configurations, one per row, used to leave the axes a sliver).
+LEGEND_ROW_IN, LEGEND_ROOM = 0.17, 4
+
+
 def _legends_above(fig: Figure, axes: Sequence[Axes]) -> None:
     """Move each panel's legend out of its data: above the axes, titled with the panel's title, in as
     many columns as fit the panel's width; every panel's legend gets the same number of rows (blank
-    entries), so the panels of a figure stay aligned."""
+    entries), so the panels of a figure stay aligned.  A legend of more than :data:`LEGEND_ROOM` rows makes the
+    figure taller by the rest: the axes keep their height however many entries there are."""
     import matplotlib.patches as mpatches
 
     per_in = 72 / (8 * 0.55)  # legend characters per inch at 8 pt
@@ -399,6 +406,8 @@ def _legends_above(fig: Figure, axes: Sequence[Axes]) -> None:
         ncol = max(1, min(len(labels), int(avail // (max(map(len, labels)) + 6))))
         found.append((ax, handles, labels, ncol))
     rows = max((math.ceil(len(l) / c) for _, _, l, c in found), default=0)
+    if rows > LEGEND_ROOM:  # more rows than the figure has room for above its axes: it grows by the rest
+        fig.set_figheight(fig.get_figheight() + (rows - LEGEND_ROOM) * LEGEND_ROW_IN)
     for ax, handles, labels, ncol in found:
         blank = rows * ncol - len(labels)
         handles = list(handles) + [mpatches.Patch(visible=False)] * blank
@@ -520,9 +529,10 @@ def _draw_km(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]
     o = res.options
     fig, axes = _figure(2)
     first, stay = fig_data.panels
-    plot_km(first, ax=axes[0], log_x=o.log_x, colors=res.colors, x_axis=o.x)
+    log_x = o.log_x or _spread_ends(list(first) + list(stay))
+    plot_km(first, ax=axes[0], log_x=log_x, colors=res.colors, x_axis=o.x)
     axes[0].set_title("(a) first success: first chosen episode that " + ("succeeds" if res.by_return else "reaches the goal"), fontsize=10)
-    plot_km(stay, ax=axes[1], log_x=o.log_x, colors=res.colors, x_axis=o.x)
+    plot_km(stay, ax=axes[1], log_x=log_x, colors=res.colors, x_axis=o.x)
     what = "stays successful (each task's definition)" if res.by_return else f"stays at or under {o.stay.threshold:g} steps"
     axes[1].set_title(f"(b) {what} ({o.stay.describe(short=True)})", fontsize=10)
     end = "last interaction" if o.x == "interactions" else "end (its last record's time)"
@@ -531,6 +541,17 @@ def _draw_km(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]
              o.episodes_text(), "n = runs per configuration: " + (_n_text(res, fig_data.present) or "none")]
     fig.suptitle(fig_data.title, fontsize=11)
     return fig, lines + _time_text(o) + _missing_text(fig_data.missing)
+
+
+#: A Kaplan-Meier figure whose configurations' runs end this many times apart (the latest end over the earliest)
+#: is drawn on a log axis even without ``--log-x``: on a linear one the short runs' curves would be squeezed
+#: into its first few per cent (the factor ladder: DDPG's 200,000 beside CMA-ES linear's 1.4 million).
+SPREAD_ENDS = 5.0
+
+
+def _spread_ends(curves: Sequence[A.KMCurve]) -> bool:
+    ends = [float(c.end) for c in curves if np.isfinite(c.end) and c.end > 0]
+    return bool(ends) and max(ends) / min(ends) > SPREAD_ENDS
 
 
 def _draw_outcomes(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]:

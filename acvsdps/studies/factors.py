@@ -78,7 +78,7 @@ RUNGS: tuple[Rung, ...] = (
          Config("cmaes", "5x5", settings=(("critic_runs", WHOLLY),)),
          "the paper §5; deviations 95-98",
          changes="1 real episode per generation instead of 15 (the first generation: 15); the update follows the critic's ranks alone",
-         generations=CMAES_GENERATIONS, color="#843c39"),
+         generations=CMAES_GENERATIONS, color="#e6550d"),
     Rung("DDPG, gradient-free actor",
          "the analytic gradient (§5 'analytic gradient descent versus stochastic gradient-free search'): the actor ascends the "
          "critic by one generation of CEM-RL's cross-entropy method per update instead of its gradient step",
