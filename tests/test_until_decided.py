@@ -79,6 +79,15 @@ def test_the_rounds_and_the_study_comparisons_of_a_grid():
     # a grid that holds only some of them: those
     small = D.make_plan(sweep_mod.expand_grid("ddpg,cmaes", "5x5", "0-4"), range(5), 10, 5, None)
     assert [p.name for p in small.pairs] == ["claim 1: DDPG faster", "claim 2: CMA-ES's best episode", "claim 6: DDPG generalises more"]
+    # per claim: the most seeds its comparisons needed, "the cap" when that one was not rejected at the cap
+    rec = {"results": [{"name": "x", "claims": [4], "decision": A_BETTER, "seeds_at_decision": [15, 15], "expect": A_BETTER},
+                       {"name": "y", "claims": [4, 5], "decision": NO_DIFFERENCE, "seeds_at_decision": [30, 30], "expect": A_BETTER},
+                       {"name": "z", "claims": [6], "decision": A_BETTER, "seeds_at_decision": [10, 10], "expect": A_BETTER},
+                       {"name": "w", "claims": [6], "decision": UNDECIDED, "seeds_at_decision": None, "expect": A_BETTER}]}
+    need = D.claims_needed(rec).set_index("claim")
+    assert need.loc[4, "seeds per side needed"] == "30 (the cap: no difference)" and need.loc[4, "as the claim says"] == "no"
+    assert need.loc[5, "seeds per side needed"] == "30 (the cap: no difference)"
+    assert (need.loc[6, "seeds per side needed"], need.loc[6, "as the claim says"]) == ("not decided yet", "not yet")
 
 
 def test_a_decided_comparison_stops_asking_for_seeds_and_an_interrupted_sweep_resumes(tmp_path, in_process, capsys):
@@ -93,9 +102,9 @@ def test_a_decided_comparison_stops_asking_for_seeds_and_an_interrupted_sweep_re
     rec = json.loads((out / D.RECORD).read_text())
     label_of = {c: lab for r in rec["results"] for c, lab in ((r["cfg_a"], r["a"]), (r["cfg_b"], r["b"]))}
     # round 1's runs were there: asked for again, none trained again (train skips them); then seeds 2 and 3
-    assert [sorted(label_of[c] for c, _ in call) for call in in_process.calls] == [[X1, X4, CMA], [X1, X4, CMA], [X1, CMA]]
+    assert [[label_of[c] for c, _ in call] for call in in_process.calls] == [[X1, X4, CMA], [X1, X4, CMA], [X1, CMA]]  # in the grid's order
     assert [r["seeds"] for r in rec["rounds"]] == [[0, 1], [2], [3]]
-    assert [set(r["configurations"]) for r in rec["rounds"]] == [{X1, X4, CMA}, {X1, X4, CMA}, {X1, CMA}]
+    assert [r["configurations"] for r in rec["rounds"]] == [[X1, X4, CMA], [X1, X4, CMA], [X1, CMA]]
     by = {r["name"]: r for r in rec["results"]}
     assert (by[FORCED]["decision"], by[FORCED]["decided_at"], by[FORCED]["seeds_at_decision"], len(by[FORCED]["looks"])) == (A_BETTER, 2, [3, 3], 2)
     # the other one went on to the cap (4 seeds a side), where not rejected is "no difference"; the sweep stopped there

@@ -370,8 +370,8 @@ def until_decided(specs: Sequence[Any], out: str | Path, plan: Plan, run: Callab
     for k, seeds in enumerate(rounds, 1):
         so_far += list(seeds)
         # the first round runs the whole grid; a later one the configurations of the comparisons still undecided
-        need = list(spec_of) if k == 1 else sorted({c for p, r in zip(plan.pairs, comparisons) if r["decision"] == UNDECIDED
-                                                     for c in (p.cfg_a, p.cfg_b)})  # fmt: skip
+        open_ = {c for p, r in zip(plan.pairs, comparisons) if r["decision"] == UNDECIDED for c in (p.cfg_a, p.cfg_b)}
+        need = [c for c in spec_of if k == 1 or c in open_]  # in the grid's order
         if not need:
             break
         history.append({"round": k, "seeds": list(seeds), "configurations": [plan_label(plan, c) for c in need]})
@@ -448,8 +448,9 @@ def claims_needed(rec: dict[str, Any]) -> pd.DataFrame:
         rs = per[c]
         open_ = [r for r in rs if r["decision"] == UNDECIDED]
         n = max(max(r["seeds_at_decision"] or [0]) for r in rs if r["decision"] != UNDECIDED) if len(open_) < len(rs) else None
+        cap = any(r["decision"] == NO_DIFFERENCE and max(r["seeds_at_decision"] or [0]) == n for r in rs)
         rows.append({"claim": c, "comparisons": "; ".join(f"{r['name']}: {r['decision']}" for r in rs),
-                     "seeds per side needed": "not decided yet" if open_ else str(n),
+                     "seeds per side needed": "not decided yet" if open_ else f"{n}" + (" (the cap: no difference)" if cap else ""),
                      "as the claim says": "not yet" if open_ else ("yes" if all(r["decision"] == r.get("expect") for r in rs) else "no")})
     return pd.DataFrame(rows)
 
