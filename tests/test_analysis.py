@@ -751,3 +751,24 @@ def test_one_formatter_of_counts():
 
     assert format_count(12345.4) == "12,345" and format_count(float("inf")) == "unbounded"
     assert format_count(float("nan")) == "not reached" and format_count(None) == "not reached" and format_count(None, none="-") == "-"
+
+
+def test_the_fast_km_quantile_is_scipys_kaplan_meier_bit_for_bit():
+    """km_quantile (the bootstraps' hot path) computes the KM estimate without scipy's confidence band: on random
+    samples with ties, censoring of every share and NaNs, its F and its quantiles equal kaplan_meier's exactly."""
+    from acvsdps.analysis.complexity import kaplan_meier, km_cdf, km_quantile
+
+    rng = np.random.default_rng(0)
+    for k in range(600):
+        n = int(rng.integers(1, 25))
+        t = rng.integers(1, 8, n).astype(float) * 1000.0 if k % 2 else rng.exponential(1000, n).round(int(rng.integers(0, 3)))
+        obs = rng.random(n) < [0.0, 0.3, 0.7, 1.0][k % 4]
+        if k % 5 == 0:
+            t[rng.integers(0, n)] = np.nan
+        km = kaplan_meier(t, obs)
+        for q in (0.25, 0.5, 0.75):
+            np.testing.assert_array_equal(km_quantile(t, obs, q), km.quantile(q))
+        if km.n_events:
+            x, F = km_cdf(t[~np.isnan(t)], obs[~np.isnan(t)])
+            np.testing.assert_array_equal(x, km.t)
+            np.testing.assert_array_equal(F, km.F)

@@ -178,9 +178,42 @@ def kaplan_meier(times: np.ndarray, observed: np.ndarray, confidence: float = 0.
     return KM(q, F, lo, hi, int(len(t)), int(obs.sum()))
 
 
+def km_cdf(times: np.ndarray, observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct times and the Kaplan-Meier F just after each, as :func:`kaplan_meier` has them (``KM.t``,
+    ``KM.F``) but without its confidence band: ``scipy.stats.ecdf``'s arithmetic, operation for operation
+    (``_ecdf_uncensored``'s ``cumsum(counts) / n`` when nothing is censored, ``_ecdf_right_censored``'s
+    ``1 - cumprod((n - d) / n)`` otherwise), so the numbers are the same bit for bit (tested) at a small part of
+    the cost: the bootstraps of the medians call it hundreds of thousands of times.  ``times`` without NaN."""
+    t = np.asarray(times, dtype=float)
+    obs = np.asarray(observed, dtype=bool)
+    if not obs.any():
+        u = np.unique(t)
+        return u, np.zeros(len(u))
+    if obs.all():
+        x, counts = np.unique(t, return_counts=True)
+        return x, np.cumsum(counts) / t.size
+    times_s = np.concatenate((t[obs], t[~obs]))
+    died = np.concatenate((np.ones(int(obs.sum()), dtype=np.int64), np.zeros(int((~obs).sum()), dtype=np.int64)))
+    i = np.argsort(times_s, kind="stable")
+    times_s, died = times_s[i], died[i]
+    at_risk = np.arange(times_s.size, 0, -1)
+    j = np.diff(times_s, prepend=-np.inf, append=np.inf) > 0
+    n = at_risk[j[:-1]]
+    d = np.diff(np.cumsum(died)[j[1:]], prepend=0)
+    return times_s[j[:-1]], 1 - np.cumprod((n - d) / n)
+
+
 def km_quantile(times: np.ndarray, observed: np.ndarray, q: float = 0.5) -> float:
-    """The KM ``q``-quantile: smallest time with F(t) >= q, NaN if not reached (see :class:`KM`)."""
-    return kaplan_meier(times, observed).quantile(q)
+    """The KM ``q``-quantile: smallest time with F(t) >= q, NaN if not reached (see :class:`KM`; from
+    :func:`km_cdf`, the same numbers as ``kaplan_meier(times, observed).quantile(q)``)."""
+    t = np.asarray(times, dtype=float)
+    obs = np.asarray(observed, dtype=bool)
+    keep = ~np.isnan(t)
+    if not obs[keep].any():
+        return float("nan")
+    x, F = km_cdf(t[keep], obs[keep])
+    hit = np.nonzero(F >= q - 1e-9)[0]
+    return float(x[hit[0]]) if len(hit) else float("nan")
 
 
 def km_median_ci(
