@@ -48,7 +48,7 @@ CONTROLLER_CASES = [("cmaes", "numba", "dmp"), ("cem", "torch", "dmp"), ("sepcma
 #: interaction, a FIFO buffer that wraps within the run (M = 50 of 240 interactions; the checkpoint at 130, mid-cycle).
 LADDER = {"optimizer": "sgd", "train_freq": 3, "replay": "fifo", "buffer_size": 50, "buffer_keep": 0}
 LADDER_CASES = [("ddpg", "numba", "ladder"), ("ddpg", "torch", "ladder"), ("ddpg", "numba", "cem"), ("ddpg", "numba", "bn"),
-                ("cmaes", "numba", "critic")]
+                ("cmaes", "numba", "critic"), ("cmaes", "numba", "critic_random")]
 #: The critic rung's CMA-ES (critic_runs): after the first generation only this many candidates are run.
 CRITIC_RUNS = 2
 ALL_CASES = [(a, e, "mlp") for a, e in CASES] + CONTROLLER_CASES + LADDER_CASES
@@ -100,6 +100,8 @@ def _spec(algo: str, engine: str, seeds: str, popsize: int | None = None, contro
         tests.update(batch_norm=True, minibatches=2)
     elif controller == "critic":  # nor this: CMA-ES ranked by a critic (critic_runs), its critics and replays checkpointed with the rest
         tests.update(critic_runs=CRITIC_RUNS)
+    elif controller == "critic_random":  # its control: the same pre-selection in a random order (ranker=random), its stream checkpointed
+        tests.update(critic_runs=CRITIC_RUNS, ranker="random")
     elif controller != "mlp":
         tests.update(controller=controller, basis=3, dmp_steps=7, **({"version": "v2"} if algo == "ars" else {}))
     if _family(algo) == "offpolicy":
@@ -114,7 +116,7 @@ def _spec(algo: str, engine: str, seeds: str, popsize: int | None = None, contro
 def _generation_sizes(controller: str, popsize: int) -> list[int]:
     """The episodes of a search's first three generations: all its candidates, or with a critic ranking all of them
     first, then ``critic_runs``."""
-    return [popsize, CRITIC_RUNS, CRITIC_RUNS] if controller == "critic" else [popsize] * 3
+    return [popsize, CRITIC_RUNS, CRITIC_RUNS] if controller in ("critic", "critic_random") else [popsize] * 3
 
 
 def _backend(spec):
@@ -140,7 +142,7 @@ def _plain(recs):
 def _popsize(algo: str, engine: str, controller: str = "mlp") -> int | None:
     if _family(algo) != "search":
         return None
-    plain = controller in ("mlp", "critic")  # (the critic ranking searches the paper's network)
+    plain = controller in ("mlp", "critic", "critic_random")  # (the critic ranking searches the paper's network)
     return _backend(make_spec(algo, seeds="0", engine=engine, **({} if plain else {"controller": controller, "basis": 3}))).popsize
 
 
