@@ -61,34 +61,31 @@ TEST_SHORT = {"mann-whitney": "MWU", "log-rank": "log-rank", "welch": "Welch"}
 X_AXES = ("interactions", "time")
 
 
+def _choice(value: str, choices, what: str) -> str:
+    """``value`` if it is one of ``choices``, else the one-line error naming ``what`` and the choices."""
+    if value not in choices:
+        raise AnalysisError(f"unknown {what} {value!r}: choose one of {', '.join(choices)}")
+    return value
+
+
 def check_episodes(episodes: str) -> str:
-    if episodes not in EPISODE_VIEWS:
-        raise AnalysisError(f"unknown episode view {episodes!r}: choose one of {', '.join(EPISODE_VIEWS)}")
-    return episodes
+    return _choice(episodes, EPISODE_VIEWS, "episode view")
 
 
 def check_x(x: str) -> str:
-    if x not in X_AXES:
-        raise AnalysisError(f"unknown --x {x!r}: choose one of {', '.join(X_AXES)}")
-    return x
+    return _choice(x, X_AXES, "--x")
 
 
 def check_test(test: str) -> str:
-    if test not in TESTS:
-        raise AnalysisError(f"unknown test {test!r}: choose one of {', '.join(TESTS)}")
-    return test
+    return _choice(test, TESTS, "test")
 
 
 def check_stat(stat: str) -> str:
-    if stat not in STATS:
-        raise AnalysisError(f"unknown statistic {stat!r}: choose one of {', '.join(STATS)}")
-    return stat
+    return _choice(stat, STATS, "statistic")
 
 
 def check_measure(measure: str) -> str:
-    if measure not in MEASURES:
-        raise AnalysisError(f"unknown measure {measure!r}: choose one of {', '.join(MEASURES)}")
-    return measure
+    return _choice(measure, MEASURES, "measure")
 
 
 @dataclass(frozen=True)
