@@ -9,7 +9,7 @@ import copy
 
 import numpy as np
 import torch
-from test_ddpg import RefActor, RefCritic
+from test_ddpg import RefActor, RefCritic, ref_critic
 
 from acvsdps.algos.cmaes.backend import CMAES
 from acvsdps.algos.critic_rank import SCORE_STATES, CriticRanking, ddpg_critic_settings
@@ -22,14 +22,7 @@ CONTROLLER = Controller((5, 5), "relu", "tanh")
 
 
 def _ref_critic(ranking: CriticRanking, theta: np.ndarray) -> RefCritic:
-    W1, b1, W2, Wa, b2, W3, b3 = [p[0] for p in views(torch.from_numpy(theta.copy())[None], ranking.net.shapes)]
-    critic = RefCritic(torch.relu)
-    with torch.no_grad():
-        critic.l1.weight.copy_(W1.T), critic.l1.bias.copy_(b1[0])
-        critic.l2.weight.copy_(W2.T), critic.l2.bias.copy_(b2[0])
-        critic.la.weight.copy_(Wa.T)
-        critic.l3.weight.copy_(W3.T), critic.l3.bias.copy_(b3[0])
-    return critic
+    return ref_critic([p[0] for p in views(torch.from_numpy(theta.copy())[None], ranking.net.shapes)], torch.relu)
 
 
 def _ref_actor(vec: np.ndarray) -> RefActor:

@@ -50,14 +50,19 @@ def load_reference(agent: DDPG, b: int):
         for lin, W, c in ((actor.l1, A1, c1), (actor.l2, A2, c2), (actor.l3, A3, c3)):
             lin.weight.copy_(W.T)
             lin.bias.copy_(c[0])
-    W1, b1, W2, Wa, b2, W3, b3 = [p[b] for p in agent.critic_params]
-    critic = RefCritic(act, agent.actor.n_in, agent.actor.n_out)
+    return actor, ref_critic([p[b] for p in agent.critic_params], act, agent.actor.n_in, agent.actor.n_out)
+
+
+def ref_critic(params, act, n_state: int = 2, n_action: int = 1) -> RefCritic:
+    """A plain critic module holding one learner's critic layers ``[W1, b1, W2, Wa, b2, W3, b3]`` (internal shapes)."""
+    W1, b1, W2, Wa, b2, W3, b3 = params
+    critic = RefCritic(act, n_state, n_action)
     with torch.no_grad():
         critic.l1.weight.copy_(W1.T), critic.l1.bias.copy_(b1[0])
         critic.l2.weight.copy_(W2.T), critic.l2.bias.copy_(b2[0])
         critic.la.weight.copy_(Wa.T)
         critic.l3.weight.copy_(W3.T), critic.l3.bias.copy_(b3[0])
-    return actor, critic
+    return critic
 
 
 def reference_update(actor, critic, actor_t, critic_t, opt_a, opt_c, batch, cfg):
