@@ -9,6 +9,7 @@ import copy
 
 import numpy as np
 import torch
+from test_actor_search import _critic_step
 from test_ddpg import RefActor, RefCritic, ref_critic
 
 from acvsdps.algos.cmaes.backend import CMAES
@@ -68,18 +69,9 @@ def test_the_critic_learns_as_ddpgs_critic_step_towards_the_searchs_mean():
         stored = np.concatenate([stored, rows])
         idx = twin.integers(0, len(stored), size=(1, T * d.batch_size))[0]
         actor_t = _ref_actor(mean)
-        for k in range(T):
-            batch = torch.from_numpy(stored[idx[k * d.batch_size : (k + 1) * d.batch_size]])
-            s, a, r, s2 = batch[:, 0:2], batch[:, 2:3], batch[:, 3:4], batch[:, 4:6]
-            with torch.no_grad():
-                y = r + 0.99 * critic_t(s2, actor_t(s2))  # the target: the mean's action at s' (DDPG's paper critic: no terminal mask)
-            loss = ((critic(s, a) - y) ** 2).mean() + d.critic_l2 * (critic.l2.weight.pow(2).sum() + critic.l2.bias.pow(2).sum())
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            with torch.no_grad():
-                for p, pt in zip(critic.parameters(), critic_t.parameters()):
-                    pt.mul_(1 - d.tau).add_(d.tau * p)
+        assert d.gamma == 0.99 and not d.terminal_mask  # the search's discount; DDPG's paper critic: no terminal mask
+        for k in range(T):  # DDPG's critic step, its target the mean's action at s'
+            _critic_step(critic, critic_t, actor_t, opt, torch.from_numpy(stored[idx[k * d.batch_size : (k + 1) * d.batch_size]]), d)
         torch.testing.assert_close(torch.from_numpy(rk.critic[b]), _flat_critic(critic), rtol=1e-5, atol=1e-6)
         torch.testing.assert_close(torch.from_numpy(rk.critic_t[b]), _flat_critic(critic_t), rtol=1e-5, atol=1e-6)
     assert rk.filled.tolist() == [0, 8] and rk.steps.tolist() == [0, 8]  # one update per stored transition
