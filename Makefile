@@ -28,7 +28,7 @@ help:
 	@echo "make reproduce-factors  the factor ladder (docs/factors.md): every rung of the study factors on 10 seeds at the paper's budgets, report into docs/results/factors"
 	@echo "make bench      acvsdps beside Stable-Baselines3 and pycma, same settings (installs the bench extra; ~8 min)"
 	@echo "make bench-ray  sweep's Ray executor beside the local one on this machine: wall time, bytes per job, identical logs (~8 min)"
-	@echo "make bench-stats  are the report's statistics right? 1,000 simulated comparisons per scenario, censored as the paper's grid: the sequential test's false positives and power, fixed-n power, the closed form (docs/results/stats; ~3 min)"
+	@echo "make bench-stats  are the report's statistics right? 4,000 simulated comparisons per scenario, censored as the paper's grid: the sequential test's false positives (tested against alpha) and power, fixed-n power, the closed form (docs/results/stats; ~5 min)"
 	@echo "make clean      remove the virtualenv and demo outputs"
 
 $(VENV)/.installed: pyproject.toml

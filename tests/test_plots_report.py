@@ -184,12 +184,13 @@ def test_cli_bad_input_is_one_line_and_exit_2(runs, tmp_path, capsys):
 
 def test_report_through_the_cli(runs, tmp_path, capsys):
     """And, as plot does (test_plot_through_the_cli), the report names a figure file in its figures folder
-    that it did not make (an earlier command's) and leaves it."""
+    that it did not make (an earlier command's) and leaves it.  With ``--test log-rank`` (the default test's
+    report goes through test_smoke): every table with a p-value names the test, and the note says it is liberal."""
     cli = _register_cli()
     out = tmp_path / "report"
     (out / "figures").mkdir(parents=True)
     (out / "figures" / "fig9_gone.pdf").write_bytes(b"%PDF-old")
-    assert cli.main(["report", str(runs), "--out", str(out), "--resamples", "50", "--threshold", "400"]) == 0
+    assert cli.main(["report", str(runs), "--out", str(out), "--resamples", "50", "--threshold", "400", "--test", "log-rank"]) == 0
     said = capsys.readouterr()
     printed = said.out.split()
     md_path, html_path = out / "report.md", out / "report.html"
@@ -211,6 +212,10 @@ def test_report_through_the_cli(runs, tmp_path, capsys):
     assert "| DDPG x1 5x5 | 2 |" in md  # sample-complexity row: n = 2
     assert "figures/fig1_policies.png" in md and (out / "figures" / "fig1_policies.png").exists()
     assert "torch" in md and "cma" in md  # package versions
+    p_headers = [l for l in md.splitlines() if l.startswith("| ") and re.search(r"\bp \|", l)]
+    assert len(p_headers) >= 3 and all("| log-rank p |" in l for l in p_headers), p_headers
+    assert "Mann-Whitney U p" not in md and "MWU" not in md and "effect: hazard ratio A / B" in md
+    assert "two-sided log-rank p-value (each run censored at the horizon is at risk up to it; asymptotic, and liberal" in md
     html = html_path.read_text()
     imgs = re.findall(r"<img [^>]*src='([^']*)'", html)
     assert len(imgs) == 6 and all(s.startswith("data:image/png;base64,") for s in imgs)

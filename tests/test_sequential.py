@@ -93,3 +93,23 @@ def test_family_and_bad_input():
         Q.sequential_test((a[0], a[1], a[2] - 1), b, n_max=12)
     with pytest.raises(AnalysisError, match="unknown test"):
         Q.sequential_test(a, b, n_max=12, test="z")
+
+
+def test_the_statistics_benchmark_tests_each_null_rate_against_alpha():
+    # the one-sided binomial p of "above alpha": all of n rejecting has probability alpha^n; none, 1
+    from acvsdps.bench import stats as S
+
+    assert S.above_alpha_p({"rate": 1.0, "n": 3, "k": 3}, 0.05) == pytest.approx(0.05**3)
+    assert S.above_alpha_p({"rate": 0.0, "n": 50, "k": 0}, 0.05) == pytest.approx(1.0)
+
+    def result(seq_k: int, fixed_k: int) -> dict:
+        x = {"sequential_decides": S._rate([True] * seq_k + [False] * (4000 - seq_k)), "sequential_mean_seeds": 30.0,
+             "fixed10_rejects": S._rate([True] * fixed_k + [False] * (4000 - fixed_k)), "fixed30_rejects": S._rate([True] * 200 + [False] * 3800)}
+        sc = {"kind": "null", "a": "X", "b": "X", "a_censored": 0.2, "b_censored": 0.2, "log-rank": x}
+        return {"comparisons": 4000, "wall_s": 1.0, "horizon": 1.0, "step": 5, "n_max": 30, "alpha": 0.05, "tests": ["log-rank"],
+                "scenarios": [sc], "closed_form": {"d": 0.8, "bootstrap_seeds_for_80": 26, "closed_form_seeds_for_80": 26, "statsmodels_nobs1_for_80": None}}
+
+    ok = S.markdown(result(204, 200))  # 5.1%: chance; 5.0%
+    assert "None is significantly above alpha" in ok and "none is significantly above alpha" in ok
+    bad = S.markdown(result(260, 260))  # 6.5% of 4,000: p ~ 2e-5
+    assert "**At least one is significantly above alpha.**" in bad and "log-rank at n = 10 on X's runs: 6.5%" in bad and "liberal" in bad

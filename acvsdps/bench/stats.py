@@ -15,7 +15,11 @@ effect of claim 3: P(x4 needs fewer) 0.82 on the committed runs).  For each scen
   runs per side) beside the simulated fixed-n power it estimates.
 
 Writes ``docs/results/stats/stats.json`` and ``stats.md`` (``--out``).  ``--comparisons`` per scenario (1,000),
-``--workers`` processes.  About 10 minutes on 2 cores at the defaults.
+``--workers`` processes.  About 5 minutes on 2 cores at the defaults (4,000 per scenario).
+
+Under the null each rate is also tested against alpha (one-sided exact binomial test, ``above_alpha_p``): a
+simulated rate can exceed alpha by chance, so "at or under alpha" reads as "not significantly above it"; the
+exactness itself is tested by enumeration (tests/test_sequential.py).
 """
 
 from __future__ import annotations
@@ -79,10 +83,19 @@ def _rate(x: list[bool]) -> dict[str, float]:
     z = 1.959964
     c = (p + z * z / (2 * n)) / (1 + z * z / n)
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return {"rate": p, "lo": max(0.0, c - h), "hi": min(1.0, c + h), "n": n}
+    return {"rate": p, "lo": max(0.0, c - h), "hi": min(1.0, c + h), "n": n, "k": k}
 
 
-def run(comparisons: int = 1000, workers: int = 2, step: int = 5, n_max: int = 30, seed: int = 0,
+def above_alpha_p(x: dict[str, float], alpha: float) -> float:
+    """The one-sided exact binomial p-value of "the rate is above ``alpha``" for a share ``x`` of :func:`_rate`
+    (small: the simulated rate is significantly above ``alpha``)."""
+    from scipy import stats
+
+    k = int(x["k"]) if "k" in x else round(x["rate"] * x["n"])
+    return float(stats.binomtest(k, int(x["n"]), alpha, alternative="greater").pvalue)
+
+
+def run(comparisons: int = 4000, workers: int = 2, step: int = 5, n_max: int = 30, seed: int = 0,
         tests: tuple[str, ...] = ("mann-whitney", "log-rank")) -> dict[str, Any]:  # fmt: skip
     runs = committed_runs()
     result: dict[str, Any] = {"comparisons": comparisons, "step": step, "n_max": n_max, "alpha": 0.05, "horizon": HORIZON,
@@ -167,6 +180,26 @@ def markdown(r: dict[str, Any]) -> str:
                          f"| {sc['kind']} | {sc['a']} ({sc['a_censored']:.0%}) | {sc['b']} ({sc['b_censored']:.0%}) | {test} | "
                          f"{pct(x['sequential_decides'])} | {x['sequential_mean_seeds']:.1f} | {pct(x['fixed10_rejects'])} | "
                          f"{pct(x[f'fixed{n_max}_rejects'])} | - | - |")
+    alpha = r["alpha"]
+    seq, fixed = [], []
+    for sc in r["scenarios"]:
+        if sc["kind"] != "null":
+            continue
+        for test in r["tests"]:
+            x = sc[test]
+            seq.append(f"{sc['a']}, {test}: {pct(x['sequential_decides'])}, p = {above_alpha_p(x['sequential_decides'], alpha):.2f}")
+            for key, n in (("fixed10_rejects", 10), (f"fixed{n_max}_rejects", n_max)):
+                q = above_alpha_p(x[key], alpha)
+                if q < 0.01:
+                    fixed.append(f"{test} at n = {n} on {sc['a']}'s runs: {pct(x[key])}, p = {q:.1g}")
+    lines += ["", f"**Under the null, is a false-positive rate above alpha = {alpha:g}?** One-sided exact binomial test of each "
+              "simulated rate against alpha (a rate a little above alpha can be chance; a small p says it is not).", "",
+              "* The sequential procedure: " + "; ".join(seq) + ". "
+              + ("None is significantly above alpha (all p >= 0.05)." if all(float(s_.rsplit("p = ", 1)[1]) >= 0.05 for s_ in seq)
+                 else "**At least one is significantly above alpha.**")
+              + " Its exactness is tested by enumerating every assignment of the labels (tests/test_sequential.py).",
+              "* The fixed-n tests: " + ("; ".join(fixed) + " (p < 0.01: liberal; the report's note on the log-rank test says so)."
+                                         if fixed else "none is significantly above alpha (p >= 0.01).")]
     c = r["closed_form"]
     sm = f"{c['statsmodels_nobs1_for_80']:.2f}" if c["statsmodels_nobs1_for_80"] is not None else "not installed"
     lines += ["", f"Closed form: Welch's test at d = {c['d']}: the bootstrap from normal 'runs' needs {c['bootstrap_seeds_for_80']} seeds "
@@ -176,7 +209,7 @@ def markdown(r: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m acvsdps.bench.stats", description=__doc__.splitlines()[0])
-    ap.add_argument("--comparisons", type=int, default=1000)
+    ap.add_argument("--comparisons", type=int, default=4000)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="docs/results/stats")
     ap.add_argument("--seed", type=int, default=0)

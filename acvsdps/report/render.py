@@ -188,7 +188,8 @@ def compare_display(cmp: pd.DataFrame) -> pd.DataFrame:
 
 #: How each test treats a censored run, for the comparisons' note.
 _TEST_HOW = {"mann-whitney": "",
-             "log-rank": " (each run censored at the horizon is at risk up to it)",
+             "log-rank": (" (each run censored at the horizon is at risk up to it; asymptotic, and liberal at about 10 seeds per side "
+                          "with tied times: above alpha under the null on the paper's censoring, docs/results/stats; Mann-Whitney is not)"),
              "welch": " on the times within the horizon, a censored run counting as the horizon (a difference of restricted means)"}
 
 
