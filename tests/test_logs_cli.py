@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -48,6 +49,30 @@ def test_read_parquet_of_the_folder_returns_every_run(runs):
     assert tr["env_steps"].is_monotonic_increasing and tr["length"].sum() == tr["env_steps"].iloc[-1]
     assert (tr["env_steps"].iloc[-1]) >= 1500
     assert list(ddpg.loc[ddpg.phase == "eval", "env_steps"]) == [500, 1000, 1500]
+
+
+def test_a_folder_below_the_root_is_read_with_the_levels_its_path_lacks(runs, tmp_path, capsys):
+    """``report runs/algo=ddpg`` (or one run's folder, or a run folder copied alone): the partition levels above
+    the folder come from each log's footer, so the rows are those of the whole folder's read, typed alike."""
+    whole = logs.read_runs(runs)
+    key = ["algo", "minibatches", "size", "protocol", "env", "cfg", "seed", "phase", "episode"]
+    ddpg = whole[whole.algo == "ddpg"].sort_values(key).reset_index(drop=True)
+    below = logs.read_runs(runs / "algo=ddpg")
+    assert set(below["algo"]) == {"ddpg"} and below["minibatches"].dtype.kind == below["seed"].dtype.kind == "i"
+    pd.testing.assert_frame_equal(below[ddpg.columns].sort_values(key).reset_index(drop=True), ddpg, check_exact=True, check_categorical=False)
+    spec = make_spec("ddpg", seeds="0-1", budget=1500, eval_every=500)
+    alone = tmp_path / "copied"
+    shutil.copytree(logs.run_dir(runs, spec, 1), alone / "seed=1")
+    one = logs.read_runs(alone)
+    assert len(one) == (ddpg.seed == 1).sum() and set(zip(one.algo, one.cfg, one.seed)) == {("ddpg", spec.config_id(), 1)}
+    from acvsdps import cli
+    from acvsdps.cli.analysis import register
+
+    if not any(c.name == "report" for c in cli.app.registered_commands):
+        register(cli.app)
+    assert cli.main(["report", str(runs / "algo=ddpg"), "--out", str(tmp_path / "r"), "--resamples", "20"]) == 0, capsys.readouterr().err
+    md = (tmp_path / "r" / "report.md").read_text()
+    assert "2 complete runs in 1 configurations" in md and "CMA-ES 20x10: missing" in md and "nan" not in md.lower()
 
 
 def test_metadata_in_file_and_sidecar(runs):

@@ -195,6 +195,27 @@ def _version_problem(version: Any) -> str | None:
     )
 
 
+def _own_partitions(meta: dict[str, Any]) -> dict[str, Any]:
+    """A log's own partition values (:data:`PARTITIONS`), from the ``acvsdps`` metadata of its Parquet footer."""
+    config = meta.get("config") if isinstance(meta.get("config"), dict) else {}
+    return {"cfg": meta.get("config_id"), "seed": meta.get("seed"), **{k: config.get(k) for k in ("algo", "minibatches", "size", "protocol", "env")}}
+
+
+def _read_partial(f: Path, base: Path) -> pd.DataFrame:
+    """The log ``f`` whose folders under ``base`` lack some of the partition levels (``report runs/algo=ddpg``,
+    a run folder copied alone): the levels its path has, the others from its footer (its own configuration
+    and seed, which :func:`_damage` has checked against the levels present)."""
+    values = _own_partitions(json.loads(pq.read_schema(f).metadata[b"acvsdps"]))
+    for part in f.parent.relative_to(base).parts:
+        k, eq, v = part.partition("=")
+        if eq and k in values:
+            values[k] = v
+    df = pq.read_table(f).to_pandas()
+    for k in PARTITIONS:
+        df[k] = None if values[k] is None else str(values[k])  # none in the footer either: missing, as the reader gives it
+    return df
+
+
 def _damage(f: Path, base: Path) -> str | None:
     """Why the log ``f`` cannot be read as one of this acvsdps's runs, as ``"<what> <file>: <why>"``,
     or None.  Checks, from the Parquet footer alone (no row is read): the footer is readable (else
@@ -228,8 +249,7 @@ def _damage(f: Path, base: Path) -> str | None:
     if diff:
         old = "" if "schema_version" in meta else " (no schema version: read as version 1)"
         return f"foreign file {f}: its columns are not those of acvsdps schema version {SCHEMA_VERSION}{old}: {'; '.join(diff)}"
-    config = meta.get("config") if isinstance(meta.get("config"), dict) else {}
-    own = {"cfg": meta.get("config_id"), "seed": meta.get("seed"), **{k: config.get(k) for k in ("algo", "minibatches", "size", "protocol", "env")}}
+    own = _own_partitions(meta)
     try:
         rel = f.parent.relative_to(base).parts
     except ValueError:
@@ -270,10 +290,17 @@ def read_runs(path: str | Path, skip_bad: bool = False) -> pd.DataFrame:
         df = pd.DataFrame(columns=list(PARTITIONS) + SCHEMA.names)
         df.attrs["skipped"] = skipped
         return df
-    # partition values are read as strings (an all-digit config id must not become an integer), then typed
-    part = ds.partitioning(pa.schema([(k, pa.string()) for k in PARTITIONS]), flavor="hive")
-    dataset = ds.dataset([str(f) for f in files], format="parquet", partitioning=part, partition_base_dir=str(path))
-    df = dataset.to_table().to_pandas()
+    # partition values are read as strings (an all-digit config id must not become an integer), then typed;
+    # a log whose path lacks some levels (a folder below the runs' root) takes them from its footer
+    levels = lambda f: {p.partition("=")[0] for p in f.parent.relative_to(path).parts}  # noqa: E731
+    full = [f for f in files if set(PARTITIONS) <= levels(f)]
+    frames = []
+    if full:
+        part = ds.partitioning(pa.schema([(k, pa.string()) for k in PARTITIONS]), flavor="hive")
+        dataset = ds.dataset([str(f) for f in full], format="parquet", partitioning=part, partition_base_dir=str(path))
+        frames.append(dataset.to_table().to_pandas())
+    frames += [_read_partial(f, path) for f in files if not set(PARTITIONS) <= levels(f)]
+    df = frames[0] if len(frames) == 1 else pd.concat(frames, ignore_index=True)
     for k, typ in PARTITION_TYPES.items():
         if k in df:
             df[k] = df[k].astype(int) if typ is int else df[k].astype(str)
