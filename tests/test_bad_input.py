@@ -601,6 +601,8 @@ SWEEP = [
     (["--max-seeds", "30"], "--max-seeds applies to --until-decided only"),
     (["--seeds-step", "5"], "--seeds-step applies to --until-decided only"),
     (["--compare", "DDPG x1 5x5:CMA-ES 5x5"], "--compare applies to --until-decided only"),
+    (["--family", "bonferroni"], "--family applies to --until-decided only"),
+    (["--until-decided", "--family", "holm"], "unknown --family 'holm': choose one of none, bonferroni"),
     (["--until-decided", "--max-seeds", "5"], "--max-seeds 5 is smaller than the first round: --seeds gives 10 seeds"),
     (["--until-decided", "--max-seeds", "1", "--seeds", "0"], "--max-seeds must be at least 2"),
     (["--until-decided", "--seeds-step", "0"], "--seeds-step must be at least 1, got 0"),

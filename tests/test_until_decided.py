@@ -132,3 +132,32 @@ def test_a_decided_comparison_stops_asking_for_seeds_and_an_interrupted_sweep_re
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "was made under another plan (max seeds 4 there, 6 now)" in err, err
     assert in_process.calls == [] and (out / D.RECORD).read_bytes() == before
+
+
+def test_family_bonferroni_tests_each_of_the_m_comparisons_at_alpha_over_m(tmp_path, in_process, capsys):
+    """``--family bonferroni``: each of the 2 comparisons spends alpha / 2 over its looks (the family-wise error rate
+    at most alpha); the record and the report say so; a rerun under the other family is refused."""
+    out = tmp_path / "runs"
+    args = [*ARGS, "--family", "bonferroni", "--out", str(out)]
+    assert main(args) == 0
+    rec = json.loads((out / D.RECORD).read_text())
+    assert rec["family"] == "bonferroni" and rec["alpha"] == 0.05
+    by = {r["name"]: r for r in rec["results"]}
+    assert by[REAL]["decision"] == NO_DIFFERENCE and by[REAL]["looks"][-1]["information"] == 1.0
+    assert by[REAL]["looks"][-1]["planned"] == pytest.approx(0.025)  # all of alpha / m spent by the cap: not 0.05
+    assert all(lk["spent"] <= 0.025 + 1e-12 for r in rec["results"] for lk in r["looks"])
+    assert "at most 0.05 over the 2 comparisons (Bonferroni: 0.025 each)" in by[REAL]["control"]
+    note = D.record_note(rec)
+    assert "each of the 2 comparisons at alpha / 2 = 0.025 (--family bonferroni" in note
+    assert "each comparison at alpha = 0.05" not in note
+    # the same runs under --family none (the default) are another plan: refused, one line, nothing touched
+    before = (out / D.RECORD).read_bytes()
+    capsys.readouterr()
+    in_process.calls = []
+    assert main([*ARGS, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and 'family "bonferroni" there, "none" now' in err, err
+    assert in_process.calls == [] and (out / D.RECORD).read_bytes() == before
+    # and a plan made without the flag tests at alpha, as before
+    plain = D.make_plan(sweep_mod.expand_grid("cmaes", "3x3,4x4,5x5", "0-1", generations=1), (0, 1), 4, 1, [f"{X4}:{X1}", f"{X1}:{CMA}"])
+    assert (plain.family, plain.level) == ("none", 0.05) and D._family_text({"alpha": 0.05, "results": [{}, {}]}).startswith("each comparison at alpha = 0.05")

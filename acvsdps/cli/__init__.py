@@ -290,6 +290,7 @@ def sweep(
     max_seeds: Optional[int] = typer.Option(None, "--max-seeds", help="--until-decided: the most seeds per configuration (the cap the error spending is planned over). [default: 30]", show_default=False),
     seeds_step: Optional[int] = typer.Option(None, "--seeds-step", help="--until-decided: seeds added per round. [default: 5]", show_default=False),
     compare: Optional[list[str]] = typer.Option(None, "--compare", metavar="A:B", help="--until-decided: a comparison to decide, A:B with A and B configuration labels as the report writes them, e.g. --compare 'DDPG x1 5x5:CMA-ES 5x5' (repeatable). [default: the study's claims]", show_default=False),
+    family: Optional[str] = typer.Option(None, "--family", help="--until-decided: none (each comparison's error rate at most alpha, as each claim is tested) or bonferroni (each at alpha/m: the probability that any of the m comparisons decides wrongly at most alpha; more seeds). [default: none]", show_default=False),
     **shortcuts: Any,
 ) -> None:
     """Run a grid of configurations (each configuration's seeds as one batched job) over worker processes or a Ray cluster."""
@@ -312,13 +313,13 @@ def sweep(
             specs = expand_grid(algos, sizes, seeds, protocol=protocol, env=env, engine=engine, device=device, budget=budget,
                                 settings=settings, algo_settings={a: file.for_algo(a) for a in file.algos()} if config else None, preset=preset, **given)  # fmt: skip
     if not until_decided:
-        for value, flag in ((max_seeds, "--max-seeds"), (seeds_step, "--seeds-step"), (compare, "--compare")):
+        for value, flag in ((max_seeds, "--max-seeds"), (seeds_step, "--seeds-step"), (compare, "--compare"), (family, "--family")):
             if value is not None:
                 raise ConfigError(f"{flag} applies to --until-decided only")
     if seeds_per_job < 0:
         raise ConfigError(f"--seeds-per-job must be >= 0, got {seeds_per_job}")
     if until_decided:
-        _until_decided(specs, out, study, max_seeds, seeds_step, compare, seeds_per_job, quiet=quiet, workers=workers or None, retries=retries,
+        _until_decided(specs, out, study, max_seeds, seeds_step, compare, seeds_per_job, family=family, quiet=quiet, workers=workers or None, retries=retries,
                        checkpoint_every=checkpoint_every, restart=restart, executor=executor, address=address)
         return
     try:
@@ -341,7 +342,7 @@ def _failed(jobs: list) -> None:
 
 
 def _until_decided(specs: list, out: str, study: str | None, max_seeds: int | None, seeds_step: int | None, compare: list[str] | None,
-                   seeds_per_job: int, quiet: bool, **run_kw: Any) -> None:  # fmt: skip
+                   seeds_per_job: int, quiet: bool, family: str | None = None, **run_kw: Any) -> None:  # fmt: skip
     """``sweep --until-decided`` (:mod:`acvsdps.studies.decided`): the plan checked (one line, before any work),
     then the rounds; each round's jobs through the sweep (complete runs skipped), failed jobs as a sweep's."""
     from acvsdps import studies
@@ -351,7 +352,7 @@ def _until_decided(specs: list, out: str, study: str | None, max_seeds: int | No
     from acvsdps.studies import decided
 
     plan = decided.make_plan(specs, specs[0].seeds if specs else (), max_seeds, seeds_step, compare,
-                             studies.get(study) if study is not None else None)  # fmt: skip
+                             studies.get(study) if study is not None else None, family=family)  # fmt: skip
     if len(specs) > len({s.config_id() for s in specs}):
         raise ConfigError("--until-decided: two configurations of the grid are the same")
     for s in specs:  # each job of the largest round must fit, before anything is written

@@ -6,7 +6,8 @@ comparisons (:class:`Pair`) are the study's (:attr:`acvsdps.studies.Study.decide
 configurations, :class:`Comparison`) or those named with ``--compare A:B``.  After each round every comparison
 still undecided is tested by the group-sequential procedure of :mod:`acvsdps.analysis.sequential` on all its
 looks (one look per round: a run's look is the round of its seed), each at ``alpha`` (the error rate per
-comparison, as the report's claims are each tested at alpha); a decided comparison asks for no more seeds, and
+comparison, as the report's claims are each tested at alpha; ``--family none``) or at ``alpha / m`` (``--family
+bonferroni``: the family-wise error rate of the ``m`` comparisons at most alpha); a decided comparison asks for no more seeds, and
 the next round runs only the configurations of comparisons still undecided, both sides the same seeds.  The
 sweep ends when every comparison is decided (at the cap, both sides at ``--max-seeds``, each is).
 
@@ -33,7 +34,7 @@ import pandas as pd
 
 from acvsdps.analysis.episodes import RUN_KEYS, Config, cfg_names, cfg_settings, configs_table, resolve, with_labels
 from acvsdps.analysis.options import TEST_LONG, Options
-from acvsdps.analysis.sequential import A_BETTER, B_BETTER, NO_DIFFERENCE, UNDECIDED, sequential_test
+from acvsdps.analysis.sequential import A_BETTER, B_BETTER, FAMILIES, NO_DIFFERENCE, UNDECIDED, sequential_test
 from acvsdps.core.errors import ConfigError
 
 #: The record's file name, in the runs folder.
@@ -99,6 +100,14 @@ class Plan:
     permutations: int = 2000
     labels: tuple[tuple[str, str], ...] = ()
     """``(config_id, label)`` of every configuration of the grid."""
+    family: str = "none"
+    """``none``: each comparison at ``alpha`` (its own error rate); ``bonferroni``: each at ``alpha / m`` over the
+    ``m`` comparisons (the family-wise error rate at most ``alpha``)."""
+
+    @property
+    def level(self) -> float:
+        """The alpha each comparison is tested at."""
+        return self.alpha / max(1, len(self.pairs)) if self.family == "bonferroni" else self.alpha
 
     @property
     def n_rounds(self) -> int:
@@ -117,7 +126,7 @@ class Plan:
     def key(self) -> dict[str, Any]:
         """What a record must share with this plan for a rerun to go on with it."""
         return {"first_round": list(self.first), "seeds_step": self.step, "max_seeds": self.max_seeds, "alpha": self.alpha,
-                "test": self.test, "spending": self.spending, "permutations": self.permutations,
+                "test": self.test, "spending": self.spending, "permutations": self.permutations, "family": self.family,
                 "comparisons": [[p.name, p.cfg_a, p.cfg_b, p.value] for p in self.pairs]}  # fmt: skip
 
 
@@ -156,7 +165,7 @@ def _pair_budget(sa: Any, sb: Any) -> int | None:
 
 
 def make_plan(specs: Sequence[Any], seeds: Iterable[int], max_seeds: int | None, step: int | None, compare: Sequence[str] | None,
-              study: Any = None) -> Plan:  # fmt: skip
+              study: Any = None, family: str | None = None) -> Plan:  # fmt: skip
     """The plan of ``sweep --until-decided`` for the grid ``specs`` (one per configuration, every seed of the first
     round): ConfigError (one line) for a bad one.  ``compare``: ``A:B`` items, A and B labels of the grid; else
     the comparisons of ``study`` (or of the registered study whose comparisons the grid holds) whose two
@@ -164,6 +173,9 @@ def make_plan(specs: Sequence[Any], seeds: Iterable[int], max_seeds: int | None,
     from acvsdps import studies
 
     first = tuple(sorted(set(int(s) for s in seeds)))
+    family = "none" if family is None else family
+    if family not in FAMILIES:
+        raise ConfigError(f"unknown --family {family!r}: choose one of {', '.join(FAMILIES)}")
     max_seeds = DEFAULT_MAX_SEEDS if max_seeds is None else int(max_seeds)
     step = DEFAULT_STEP if step is None else int(step)
     if step < 1:
@@ -215,7 +227,7 @@ def make_plan(specs: Sequence[Any], seeds: Iterable[int], max_seeds: int | None,
         for c, la, lb in found:
             ca, cb = by_label[la], by_label[lb]
             pairs.append(Pair(c.key, la, lb, ca, cb, c.value, c.claims, c.expect, c.text or VALUE_TEXT[c.value], _pair_budget(by_cfg[ca], by_cfg[cb])))
-    return Plan(first, step, max_seeds, tuple(pairs), chosen.name if chosen is not None else None, labels=tuple(labels.items()))
+    return Plan(first, step, max_seeds, tuple(pairs), chosen.name if chosen is not None else None, labels=tuple(labels.items()), family=family)
 
 
 def read_record(folder: str | Path) -> dict[str, Any] | None:
@@ -321,8 +333,13 @@ def horizon_of(d: _Data, pair: Pair, first_round: Iterable[int]) -> float:
 
 def _test(pair: Pair, a: tuple, b: tuple, plan: Plan, horizon: float) -> Any:
     """The sequential test of one comparison on its sides (:func:`acvsdps.analysis.sequential.sequential_test`)."""
-    return sequential_test(a, b, plan.max_seeds, test=plan.test, alpha=plan.alpha, spending=plan.spending, permutations=plan.permutations,
-                           horizon=horizon)  # fmt: skip
+    r = sequential_test(a, b, plan.max_seeds, test=plan.test, alpha=plan.level, spending=plan.spending, permutations=plan.permutations,
+                        horizon=horizon)  # fmt: skip
+    if plan.family == "bonferroni":  # the control stated as sequential_decisions states it
+        m = len(plan.pairs)
+        r = dataclasses.replace(r, control=r.control.replace(f"at most {plan.level:g}", f"at most {plan.alpha:g} over the {m} comparisons "
+                                                                                       f"(Bonferroni: {plan.level:.3g} each) and"))
+    return r
 
 
 def decide(d: _Data, plan: Plan, n_looks: int) -> list[dict[str, Any]]:
@@ -398,7 +415,7 @@ def plan_label(plan: Plan, cfg: str) -> str:
 
 def _record(plan: Plan, history: list, comparisons: list, state: str, command: str, o: Options) -> dict[str, Any]:
     return {"version": RECORD_VERSION, **plan.key(), "study": plan.study, "state": state, "command": command,
-            "test_text": TEST_LONG[plan.test], "family": "none",
+            "test_text": TEST_LONG[plan.test],
             "options": {"measure": o.measure, "episodes": o.episodes, "threshold": o.stay.threshold, "stay_window": o.stay.stay_window,
                         "stay_frac": o.stay.stay_frac, "min_after": o.stay.min_after},
             "rounds": history, "results": comparisons}  # fmt: skip
@@ -466,12 +483,20 @@ def record_note(rec: dict[str, Any]) -> str:
             f"{len(first)} seeds ({_seeds(first)}), then {rec.get('seeds_step')} more per round to every configuration of a comparison "
             f"still undecided, at most {rec.get('max_seeds')} per configuration; {len(rounds)} round(s) run, {state}. "
             f"After each round every undecided comparison was tested on all its looks (one per round); a decided comparison "
-            f"asks for no more seeds, and its decision is final. Error control: {ctl}; each comparison at alpha = {rec.get('alpha')} "
-            f"(the error rate per comparison, as each claim is tested at alpha). 'A better': A needs fewer interactions (or has the "
+            f"asks for no more seeds, and its decision is final. Error control: {ctl}; {_family_text(rec)}. 'A better': A needs fewer interactions (or has the "
             f"better value); 'no difference': not rejected with both sides at the cap. Sample complexity: the options' "
             f"{(rec.get('options') or {}).get('measure', 'stay')} measure, censored at each comparison's horizon, fixed before the "
             f"first look (the smaller interaction budget, else the shorter of the two configurations' shortest round-1 runs). "
             f"The record: {RECORD} in the runs folder.")
+
+
+def _family_text(rec: dict[str, Any]) -> str:
+    """How the comparisons share alpha, in words (a record before ``--family`` says ``none``)."""
+    m = len(rec.get("comparisons") or rec.get("results") or [])
+    if rec.get("family", "none") == "bonferroni":
+        return (f"each of the {m} comparisons at alpha / {m} = {rec.get('alpha', 0.05) / max(1, m):.3g} (--family bonferroni: "
+                f"the probability that any of them decides wrongly under its null is at most alpha = {rec.get('alpha')})")
+    return f"each comparison at alpha = {rec.get('alpha')} (the error rate per comparison, as each claim is tested at alpha; --family none)"
 
 
 def _seeds(seeds: Sequence[int]) -> str:
