@@ -38,8 +38,9 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 # compile the numba kernels once (about 30 s here; cached on disk in the packages' __pycache__ folders, and again after a
-# change of the kernels: acvsdps.algos.warm_up compiles every registered algorithm's), so that neither the tests nor the first run pay it
-$(VENV)/.compiled: $(VENV)/.installed acvsdps/numerics/kernels.py acvsdps/envs/dynamics.py acvsdps/envs/constants.py acvsdps/algos/ddpg/kernels.py acvsdps/algos/ddpg/actor_search.py acvsdps/algos/td3/kernels.py acvsdps/algos/sac/kernels.py
+# change of the kernels: acvsdps.algos.warm_up compiles every registered algorithm's), so that neither the tests nor the first run pay it.
+# Its prerequisites are the modules the cache is keyed on (acvsdps._kernel_modules: the kernel modules and what they import)
+$(VENV)/.compiled: $(VENV)/.installed $(shell $(PYTHON) -c "import sys; sys.path.insert(0, '.'); from acvsdps import _kernel_modules, PACKAGE; print(' '.join(str(p.relative_to(PACKAGE.parent)) for p in _kernel_modules(PACKAGE)))" 2>/dev/null || echo acvsdps/numerics/kernels.py)
 	$(PY) -c "from acvsdps.algos import warm_up; warm_up()"
 	touch $@
 
