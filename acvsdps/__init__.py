@@ -15,8 +15,9 @@ __version__ = "0.1.0"
 PACKAGE = _Path(__file__).resolve().parent
 
 
-#: What marks a module that compiles kernels (a numba decorator: ``@njit``, ``numba.njit(...)``, ``@numba.jit``).
-_KERNEL_MARKS = (b"njit", b"numba.jit", b"nb.jit")
+#: What marks a module that compiles kernels: a line that decorates a function with numba's jit (``@njit(...)``,
+#: ``@numba.njit``, ``@nb.jit``...), not a mention of it (this module's docstrings mention it and compile nothing).
+_KERNEL_MARK = rb"^[ \t]*@[ \t]*(?:numba\.|nb\.)?n?jit\b"
 
 
 def _kernel_modules(package: _Path) -> list[_Path]:
@@ -26,28 +27,23 @@ def _kernel_modules(package: _Path) -> list[_Path]:
     at every start of a process (a few milliseconds)."""
     import re
 
-    name = _re_escape(package.name)
-    imports = re.compile(rb"^[ \t]*(?:from[ \t]+(" + name + rb"(?:\.\w+)*)[ \t]+import[ \t]+(\([^)]*\)|[^\n#]*)|import[ \t]+(" + name + rb"(?:\.\w+)*))",
+    pkg = re.escape(package.name).encode()
+    imports = re.compile(rb"^[ \t]*(?:from[ \t]+(" + pkg + rb"(?:\.\w+)*)[ \t]+import[ \t]+(\([^)]*\)|[^\n#]*)|import[ \t]+(" + pkg + rb"(?:\.\w+)*))",
                          re.MULTILINE)  # fmt: skip
-    files = sorted(package.rglob("*.py"))
-    kernels = [f for f in files if any(m in f.read_bytes() for m in _KERNEL_MARKS)]
+    texts = {f: f.read_bytes() for f in sorted(package.rglob("*.py"))}
+    mark = re.compile(_KERNEL_MARK, re.MULTILINE)
+    kernels = [f for f, text in texts.items() if mark.search(text)]
     root, out = package.parent, {f.resolve() for f in kernels}
     for f in kernels:
-        for m in imports.finditer(f.read_bytes()):
+        for m in imports.finditer(texts[f]):
             module = (m.group(1) or m.group(3)).decode()
-            names = [module] + [f"{module}.{a.split()[0]}" for a in re.split(r"[,\s]*,[,\s]*", m.group(2).decode().strip("()\n \t")) if a.strip()] \
-                if m.group(1) else [module]  # fmt: skip
+            # "from a.b import c, d as e": a.b, and a.b.c, a.b.d where those are modules
+            names = [module] + [f"{module}.{n.split()[0]}" for n in m.group(2).decode().strip("()").split(",") if n.strip()] if m.group(1) else [module]
             for mod in names:
                 for cand in (root / (mod.replace(".", "/") + ".py"), root / mod.replace(".", "/") / "__init__.py"):
                     if cand.is_file():
                         out.add(cand.resolve())
     return sorted(out)
-
-
-def _re_escape(text: str) -> bytes:
-    import re
-
-    return re.escape(text).encode()
 
 
 def numba_cache_dir(package: _Path = PACKAGE) -> _Path:

@@ -21,7 +21,7 @@ def test_a_change_to_any_kernel_module_gives_another_cache_and_others_do_not(tmp
     assert numba_cache_dir(copy) == first
     # a module that mentions numba but compiles nothing (the search's driver, the logs): the same cache, so an edit
     # there does not recompile every kernel (it did, 1-2 minutes each time, when every file mentioning numba counted)
-    for plain in (copy / "algos" / "search.py", copy / "run" / "logs.py"):
+    for plain in (copy / "algos" / "search.py", copy / "run" / "logs.py", copy / "__init__.py"):  # __init__: its docstrings name numba.njit
         assert b"numba" in plain.read_bytes()
         plain.write_text(plain.read_text() + "\n# an edit of no kernel\n")
         assert numba_cache_dir(copy) == first, plain

@@ -60,6 +60,7 @@ control, for the report).  ``sequential_decisions({name: (a, b)}, n_max, family=
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Mapping
@@ -278,15 +279,23 @@ def sequential_decisions(comparisons: Mapping[str, tuple[Side | tuple, Side | tu
     each comparison's error rate at most ``alpha``) or at ``alpha / m`` (``family="bonferroni"``: the
     probability that any of the ``m`` comparisons decides wrongly under its null is at most ``alpha``).
     ``kw``: :func:`sequential_test`'s other keywords (``test``, ``spending``, ``permutations``, ``seed``, ``horizon``)."""
+    return {name: family_test(a, b, n_max, len(comparisons), family, alpha, **kw) for name, (a, b) in comparisons.items()}
+
+
+def family_level(alpha: float, m: int, family: str = "none") -> float:
+    """The alpha each of ``m`` comparisons is tested at: ``alpha`` (``family="none"``) or ``alpha / m``
+    (``family="bonferroni"``)."""
     if family not in FAMILIES:
         raise AnalysisError(f"unknown family correction {family!r}: choose one of {', '.join(FAMILIES)}")
-    level = alpha / max(1, len(comparisons)) if family == "bonferroni" else alpha
-    out = {}
-    for name, (a, b) in comparisons.items():
-        r = sequential_test(a, b, n_max, alpha=level, **kw)
-        if family == "bonferroni":
-            r = Sequential(r.decision, r.decided_at, r.looks, r.test, r.alpha, r.n_max, r.spending,
-                           r.control.replace(f"at most {level:g}", f"at most {alpha:g} over the {len(comparisons)} comparisons "
-                                                                    f"(Bonferroni: {level:.3g} each) and"))
-        out[name] = r
-    return out
+    return alpha / max(1, m) if family == "bonferroni" else alpha
+
+
+def family_test(a: Side | tuple, b: Side | tuple, n_max: int, m: int, family: str = "none", alpha: float = 0.05, **kw) -> Sequential:
+    """:func:`sequential_test` of one of ``m`` comparisons at :func:`family_level`; with Bonferroni, its ``control``
+    states the family-wise error rate.  ``kw``: :func:`sequential_test`'s other keywords."""
+    level = family_level(alpha, m, family)
+    r = sequential_test(a, b, n_max, alpha=level, **kw)
+    if family == "bonferroni":
+        r = dataclasses.replace(r, control=r.control.replace(f"at most {level:g}", f"at most {alpha:g} over the {m} comparisons "
+                                                                                   f"(Bonferroni: {level:.3g} each) and"))
+    return r

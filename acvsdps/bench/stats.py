@@ -91,8 +91,7 @@ def above_alpha_p(x: dict[str, float], alpha: float) -> float:
     (small: the simulated rate is significantly above ``alpha``)."""
     from scipy import stats
 
-    k = int(x["k"]) if "k" in x else round(x["rate"] * x["n"])
-    return float(stats.binomtest(k, int(x["n"]), alpha, alternative="greater").pvalue)
+    return float(stats.binomtest(int(x["k"]), int(x["n"]), alpha, alternative="greater").pvalue)
 
 
 def run(comparisons: int = 4000, workers: int = 2, step: int = 5, n_max: int = 30, seed: int = 0,
@@ -181,13 +180,14 @@ def markdown(r: dict[str, Any]) -> str:
                          f"{pct(x['sequential_decides'])} | {x['sequential_mean_seeds']:.1f} | {pct(x['fixed10_rejects'])} | "
                          f"{pct(x[f'fixed{n_max}_rejects'])} | - | - |")
     alpha = r["alpha"]
-    seq, fixed = [], []
+    seq, seq_p, fixed = [], [], []
     for sc in r["scenarios"]:
         if sc["kind"] != "null":
             continue
         for test in r["tests"]:
             x = sc[test]
-            seq.append(f"{sc['a']}, {test}: {pct(x['sequential_decides'])}, p = {above_alpha_p(x['sequential_decides'], alpha):.2f}")
+            seq_p.append(above_alpha_p(x["sequential_decides"], alpha))
+            seq.append(f"{sc['a']}, {test}: {pct(x['sequential_decides'])}, p = {seq_p[-1]:.2f}")
             for key, n in (("fixed10_rejects", 10), (f"fixed{n_max}_rejects", n_max)):
                 q = above_alpha_p(x[key], alpha)
                 if q < 0.01:
@@ -195,7 +195,7 @@ def markdown(r: dict[str, Any]) -> str:
     lines += ["", f"**Under the null, is a false-positive rate above alpha = {alpha:g}?** One-sided exact binomial test of each "
               "simulated rate against alpha (a rate a little above alpha can be chance; a small p says it is not).", "",
               "* The sequential procedure: " + "; ".join(seq) + ". "
-              + ("None is significantly above alpha (all p >= 0.05)." if all(float(s_.rsplit("p = ", 1)[1]) >= 0.05 for s_ in seq)
+              + ("None is significantly above alpha (all p >= 0.05)." if all(q >= 0.05 for q in seq_p)
                  else "**At least one is significantly above alpha.**")
               + " Its exactness is tested by enumerating every assignment of the labels (tests/test_sequential.py).",
               "* The fixed-n tests: " + ("; ".join(fixed) + " (p < 0.01: liberal; the report's note on the log-rank test says so)."

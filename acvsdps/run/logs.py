@@ -292,14 +292,15 @@ def read_runs(path: str | Path, skip_bad: bool = False) -> pd.DataFrame:
         return df
     # partition values are read as strings (an all-digit config id must not become an integer), then typed;
     # a log whose path lacks some levels (a folder below the runs' root) takes them from its footer
-    levels = lambda f: {p.partition("=")[0] for p in f.parent.relative_to(path).parts}  # noqa: E731
-    full = [f for f in files if set(PARTITIONS) <= levels(f)]
+    full, partial = [], []
+    for f in files:
+        (full if set(PARTITIONS) <= {p.partition("=")[0] for p in f.parent.relative_to(path).parts} else partial).append(f)
     frames = []
     if full:
         part = ds.partitioning(pa.schema([(k, pa.string()) for k in PARTITIONS]), flavor="hive")
         dataset = ds.dataset([str(f) for f in full], format="parquet", partitioning=part, partition_base_dir=str(path))
         frames.append(dataset.to_table().to_pandas())
-    frames += [_read_partial(f, path) for f in files if not set(PARTITIONS) <= levels(f)]
+    frames += [_read_partial(f, path) for f in partial]
     df = frames[0] if len(frames) == 1 else pd.concat(frames, ignore_index=True)
     for k, typ in PARTITION_TYPES.items():
         if k in df:

@@ -34,7 +34,7 @@ import pandas as pd
 
 from acvsdps.analysis.episodes import RUN_KEYS, Config, cfg_names, cfg_settings, configs_table, resolve, with_labels
 from acvsdps.analysis.options import TEST_LONG, Options
-from acvsdps.analysis.sequential import A_BETTER, B_BETTER, FAMILIES, NO_DIFFERENCE, UNDECIDED, sequential_test
+from acvsdps.analysis.sequential import A_BETTER, B_BETTER, FAMILIES, NO_DIFFERENCE, UNDECIDED, family_level, family_test
 from acvsdps.core.errors import ConfigError
 
 #: The record's file name, in the runs folder.
@@ -106,8 +106,8 @@ class Plan:
 
     @property
     def level(self) -> float:
-        """The alpha each comparison is tested at."""
-        return self.alpha / max(1, len(self.pairs)) if self.family == "bonferroni" else self.alpha
+        """The alpha each comparison is tested at (:func:`acvsdps.analysis.sequential.family_level`)."""
+        return family_level(self.alpha, len(self.pairs), self.family)
 
     @property
     def n_rounds(self) -> int:
@@ -333,13 +333,8 @@ def horizon_of(d: _Data, pair: Pair, first_round: Iterable[int]) -> float:
 
 def _test(pair: Pair, a: tuple, b: tuple, plan: Plan, horizon: float) -> Any:
     """The sequential test of one comparison on its sides (:func:`acvsdps.analysis.sequential.sequential_test`)."""
-    r = sequential_test(a, b, plan.max_seeds, test=plan.test, alpha=plan.level, spending=plan.spending, permutations=plan.permutations,
-                        horizon=horizon)  # fmt: skip
-    if plan.family == "bonferroni":  # the control stated as sequential_decisions states it
-        m = len(plan.pairs)
-        r = dataclasses.replace(r, control=r.control.replace(f"at most {plan.level:g}", f"at most {plan.alpha:g} over the {m} comparisons "
-                                                                                       f"(Bonferroni: {plan.level:.3g} each) and"))
-    return r
+    return family_test(a, b, plan.max_seeds, len(plan.pairs), plan.family, plan.alpha, test=plan.test, spending=plan.spending,
+                       permutations=plan.permutations, horizon=horizon)  # fmt: skip
 
 
 def decide(d: _Data, plan: Plan, n_looks: int) -> list[dict[str, Any]]:
@@ -494,7 +489,7 @@ def _family_text(rec: dict[str, Any]) -> str:
     """How the comparisons share alpha, in words (a record before ``--family`` says ``none``)."""
     m = len(rec.get("comparisons") or rec.get("results") or [])
     if rec.get("family", "none") == "bonferroni":
-        return (f"each of the {m} comparisons at alpha / {m} = {rec.get('alpha', 0.05) / max(1, m):.3g} (--family bonferroni: "
+        return (f"each of the {m} comparisons at alpha / {m} = {family_level(rec.get('alpha', 0.05), m, 'bonferroni'):.3g} (--family bonferroni: "
                 f"the probability that any of them decides wrongly under its null is at most alpha = {rec.get('alpha')})")
     return f"each comparison at alpha = {rec.get('alpha')} (the error rate per comparison, as each claim is tested at alpha; --family none)"
 
