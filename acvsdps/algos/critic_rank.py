@@ -41,7 +41,7 @@ from acvsdps.algos.ddpg.actor_search import critic_objective  # DDPG's actor obj
 from acvsdps.algos.ddpg.kernels import ddpg_update  # DDPG's critic update, written once
 from acvsdps.core import rng as rngs
 from acvsdps.core.state import StateMismatch
-from acvsdps.numerics.engines import FTZ, codes, row_width
+from acvsdps.numerics.engines import FTZ, row_width
 from acvsdps.numerics.nets import Controller, Critic, flatten
 
 #: States of the replay each generation's candidates are scored on (drawn uniformly, with replacement, the same
@@ -123,13 +123,12 @@ class CriticRanking:
         self.filled = np.zeros(L, np.int64)
         self.rngs = [rngs.generator(seed, STREAM) for seed in seeds]
         self.batch = int(d.batch_size)
-        act, out = codes(controller.activation, controller.output)
-        h1, h2 = controller.hidden
-        c1, c2 = self.net.hidden
-        self._score_cfg = (h1, h2, c1, c2, act, out, ds, da)
+        Ta, Tc = controller.table(), self.net.table()
+        self._score_cfg = (Ta, Tc)
+        self._no_bn = (np.zeros((1, 0), np.float32),) * 12  # DDPG's batch normalization's state: none
         self._cfg = (
-            h1, h2, c1, c2, act, out, False, -1.0, 1.0, d.terminal_mask, float(gamma), d.tau, d.critic_l2, d.actor_lr, d.critic_lr,
-            d.adam_betas[0], d.adam_betas[1], d.adam_eps, d.optimizer == "sgd", False, ds, da,
+            Ta, Tc, False, -1.0, 1.0, d.terminal_mask, float(gamma), d.tau, d.critic_l2, d.actor_lr, d.critic_lr,
+            d.adam_betas[0], d.adam_betas[1], d.adam_eps, d.optimizer == "sgd", False, False, 1e-5, 0.1,
         )  # fmt: skip
 
     def _internal(self, vecs: np.ndarray) -> np.ndarray:
@@ -173,7 +172,7 @@ class CriticRanking:
         a = self.mean[b : b + 1]
         with FTZ:
             ddpg_update(a, self.critic[b : b + 1], a, self.critic_t[b : b + 1], self._m_a, self._v_a, self.m[b : b + 1], self.v[b : b + 1],
-                        int(self.steps[b]), T, buf[None, :filled], idx, *self._cfg)  # fmt: skip
+                        *self._no_bn, int(self.steps[b]), T, buf[None, :filled], idx, *self._cfg)  # fmt: skip
         self.steps[b] += T
 
     # -- checkpoints ------------------------------------------------------------------------------

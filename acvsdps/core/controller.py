@@ -26,43 +26,72 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-#: Names of the flat vector's blocks, in order (see the module docstring).
-NAMES = ("W1", "b1", "W2", "b2", "W3", "b3")
+
+def names(depth: int) -> tuple[str, ...]:
+    """Names of the flat vector's blocks, in order, for ``depth`` affine layers: ``W1, b1, W2, b2, ...``."""
+    return tuple(f"{k}{l}" for l in range(1, depth + 1) for k in ("W", "b"))
+
+
+#: Names of the paper's controller's blocks (two hidden layers), in order (see the module docstring).
+NAMES = names(3)
 
 
 def layers(hidden: Sequence[int], n_in: int = 2, n_out: int = 1) -> list[tuple[int, int]]:
-    """``(fan_in, fan_out)`` of each of the three layers: ``[(2, h1), (h1, h2), (h2, 1)]``."""
-    h1, h2 = int(hidden[0]), int(hidden[1])
-    return [(n_in, h1), (h1, h2), (h2, n_out)]
+    """``(fan_in, fan_out)`` of each layer: ``[(2, h1), (h1, h2), (h2, 1)]`` for the paper's two hidden layers
+    (any number of hidden layers: one more pair each)."""
+    sizes = [int(n_in), *(int(h) for h in hidden), int(n_out)]
+    if len(sizes) < 3:
+        raise ValueError("a controller has at least one hidden layer")
+    return list(zip(sizes[:-1], sizes[1:]))
 
 
 def layout(hidden: Sequence[int], n_in: int = 2, n_out: int = 1) -> list[tuple[str, tuple[int, ...], int]]:
-    """The flat vector's blocks: ``(name, shape, offset)`` for W1, b1, W2, b2, W3, b3 (nn.Linear layout).
+    """The flat vector's blocks: ``(name, shape, offset)`` for W1, b1, W2, b2, ... (nn.Linear layout).
 
     5x5: ``W1 (5, 2) at 0, b1 (5,) at 10, W2 (5, 5) at 15, b2 (5,) at 40, W3 (1, 5) at 45, b3 (1,) at 50``."""
     out, k = [], 0
-    for j, (i, o) in enumerate(layers(hidden, n_in, n_out)):
-        for name, shape in ((NAMES[2 * j], (o, i)), (NAMES[2 * j + 1], (o,))):
+    shapes = layers(hidden, n_in, n_out)
+    nm = names(len(shapes))
+    for j, (i, o) in enumerate(shapes):
+        for name, shape in ((nm[2 * j], (o, i)), (nm[2 * j + 1], (o,))):
             out.append((name, shape, k))
             k += math.prod(shape)
     return out
 
 
 def n_params(hidden: Sequence[int], n_in: int = 2, n_out: int = 1) -> int:
-    """Weights plus biases of the 2-h1-h2-1 controller (spec §2): 5x5 -> 51, 20x10 -> 281."""
+    """Weights plus biases of the controller (spec §2): 5x5 -> 51, 20x10 -> 281."""
     return sum((i + 1) * o for i, o in layers(hidden, n_in, n_out))
 
 
-def critic_shapes(hidden: Sequence[int] = (20, 10), n_state: int = 2, n_action: int = 1) -> list[tuple[int, int]]:
-    """The critic's blocks (spec §3; the action joins the second layer) as the engines hold them:
-    ``W1 [s, c1], b1 [1, c1], W2 [c1, c2], Wa [a, c2], b2 [1, c2], W3 [c2, 1], b3 [1, 1]``."""
-    c1, c2 = int(hidden[0]), int(hidden[1])
-    return [(n_state, c1), (1, c1), (c1, c2), (n_action, c2), (1, c2), (c2, 1), (1, 1)]
+#: Where the action joins a critic: ``hidden`` - its second layer, after the first hidden layer (the paper's and
+#: Lillicrap et al.'s critic); ``input`` - with the state at its input, ``Q(concat(s, a))`` (Stable-Baselines3's
+#: and rl-baselines3-zoo's ``ContinuousCritic``).  Their indices: the affine layer the action joins.
+CRITIC_ACTIONS = {"hidden": 1, "input": 0}
 
 
-def critic_n_params(hidden: Sequence[int] = (20, 10), n_state: int = 2, n_action: int = 1) -> int:
-    """Weights plus biases of the critic: 20x10 -> 291."""
-    return sum(a * b for a, b in critic_shapes(hidden, n_state, n_action))
+def critic_shapes(hidden: Sequence[int] = (20, 10), n_state: int = 2, n_action: int = 1, action: str = "hidden") -> list[tuple[int, int]]:
+    """The critic's blocks as the engines hold them, layer after layer ``W [fan_in, fan_out]``, then ``Wa [a,
+    fan_out]`` when the action joins the layer, then ``b [1, fan_out]``: the paper's (the action joining the
+    second layer) ``W1 [s, c1], b1 [1, c1], W2 [c1, c2], Wa [a, c2], b2 [1, c2], W3 [c2, 1], b3 [1, 1]``; with the
+    action at the input ``W1 [s, c1], Wa [a, c1], b1 [1, c1], W2 [c1, c2], b2 [1, c2], W3 [c2, 1], b3 [1, 1]``
+    (``nn.Linear(s + a, c1)``'s weight, the state's rows then the action's)."""
+    join = CRITIC_ACTIONS[action]
+    sizes = [int(n_state), *(int(h) for h in hidden), 1]
+    if join >= len(sizes) - 2:
+        raise ValueError(f"the action joins the critic's layer {join + 1}: it has {len(sizes) - 2} hidden layer(s)")
+    out = []
+    for l, (i, o) in enumerate(zip(sizes[:-1], sizes[1:])):
+        out.append((i, o))
+        if l == join:
+            out.append((int(n_action), o))
+        out.append((1, o))
+    return out
+
+
+def critic_n_params(hidden: Sequence[int] = (20, 10), n_state: int = 2, n_action: int = 1, action: str = "hidden") -> int:
+    """Weights plus biases of the critic: 20x10 -> 291 (either place of the action)."""
+    return sum(a * b for a, b in critic_shapes(hidden, n_state, n_action, action))
 
 
 def unpack(vecs: Any, hidden: Sequence[int], n_in: int = 2, n_out: int = 1) -> list[Any]:
@@ -73,7 +102,7 @@ def unpack(vecs: Any, hidden: Sequence[int], n_in: int = 2, n_out: int = 1) -> l
     last dimension is not the controller's parameter count."""
     need = n_params(hidden, n_in, n_out)
     if vecs.shape[-1] != need:
-        raise ValueError(f"parameter vector has {vecs.shape[-1]} entries, a {int(hidden[0])}x{int(hidden[1])} controller needs {need}")
+        raise ValueError(f"parameter vector has {vecs.shape[-1]} entries, a {size_label(hidden)} controller needs {need}")
     lead = tuple(vecs.shape[:-1])
     return [vecs[..., k : k + math.prod(shape)].reshape(*lead, *shape) for _, shape, k in layout(hidden, n_in, n_out)]
 
@@ -84,10 +113,22 @@ def _activation(name: str):
     return {"relu": lambda x: np.maximum(x, 0.0), "softplus": lambda x: np.logaddexp(0.0, x), "tanh": np.tanh, "linear": lambda x: x}[name]
 
 
+def size_label(hidden: Sequence[int]) -> str:
+    """The hidden sizes as the size presets name them: ``5x5``, ``400x300``, ``64x64x64``."""
+    return "x".join(str(int(h)) for h in hidden)
+
+
+def hidden_activations(activation: str, depth: int, later: str = "tanh") -> tuple[str, ...]:
+    """The activations of ``depth`` hidden layers: ``activation`` on the first, ``later`` on the others (the paper's
+    controller and critic: relu or softplus, then tanh)."""
+    return (activation, *([later] * (int(depth) - 1)))
+
+
 def forward(params: Any, hidden: Sequence[int], obs: Any, activation: str = "relu", output: str = "tanh",
-            n_in: int = 2, n_out: int = 1) -> Any:
+            n_in: int = 2, n_out: int = 1, later: str = "tanh") -> Any:
     """The controller in NumPy, float64: one flat vector ``params [n_params]`` and ``obs [N, n_in]`` ->
-    actions ``[N]`` (``[N, n_out]`` when ``n_out > 1``).  ``act1(W1 x + b1) -> tanh(W2 h + b2) -> out(W3 h + b3)``.
+    actions ``[N]`` (``[N, n_out]`` when ``n_out > 1``).  ``act1(W1 x + b1) -> tanh(W2 h + b2) -> out(W3 h + b3)``
+    (with more hidden layers, ``later`` after the first: :func:`hidden_activations`).
 
     Batched: ``params [L, n_params]`` (``L`` controllers) and ``obs [L, N, n_in]`` (each controller's own
     ``N`` observations) -> ``[L, N]`` (``[L, N, n_out]``); any leading dimensions of ``params`` work the same way.
@@ -96,13 +137,13 @@ def forward(params: Any, hidden: Sequence[int], obs: Any, activation: str = "rel
     float32 rounding (``tests/test_nets_config.py``)."""
     import numpy as np
 
-    W1, b1, W2, b2, W3, b3 = unpack(np.asarray(params, dtype=np.float64), hidden, n_in, n_out)
-    lead = W1.shape[:-2]
-    x = np.asarray(obs, dtype=np.float64).reshape(*lead, -1, n_in)
-    h = _activation(activation)(x @ np.swapaxes(W1, -1, -2) + b1[..., None, :])
-    h = np.tanh(h @ np.swapaxes(W2, -1, -2) + b2[..., None, :])
-    y = _activation(output)(h @ np.swapaxes(W3, -1, -2) + b3[..., None, :])
-    return y[..., 0] if n_out == 1 else y
+    blocks = unpack(np.asarray(params, dtype=np.float64), hidden, n_in, n_out)
+    acts = (*hidden_activations(activation, len(hidden), later), output)
+    lead = blocks[0].shape[:-2]
+    h = np.asarray(obs, dtype=np.float64).reshape(*lead, -1, n_in)
+    for (W, b), act in zip(zip(blocks[0::2], blocks[1::2]), acts):
+        h = _activation(act)(h @ np.swapaxes(W, -1, -2) + b[..., None, :])
+    return h[..., 0] if n_out == 1 else h
 
 
 # -- the other controllers of a direct search (issues 19, 20): a linear map and an open-loop DMP ----------
@@ -149,7 +190,7 @@ def kind_label(kind: str, hidden: Sequence[int], basis: int = 10) -> str:
     """The controller's name in the logs' ``size`` partition and the report: ``5x5`` (the MLP's hidden
     sizes), ``linear``, ``dmp10`` (a DMP of 10 basis functions)."""
     if kind == "mlp":
-        return f"{int(hidden[0])}x{int(hidden[1])}"
+        return size_label(hidden)
     return "linear" if kind == "linear" else f"dmp{int(basis)}"
 
 
@@ -298,10 +339,10 @@ def dmp_trajectory(params: Any, basis: int, steps: int, length: int, n_out: int 
 
 
 def describe(kind: str, hidden: Sequence[int], basis: int = 10, steps: int = 200) -> tuple:
-    """The controller as the analysis passes it around (its ``hidden``): the MLP's hidden sizes ``(h1, h2)``,
+    """The controller as the analysis passes it around (its ``hidden``): the MLP's hidden sizes ``(h1, h2, ...)``,
     ``("linear",)`` or ``("dmp", basis, steps)``."""
     if kind == "mlp":
-        return (int(hidden[0]), int(hidden[1]))
+        return tuple(int(h) for h in hidden)
     return ("linear",) if kind == "linear" else ("dmp", int(basis), int(steps))
 
 

@@ -67,10 +67,6 @@ class flush_denormals:
 FTZ = flush_denormals()
 
 
-def codes(activation: str, output: str) -> tuple[int, int]:
-    return (K.RELU if activation == "relu" else K.SOFTPLUS), (K.OUT_TANH if output == "tanh" else K.OUT_LINEAR)
-
-
 # -- noise-free policies and episodes (both algorithms) -------------------------------------------
 class NumbaPolicy:
     """``n`` controllers as compiled code; ``theta`` in the internal flat layout, float32 ``[n, P]``."""
@@ -78,13 +74,12 @@ class NumbaPolicy:
     def __init__(self, controller: Controller, theta: np.ndarray):
         self.controller = controller
         self.theta = np.ascontiguousarray(theta, dtype=np.float32)
-        self.h1, self.h2 = controller.hidden
-        self.act, self.out = codes(controller.activation, controller.output)
+        self.table = controller.table()
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         c = self.controller
         obs = np.ascontiguousarray(np.asarray(obs, dtype=np.float64).reshape(len(self.theta), c.n_in))
-        y = K.policy_actions(self.theta, obs, self.h1, self.h2, self.act, self.out, c.n_out)
+        y = K.policy_actions(self.theta, obs, self.table)
         return y[:, 0] if c.n_out == 1 else y
 
 
@@ -165,9 +160,7 @@ def episodes(policy: Policy, env: BatchedEnv, positions: np.ndarray | None, gamm
         n = env.n
         p0 = np.full(n, env.start_positions(None, 1)[0]) if positions is None else np.asarray(positions, dtype=np.float64)
         s1, s2 = (np.zeros((n, 2)), np.zeros((n, 2))) if obs_stats else (np.zeros((0, 2)), np.zeros((0, 2)))
-        length, ret, disc, goal, abs_sum, sat = K.mc_rollout(
-            policy.theta, p0, policy.h1, policy.h2, policy.act, policy.out, gamma, env.max_steps, SATURATION, s1, s2
-        )
+        length, ret, disc, goal, abs_sum, sat = K.mc_rollout(policy.theta, p0, policy.table, gamma, env.max_steps, SATURATION, s1, s2)
         out = {
             "length": length,
             "episode_return": ret,

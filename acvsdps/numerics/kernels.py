@@ -1,43 +1,29 @@
-"""Compiled numeric kernels (numba): the building blocks of an update, acting, and noise-free rollouts on
-the paper's car.
+"""Compiled numeric kernels (numba): the elementwise arithmetic under every update (the rational tanh, softplus, the
+fixed-order sums, Adam, SGD, Polyak averaging), a network's *table*, acting, and noise-free rollouts on the paper's car.
 
-Only arithmetic lives here.  The algorithms' logic (noise, replay rule, accounting, records) stays in
-their families (:mod:`acvsdps.algos`) and is shared by every engine.  The building blocks are public, so
-that an algorithm's update composes them without copying them (DDPG's: :mod:`acvsdps.algos.ddpg.kernels`):
-
-- :func:`dense` (``Z = W^T X + b``), :func:`back_dense` (``DX = W DZ``), :func:`grad_dense` (``dW``, ``db``
-  by the fixed-order sums :func:`dot` and :func:`rowsum`);
-- :func:`act_rows` / :func:`back_act_rows` (relu or softplus and their derivatives), :func:`tanh_rows`,
-  :func:`tanh32` (the rational tanh), :func:`softplus`, :func:`sigmoid`;
-- :func:`actor_forward` (the controller, keeping what the backward pass needs), :func:`critic_hidden`
-  and :func:`critic_out` (the critic, the action joining its second layer);
-- :func:`adam` (torch.optim.Adam's arithmetic, elementwise), :func:`sgd` (torch.optim.SGD's, no momentum) and
-  :func:`polyak` (soft target update);
-- batch normalization (DDPG's ``batch_norm``): :func:`bn_train`, :func:`bn_eval`, :func:`bn_back`, the
-  normalised networks :func:`actor_forward_bn` and :func:`critic_hidden_bn`, and :func:`fold_bn_actor` (an actor
-  in inference mode as a plain controller).
-
-The torch engine's counterparts are :mod:`acvsdps.numerics.nets` (``contract``, ``affine``, ``fixed_sum``, the
-activations) and :mod:`acvsdps.numerics.engines` (``TorchAdam``, ``TorchSGD``, ``polyak_``, ``sample_sum``, ``d_relu``).
+Only arithmetic lives here.  The algorithms' logic (noise, replay rule, accounting, records) stays in their
+families (:mod:`acvsdps.algos`) and is shared by every engine.  The building blocks of an update on a network's
+tapes (forward and backward passes, batch normalization, the critic's and the actor's steps) are in
+:mod:`acvsdps.numerics.blocks`; an algorithm's update composes them (DDPG's: :mod:`acvsdps.algos.ddpg.kernels`).
 
 Conventions
 -----------
-* One learner (a seed, or a CMA-ES candidate) is one row of a flat float32 parameter array, in the
-  *internal* layout of :func:`acvsdps.numerics.nets.views` (weights ``[fan_in, fan_out]`` row-major, one block
-  after another): actor ``W1, b1, W2, b2, W3, b3``; critic ``W1, b1, W2, Wa, b2, W3, b3``.
-* Activations are held ``[features, samples]``: samples innermost, so elementwise loops over the
-  minibatch vectorise.  Gradient sums over the minibatch go through :func:`dot` / :func:`rowsum`
-  (except ``dWa``, summed sample after sample), eight fixed partial sums
-  combined in a fixed order: vectorisable without ``fastmath`` and with a result that does not depend
-  on the CPU's vector width (no reassociation is left to the compiler, and no FMA contraction).
-* Each learner is computed on its own with the same code, so a seed's numbers never depend on which
-  seeds run beside it (the contract ``tests/test_contract.py`` checks bit for bit).
-* ``tanh`` is a float32 rational approximation (:func:`tanh32`, Eigen's, max error 2e-7 against the
-  exact value), used everywhere in this engine (update, acting, rollouts) so the policy that is
-  trained is the policy that is evaluated.
+* One learner (a seed, or a CMA-ES candidate) is one row of a flat float32 parameter array, in the *internal*
+  layout of :func:`acvsdps.numerics.nets.views` (weights ``[fan_in, fan_out]`` row-major, one block after
+  another), which a network's table (:func:`table`) describes: the actor ``W1, b1, W2, b2, ...``; the paper's
+  critic ``W1, b1, W2, Wa, b2, W3, b3`` (the action's weights ``Wa`` after those of the layer it joins).
+* Gradient sums over a minibatch go through :func:`dot` / :func:`rowsum` (except an action's weights', summed
+  sample after sample): eight fixed partial sums combined in a fixed order, vectorisable without ``fastmath``
+  and with a result that does not depend on the CPU's vector width (no reassociation is left to the compiler,
+  and no FMA contraction).
+* Each learner is computed on its own with the same code, so a seed's numbers never depend on which seeds run
+  beside it (the contract ``tests/test_contract.py`` checks bit for bit).
+* ``tanh`` is a float32 rational approximation (:func:`tanh32`, Eigen's, max error 2e-7 against the exact
+  value), used everywhere in this engine (update, acting, rollouts) so the policy that is trained is the policy
+  that is evaluated.
 
-``cache=True`` keeps the compiled code on disk (``__pycache__`` beside this file, or
-``NUMBA_CACHE_DIR``), so only the first run on a machine pays the compilation (about a minute).
+``cache=True`` keeps the compiled code on disk (``__pycache__`` beside this file, or ``NUMBA_CACHE_DIR``), so only
+the first run on a machine pays the compilation.
 """
 
 from __future__ import annotations
@@ -52,8 +38,7 @@ from acvsdps.envs import constants as E
 from acvsdps.envs.dynamics import mc_dynamics
 
 F32 = np.float32
-RELU, SOFTPLUS = 0, 1  # hidden-layer-1 activation codes
-OUT_TANH, OUT_LINEAR = 0, 1  # actor output codes
+RELU, SOFTPLUS, TANH, LINEAR = 0, 1, 2, 3  # activation codes (a layer's, in a network's table: acvsdps.numerics.blocks)
 
 ONE = F32(1.0)
 ZERO = F32(0.0)
@@ -146,76 +131,6 @@ def rowsum(X, i, N):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def dense(theta, ow, ob, X, n_in, n_out, Z, N):
-    """Z[j, n] = b[j] + sum_i W[i, j] X[i, n]   (W at ``ow``, [n_in, n_out] row-major; b at ``ob``)."""
-    for j in range(n_out):
-        b = theta[ob + j]
-        for n in range(N):
-            Z[j, n] = b
-        for i in range(n_in):
-            w = theta[ow + i * n_out + j]
-            for n in range(N):
-                Z[j, n] += w * X[i, n]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def act_rows(Z, H, rows, N, kind):
-    """H = act1(Z) on the first ``rows`` rows (relu or softplus)."""
-    if kind == RELU:
-        for j in range(rows):
-            for n in range(N):
-                z = Z[j, n]
-                H[j, n] = z if z > ZERO else ZERO
-    else:
-        for j in range(rows):
-            for n in range(N):
-                H[j, n] = softplus(Z[j, n])
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def tanh_rows(Z, H, rows, N):
-    for j in range(rows):
-        for n in range(N):
-            H[j, n] = tanh32(Z[j, n])
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def back_act_rows(DH, Z, rows, N, kind):
-    """DH *= act1'(Z) in place (relu: [z > 0]; softplus: sigmoid(z))."""
-    if kind == RELU:
-        for j in range(rows):
-            for n in range(N):
-                if not Z[j, n] > ZERO:
-                    DH[j, n] = ZERO
-    else:
-        for j in range(rows):
-            for n in range(N):
-                DH[j, n] = DH[j, n] * sigmoid(Z[j, n])
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def back_dense(theta, ow, DZ, n_in, n_out, DX, N):
-    """DX[i, n] = sum_j W[i, j] DZ[j, n]."""
-    for i in range(n_in):
-        for n in range(N):
-            DX[i, n] = ZERO
-        for j in range(n_out):
-            w = theta[ow + i * n_out + j]
-            for n in range(N):
-                DX[i, n] += w * DZ[j, n]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def grad_dense(g, ow, ob, X, DZ, n_in, n_out, N):
-    """dW[i, j] = sum_n X[i, n] DZ[j, n];  db[j] = sum_n DZ[j, n]."""
-    for i in range(n_in):
-        for j in range(n_out):
-            g[ow + i * n_out + j] = dot(X, i, DZ, j, N)
-    for j in range(n_out):
-        g[ob + j] = rowsum(DZ, j, N)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
 def adam(theta, g, m, v, lr_t, b1c, b2, b2c, bc2_sqrt, eps):
     """torch.optim.Adam (single tensor, non-amsgrad), elementwise in float32:
     m <- m + (1 - b1) (g - m);  v <- b2 v + (1 - b2) g^2;  theta <- theta - lr_t m / (sqrt(v) / sqrt(bc2) + eps)."""
@@ -243,274 +158,127 @@ def polyak(target, theta, tau):
         target[p] = target[p] + tau * (theta[p] - target[p])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def actor_forward(th, S, X1, G1, X2, G2, X3, A, h1, h2, N, act_kind, out_kind, ds, da):
-    """Actor on states S [ds, N] -> actions A [da, N]: pre-activations and activations kept for the backward pass."""
-    oW1 = 0
-    ob1 = ds * h1
-    oW2 = ob1 + h1
-    ob2 = oW2 + h1 * h2
-    oW3 = ob2 + h2
-    ob3 = oW3 + h2 * da
-    dense(th, oW1, ob1, S, ds, h1, X1, N)
-    act_rows(X1, G1, h1, N, act_kind)
-    dense(th, oW2, ob2, G1, h1, h2, X2, N)
-    tanh_rows(X2, G2, h2, N)
-    dense(th, oW3, ob3, G2, h2, da, X3, N)
-    for j in range(da):
-        for n in range(N):
-            A[j, n] = tanh32(X3[j, n]) if out_kind == OUT_TANH else X3[j, n]
+# -- a network's table ---------------------------------------------------------------------------------
+#: The columns of a network's table (:func:`table`), one row per affine layer: its fan-in (the main input's
+#: width) and fan-out; the offsets of its weights ``W [fan_in, fan_out]`` (row-major) and bias in the flat
+#: vector; its activation (:data:`ACT_CODES`); the first row of its units in the tapes (the rows before the first
+#: layer's are the input's); the offset of the action's weights ``Wa [act_dim, fan_out]`` joining the layer (a
+#: critic), or -1; whether batch normalization precedes its nonlinearity (DDPG's ``batch_norm``).
+T_IN, T_OUT, T_W, T_B, T_ACT, T_ROW, T_WA, T_BN = range(8)
+ACT_CODES = {"relu": RELU, "softplus": SOFTPLUS, "tanh": TANH, "linear": LINEAR}
+
+
+def table(n_in: int, widths, acts, action_dim: int = 0, action_layer: int = -1, normalised: int = 0) -> np.ndarray:
+    """The table of a network ``n_in -> widths[0] -> ... -> widths[-1]`` (the last is the output layer), its layers'
+    activations ``acts`` (names of :data:`ACT_CODES`), an action of ``action_dim`` joining layer ``action_layer``
+    (a critic; -1: none; 0: at the input, ``Q(concat(s, a))``), and its first ``normalised`` layers normalised
+    (their pre-activations), with the input, when ``normalised > 0``.  The flat layout puts, layer after layer,
+    ``W``, then ``Wa`` (when the action joins the layer), then ``b``."""
+    widths, acts = [int(w) for w in widths], [ACT_CODES[a] for a in acts]
+    if len(widths) != len(acts) or not widths:
+        raise ValueError(f"{len(widths)} layers with {len(acts)} activations")
+    if action_layer >= len(widths) - 1:
+        raise ValueError(f"the action joins layer {action_layer}: a hidden layer (0..{len(widths) - 2}) of a critic")
+    out = np.zeros((len(widths), 8), np.int64)
+    p, row, fan_in = 0, int(n_in), int(n_in)
+    for l, (w, a) in enumerate(zip(widths, acts)):
+        out[l, T_IN], out[l, T_OUT], out[l, T_ACT], out[l, T_ROW], out[l, T_W] = fan_in, w, a, row, p
+        p += fan_in * w
+        out[l, T_WA] = -1
+        if l == action_layer:
+            out[l, T_WA] = p
+            p += int(action_dim) * w
+        out[l, T_B] = p
+        p += w
+        out[l, T_BN] = int(l < normalised)
+        row += w
+        fan_in = w
+    return out
+
+
+def table_params(t: np.ndarray) -> int:
+    """The flat vector's length of the network of table ``t``."""
+    return int(t[-1, T_B] + t[-1, T_OUT])
+
+
+def table_rows(t: np.ndarray) -> int:
+    """The rows of the network's tapes (its input's, then every layer's units)."""
+    return int(t[-1, T_ROW] + t[-1, T_OUT])
+
+
+def table_units(t: np.ndarray) -> int:
+    """The normalised units of the network (its input and its normalised layers; 0 without batch normalization):
+    its ``bn [2U]`` (``[gamma | beta]``) and ``st [2U]`` (``[mean | var]``)."""
+    k = int(t[:, T_BN].sum())
+    return 0 if k == 0 else int(t[k - 1, T_ROW] + t[k - 1, T_OUT])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def critic_hidden(th, S, Avec, Z1, H1, Z2, H2, c1, c2, N, act_kind, ds, da):
-    """Critic up to its second hidden layer: H2 = tanh(W2^T act1(W1^T s + b1) + Wa^T a + b2); S [ds, N], Avec [da, N]."""
-    oW1 = 0
-    ob1 = ds * c1
-    oW2 = ob1 + c1
-    oWa = oW2 + c1 * c2
-    dense(th, oW1, ob1, S, ds, c1, Z1, N)
-    act_rows(Z1, H1, c1, N, act_kind)
-    dense(th, oW2, oWa + da * c2, H1, c1, c2, Z2, N)
-    for j in range(da):  # the action joins layer 2, one action dimension after another
-        for k in range(c2):
-            wa = th[oWa + j * c2 + k]
-            for n in range(N):
-                Z2[k, n] += wa * Avec[j, n]
-    tanh_rows(Z2, H2, c2, N)
+def act_value(z, kind):
+    """``act(z)`` of one value (:data:`ACT_CODES`)."""
+    if kind == RELU:
+        return z if z > ZERO else ZERO
+    if kind == SOFTPLUS:
+        return softplus(z)
+    if kind == TANH:
+        return tanh32(z)
+    return z
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def critic_out(th, H2, Q, c1, c2, N, ds, da):
-    oW3 = ds * c1 + c1 + c1 * c2 + da * c2 + c2
-    ob3 = oW3 + c2
-    b = th[ob3]
-    for n in range(N):
-        Q[n] = b
-    for k in range(c2):
-        w = th[oW3 + k]
-        for n in range(N):
-            Q[n] += w * H2[k, n]
+def policy_row(th, x, T, buf, y):
+    """The noise-free action ``y [da]`` of one actor (table ``T``) for one observation ``x [ds]`` (float32
+    arithmetic); ``buf [R]`` holds each layer's activations at its rows (:func:`table_rows`).
 
-
-# -- batch normalization (Ioffe & Szegedy 2015; DDPG's ``batch_norm``, Lillicrap et al. 2016) ------------------
-# A normalised layer's units are numbered within its network: unit ``u`` has gamma ``bn[u]`` and beta ``bn[U + u]``
-# (``bn [2U]``, the network's trainable normalisation parameters, ``U`` units in all), running mean ``st[u]`` and
-# running variance ``st[U + u]`` (``st [2U]``); a layer of ``rows`` units starts at unit ``u0``.  Its rows of
-# ``X`` are the layer's pre-normalisation values ``[rows, N]``, ``Y`` its output.  torch.nn.BatchNorm1d's arithmetic.
-@njit(cache=True, inline="always", error_model="numpy")
-def bn_train(X, Y, XH, INV, rows, N, bn, st, u0, U, eps, momentum):
-    """Training mode: ``Y = gamma (X - mean_N X) / sqrt(var_N X + eps) + beta`` with the minibatch's mean and
-    biased variance (both by the fixed-order sums); keeps ``XH`` (the normalised values) and ``INV[u0 + j] =
-    1 / sqrt(var + eps)`` for :func:`bn_back`, and moves the running statistics ``r <- (1 - m) r + m x``
-    towards the minibatch's mean and its unbiased variance (``sum (x - mean)^2 / (N - 1)``).  ``eps``,
-    ``momentum`` float32; ``N >= 2``."""
-    fN, fN1 = F32(N), F32(N - 1)
-    keep = ONE - momentum
-    for j in range(rows):
-        u = u0 + j
-        mean = rowsum(X, j, N) / fN
-        for n in range(N):
-            XH[j, n] = X[j, n] - mean
-        ss = dot(XH, j, XH, j, N)
-        inv = ONE / F32(math.sqrt(ss / fN + eps))
-        g, b = bn[u], bn[U + u]
-        for n in range(N):
-            xh = XH[j, n] * inv
-            XH[j, n] = xh
-            Y[j, n] = g * xh + b
-        INV[u] = inv
-        st[u] = keep * st[u] + momentum * mean
-        st[U + u] = keep * st[U + u] + momentum * (ss / fN1)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def bn_eval(X, Y, rows, N, bn, st, u0, U, eps):
-    """Inference mode, the running statistics: ``Y = X k + (beta - mean k)``, ``k = gamma / sqrt(var + eps)``
-    (an affine map per unit: torch's CPU ``batch_norm`` in eval mode computes it so)."""
-    for j in range(rows):
-        u = u0 + j
-        k = bn[u] * (ONE / F32(math.sqrt(st[U + u] + eps)))
-        c = bn[U + u] - st[u] * k
-        for n in range(N):
-            Y[j, n] = X[j, n] * k + c
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def bn_back(DY, XH, INV, rows, N, bn, gb, u0, U, DX, need_dx):
-    """Backward of :func:`bn_train`: ``dgamma = sum_n DY XH``, ``dbeta = sum_n DY`` into ``gb`` (``bn``'s layout),
-    and, when ``need_dx``, ``DX = gamma INV ((DY - dbeta / N) - XH dgamma / N)`` (may be ``DY`` itself)."""
-    fN = F32(N)
-    for j in range(rows):
-        u = u0 + j
-        db = rowsum(DY, j, N)
-        dg = dot(DY, j, XH, j, N)
-        gb[u] = dg
-        gb[U + u] = db
-        if need_dx:
-            k = bn[u] * INV[u]
-            mb, mg = db / fN, dg / fN
-            for n in range(N):
-                DX[j, n] = k * ((DY[j, n] - mb) - XH[j, n] * mg)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def bn_layer(X, Y, XH, INV, rows, N, bn, st, u0, U, eps, momentum, train):
-    """:func:`bn_train` (``train``) or :func:`bn_eval`."""
-    if train:
-        bn_train(X, Y, XH, INV, rows, N, bn, st, u0, U, eps, momentum)
-    else:
-        bn_eval(X, Y, rows, N, bn, st, u0, U, eps)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def actor_forward_bn(th, bn, st, S, U0, XH0, X1, XH1, Y1, G1, X2, XH2, Y2, G2, X3, A, INV, h1, h2, N, act_kind, out_kind, ds, da,
-                     train, eps, momentum):  # fmt: skip
-    """:func:`actor_forward` with batch normalization (rllab's ``DeterministicMLPPolicy(bn=True)``): on the state
-    input, and after each hidden layer's affine map before its nonlinearity (units ``0..ds``, ``ds..ds+h1``,
-    ``ds+h1..ds+h1+h2`` of ``bn`` and ``st``); the output layer is not normalised.  The normalised layers' biases
-    ``b1``, ``b2`` are held at zero (beta replaces them).  ``train``: the minibatch's statistics (``XH*``,
-    ``INV`` kept, the running statistics moved); else the running ones."""
-    U = ds + h1 + h2
-    ob1 = ds * h1
-    oW2 = ob1 + h1
-    ob2 = oW2 + h1 * h2
-    oW3 = ob2 + h2
-    ob3 = oW3 + h2 * da
-    bn_layer(S, U0, XH0, INV, ds, N, bn, st, 0, U, eps, momentum, train)
-    dense(th, 0, ob1, U0, ds, h1, X1, N)
-    bn_layer(X1, Y1, XH1, INV, h1, N, bn, st, ds, U, eps, momentum, train)
-    act_rows(Y1, G1, h1, N, act_kind)
-    dense(th, oW2, ob2, G1, h1, h2, X2, N)
-    bn_layer(X2, Y2, XH2, INV, h2, N, bn, st, ds + h1, U, eps, momentum, train)
-    tanh_rows(Y2, G2, h2, N)
-    dense(th, oW3, ob3, G2, h2, da, X3, N)
-    for j in range(da):
-        for n in range(N):
-            A[j, n] = tanh32(X3[j, n]) if out_kind == OUT_TANH else X3[j, n]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def critic_hidden_bn(th, bn, st, S, Avec, U0, XH0, Z1, XH1, Y1, H1, Z2, H2, INV, c1, c2, N, act_kind, ds, da, train, eps, momentum):
-    """:func:`critic_hidden` with batch normalization on the state input and on the first hidden layer's affine
-    map before its nonlinearity (units ``0..ds`` and ``ds..ds+c1``): every layer before the action joins (rllab's
-    ``ContinuousMLPQFunction(bn=True)``); the second layer and the output are not normalised.  ``b1`` is held
-    at zero."""
-    U = ds + c1
-    ob1 = ds * c1
-    oW2 = ob1 + c1
-    oWa = oW2 + c1 * c2
-    bn_layer(S, U0, XH0, INV, ds, N, bn, st, 0, U, eps, momentum, train)
-    dense(th, 0, ob1, U0, ds, c1, Z1, N)
-    bn_layer(Z1, Y1, XH1, INV, c1, N, bn, st, ds, U, eps, momentum, train)
-    act_rows(Y1, H1, c1, N, act_kind)
-    dense(th, oW2, oWa + da * c2, H1, c1, c2, Z2, N)
-    for j in range(da):
-        for k in range(c2):
-            wa = th[oWa + j * c2 + k]
-            for n in range(N):
-                Z2[k, n] += wa * Avec[j, n]
-    tanh_rows(Z2, H2, c2, N)
-
-
-@njit(cache=True, error_model="numpy")
-def fold_bn_actor(theta, bn, st, out, h1, h2, ds, da, eps):
-    """The controllers ``out [L, P]`` (float32, internal layout) that act as the actors ``theta`` with batch
-    normalization in inference mode (:func:`actor_forward_bn`, ``train`` off): each normalised unit is then the
-    affine map ``y = k x + c`` (``k = gamma / sqrt(var + eps)``, ``c = beta - mean k``, the running statistics),
-    folded into the layer around it (torch.nn.utils.fusion's ``fuse_linear_bn_eval``, and the input's map into
-    the first layer)::
-
-        W1'[i, j] = k1_j W1[i, j] k0_i    b1'_j = k1_j (b1_j + sum_i W1[i, j] c0_i) + c1_j
-        W2'[j, m] = W2[j, m] k2_m         b2'_m = k2_m b2_m + c2_m                       W3', b3' = W3, b3
-
-    computed in float64 (the sum over ``i`` in order), rounded once to float32."""
-    U = ds + h1 + h2
-    ob1 = ds * h1
-    oW2 = ob1 + h1
-    ob2 = oW2 + h1 * h2
-    oW3 = ob2 + h2
-    k = np.empty(U)
-    c = np.empty(U)
-    for r in range(theta.shape[0]):
-        th, b, s, o = theta[r], bn[r], st[r], out[r]
-        for u in range(U):
-            k[u] = np.float64(b[u]) / math.sqrt(np.float64(s[U + u]) + eps)
-            c[u] = np.float64(b[U + u]) - np.float64(s[u]) * k[u]
-        for j in range(h1):
-            kj = k[ds + j]
-            acc = np.float64(th[ob1 + j])
-            for i in range(ds):
-                w = np.float64(th[i * h1 + j])
-                o[i * h1 + j] = F32(kj * (w * k[i]))
-                acc += w * c[i]
-            o[ob1 + j] = F32(kj * acc + c[ds + j])
-        for j in range(h1):
-            for m in range(h2):
-                o[oW2 + j * h2 + m] = F32(k[ds + h1 + m] * np.float64(th[oW2 + j * h2 + m]))
-        for m in range(h2):
-            o[ob2 + m] = F32(k[ds + h1 + m] * np.float64(th[ob2 + m]) + c[ds + h1 + m])
-        for p in range(oW3, theta.shape[1]):
-            o[p] = th[p]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _policy_row(th, x, ds, da, h1, h2, act_kind, out_kind, buf, z2, y):
-    """The noise-free action ``y [da]`` of one actor for one observation ``x [ds]`` (float32 arithmetic).
-
-    ``buf [h1]`` and ``z2 [h2]`` are scratch.  Layer 2 accumulates over its inputs with the outputs
-    innermost (contiguous rows of W2), so it vectorises.
-    """
-    ob1 = ds * h1
-    oW2 = ob1 + h1
-    ob2 = oW2 + h1 * h2
-    oW3 = ob2 + h2
-    ob3 = oW3 + h2 * da
-    for j in range(h1):
-        z = th[ob1 + j]
-        for i in range(ds):
-            z += th[i * h1 + j] * x[i]
-        if act_kind == RELU:
-            buf[j] = z if z > ZERO else ZERO
+    Each output sums its inputs in order from its bias.  The first layer and a layer of one output accumulate one
+    output at a time over its inputs; the others add one input at a time to all outputs (outputs innermost, so it
+    vectorises): the same sums either way."""
+    nl = T.shape[0]
+    for l in range(nl):
+        n_in, n_out, ow, ob, kind, r = T[l, T_IN], T[l, T_OUT], T[l, T_W], T[l, T_B], T[l, T_ACT], T[l, T_ROW]
+        pr = T[l - 1, T_ROW] if l > 0 else 0
+        if l == 0 or n_out == 1 or l == nl - 1:
+            for j in range(n_out):
+                z = th[ob + j]
+                for i in range(n_in):
+                    z += th[ow + i * n_out + j] * (x[i] if l == 0 else buf[pr + i])
+                buf[r + j] = act_value(z, kind)
         else:
-            buf[j] = softplus(z)
-    for k in range(h2):
-        z2[k] = th[ob2 + k]
-    for j in range(h1):
-        hj = buf[j]
-        row = oW2 + j * h2
-        for k in range(h2):
-            z2[k] += th[row + k] * hj
-    for k in range(h2):
-        z2[k] = tanh32(z2[k])
-    for j in range(da):
-        out = th[ob3 + j]
-        for k in range(h2):
-            out += th[oW3 + k * da + j] * z2[k]
-        y[j] = tanh32(out) if out_kind == OUT_TANH else out
+            for k in range(n_out):
+                buf[r + k] = th[ob + k]
+            for i in range(n_in):
+                hi = buf[pr + i]
+                row = ow + i * n_out
+                for k in range(n_out):
+                    buf[r + k] += th[row + k] * hi
+            for k in range(n_out):
+                buf[r + k] = act_value(buf[r + k], kind)
+    ro = T[nl - 1, T_ROW]
+    for j in range(y.shape[0]):
+        y[j] = buf[ro + j]
 
 
 @njit(cache=True, error_model="numpy")
-def policy_actions(theta, obs, h1, h2, act_kind, out_kind, da):
-    """Noise-free actions ``[n, da]`` (float64) of ``n`` actors (rows of ``theta``) for observations ``[n, ds]``."""
+def policy_actions(theta, obs, T):
+    """Noise-free actions ``[n, da]`` (float64) of ``n`` actors (rows of ``theta``, table ``T``) for observations ``[n, ds]``."""
     n, ds = obs.shape
+    da = T[T.shape[0] - 1, T_OUT]
     out = np.empty((n, da))
-    buf = np.empty(h1, F32)
-    z2 = np.empty(h2, F32)
+    buf = np.empty(T[T.shape[0] - 1, T_ROW] + da, F32)
     x = np.empty(ds, F32)
     y = np.empty(da, F32)
     for r in range(n):
         for i in range(ds):
             x[i] = F32(obs[r, i])
-        _policy_row(theta[r], x, ds, da, h1, h2, act_kind, out_kind, buf, z2, y)
+        policy_row(theta[r], x, T, buf, y)
         for j in range(da):
             out[r, j] = y[j]
     return out
 
 
 @njit(cache=True, error_model="numpy")
-def mc_rollout(theta, p0, h1, h2, act_kind, out_kind, gamma, max_steps, saturation, obs_sum, obs_sq):
-    """One noise-free episode per actor on the paper's car from position ``p0[r]`` (v = 0), to its end.
+def mc_rollout(theta, p0, T, gamma, max_steps, saturation, obs_sum, obs_sq):
+    """One noise-free episode per actor (table ``T``) on the paper's car from position ``p0[r]`` (v = 0), to its end.
 
     Exactly :func:`acvsdps.numerics.rollout.rollout` with :func:`policy_actions` on :class:`acvsdps.envs.mountaincar.MountainCar`
     (tested bit for bit), without a Python iteration per step.  Returns ``length, episode_return,
@@ -528,8 +296,7 @@ def mc_rollout(theta, p0, h1, h2, act_kind, out_kind, gamma, max_steps, saturati
     goal = np.zeros(n, np.bool_)
     abs_sum = np.zeros(n)
     sat = np.zeros(n, np.int64)
-    buf = np.empty(h1, F32)
-    z2 = np.empty(h2, F32)
+    buf = np.empty(T[T.shape[0] - 1, T_ROW] + 1, F32)
     x = np.empty(2, F32)
     y = np.empty(1, F32)
     for r in range(n):
@@ -543,7 +310,7 @@ def mc_rollout(theta, p0, h1, h2, act_kind, out_kind, gamma, max_steps, saturati
                 obs_sq[r, 0] += o0 * o0
                 obs_sq[r, 1] += o1 * o1
             x[0], x[1] = F32(o0), F32(o1)
-            _policy_row(th, x, 2, 1, h1, h2, act_kind, out_kind, buf, z2, y)
+            policy_row(th, x, T, buf, y)
             mu = np.float64(y[0])
             p, v, g = mc_dynamics(p, v, mu)
             rew = E.GOAL_REWARD * g - E.ACTION_COST * (mu * mu)
@@ -559,12 +326,53 @@ def mc_rollout(theta, p0, h1, h2, act_kind, out_kind, gamma, max_steps, saturati
     return length, ret, disc, goal, abs_sum, sat
 
 
+@njit(cache=True, error_model="numpy")
+def fold_bn_actor(theta, bn, st, out, T, eps):
+    """The controllers ``out [L, P]`` (float32, internal layout) that act as the actors ``theta`` (table ``T``) with
+    batch normalization in inference mode: each normalised unit is then the affine map ``y = k x + c`` (``k = gamma
+    / sqrt(var + eps)``, ``c = beta - mean k``, the running statistics), folded into the layer it follows
+    (torch.nn.utils.fusion's ``fuse_linear_bn_eval``), and the input's map into the first layer::
+
+        W1'[i, j] = k1_j W1[i, j] k0_i    b1'_j = k1_j (b1_j + sum_i W1[i, j] c0_i) + c1_j
+        Wl'[j, m] = Wl[j, m] kl_m         bl'_m = kl_m bl_m + cl_m         (a later normalised layer)
+
+    and the layers that are not normalised copied; computed in float64 (the sum over ``i`` in order), rounded
+    once to float32."""
+    ds = T[0, T_IN]
+    U = bn.shape[1] // 2
+    k = np.empty(U)
+    c = np.empty(U)
+    for r in range(theta.shape[0]):
+        th, b, s, o = theta[r], bn[r], st[r], out[r]
+        for u in range(U):
+            k[u] = np.float64(b[u]) / math.sqrt(np.float64(s[U + u]) + eps)
+            c[u] = np.float64(b[U + u]) - np.float64(s[u]) * k[u]
+        for l in range(T.shape[0]):
+            n_in, n_out, ow, ob, row = T[l, T_IN], T[l, T_OUT], T[l, T_W], T[l, T_B], T[l, T_ROW]
+            if not T[l, T_BN]:
+                for p in range(ow, ob + n_out):
+                    o[p] = th[p]
+            elif l == 0:
+                for j in range(n_out):
+                    kj = k[row + j]
+                    acc = np.float64(th[ob + j])
+                    for i in range(ds):
+                        w = np.float64(th[ow + i * n_out + j])
+                        o[ow + i * n_out + j] = F32(kj * (w * k[i]))
+                        acc += w * c[i]
+                    o[ob + j] = F32(kj * acc + c[row + j])
+            else:
+                for j in range(n_in):
+                    for m in range(n_out):
+                        o[ow + j * n_out + m] = F32(k[row + m] * np.float64(th[ow + j * n_out + m]))
+                for m in range(n_out):
+                    o[ob + m] = F32(k[row + m] * np.float64(th[ob + m]) + c[row + m])
+
+
 def warm_up() -> None:
-    """Compile (or load from the on-disk cache) every kernel once, on tiny inputs: acting and the paper's
-    car's rollouts (every registered algorithm's own too: :func:`acvsdps.algos.warm_up`)."""
-    f = np.float32
-    for act in (RELU, SOFTPLUS):
-        for out in (OUT_TANH, OUT_LINEAR):
-            a = np.zeros((1, 51), f)
-            policy_actions(a, np.zeros((1, 2)), 5, 5, act, out, 1)
-            mc_rollout(a, np.full(1, -0.5), 5, 5, act, out, 0.99, 2, 0.99, np.zeros((0, 2)), np.zeros((0, 2)))
+    """Compile (or load from the on-disk cache) acting and the paper's car's rollouts once, on tiny inputs (every
+    registered algorithm's own kernels: :func:`acvsdps.algos.warm_up`)."""
+    T = table(2, (5, 5, 1), ("relu", "tanh", "tanh"))
+    a = np.zeros((1, 51), np.float32)
+    policy_actions(a, np.zeros((1, 2)), T)
+    mc_rollout(a, np.full(1, -0.5), T, 0.99, 2, 0.99, np.zeros((0, 2)), np.zeros((0, 2)))

@@ -120,23 +120,34 @@ def flatten(params: list[torch.Tensor]) -> torch.Tensor:
 
 
 class Controller:
-    """The 2-h1-h2-1 policy network, batched over ``L`` parameter sets.
+    """The ``n_in -> h1 -> h2 -> ... -> n_out`` policy network (the paper's: two hidden layers), batched over ``L``
+    parameter sets; hidden activations ``activation`` then ``later`` (:func:`acvsdps.core.controller.hidden_activations`).
 
-    ``params`` is a list ``[W1, b1, W2, b2, W3, b3]`` with ``W* [L, fan_in, fan_out]``, ``b* [L, 1, fan_out]``.
+    ``params`` is a list ``[W1, b1, W2, b2, W3, b3, ...]`` with ``W* [L, fan_in, fan_out]``, ``b* [L, 1, fan_out]``.
     """
 
     kind = "mlp"
 
-    def __init__(self, hidden: tuple[int, int], activation: str = "relu", output: str = "tanh", n_in: int = 2, n_out: int = 1):
-        self.hidden = tuple(hidden)
+    def __init__(self, hidden: tuple[int, ...], activation: str = "relu", output: str = "tanh", n_in: int = 2, n_out: int = 1,
+                 later: str = "tanh"):  # fmt: skip
+        self.hidden = tuple(int(h) for h in hidden)
         self.n_in, self.n_out = int(n_in), int(n_out)
-        self.activation, self.output = activation, output
+        self.activation, self.output, self.later = activation, output, later
         self.act1 = ACTIVATIONS[activation]
         self.out = ACTIVATIONS[output]
+        #: every layer's activation, the output's last
+        self.acts = (*C.hidden_activations(activation, len(self.hidden), later), output)
         self.layer_shapes = C.layers(self.hidden, self.n_in, self.n_out)
         self.n_params = C.n_params(self.hidden, self.n_in, self.n_out)
-        #: internal (batched) shapes of W1, b1, W2, b2, W3, b3 for :func:`views`
+        #: internal (batched) shapes of W1, b1, W2, b2, ... for :func:`views`
         self.shapes = [s for i, o in self.layer_shapes for s in ((i, o), (1, o))]
+
+    def table(self, normalised: bool = False) -> np.ndarray:
+        """The network's table for the numba engine (:func:`acvsdps.numerics.kernels.table`); ``normalised``: its
+        hidden layers with batch normalization (and its input)."""
+        from acvsdps.numerics.kernels import table
+
+        return table(self.n_in, [o for _, o in self.layer_shapes], self.acts, normalised=len(self.hidden) if normalised else 0)
 
     def init(self, gens: list[torch.Generator]) -> list[torch.Tensor]:
         """Fresh parameters for each generator: each layer U(±1/sqrt(fan_in)), the output layer U(±3e-4)."""
@@ -144,7 +155,7 @@ class Controller:
         return self.from_vectors(torch.stack(vecs))
 
     def init_vector(self, gen: torch.Generator) -> torch.Tensor:
-        """One freshly initialised flat vector, drawn in order W1, b1, W2, b2, W3, b3."""
+        """One freshly initialised flat vector, drawn in order W1, b1, W2, b2, ..."""
         parts = []
         for k, (i, o) in enumerate(self.layer_shapes):
             bound = OUTPUT_INIT if k == len(self.layer_shapes) - 1 else 1.0 / math.sqrt(i)
@@ -154,10 +165,10 @@ class Controller:
 
     def forward(self, params: list[torch.Tensor], x: torch.Tensor) -> torch.Tensor:
         """``x [L, N, n_in] -> action [L, N, n_out]``."""
-        W1, b1, W2, b2, W3, b3 = params
-        h = self.act1(affine(x, W1, b1))
-        h = torch.tanh(affine(h, W2, b2))
-        return self.out(affine(h, W3, b3))
+        h = x
+        for W, b, act in zip(params[0::2], params[1::2], self.acts):
+            h = ACTIVATIONS[act](affine(h, W, b))
+        return h
 
     __call__ = forward
 
@@ -232,42 +243,63 @@ def make_controller(kind: str, hidden: tuple[int, int], activation: str = "relu"
 
 
 class Critic:
-    """Q(s, a): ``s -> act1(c1) -> tanh(W2 h1 + Wa a + b2) (c2) -> linear``, batched over ``L`` learners.
+    """Q(s, a), batched over ``L`` learners: the paper's ``s -> act1(c1) -> tanh(W2 h1 + Wa a + b2) (c2) -> linear``
+    (``action="hidden"``: the action joins the second layer), or ``Q(concat(s, a))`` (``action="input"``), with any
+    number of hidden layers (activations ``activation`` then ``later``).
 
-    ``params = [W1, b1, W2, Wa, b2, W3, b3]``.  ``W2``/``b2`` are the weights the spec's L2 term penalises.
+    ``params``: the blocks of :func:`acvsdps.core.controller.critic_shapes` (the paper's ``[W1, b1, W2, Wa, b2, W3,
+    b3]``).  The second layer's ``W2``/``b2`` are the weights the spec's L2 term penalises.
     """
 
-    def __init__(self, hidden: tuple[int, int] = (20, 10), activation: str = "relu", n_state: int = 2, n_action: int = 1):
-        self.hidden = tuple(hidden)
-        self.activation = activation
+    def __init__(self, hidden: tuple[int, ...] = (20, 10), activation: str = "relu", n_state: int = 2, n_action: int = 1,
+                 action: str = "hidden", later: str = "tanh"):  # fmt: skip
+        self.hidden = tuple(int(h) for h in hidden)
+        self.activation, self.later, self.action = activation, later, action
         self.act1 = ACTIVATIONS[activation]
         self.n_state, self.n_action = n_state, n_action
-        #: internal shapes of W1, b1, W2, Wa, b2, W3, b3 for :func:`views`
-        self.shapes = C.critic_shapes(self.hidden, n_state, n_action)
-        self.n_params = C.critic_n_params(self.hidden, n_state, n_action)
+        self.join = C.CRITIC_ACTIONS[action]  # the affine layer the action joins
+        self.acts = (*C.hidden_activations(activation, len(self.hidden), later), "linear")
+        #: internal shapes of its blocks for :func:`views`
+        self.shapes = C.critic_shapes(self.hidden, n_state, n_action, action)
+        self.n_params = C.critic_n_params(self.hidden, n_state, n_action, action)
+
+    def table(self, normalised: bool = False) -> np.ndarray:
+        """The critic's table for the numba engine (:func:`acvsdps.numerics.kernels.table`); ``normalised``: batch
+        normalization on its input and on every layer before the action joins."""
+        from acvsdps.numerics.kernels import table
+
+        return table(self.n_state, (*self.hidden, 1), self.acts, self.n_action, self.join, normalised=self.join if normalised else 0)
 
     def init(self, gens: list[torch.Generator]) -> list[torch.Tensor]:
-        """U(±1/sqrt(fan_in)) per layer, the action joining layer 2 (fan_in = c1 + action); output U(±3e-4)."""
-        c1, c2 = self.hidden
+        """U(±1/sqrt(fan_in)) per layer (the layer the action joins: fan_in counts the action), the output layer
+        U(±3e-4); drawn per layer ``W [fan_out, fan_in]`` (the state's or the previous layer's inputs), then ``Wa
+        [fan_out, a]`` when the action joins it, then ``b``."""
+        sizes = [self.n_state, *self.hidden, 1]
         per = []
         for g in gens:
-            b_in = 1.0 / math.sqrt(self.n_state)
-            b_mid = 1.0 / math.sqrt(c1 + self.n_action)
-            W1 = _uniform(g, (c1, self.n_state), b_in)
-            b1 = _uniform(g, (c1,), b_in)
-            W2 = _uniform(g, (c2, c1), b_mid)
-            Wa = _uniform(g, (c2, self.n_action), b_mid)
-            b2 = _uniform(g, (c2,), b_mid)
-            W3 = _uniform(g, (1, c2), OUTPUT_INIT)
-            b3 = _uniform(g, (1,), OUTPUT_INIT)
-            per.append([W1.T, b1[None], W2.T, Wa.T, b2[None], W3.T, b3[None]])
-        return [torch.stack([p[k] for p in per]).contiguous() for k in range(7)]
+            blocks = []
+            for l, (i, o) in enumerate(zip(sizes[:-1], sizes[1:])):
+                last = l == len(sizes) - 2
+                bound = OUTPUT_INIT if last else 1.0 / math.sqrt(i + (self.n_action if l == self.join else 0))
+                blocks.append(_uniform(g, (o, i), bound).T)
+                if l == self.join:
+                    blocks.append(_uniform(g, (o, self.n_action), bound).T)
+                blocks.append(_uniform(g, (o,), bound)[None])
+            per.append(blocks)
+        return [torch.stack([p[k] for p in per]).contiguous() for k in range(len(per[0]))]
 
     def forward(self, params: list[torch.Tensor], s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """``s [L, N, n_state], a [L, N, n_action] -> Q [L, N, 1]``."""
-        W1, b1, W2, Wa, b2, W3, b3 = params
-        h = self.act1(affine(s, W1, b1))
-        h = torch.tanh(affine(h, W2, b2) + contract(a, Wa))  # one action: a [L,N,1] * Wa [L,1,c2]
-        return affine(h, W3, b3)
+        h, k = s, 0
+        for l, act in enumerate(self.acts):
+            W = params[k]
+            if l == self.join:
+                z = affine(h, W, params[k + 2]) + contract(a, params[k + 1])  # one action: a [L,N,1] * Wa [L,1,c]
+                k += 3
+            else:
+                z = affine(h, W, params[k + 1])
+                k += 2
+            h = ACTIVATIONS[act](z)
+        return h
 
     __call__ = forward

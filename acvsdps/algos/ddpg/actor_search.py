@@ -24,40 +24,38 @@ import numpy as np
 from numba import njit
 
 from acvsdps.algos.cem.backend import CEMStrategy  # the CEM of the cem algorithm (pyproject.toml's import contract says why)
-from acvsdps.numerics.kernels import F32, actor_forward, critic_hidden, critic_out, polyak
+from acvsdps.numerics.blocks import BN_OFF, T_IN, T_OUT, T_ROW, forward, scratch
+from acvsdps.numerics.kernels import F32, ZERO, polyak
 
 
 @njit(cache=True, error_model="numpy")
-def critic_objective(cands, critic, buffer, idx, h1, h2, c1, c2, act_kind, out_kind, ds, da):
-    """``J [L, K]`` (float64): ``mean_n Q_l(s_n, mu_{l,k}(s_n))`` of learner ``l``'s critic ``critic[l]`` for its
-    candidate actors ``cands [L, K, P]`` (float32, the internal layout) on its minibatch states ``buffer[l,
-    idx[l, n], :ds]``."""
+def critic_objective(cands, critic, buffer, idx, Ta, Tc):
+    """``J [L, K]`` (float64): ``mean_n Q_l(s_n, mu_{l,k}(s_n))`` of learner ``l``'s critic ``critic[l]`` (table ``Tc``) for
+    its candidate actors ``cands [L, K, P]`` (float32, the internal layout, table ``Ta``) on its minibatch states
+    ``buffer[l, idx[l, n], :ds]``."""
     L, K = cands.shape[0], cands.shape[1]
     N = idx.shape[1]
+    ds, da = Ta[0, T_IN], Ta[Ta.shape[0] - 1, T_OUT]
+    qa, qc = Ta[Ta.shape[0] - 1, T_ROW], Tc[Tc.shape[0] - 1, T_ROW]
     out = np.empty((L, K))
     S = np.empty((ds, N), F32)
-    X1 = np.empty((h1, N), F32)
-    G1 = np.empty((h1, N), F32)
-    X2 = np.empty((h2, N), F32)
-    G2 = np.empty((h2, N), F32)
-    X3 = np.empty((da, N), F32)
     A = np.empty((da, N), F32)
-    Z1 = np.empty((c1, N), F32)
-    H1 = np.empty((c1, N), F32)
-    Z2 = np.empty((c2, N), F32)
-    H2 = np.empty((c2, N), F32)
-    Q = np.empty(N, F32)
+    Za, Ha, _ = scratch(Ta, N)
+    Zc, Hc, _ = scratch(Tc, N)
+    e0, e1 = np.empty(0, F32), np.empty((0, 0), F32)
     for l in range(L):
         for n in range(N):
             for i in range(ds):
                 S[i, n] = buffer[l, idx[l, n], i]
         for k in range(K):
-            actor_forward(cands[l, k], S, X1, G1, X2, G2, X3, A, h1, h2, N, act_kind, out_kind, ds, da)
-            critic_hidden(critic[l], S, A, Z1, H1, Z2, H2, c1, c2, N, act_kind, ds, da)
-            critic_out(critic[l], H2, Q, c1, c2, N, ds, da)
+            forward(cands[l, k], Ta, S, S, Za, Ha, N, Ta.shape[0], e0, e0, e1, e0, BN_OFF, ZERO, ZERO)
+            for j in range(da):
+                for n in range(N):
+                    A[j, n] = Ha[qa + j, n]
+            forward(critic[l], Tc, S, A, Zc, Hc, N, Tc.shape[0], e0, e0, e1, e0, BN_OFF, ZERO, ZERO)
             acc = 0.0
             for n in range(N):
-                acc += Q[n]
+                acc += Hc[qc, n]
             out[l, k] = acc / N
     return out
 
@@ -94,7 +92,7 @@ class ActorSearch:
             "cem_cov": np.stack([st.cov for st in self.strategies]),
             "cem_damp": np.array([[st.damp] for st in self.strategies], dtype=np.float64),  # [L, 1]: every state array is [L, ...]
         }
-        self._cfg = (*engine.actor.hidden, *engine.critic.hidden, *engine.codes, engine.actor.n_in, engine.actor.n_out)
+        self._cfg = (engine.actor.table(), engine.critic.table())
         self.tau = F32(engine.s.tau)
 
     def step(self, idx: np.ndarray, buffer: np.ndarray | None = None) -> None:

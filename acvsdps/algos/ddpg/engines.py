@@ -24,7 +24,7 @@ import torch
 
 from acvsdps.algos.ddpg import kernels as K
 from acvsdps.numerics import kernels as NK
-from acvsdps.numerics.engines import ACT_GRAD, FTZ, NumbaPolicy, TorchAdam, TorchPolicy, TorchSGD, codes, finite_rows, polyak_, row_width, sample_sum
+from acvsdps.numerics.engines import ACT_GRAD, FTZ, NumbaPolicy, TorchAdam, TorchPolicy, TorchSGD, finite_rows, polyak_, row_width, sample_sum
 from acvsdps.numerics.nets import Controller, Critic, affine, contract, views
 
 #: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic).
@@ -63,50 +63,43 @@ class NumbaDDPG:
         self._tensors: dict[str, torch.Tensor] | None = None
         self.policy = NumbaPolicy(actor, self.actor_theta)  # shares memory: always the current actor
         s = settings
+        self.batch_norm = bool(getattr(s, "batch_norm", False))
+        #: the networks' tables (:func:`acvsdps.numerics.kernels.table`), with batch normalization when it is on
+        self.actor_table, self.critic_table = actor.table(self.batch_norm), critic.table(self.batch_norm)
         self._cfg = (
-            *actor.hidden, *critic.hidden, *codes(s.activation, s.actor_output),
-            s.inverting_gradients, float(s.invert_bounds[0]), float(s.invert_bounds[1]), s.terminal_mask,
+            self.actor_table, self.critic_table, s.inverting_gradients, float(s.invert_bounds[0]), float(s.invert_bounds[1]), s.terminal_mask,
             s.gamma, s.tau, s.critic_l2, s.actor_lr, s.critic_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps,
-            s.optimizer == "sgd", s.actor_update == "gradient", actor.n_in, actor.n_out,
+            s.optimizer == "sgd", s.actor_update == "gradient", self.batch_norm, BN_EPS, BN_MOMENTUM,
         )  # fmt: skip
-        self.codes = codes(s.activation, s.actor_output)
         #: ``actor_update=cem``: the actor's gradient-free search (:class:`acvsdps.algos.ddpg.actor_search.ActorSearch`,
         #: set by the backend), one generation after each critic update; its distributions in ``extra_state``
         self.search = None
         self.extra_state: dict[str, np.ndarray] = {}
-        self.batch_norm = bool(getattr(s, "batch_norm", False))
+        self._bn_args = (np.zeros((L, 0), np.float32),) * len(BN_STATE)
         if self.batch_norm:
             self._init_batch_norm()
 
     def _init_batch_norm(self) -> None:
         """``batch_norm=true``: gammas 1, betas 0, running means 0 and variances 1 (torch.nn.BatchNorm1d's and
-        lasagne's initial values), the targets copies, the moments zeros; the normalised layers' biases (actor
-        b1, b2; critic b1) set to zero and held there (beta replaces them: Ioffe & Szegedy 2015 section 3.2,
-        lasagne's ``batch_norm`` removes them).  The policy acts as the folded controller (:meth:`controller_theta`)."""
-        a, c = self.actor, self.critic
-        (ds, h1), (_, h2) = a.layer_shapes[0], a.layer_shapes[1]
-        c1 = c.hidden[0]
+        lasagne's initial values), the targets copies, the moments zeros; the normalised layers' biases (the actor's
+        hidden layers', the critic's before the action joins) set to zero and held there (beta replaces them: Ioffe &
+        Szegedy 2015 section 3.2, lasagne's ``batch_norm`` removes them).  The policy acts as the folded controller
+        (:meth:`controller_theta`)."""
         L = self.actor_theta.shape[0]
-        for theta in (self.actor_theta, self.actor_target):
-            theta[:, ds * h1 : (ds + 1) * h1] = 0.0
-            theta[:, (ds + 1) * h1 + h1 * h2 : (ds + 1) * h1 + h1 * h2 + h2] = 0.0
-        for theta in (self.critic_theta, self.critic_target):
-            theta[:, ds * c1 : (ds + 1) * c1] = 0.0
         x = self.extra_state
-        for net, U in (("a", ds + h1 + h2), ("c", ds + c1)):
+        nets = (("a", self.actor_table, (self.actor_theta, self.actor_target)), ("c", self.critic_table, (self.critic_theta, self.critic_target)))
+        for net, t, thetas in nets:
+            for theta in thetas:
+                for row in t[t[:, NK.T_BN] == 1]:
+                    theta[:, row[NK.T_B] : row[NK.T_B] + row[NK.T_OUT]] = 0.0
+            U = NK.table_units(t)
             ones_zeros = np.concatenate([np.ones((L, U), np.float32), np.zeros((L, U), np.float32)], axis=1)
             x[f"bn_{net}"], x[f"bn_{net}_t"] = ones_zeros.copy(), ones_zeros.copy()
             x[f"st_{net}"], x[f"st_{net}_t"] = ones_zeros[:, ::-1].copy(), ones_zeros[:, ::-1].copy()  # [mean 0 | var 1]
             x[f"m_bn_{net}"], x[f"v_bn_{net}"] = np.zeros((L, 2 * U), np.float32), np.zeros((L, 2 * U), np.float32)
-        self._bn_args = tuple(x[k] for k in BN_STATE)  # in ddpg_bn_update's order
-        s = self.s
-        self._bn_cfg = (
-            *a.hidden, *c.hidden, *self.codes, s.inverting_gradients, float(s.invert_bounds[0]), float(s.invert_bounds[1]), s.terminal_mask,
-            s.gamma, s.tau, s.critic_l2, s.actor_lr, s.critic_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps, s.optimizer == "sgd",
-            a.n_in, a.n_out, BN_EPS, BN_MOMENTUM,
-        )  # fmt: skip
+        self._bn_args = tuple(x[k] for k in BN_STATE)  # in ddpg_update's order
         self._folded = np.empty_like(self.actor_theta)
-        self._bn_policy = NumbaPolicy(a, self._folded)  # shares memory with the folded controllers
+        self._bn_policy = NumbaPolicy(self.actor, self._folded)  # shares memory with the folded controllers
 
     def controller_theta(self) -> np.ndarray:
         """``[L, P]`` float32, internal layout: the controllers the learners act with (noise-free actions, evaluations,
@@ -116,8 +109,7 @@ class NumbaDDPG:
         if not self.batch_norm:
             return self.actor_theta
         x = self.extra_state
-        h1, h2 = self.actor.hidden
-        NK.fold_bn_actor(self.actor_theta, x["bn_a"], x["st_a"], self._folded, h1, h2, self.actor.n_in, self.actor.n_out, float(np.float32(BN_EPS)))
+        NK.fold_bn_actor(self.actor_theta, x["bn_a"], x["st_a"], self._folded, self.actor_table, float(np.float32(BN_EPS)))
         return self._folded
 
     @property
@@ -143,18 +135,15 @@ class NumbaDDPG:
         buf = self.buffer if buffer is None else buffer
         idx = np.ascontiguousarray(idx, dtype=np.int64)
         with FTZ:
-            if self.batch_norm:
-                K.ddpg_bn_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a, self.m_c,
-                                 self.v_c, *self._bn_args, self.steps, n_updates, buf, idx, *self._bn_cfg)  # fmt: skip
-            elif self.search is None:
+            if self.search is None:
                 K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
-                              self.m_c, self.v_c, self.steps, n_updates, buf, idx, *self._cfg)  # fmt: skip
+                              self.m_c, self.v_c, *self._bn_args, self.steps, n_updates, buf, idx, *self._cfg)  # fmt: skip
             else:  # each update: the critic's step (the kernel, the actor left alone), then the actor's search on the updated critic
                 N = idx.shape[1] // n_updates
                 for k in range(n_updates):
                     part = np.ascontiguousarray(idx[:, k * N : (k + 1) * N])
                     K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
-                                  self.m_c, self.v_c, self.steps + k, 1, buf, part, *self._cfg)  # fmt: skip
+                                  self.m_c, self.v_c, *self._bn_args, self.steps + k, 1, buf, part, *self._cfg)  # fmt: skip
                     self.search.step(part, buf)
         self.steps += n_updates
 

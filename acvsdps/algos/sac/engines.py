@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.sac import kernels as K
-from acvsdps.numerics.engines import FTZ, NumbaPolicy, codes, finite_rows, row_width
+from acvsdps.numerics.engines import FTZ, NumbaPolicy, finite_rows, row_width
 from acvsdps.numerics.nets import Controller, Critic
 
 #: The flat ``[L, P]`` arrays of a SAC learner: the policy's controller (its mean, pre-squash; ``tanh`` of it is the
@@ -47,12 +47,12 @@ class NumbaSAC:
         self.steps = 0  # Adam steps taken (the same for every learner and optimiser)
         self._rows = np.arange(L)
         self.policy = NumbaPolicy(actor, self.actor_theta)  # shares memory: tanh(mean(s)), always the current policy
-        self.act_kind = codes(s.activation, "tanh")[0]
         self.target_entropy = s.entropy_target(actor.n_out)
+        self.table = actor.table()
         self._cfg = (
-            *actor.hidden, *critic.hidden, self.act_kind, s.terminal_mask, s.gamma, s.tau, s.target_update_interval,
+            self.table, critic.table(), s.terminal_mask, s.gamma, s.tau, s.target_update_interval,
             s.actor_lr, s.critic_lr, s.alpha_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps,
-            float(s.log_std_bounds[0]), float(s.log_std_bounds[1]), self.target_entropy, actor.n_in, actor.n_out,
+            float(s.log_std_bounds[0]), float(s.log_std_bounds[1]), self.target_entropy,
         )  # fmt: skip
 
     def act(self, obs: np.ndarray) -> np.ndarray:
@@ -61,11 +61,9 @@ class NumbaSAC:
     def sample(self, obs: np.ndarray, eps: np.ndarray) -> np.ndarray:
         """The policy's samples ``[L, da]`` (float64) for observations ``[L, ds]`` and standard normals ``eps [L, da]``."""
         obs = np.ascontiguousarray(np.asarray(obs, dtype=np.float64).reshape(len(self.actor_theta), self.actor.n_in))
-        h1, h2 = self.actor.hidden
         lo, hi = self.s.log_std_bounds
         with FTZ:
-            return K.sac_sample(self.actor_theta, self.log_std_theta, obs, np.ascontiguousarray(eps, dtype=np.float64), h1, h2,
-                                self.act_kind, self.actor.n_out, float(lo), float(hi))  # fmt: skip
+            return K.sac_sample(self.actor_theta, self.log_std_theta, obs, np.ascontiguousarray(eps, dtype=np.float64), self.table, float(lo), float(hi))
 
     def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
         self.buffer[self._rows, slot] = rows

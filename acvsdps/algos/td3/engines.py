@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.td3 import kernels as K
-from acvsdps.numerics.engines import ACT_GRAD, FTZ, NumbaPolicy, TorchAdam, TorchPolicy, codes, finite_rows, polyak_, row_width, sample_sum
+from acvsdps.numerics.engines import ACT_GRAD, FTZ, NumbaPolicy, TorchAdam, TorchPolicy, finite_rows, polyak_, row_width, sample_sum
 from acvsdps.numerics.nets import Controller, Critic, affine, contract, views
 
 #: The flat ``[L, P]`` networks every TD3 engine holds (current and target actor and critics).
@@ -58,9 +58,8 @@ class NumbaTD3:
         self.policy = NumbaPolicy(actor, self.actor_theta)  # shares memory: always the current actor
         s = settings
         self._cfg = (
-            *actor.hidden, *critic.hidden, *codes(s.activation, s.actor_output), s.terminal_mask,
-            s.gamma, s.tau, s.actor_lr, s.critic_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps,
-            s.policy_noise, s.noise_clip, s.policy_delay, actor.n_in, actor.n_out,
+            actor.table(), critic.table(), s.terminal_mask, s.gamma, s.tau, s.actor_lr, s.critic_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps,
+            s.policy_noise, s.noise_clip, s.policy_delay,
         )  # fmt: skip
 
     def act(self, obs: np.ndarray) -> np.ndarray:

@@ -1,0 +1,409 @@
+"""The building blocks of an off-policy update on the numba engine, for networks of any depth: a network's
+forward pass and its backward pass, the gradient of a critic's output with respect to its action, the minibatch
+gather, the critic's step and the deterministic-policy-gradient step of an actor, the optimiser's step.  DDPG's,
+TD3's and SAC's updates (``acvsdps/algos/*/kernels.py``) are compositions of these; the elementwise pieces under
+them (the fixed-order sums, the rational tanh, Adam) are in
+:mod:`acvsdps.numerics.kernels`.
+
+A network is described by its *table* (:func:`acvsdps.numerics.kernels.table`, made once in Python), one row per
+affine layer: its widths, the offsets of its weights and bias in the flat vector, its activation, the rows of its
+units in the tapes, the offset of the action's weights when the action joins it (a critic), whether batch
+normalization precedes its nonlinearity.  The flat layout puts, layer after layer, ``W``, then ``Wa`` (when the
+action joins the layer), then ``b``: the actor ``W1 b1 W2 b2 W3 b3``; the paper's critic ``W1 b1 W2 Wa b2 W3 b3``
+(the action joining its second layer); a critic whose action joins at its input (Stable-Baselines3's
+``ContinuousCritic``, ``Q(concat(s, a))``) ``W1 Wa b1 W2 b2 ...``, which is ``nn.Linear(ds + da, c1)``'s weights
+for the concatenated input.
+
+The *tapes* of a network on ``N`` samples are ``[R, N]`` float32 arrays (samples innermost): rows ``0..ds`` its
+normalised input (batch normalization only), then each layer's units.  ``Z`` holds each layer's pre-activation (after
+its normalization, when it has one), ``H`` its activation, ``D`` the backward pass's ``dL/dz``; with batch
+normalization ``XH`` holds the normalised values and ``INV`` each unit's ``1 / sqrt(var + eps)``, a unit's index being
+its row (the normalised units come first: the input, then the layers that are normalised).
+
+The arithmetic is that of the paper's fixed two-layer kernels this replaced, operation for operation and in the same
+order (the same bits: checked against them on every algorithm before they went), so that a learner's numbers depend
+neither on the learners beside it nor on the CPU's vector width.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from acvsdps.numerics.kernels import (  # noqa: F401  (T_*, table: re-exported, the tables the blocks read)
+    F32,
+    ONE,
+    RELU,
+    SOFTPLUS,
+    T_ACT,
+    T_B,
+    T_BN,
+    T_IN,
+    T_OUT,
+    T_ROW,
+    T_W,
+    T_WA,
+    TANH,
+    ZERO,
+    adam,
+    dot,
+    rowsum,
+    sgd,
+    sigmoid,
+    softplus,
+    table,
+    tanh32,
+)  # fmt: skip
+
+# batch normalization's modes (the ``mode`` argument of :func:`forward`)
+BN_OFF, BN_TRAIN, BN_EVAL = 0, 1, 2
+
+
+# -- elementwise pieces on the tapes' rows ----------------------------------------------------------
+@njit(cache=True, inline="always", error_model="numpy")
+def dense(theta, ow, ob, X, xr, n_in, n_out, Z, zr, N):
+    """``Z[zr + j, n] = b[j] + sum_i W[i, j] X[xr + i, n]``, the inputs in order."""
+    for j in range(n_out):
+        b = theta[ob + j]
+        for n in range(N):
+            Z[zr + j, n] = b
+        for i in range(n_in):
+            w = theta[ow + i * n_out + j]
+            for n in range(N):
+                Z[zr + j, n] += w * X[xr + i, n]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def join_action(theta, owa, A, n_out, Z, zr, N):
+    """``Z[zr + k, n] += sum_j Wa[j, k] A[j, n]``: the action joins a layer, one action dimension after another."""
+    for j in range(A.shape[0]):
+        for k in range(n_out):
+            wa = theta[owa + j * n_out + k]
+            for n in range(N):
+                Z[zr + k, n] += wa * A[j, n]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def activate(Z, H, r, width, N, kind):
+    """``H = act(Z)`` on rows ``r..r+width``."""
+    if kind == RELU:
+        for j in range(r, r + width):
+            for n in range(N):
+                z = Z[j, n]
+                H[j, n] = z if z > ZERO else ZERO
+    elif kind == SOFTPLUS:
+        for j in range(r, r + width):
+            for n in range(N):
+                H[j, n] = softplus(Z[j, n])
+    elif kind == TANH:
+        for j in range(r, r + width):
+            for n in range(N):
+                H[j, n] = tanh32(Z[j, n])
+    else:
+        for j in range(r, r + width):
+            for n in range(N):
+                H[j, n] = Z[j, n]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def back_act(D, Z, H, r, width, N, kind):
+    """``D *= act'(Z)`` in place on rows ``r..r+width`` (relu: zero where ``Z <= 0``; softplus: ``sigmoid(Z)``;
+    tanh: ``1 - H^2``; linear: nothing)."""
+    if kind == RELU:
+        for j in range(r, r + width):
+            for n in range(N):
+                if not Z[j, n] > ZERO:
+                    D[j, n] = ZERO
+    elif kind == SOFTPLUS:
+        for j in range(r, r + width):
+            for n in range(N):
+                D[j, n] = D[j, n] * sigmoid(Z[j, n])
+    elif kind == TANH:
+        for j in range(r, r + width):
+            for n in range(N):
+                h = H[j, n]
+                D[j, n] = D[j, n] * (ONE - h * h)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def d_act(z, h, kind):
+    """``act'(z)`` as a value (``h = act(z)``)."""
+    if kind == RELU:
+        return ONE if z > ZERO else ZERO
+    if kind == SOFTPLUS:
+        return sigmoid(z)
+    if kind == TANH:
+        return ONE - h * h
+    return ONE
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def back_dense(theta, ow, DZ, zr, n_in, n_out, DX, xr, N, accumulate):
+    """``DX[xr + i, n] (+)= sum_j W[i, j] DZ[zr + j, n]``, the outputs in order (from the first term, or added to
+    what ``DX`` holds with ``accumulate``)."""
+    for i in range(n_in):
+        for j in range(n_out):
+            w = theta[ow + i * n_out + j]
+            if j == 0 and not accumulate:
+                for n in range(N):
+                    DX[xr + i, n] = w * DZ[zr, n]
+            else:
+                for n in range(N):
+                    DX[xr + i, n] += w * DZ[zr + j, n]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def grad_dense(g, ow, ob, X, xr, DZ, zr, n_in, n_out, N):
+    """``dW[i, j] = sum_n X[xr + i, n] DZ[zr + j, n]``; ``db[j] = sum_n DZ[zr + j, n]`` (the fixed-order sums)."""
+    for i in range(n_in):
+        for j in range(n_out):
+            g[ow + i * n_out + j] = dot(X, xr + i, DZ, zr + j, N)
+    for j in range(n_out):
+        g[ob + j] = rowsum(DZ, zr + j, N)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def grad_action(g, owa, A, DZ, zr, n_out, N):
+    """``dWa[j, k] = sum_n A[j, n] DZ[zr + k, n]``, summed sample after sample."""
+    for j in range(A.shape[0]):
+        for k in range(n_out):
+            s = ZERO
+            for n in range(N):
+                s += A[j, n] * DZ[zr + k, n]
+            g[owa + j * n_out + k] = s
+
+
+# -- batch normalization (Ioffe & Szegedy 2015; torch.nn.BatchNorm1d's arithmetic) -------------------------
+@njit(cache=True, inline="always", error_model="numpy")
+def bn_train(X, xr, Y, u0, XH, INV, width, N, bn, st, U, eps, momentum):
+    """Training mode on units ``u0..u0+width`` (rows ``xr..`` of ``X`` in, rows ``u0..`` of ``Y`` out; ``Y`` may be
+    ``X``): ``Y = gamma (X - mean) / sqrt(var + eps) + beta`` with the minibatch's mean and biased variance (the
+    fixed-order sums), ``XH`` the normalised values and ``INV`` kept for :func:`bn_back`, and the running statistics
+    moved towards the minibatch's mean and unbiased variance, ``r <- (1 - m) r + m x``.  ``N >= 2``."""
+    fN, fN1 = F32(N), F32(N - 1)
+    keep = ONE - momentum
+    for j in range(width):
+        u = u0 + j
+        mean = rowsum(X, xr + j, N) / fN
+        for n in range(N):
+            XH[u, n] = X[xr + j, n] - mean
+        ss = dot(XH, u, XH, u, N)
+        inv = ONE / F32(math.sqrt(ss / fN + eps))
+        g, b = bn[u], bn[U + u]
+        for n in range(N):
+            xh = XH[u, n] * inv
+            XH[u, n] = xh
+            Y[u, n] = g * xh + b
+        INV[u] = inv
+        st[u] = keep * st[u] + momentum * mean
+        st[U + u] = keep * st[U + u] + momentum * (ss / fN1)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def bn_eval(X, xr, Y, u0, width, N, bn, st, U, eps):
+    """Inference mode, the running statistics: ``Y = X k + (beta - mean k)``, ``k = gamma / sqrt(var + eps)``."""
+    for j in range(width):
+        u = u0 + j
+        k = bn[u] * (ONE / F32(math.sqrt(st[U + u] + eps)))
+        c = bn[U + u] - st[u] * k
+        for n in range(N):
+            Y[u, n] = X[xr + j, n] * k + c
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def bn_back(D, XH, INV, u0, width, N, bn, gb, U, need_dx):
+    """Backward of :func:`bn_train` on units ``u0..u0+width`` (rows of ``D`` and ``XH``): ``dgamma = sum_n D XH``,
+    ``dbeta = sum_n D`` into ``gb``, and, with ``need_dx``, ``D <- gamma INV ((D - dbeta / N) - XH dgamma / N)``."""
+    fN = F32(N)
+    for j in range(width):
+        u = u0 + j
+        db = rowsum(D, u, N)
+        dg = dot(D, u, XH, u, N)
+        gb[u] = dg
+        gb[U + u] = db
+        if need_dx:
+            k = bn[u] * INV[u]
+            mb, mg = db / fN, dg / fN
+            for n in range(N):
+                D[u, n] = k * ((D[u, n] - mb) - XH[u, n] * mg)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def bn_layer(X, xr, Y, u0, XH, INV, width, N, bn, st, U, eps, momentum, mode):
+    if mode == BN_TRAIN:
+        bn_train(X, xr, Y, u0, XH, INV, width, N, bn, st, U, eps, momentum)
+    else:
+        bn_eval(X, xr, Y, u0, width, N, bn, st, U, eps)
+
+
+# -- a network ------------------------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
+def forward(th, T, X, A, Z, H, N, upto, bn, st, XH, INV, mode, eps, momentum):
+    """The network of table ``T`` and parameters ``th`` on inputs ``X [ds, N]`` (and the action ``A [da, N]`` of a
+    critic), its first ``upto`` layers: pre-activations into ``Z``, activations into ``H`` (its output: the last
+    layer's rows of ``H``).  ``mode``: batch normalization off, in training mode (the minibatch's statistics; the
+    running ones ``st`` moved) or in inference mode; ``bn``, ``st``, ``XH``, ``INV`` are read only when it is on."""
+    ds = X.shape[0]
+    U = bn.shape[0] // 2
+    src, sr = X, 0
+    if mode != BN_OFF:  # the input normalised into rows 0..ds of Z
+        bn_layer(X, 0, Z, 0, XH, INV, ds, N, bn, st, U, eps, momentum, mode)
+        src = Z
+    for l in range(upto):
+        n_in, n_out, r = T[l, T_IN], T[l, T_OUT], T[l, T_ROW]
+        dense(th, T[l, T_W], T[l, T_B], src, sr, n_in, n_out, Z, r, N)
+        if T[l, T_WA] >= 0:
+            join_action(th, T[l, T_WA], A, n_out, Z, r, N)
+        if mode != BN_OFF and T[l, T_BN]:
+            bn_layer(Z, r, Z, r, XH, INV, n_out, N, bn, st, U, eps, momentum, mode)
+        activate(Z, H, r, n_out, N, T[l, T_ACT])
+        src, sr = H, r
+
+
+@njit(cache=True, error_model="numpy")
+def backward(th, T, X, A, Z, H, D, g, N, top, bn, XH, INV, gb, bn_on):
+    """The gradient ``g`` (the flat layout) of the loss whose ``dL/dz`` of layer ``top`` is in ``D``'s rows (after
+    :func:`forward`, ``Z`` and ``H`` kept), layers ``top..0``; with ``bn_on`` (the forward pass in training mode)
+    the normalization's ``dgamma``, ``dbeta`` into ``gb``, the normalised layers' biases and the input's betas held
+    at zero (their gradients written 0: beta replaces a bias, and the next layer's normalization removes any shift
+    of the input)."""
+    ds = X.shape[0]
+    U = bn.shape[0] // 2
+    for l in range(top, -1, -1):
+        n_in, n_out, r = T[l, T_IN], T[l, T_OUT], T[l, T_ROW]
+        src, sr = (H, T[l - 1, T_ROW]) if l > 0 else ((Z, 0) if bn_on else (X, 0))
+        grad_dense(g, T[l, T_W], T[l, T_B], src, sr, D, r, n_in, n_out, N)
+        if T[l, T_WA] >= 0:
+            grad_action(g, T[l, T_WA], A, D, r, n_out, N)
+        if bn_on and T[l, T_BN]:
+            for j in range(n_out):
+                g[T[l, T_B] + j] = ZERO
+        if l > 0:
+            pr = T[l - 1, T_ROW]
+            back_dense(th, T[l, T_W], D, r, n_in, n_out, D, pr, N, False)
+            back_act(D, Z, H, pr, n_in, N, T[l - 1, T_ACT])
+            if bn_on and T[l - 1, T_BN]:
+                bn_back(D, XH, INV, pr, n_in, N, bn, gb, U, True)
+        elif bn_on:  # the input's normalization: its gammas' gradient
+            back_dense(th, T[0, T_W], D, r, ds, n_out, D, 0, N, False)
+            bn_back(D, XH, INV, 0, ds, N, bn, gb, U, False)
+            for q in range(ds):
+                gb[U + q] = ZERO
+
+
+@njit(cache=True, error_model="numpy")
+def action_grad(th, T, Z, H, D, DA, N):
+    """``DA[j, n] = dQ/da_j`` of the critic of table ``T`` at the action its last :func:`forward` joined (at least
+    up to its last hidden layer): ``sum_k act'(z_k) (dQ/dh_k Wa[j, k])`` over the units ``k`` of the layer the
+    action joins, ``dQ/dh`` by the backward pass from the output (``D`` its scratch)."""
+    out = T.shape[0] - 1
+    ja = 0
+    while T[ja, T_WA] < 0:
+        ja += 1
+    r, c, kind, owa = T[ja, T_ROW], T[ja, T_OUT], T[ja, T_ACT], T[ja, T_WA]
+    wo = T[out, T_W]
+    if ja == out - 1:  # the action joins the last hidden layer (the paper's critic): dQ/dh = W_out, the same for every sample
+        for j in range(DA.shape[0]):
+            for n in range(N):
+                DA[j, n] = ZERO
+            for k in range(c):
+                w = th[wo + k] * th[owa + j * c + k]
+                for n in range(N):
+                    DA[j, n] += d_act(Z[r + k, n], H[r + k, n], kind) * w
+        return
+    rl, cl = T[out - 1, T_ROW], T[out - 1, T_OUT]
+    for k in range(cl):
+        for n in range(N):
+            D[rl + k, n] = th[wo + k]
+    for l in range(out - 1, ja, -1):  # dQ/dh of layer l-1 from layer l's
+        back_act(D, Z, H, T[l, T_ROW], T[l, T_OUT], N, T[l, T_ACT])
+        back_dense(th, T[l, T_W], D, T[l, T_ROW], T[l, T_IN], T[l, T_OUT], D, T[l - 1, T_ROW], N, False)
+    for j in range(DA.shape[0]):
+        for n in range(N):
+            DA[j, n] = ZERO
+        for k in range(c):
+            wa = th[owa + j * c + k]
+            for n in range(N):
+                DA[j, n] += d_act(Z[r + k, n], H[r + k, n], kind) * (D[r + k, n] * wa)
+
+
+# -- the steps of an update ---------------------------------------------------------------------------------
+@njit(cache=True, inline="always", error_model="numpy")
+def gather(buf, idx, l, k, N, S, A, R, Dn, S2):
+    """Minibatch ``k`` of learner ``l`` (``buf[idx[l, kN:(k+1)N]]``, replay rows ``s | a | r | s' | done``), samples
+    innermost: ``S``, ``A``, ``R``, ``Dn``, ``S2``."""
+    ds, da = S.shape[0], A.shape[0]
+    cR, cS2, cD = ds + da, ds + da + 1, 2 * ds + da + 1
+    for n in range(N):
+        i = idx[l, k * N + n]
+        for q in range(ds):
+            S[q, n] = buf[i, q]
+            S2[q, n] = buf[i, cS2 + q]
+        for j in range(da):
+            A[j, n] = buf[i, ds + j]
+        R[n] = buf[i, cR]
+        Dn[n] = buf[i, cD]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def optimiser_step(th, g, m, v, use_sgd, lr, lr_t, b1c, b2, b2c, bc2_sqrt, eps):
+    """Adam's step (``lr_t`` the bias-corrected rate) or, with ``use_sgd``, plain SGD's (``lr``)."""
+    if use_sgd:
+        sgd(th, g, lr)
+    else:
+        adam(th, g, m, v, lr_t, b1c, b2, b2c, bc2_sqrt, eps)
+
+
+@njit(cache=True, error_model="numpy")
+def critic_grad(th, T, S, A, Y, Z, H, D, g, N, scale, l2x2, bn, st, XH, INV, gb, bn_mode, bn_eps, bn_m):
+    """The gradient ``g`` of a critic's ``mean_N (Q(s, a) - y)^2`` (``scale``: its ``dL/dQ = (Q - y) scale``, 2/N;
+    SAC's half-MSE 1/N), plus ``l2 (|W2|^2 + |b2|^2)`` on its second layer (``l2x2 = 2 l2``; not the action's
+    weights); the critic in training mode when it has batch normalization."""
+    out = T.shape[0] - 1
+    forward(th, T, S, A, Z, H, N, out + 1, bn, st, XH, INV, bn_mode, bn_eps, bn_m)
+    r = T[out, T_ROW]
+    for n in range(N):
+        D[r, n] = (H[r, n] - Y[n]) * scale
+    backward(th, T, S, A, Z, H, D, g, N, out, bn, XH, INV, gb, bn_mode == BN_TRAIN)
+    if l2x2 != ZERO:
+        w2, b2, n2 = T[1, T_W], T[1, T_B], T[1, T_OUT]
+        for k in range(n2):
+            g[b2 + k] += l2x2 * th[b2 + k]
+        for p in range(w2, w2 + T[1, T_IN] * n2):
+            g[p] += l2x2 * th[p]
+
+
+@njit(cache=True, error_model="numpy")
+def dpg_grad(tha, Ta, thc, Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, invert, lo, hi, scale,
+             bna, sta, XHa, INVa, gba, bnc, stc, XHc, INVc, bn_mode, bn_eps, bn_m):  # fmt: skip
+    """The gradient ``ga`` of an actor's ``-mean_N Q(s, mu(s))`` through the critic ``thc`` (the deterministic policy
+    gradient; ``scale = -1/N``), ``dQ/da`` scaled with ``invert`` by the room left towards the bound it pushes to
+    (Hausknecht & Stone's inverting gradients, bounds ``[lo, hi]``).  With batch normalization the actor in training
+    mode and the critic in inference mode."""
+    out = Ta.shape[0] - 1
+    da, ro = API.shape[0], Ta[out, T_ROW]
+    forward(tha, Ta, S, S, Za, Ha, N, out + 1, bna, sta, XHa, INVa, bn_mode, bn_eps, bn_m)
+    for j in range(da):
+        for n in range(N):
+            API[j, n] = Ha[ro + j, n]
+    forward(thc, Tc, S, API, Zc, Hc, N, Tc.shape[0] - 1, bnc, stc, XHc, INVc, BN_EVAL if bn_mode != BN_OFF else BN_OFF, bn_eps, bn_m)
+    action_grad(thc, Tc, Zc, Hc, Dc, DA, N)
+    span = hi - lo
+    for j in range(da):
+        for n in range(N):
+            dqa = DA[j, n]
+            if invert:
+                a_jn = API[j, n]
+                dqa = dqa * (hi - a_jn) / span if dqa > ZERO else dqa * (a_jn - lo) / span
+            Da[ro + j, n] = dqa * scale
+    back_act(Da, Za, Ha, ro, da, N, Ta[out, T_ACT])
+    backward(tha, Ta, S, S, Za, Ha, Da, ga, N, out, bna, XHa, INVa, gba, bn_mode == BN_TRAIN)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def scratch(T, N):
+    """Empty tapes ``Z``, ``H``, ``D`` ``[R, N]`` for a network of table ``T``."""
+    R = T[T.shape[0] - 1, T_ROW] + T[T.shape[0] - 1, T_OUT]
+    return np.empty((R, N), F32), np.empty((R, N), F32), np.empty((R, N), F32)
