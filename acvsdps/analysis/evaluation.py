@@ -3,7 +3,8 @@
 configuration, beside published numbers (``acvsdps/data/published.toml``).
 
 * An **evaluation point** is one test of one run: its K test episodes, logged at the same counted
-  interaction; its score is their mean return (:func:`evaluation_points`).
+  interaction; its score is their mean return (:func:`acvsdps.analysis.episodes.evaluation_points`,
+  where the ``test`` view of the episodes is made).
 * A run's **final score** is the score of its last evaluation point (the run's end); a configuration's
   is the statistic of its runs' final scores (the options' ``stat``) with a percentile-bootstrap CI over
   runs (:func:`final_table`).
@@ -17,40 +18,10 @@ import numpy as np
 import pandas as pd
 
 from acvsdps.analysis.curves import bootstrap_ci, statistic
-from acvsdps.analysis.episodes import RUN_KEYS, ordered_labels, with_labels
+from acvsdps.analysis.episodes import RUN_KEYS, evaluation_points, ordered_labels, with_labels
 from acvsdps.presets import data_file
 
 PUBLISHED = "published.toml"
-#: The columns an evaluation point averages over its test episodes (``reached_goal``: all of them).
-MEAN_COLUMNS = ("length", "episode_return", "discounted_return", "fitness", "action_abs_mean", "saturated_frac")
-
-
-def evaluation_points(rows: pd.DataFrame) -> pd.DataFrame:
-    """The ``phase=test`` rows of ``rows`` collapsed to one row per run and evaluation point (the same
-    ``env_steps``): the first row's columns, :data:`MEAN_COLUMNS` averaged over its test episodes,
-    ``reached_goal`` true when every one reached the goal, ``tests`` the number of episodes and
-    ``return_std`` the standard deviation of their returns (ddof 0)."""
-    t = rows[rows["phase"] == "test"] if "phase" in rows.columns else rows.iloc[:0]
-    if t.empty:
-        out = t.copy()
-        out["tests"] = pd.Series(dtype=np.int64)
-        out["return_std"] = pd.Series(dtype=float)
-        return out
-    keys = [k for k in RUN_KEYS if k in t.columns] + ["env_steps"]
-    t = t.sort_values(keys + ["episode"], kind="stable")
-    code = t.groupby(keys, sort=False, observed=True, dropna=False).ngroup().to_numpy()
-    start = np.flatnonzero(np.r_[True, code[1:] != code[:-1]])
-    n = np.diff(np.r_[start, len(t)])
-    out = t.iloc[start].copy()
-    for c in MEAN_COLUMNS:
-        if c in t.columns:
-            out[c] = np.add.reduceat(t[c].to_numpy(dtype=float), start) / n
-    ret = t["episode_return"].to_numpy(dtype=float)
-    mean = np.repeat(np.add.reduceat(ret, start) / n, n)
-    out["return_std"] = np.sqrt(np.add.reduceat((ret - mean) ** 2, start) / n)
-    out["reached_goal"] = np.logical_and.reduceat(t["reached_goal"].to_numpy(dtype=bool), start)
-    out["tests"] = n
-    return out
 
 
 def final_scores(df: pd.DataFrame) -> pd.DataFrame:

@@ -28,7 +28,7 @@ class AnalysisError(ConfigError):
 #:  optional evals, CMA-ES's mean);  ``candidates`` and ``mean`` are aliases of ``train`` and ``eval``
 #:  named after what CMA-ES logs.  Another algorithm without ``episodes``: its ``paper_phase`` in ``paper``.
 #:  ``test``: every algorithm's test episodes of ``--eval-episodes K`` (fixed starts), one row per
-#:  evaluation point: the mean of its K episodes (:func:`acvsdps.analysis.evaluation.evaluation_points`).
+#:  evaluation point: the mean of its K episodes (:func:`acvsdps.analysis.episodes.evaluation_points`).
 EPISODE_VIEWS: tuple[str, ...] = ("paper", "train", "eval", "candidates", "mean", "test")
 
 EPISODE_DESCRIPTIONS = {

@@ -299,8 +299,6 @@ def owners(setting: str) -> list[Algorithm]:
 
 def get_backend(name: str):
     """The backend class of the algorithm registered under ``name`` (:mod:`acvsdps.core.registry`)."""
-    from acvsdps.core.registry import ALGORITHMS, load_builtins
-
     load_builtins()
     try:
         entry = ALGORITHMS[name]

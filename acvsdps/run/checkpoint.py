@@ -33,6 +33,8 @@ import numpy as np
 
 from acvsdps import PACKAGE
 from acvsdps.core.errors import CheckpointError
+from acvsdps.run.logs import write_temporary
+from acvsdps.run.versions import library_version, numeric_versions  # noqa: F401  (checkpoint.numeric_versions: the runner's and tests' name)
 
 FILE = "_checkpoint.npz"
 FORMAT = 1
@@ -58,34 +60,6 @@ def code_fingerprint() -> str:
     return _FINGERPRINT
 
 
-def library_version(name: str) -> str:
-    """An installed library's version, read from its distribution's metadata when it is not imported yet:
-    importing pycma only for its ``__version__`` imported SciPy's stats and Matplotlib with it, 2.3 s of
-    every DDPG process's start.  The same string as the module's ``__version__`` (tests/test_logs_cli.py)."""
-    import importlib.metadata
-    import sys
-
-    mod = sys.modules.get(name)
-    if mod is not None and hasattr(mod, "__version__"):
-        return str(mod.__version__)
-    try:
-        return importlib.metadata.version(name)
-    except importlib.metadata.PackageNotFoundError:  # on the path without its metadata: ask the module
-        import importlib
-
-        return str(importlib.import_module(name).__version__)
-
-
-def numeric_versions() -> dict[str, str]:
-    """The versions whose change could change a run's numbers."""
-    import platform
-
-    import numba
-    import torch
-
-    return {"python": platform.python_version(), "numpy": np.__version__, "torch": torch.__version__, "numba": numba.__version__, "cma": library_version("cma")}
-
-
 def path_of(run_dir: Path) -> Path:
     return Path(run_dir) / FILE
 
@@ -99,8 +73,6 @@ def save(run_dir: Path, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> 
     blob = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     buf = io.BytesIO()
     np.savez(buf, **{_META: blob}, **arrays)
-    from acvsdps.run.logs import write_temporary
-
     tmp = write_temporary(path, buf.getbuffer())  # a full disk: the previous checkpoint stays, no temporary file
     pause = float(os.environ.get("ACVSDPS_TEST_CHECKPOINT_PAUSE", "0") or 0)
     if pause > 0:  # tests only: widen the window in which a kill lands during the write (before the commit)

@@ -33,6 +33,7 @@ import pyarrow.parquet as pq
 from acvsdps import PACKAGE
 from acvsdps.config import TrainSpec
 from acvsdps.core.errors import ConfigError
+from acvsdps.run.versions import library_version
 
 EPISODES = "episodes.parquet"
 META = "_run.json"
@@ -356,7 +357,6 @@ def versions() -> dict[str, str]:
     import torch
 
     from acvsdps import __version__
-    from acvsdps.run.checkpoint import library_version
 
     return {
         "acvsdps": __version__,
