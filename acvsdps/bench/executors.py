@@ -22,7 +22,8 @@ from pathlib import Path
 def _sweep(executor: str, out: Path, args) -> tuple[float, list]:
     from acvsdps.algos.cmaes.settings import DEFAULT_CMAES_GENERATIONS
     from acvsdps.algos.ddpg.settings import DEFAULT_DDPG_BUDGET
-    from acvsdps.run.sweep import expand_grid, run_sweep
+    from acvsdps.run.grid import expand_grid
+    from acvsdps.run.sweep import run_sweep
 
     budget = int(DEFAULT_DDPG_BUDGET * args.budget_scale)
     gens = max(1, int(DEFAULT_CMAES_GENERATIONS * args.budget_scale))

@@ -293,12 +293,12 @@ def config_settings(c: Config) -> tuple[str, dict[str, Any]]:
 def sweep_grid(study: Study, seeds: str, budget: Mapping[str, int] | None = None, generations: int | None = None,
                **common: Any) -> list:  # fmt: skip
     """The jobs of ``acvsdps sweep --study NAME``: each configuration the study runs (:meth:`Study.planned`)
-    expanded by :func:`acvsdps.run.sweep.expand_grid` on ``seeds`` - one grid, one sweep, resumable as any.
+    expanded by :func:`acvsdps.run.grid.expand_grid` on ``seeds`` - one grid, one sweep, resumable as any.
     ``budget`` (algorithm -> interactions) and ``generations`` replace the study's own (a smaller run of the same
     grid); ``common``: expand_grid's other keywords (``engine``, ``device``).  A configuration's size names its
     controller (``linear``, ``dmpK``: ``--controller``, ``--basis``), its ``minibatches`` DDPG's setting."""
     from acvsdps.core.registry import get as get_algorithm
-    from acvsdps.run.sweep import expand_grid
+    from acvsdps.run.grid import expand_grid
 
     specs = []
     for p in study.planned():
