@@ -89,7 +89,7 @@ def read_settings_file(path: str | None, algos: list[str]) -> SettingsFile:
     """Read ``path`` (TOML) for the algorithms ``algos`` of a command.  One-line :class:`ConfigError` for a
     file that cannot be read or parsed, a table that is not one of ``algos``, a setting that none of them
     (or not that table's algorithm) has, or a value that is not one of the setting's type."""
-    from acvsdps.cli import setting_values
+    from acvsdps.cli.settings import setting_values
     from acvsdps.core import registry
 
     if path is None:
