@@ -48,7 +48,7 @@ setup: $(VENV)/.compiled
 
 # ruff (pyproject.toml's [tool.ruff]) and the layers' import contracts (its [tool.importlinter]; docs/design.md)
 lint: $(VENV)/.installed
-	$(VENV)/bin/ruff check acvsdps tests benchmarks
+	$(VENV)/bin/ruff check acvsdps tests
 	$(VENV)/bin/lint-imports
 
 test: setup lint

@@ -453,13 +453,11 @@ def test_cma_diagonal_reaches_pycma(tmp_path):
     assert len(metas) == 1 and metas[0]["config"]["settings"]["diagonal"] is True
 
 
-@pytest.mark.parametrize("script", ["compare_runs", "learning", "scaling"])
+@pytest.mark.parametrize("script", ["compare_runs", "learning", "ddpg_scaling"])
 def test_the_benchmark_scripts_import_what_the_package_has(script):
-    """benchmarks/*.py run outside the package and its tests: importing each (its main is guarded) fails on
-    a module that moved or went away (the layered tree's move had left three of them importing old paths)."""
-    import importlib.util
-    from pathlib import Path
+    """The scripts of acvsdps.bench run as ``python -m acvsdps.bench.NAME``, imported by nothing else: importing
+    each (its main is guarded) fails on a module that moved or went away (the layered tree's move had left three
+    of them, then in a top-level benchmarks/ folder, importing old paths)."""
+    import importlib
 
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{script}.py"
-    spec = importlib.util.spec_from_file_location(f"benchmark_{script}", path)
-    spec.loader.exec_module(importlib.util.module_from_spec(spec))
+    importlib.import_module(f"acvsdps.bench.{script}")

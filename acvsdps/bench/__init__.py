@@ -29,6 +29,12 @@ The modules (no import cycle among them: none reads a name from this ``__init__`
 * :mod:`acvsdps.bench.output`: what both studies share on their way out (the ``--json`` check, the console);
 * :mod:`acvsdps.bench.peers`: the peers; :mod:`acvsdps.bench.executors`: local vs Ray executors.
 
+Scripts beside them, each run as ``python -m acvsdps.bench.NAME`` and imported by nothing else:
+:mod:`acvsdps.bench.compare_runs` (did learning change? two runs folders of the same grid compared
+statistically), :mod:`acvsdps.bench.learning` (does it learn? a runs folder summarised) and
+:mod:`acvsdps.bench.ddpg_scaling` (DDPG's cost per learner-step by seeds, actor size and minibatches, both
+engines; ``docs/performance.md``), as is :mod:`acvsdps.bench.stats` (``make bench-stats``).
+
 This ``__init__`` holds no code: it re-exports the public names of compare, scaling and child, so that
 ``acvsdps.bench.run_bench`` and the like keep their old address.
 """

@@ -1,6 +1,6 @@
 """How DDPG's cost grows with seeds per job, actor size and minibatches, for both engines.
 
-    python benchmarks/scaling.py --out docs/performance      # scaling.json, scaling.png, a Markdown table
+    python -m acvsdps.bench.ddpg_scaling --out docs/performance      # scaling.json, scaling.png, a Markdown table
 
 Each point is one DDPG job on the paper's car, run in this process on one core after a warm-up,
 measured as microseconds per learner-step (wall time / (seeds x interactions per seed)): the time one

@@ -1,7 +1,7 @@
 """Does it learn?  Summarise a runs folder: per configuration, over its seeds, the fraction of runs that
 reached the goal, the interactions to the first success, and where the policy ended.
 
-    python benchmarks/learning.py runs_full            # a Markdown table on stdout
+    python -m acvsdps.bench.learning runs_full            # a Markdown table on stdout
 
 "Reached the goal" / "first success" use the episodes the paper plots: DDPG's (noisy) training episodes,
 CMA-ES's candidate episodes (counted) -- and, for CMA-ES, also the distribution mean's evaluation.

@@ -1,6 +1,6 @@
 """Did learning change?  Compare two runs folders of the same grid, configuration by configuration.
 
-    python benchmarks/compare_runs.py OLD_RUNS NEW_RUNS        # a Markdown table on stdout
+    python -m acvsdps.bench.compare_runs OLD_RUNS NEW_RUNS        # a Markdown table on stdout
 
 Used when the numerics change (a new engine, a new kernel): the new runs are not bit-identical to the
 old ones, so the question is whether they are the same *distribution*.  Per configuration (label) and
@@ -99,5 +99,5 @@ def markdown(t: pd.DataFrame) -> str:
 
 if __name__ == "__main__":
     if len(sys.argv) != 3:
-        sys.exit("usage: python benchmarks/compare_runs.py OLD_RUNS NEW_RUNS")
+        sys.exit("usage: python -m acvsdps.bench.compare_runs OLD_RUNS NEW_RUNS")
     print(markdown(compare(sys.argv[1], sys.argv[2])))
