@@ -18,7 +18,7 @@ unexport PYTHONDONTWRITEBYTECODE
 
 help:
 	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 4 minutes after the first set-up, which installs and compiles for about 9)"
-	@echo "make lint       ruff, and the layers' import contracts (import-linter); part of make test"
+	@echo "make lint       ruff, the layers' import contracts (import-linter) and the import-cycle check (tests/check_cycles.py); part of make test"
 	@echo "make test       set up, lint and run the default test suite (about 5 minutes on 2 cores, set-up excluded; TEST_WORKERS=0: one process)"
 	@echo "make test-slow  the long checks (pytest -m slow): learning, 28 real kill trials, sweeps stopped by signals (about 10 minutes)"
 	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
@@ -46,10 +46,12 @@ $(VENV)/.compiled: $(VENV)/.installed $(shell $(PYTHON) -c "import sys; sys.path
 
 setup: $(VENV)/.compiled
 
-# ruff (pyproject.toml's [tool.ruff]) and the layers' import contracts (its [tool.importlinter]; docs/design.md)
+# ruff (pyproject.toml's [tool.ruff]), the layers' import contracts (its [tool.importlinter]; docs/design.md) and no
+# import cycle, inside a layer either (tests/check_cycles.py: grimp's graph, imports inside functions counted)
 lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check acvsdps tests
 	$(VENV)/bin/lint-imports
+	$(PY) tests/check_cycles.py
 
 test: setup lint
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
