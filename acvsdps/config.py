@@ -1,7 +1,7 @@
 """Typed, frozen configuration: size presets, protocols and the resolved spec of one training job.
 
-Every constant of ``shared/spec.md`` lives here (or in :mod:`acvsdps.envs.mountaincar` for the dynamics), each
-with a comment pointing at its row of the spec.  A *protocol* is a named bundle of settings; every
+Every constant of the tool's specification (cited by section, "spec §N": ``docs/deviations.md``) lives here (or in
+:mod:`acvsdps.envs.constants` for the dynamics), each with a comment pointing at its section of the spec.  A *protocol* is a named bundle of settings; every
 difference between the paper text (``paper``) and the original 2016 code (``original``) is one
 named field of an algorithm's settings dataclass (in its folder: :mod:`acvsdps.algos.ddpg.settings`...).
 """

@@ -3,7 +3,7 @@
 Every episode's ``wall_time_s`` is its **job's** clock (``docs/schema.md``): seconds since the job started,
 shared by all the seeds that ran together in it (a ``train`` command, or one job of a sweep; a resumed run's
 clock goes on from its checkpoint's).  A batched job steps its seeds together, so the clock says how long the
-*batch* took, not a seed.  A seed's wall time here is its **share** of that clock (``docs/deviations.md`` 90):
+*batch* took, not a seed.  A seed's wall time here is its **share** of that clock (``docs/deviations.md`` 88):
 every stretch of the job's time is divided equally among the seeds of the job still running then - the job's
 ``seeds_in_job`` (``_run.json``), less those whose last record came earlier.  For a job of ``n`` seeds that
 all run to the end it is the job's clock divided by ``n``; a seed running alone keeps the clock as is; the

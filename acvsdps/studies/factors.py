@@ -24,7 +24,7 @@ from acvsdps.studies.paper2016 import CMAES_5, COLORS, DDPG_X1_5, DDPG_X4_5, THR
 
 #: The paper's budgets (spec §6): DDPG 200,000 interactions, CMA-ES 200 generations.
 DDPG_BUDGET, CMAES_GENERATIONS = 200_000, 200
-#: The critic rungs' real episodes per generation (``critic_runs``; deviation 97): a third of pycma's 15 (the critic ranks
+#: The critic rungs' real episodes per generation (``critic_runs``; deviation 95): a third of pycma's 15 (the critic ranks
 #: the other ten), and one (the critic ranks them all).
 IN_PART, WHOLLY = 5, 1
 
@@ -52,7 +52,7 @@ RUNGS: tuple[Rung, ...] = (
          "the control of the next rung: the same pre-selection with the critic's ranks replaced by a random order (no critic), "
          "so that what running fewer candidates does alone is measured",
          Config("cmaes", "5x5", settings=(("critic_runs", IN_PART), ("ranker", "random"))),
-         "deviation 98 (the control of a surrogate's pre-selection)",
+         "deviation 96 (the control of a surrogate's pre-selection)",
          changes=f"{IN_PART} real episodes per generation instead of 15 (the first generation: 15); the other 10 candidates told "
                  "after them in a random order",
          generations=CMAES_GENERATIONS, color="#c49c94"),
@@ -61,7 +61,7 @@ RUNGS: tuple[Rung, ...] = (
          f"first runs only the {IN_PART} of its 15 candidates that a critic ranks best, the other 10 ranked by the critic alone; the "
          "critic is DDPG's, learned from every transition the seed's episodes produced",
          Config("cmaes", "5x5", settings=(("critic_runs", IN_PART),)),
-         "the paper §5; surrogate pre-selection (Emmerich et al. 2002); DDPG's critic and its actor objective (§2.1); deviations 95-98",
+         "the paper §5; surrogate pre-selection (Emmerich et al. 2002); DDPG's critic and its actor objective (§2.1); deviations 93-96",
          changes=f"{IN_PART} real episodes per generation instead of 15 (the first generation: 15); the candidates not run take the "
                  "ranks after those run, in the critic's order (its mean Q(s, mu(s)) over 1,000 replay states); one critic update "
                  "(minibatch 64) per real interaction, towards the search's mean policy",
@@ -69,14 +69,14 @@ RUNGS: tuple[Rung, ...] = (
     Rung("CMA-ES, 1 of 15 run, at random",
          "the control of the next rung: one candidate per generation run, the order of the 15 random (no critic)",
          Config("cmaes", "5x5", settings=(("critic_runs", WHOLLY), ("ranker", "random"))),
-         "deviation 98",
+         "deviation 96",
          changes="1 real episode per generation instead of 15 (the first generation: 15); the ranks told carry no information",
          generations=CMAES_GENERATIONS, color="#dbdb8d"),
     Rung("CMA-ES, wholly ranked by a critic",
          "the critic, wholly: each generation after the first the critic ranks all 15 candidates and only its best is run (its real "
          "fitness is not needed to rank it: its episode feeds the critic)",
          Config("cmaes", "5x5", settings=(("critic_runs", WHOLLY),)),
-         "the paper §5; deviations 95-98",
+         "the paper §5; deviations 93-96",
          changes="1 real episode per generation instead of 15 (the first generation: 15); the update follows the critic's ranks alone",
          generations=CMAES_GENERATIONS, color="#e6550d"),
     Rung("DDPG, gradient-free actor",
