@@ -1,14 +1,20 @@
 """The compiled kernels' cache is keyed on every kernel module's contents (acvsdps.numba_cache_dir): numba alone
 keys a cached function on its own file, so a function that inlines a building block of another module kept
-stale compiled code after that module changed."""
+stale compiled code after that module changed.  And a kernel is compiled when it first runs, by the run that runs
+it: the set-up and a sweep's driver compile nothing, ``acvsdps.algos.warm_up`` (``make compile``, for the tests)
+compiles what it is asked to."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 from acvsdps import PACKAGE, numba_cache_dir
+
+TESTS = str(Path(__file__).parent)
 
 
 def test_a_change_to_any_kernel_module_gives_another_cache_and_others_do_not(tmp_path):
@@ -44,3 +50,56 @@ def test_numba_uses_it_unless_the_user_chose_a_cache():
     env = {"NUMBA_CACHE_DIR": "/tmp/acvsdps-user-choice", "PATH": ""}
     got = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout.strip()
     assert got == "/tmp/acvsdps-user-choice"
+
+
+def compiled(cache: Path) -> set[str]:
+    """The functions numba compiled into the cache folder ``cache`` (its index files: ``kernels.mc_rollout-511.py311.nbi``)."""
+    return {f.name.split("-")[0].split(".")[-1] for f in cache.rglob("*.nbi")}
+
+
+#: What the paper's car needs whatever the algorithm: acting, the car's step, the compiled rollouts (warm_up's shared part)
+SHARED = {"policy_actions", "mc_step_rows", "mc_rollout"}
+
+
+def test_a_sweep_compiles_the_kernels_its_jobs_run_and_no_other(tmp_path):
+    """A CMA-ES sweep on the paper's car compiles its rollouts' kernel and nothing else: not DDPG's, TD3's or SAC's
+    updates, as the driver's warm-up of every algorithm did (4 min 50 s of CPU on 2 cores, for any sweep)."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    cmd = [sys.executable, "-m", "acvsdps", "sweep", "--algos", "cmaes", "--sizes", "5x5", "--seeds", "0", "--generations", "1"]
+    cmd += ["--out", str(tmp_path / "runs"), "-q"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert compiled(tmp_path / "cache") == {"mc_rollout"}
+
+
+#: A plug-in whose kernels' warm-up only says which process ran it
+TINY = """
+import os
+from pathlib import Path
+import toy_algorithm
+from acvsdps.core.registry import Algorithm, register
+
+def warm():
+    (Path(os.environ["WARMED"]) / f"tiny-{os.getpid()}").touch()
+
+register(Algorithm(name="tiny", display="Tiny", backend="toy_algorithm:ToySearch", settings=toy_algorithm.ToySettings, warm_up="tiny_warm:warm"))
+"""
+
+
+def test_warm_up_compiles_the_algorithms_asked_for_in_as_many_processes(tmp_path):
+    """warm_up(names) compiles the shared kernels and those algorithms' own only (here a plug-in's and CMA-ES's, which
+    has none: no DDPG kernel); with 2 processes the plug-in's part runs in another process than the caller, with 1
+    in the caller."""
+    (tmp_path / "tiny_warm.py").write_text(TINY)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "WARMED": str(tmp_path / "warmed"), "ACVSDPS_PLUGINS": "tiny_warm",
+           "PYTHONPATH": os.pathsep.join([str(tmp_path), TESTS, os.environ.get("PYTHONPATH", "")])}  # fmt: skip
+    for processes in (2, 1):  # the second loads the shared kernels the first compiled
+        (tmp_path / "warmed").mkdir()
+        code = f"import os; from acvsdps.algos import warm_up; warm_up(['tiny', 'cmaes'], processes={processes}); print(os.getpid())"
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        assert compiled(tmp_path / "cache") == SHARED
+        (warmed,) = [int(f.name.split("-")[1]) for f in (tmp_path / "warmed").iterdir()]
+        assert (warmed == int(proc.stdout.split()[-1])) == (processes == 1), processes
+        shutil.rmtree(tmp_path / "warmed")
+

@@ -236,29 +236,21 @@ class _DoneAtOnce:
         return events
 
 
-def test_the_driver_compiles_the_numba_kernels_only_for_jobs_on_this_machine(tmp_path, monkeypatch):
-    """The rule (sweep.warms_up_here), and the sweep following it: a numba job in a local worker or on
-    the local Ray instance (this machine's disk cache) is compiled for once on the driver first; on a
-    cluster (``--address``) it is not, nor is a torch job anywhere."""
+def test_the_driver_compiles_no_kernel_for_the_local_instance_nor_a_cluster(tmp_path, monkeypatch):
+    """A Ray sweep's driver compiles nothing, on its own instance or with ``--address``: each task compiles (or loads
+    from its node's numba cache) the kernels it runs when it first runs them (tests/test_kernel_cache.py: what a local
+    sweep compiles)."""
     pytest.importorskip("ray", reason=NO_RAY)
     from acvsdps.run import ray_executor
-    from acvsdps.run.sweep import warms_up_here
 
     numba_job = expand_grid(algos="cmaes", seeds="0", generations=1)
-    torch_job = expand_grid(algos="cmaes", engine="torch", seeds="0", generations=1)
-    assert warms_up_here(numba_job, "local", None) and warms_up_here(numba_job, "ray", None)
-    assert not warms_up_here(numba_job, "ray", "auto") and not warms_up_here(numba_job, "ray", "10.0.0.1:6379")
-    assert not warms_up_here(torch_job, "local", None) and not warms_up_here(torch_job, "ray", None)
-    assert warms_up_here(torch_job + numba_job, "local", None)
-
     compiled: list = []
-    monkeypatch.setattr("acvsdps.algos.warm_up", lambda: compiled.append(1))
+    monkeypatch.setattr("acvsdps.algos.warm_up", lambda *a, **k: compiled.append(1))
     monkeypatch.setattr(ray_executor, "RayExecutor", _DoneAtOnce)
-    for address, warmed in ((None, [1]), ("auto", [])):
-        compiled.clear()
+    for address in (None, "auto"):
         _DoneAtOnce.asked = []
         jobs = run_sweep(numba_job, tmp_path / str(address), executor="ray", address=address, quiet=True)
-        assert [j.state for j in jobs] == ["done"] and compiled == warmed, address
+        assert [j.state for j in jobs] == ["done"] and compiled == [], address
         assert _DoneAtOnce.asked == [numba_job[0]]  # the sweep asks for room for that job (a cuda job needs a GPU)
 
 

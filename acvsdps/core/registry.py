@@ -98,8 +98,9 @@ class Algorithm:
     """Settings added after runs were published, with the value that leaves a configuration's hash
     (:meth:`acvsdps.config.TrainSpec.config_id`, the ``cfg=`` folder) as it was before the setting existed."""
     warm_up: str | None = None
-    """``"module:function"`` compiling (or loading from numba's on-disk cache) its numba kernels, called by
-    :func:`acvsdps.algos.warm_up` before a sweep starts its workers and by ``make setup``; None: it has none."""
+    """``"module:function"`` compiling (or loading from numba's on-disk cache) its numba kernels ahead of a run, called
+    by :func:`acvsdps.algos.warm_up` (``make compile``, before the test suite) only: a run compiles the kernels it runs
+    when it first runs them; None: it has none."""
     engines: tuple[str, ...] = ("numba", "torch")
     """The engines (:data:`acvsdps.config.ENGINES`) it has; ``--engine`` another is refused."""
     flags: tuple[Flag, ...] = ()

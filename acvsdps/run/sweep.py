@@ -421,13 +421,8 @@ def run_sweep(
                               inject_failure=None if inject_failure is None else [i for i in todo if jobs[i].label == inject_failure])  # fmt: skip
     else:
         ex = LocalExecutor(out, workers, len(todo), checkpoint_every)
-    if warms_up_here([jobs[i].spec for i in todo], executor, address):
-        from acvsdps.algos import warm_up
-
-        t0 = time.perf_counter()
-        warm_up()
-        if not quiet and time.perf_counter() - t0 > 2:
-            console.print(f"[dim]compiled the numba kernels in {time.perf_counter() - t0:.0f} s (cached on disk for later runs)[/dim]")
+    # nothing is compiled here: a job compiles (or loads from numba's on-disk cache) the kernels it runs when it first
+    # runs them, so a DDPG sweep compiles neither TD3's update nor DDPG's unused variants' (acvsdps.algos.warm_up precompiles)
     noted: set[str] = set()
     write_failure: OSError | None = None
     with ex, Live(_table(jobs, ex.title), console=console, refresh_per_second=2, transient=False) if not quiet else _NullLive() as live:
@@ -491,18 +486,6 @@ def run_sweep(
 
 #: Where ``sweep`` runs its jobs (``--executor``)
 EXECUTORS = ("local", "ray")
-
-
-def warms_up_here(specs: list[TrainSpec], executor: str, address: str | None) -> bool:
-    """Whether the driver compiles the numba kernels (:func:`acvsdps.algos.warm_up`) before starting
-    ``specs``: only where a job runs the numba engine on this machine, in a local worker or a task of the
-    local Ray instance the sweep starts (``address`` None).  Those load the kernels from this machine's
-    on-disk cache, so compiling (or loading) them once here spares the workers compiling them at once.  A
-    job on a cluster (``address`` given) runs elsewhere, on a node's cache, or on a shipped copy of the
-    package whose cache is its own: compiling here (about a minute the first time) would only delay it."""
-    if executor == "ray" and address is not None:
-        return False
-    return any(spec.engine == "numba" for spec in specs)
 
 
 class LocalExecutor:
