@@ -14,7 +14,7 @@ TEST_WORKERS ?= 2
 # rewrites every test file's asserts again in each of its workers (collection 9 s instead of 5.5 s here)
 unexport PYTHONDONTWRITEBYTECODE
 
-.PHONY: help setup lint test test-slow demo reproduce reproduce-decided reproduce-tasks reproduce-algorithms reproduce-factors bench bench-quick bench-ray bench-stats clean
+.PHONY: help setup compile lint test test-slow demo reproduce reproduce-decided reproduce-tasks reproduce-algorithms reproduce-factors bench bench-quick bench-ray bench-stats clean
 
 help:
 	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 4 minutes after the first set-up, which installs and compiles for about 9)"
@@ -31,30 +31,41 @@ help:
 	@echo "make bench-stats  are the report's statistics right? 4,000 simulated comparisons per scenario, censored as the paper's grid: the sequential test's false positives (tested against alpha) and power, fixed-n power, the closed form (docs/results/stats; ~5 min)"
 	@echo "make clean      remove the virtualenv and demo outputs"
 
+# What a run needs (the demo, the reproductions): the CPU build of torch first, then the package, no extra
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q $(TORCH)
+	$(PY) -m pip install -q -e .
+	touch $@
+
+# The test extra (pytest, hypothesis, gymnasium, Stable-Baselines3, Ray, ruff, import-linter): make test and make lint only
+$(VENV)/.test-extra: $(VENV)/.installed
 	$(PY) -m pip install -q -e '.[test]'
 	touch $@
 
-# compile the numba kernels once (about 30 s here; cached on disk in the packages' __pycache__ folders, and again after a
-# change of the kernels: acvsdps.algos.warm_up compiles every registered algorithm's), so that neither the tests nor the first run pay it.
-# Its prerequisites are the modules the cache is keyed on (acvsdps._kernel_modules: the kernel modules and what they import)
+# The set-up compiles nothing: a run compiles (or loads from numba's on-disk cache, acvsdps/__pycache__/numba-<hash>)
+# the kernels it runs when it first runs them, so the demo compiles DDPG's update, acting and the car's, never TD3's.
+setup: $(VENV)/.installed
+
+# Every registered algorithm's kernels at once (acvsdps.algos.warm_up), one process per core, each compiling one
+# algorithm's (or the shared ones): for the test suite, whose two processes would otherwise compile the same kernels at
+# once.  Its prerequisites are the modules the cache is keyed on (acvsdps._kernel_modules: the kernel modules and what
+# they import), so it compiles again after a change of the kernels only.
 $(VENV)/.compiled: $(VENV)/.installed $(shell $(PYTHON) -c "import sys; sys.path.insert(0, '.'); from acvsdps import _kernel_modules, PACKAGE; print(' '.join(str(p.relative_to(PACKAGE.parent)) for p in _kernel_modules(PACKAGE)))" 2>/dev/null || echo acvsdps/numerics/kernels.py)
-	$(PY) -c "from acvsdps.algos import warm_up; warm_up()"
+	$(PY) -c "from acvsdps.algos import warm_up; warm_up(processes=None)"
 	touch $@
 
-setup: $(VENV)/.compiled
+compile: $(VENV)/.compiled
 
 # ruff (pyproject.toml's [tool.ruff]) and the layers' import contracts (its [tool.importlinter]; docs/design.md)
-lint: $(VENV)/.installed
+lint: $(VENV)/.test-extra
 	$(VENV)/bin/ruff check acvsdps tests benchmarks
 	$(VENV)/bin/lint-imports
 
-test: setup lint
+test: $(VENV)/.test-extra compile lint
 	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
-test-slow: setup
+test-slow: $(VENV)/.test-extra compile
 	$(PY) -m pytest -q -m slow
 
 # The real thing, smaller: the paper's whole grid (DDPG 1 and 4 minibatches, CMA-ES; 51 and 281 parameters)
@@ -94,7 +105,7 @@ reproduce-decided: setup
 TASK_RUNS ?= docs/results/tasks/runs
 TASK_RESULTS ?= docs/results/tasks
 $(VENV)/.mujoco: $(VENV)/.installed
-	$(PY) -m pip install -q -e '.[test,mujoco]'
+	$(PY) -m pip install -q -e '.[mujoco]'
 	touch $@
 
 reproduce-tasks: $(VENV)/.mujoco
@@ -143,7 +154,7 @@ reproduce-factors: setup
 
 # acvsdps beside Stable-Baselines3 DDPG and pycma, same settings, one core each (docs/performance.md).
 $(VENV)/.bench: $(VENV)/.installed
-	$(PY) -m pip install -q -e '.[test,bench]'
+	$(PY) -m pip install -q -e '.[bench]'
 	touch $@
 
 bench: $(VENV)/.bench
@@ -153,9 +164,12 @@ bench-quick: $(VENV)/.bench
 	$(ACV) bench --quick
 
 # sweep --executor ray beside the local executor: the paper's grid on 2 seeds at the paper's budgets, 3 sweeps
-# each, alternately; median wall times, bytes per job, identical logs (docs/distributed.md).  Ray comes with
-# the test extra (and the ray extra).
-bench-ray: setup
+# each, alternately; median wall times, bytes per job, identical logs (docs/distributed.md).  Ray: the ray extra.
+$(VENV)/.ray: $(VENV)/.installed
+	$(PY) -m pip install -q -e '.[ray]'
+	touch $@
+
+bench-ray: $(VENV)/.ray
 	$(PY) -m acvsdps.bench.executors --repeat 3 --json bench-ray.json
 
 clean:

@@ -12,6 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from acvsdps import PACKAGE, numba_cache_dir
 
 TESTS = str(Path(__file__).parent)
@@ -103,3 +105,24 @@ def test_warm_up_compiles_the_algorithms_asked_for_in_as_many_processes(tmp_path
         assert (warmed == int(proc.stdout.split()[-1])) == (processes == 1), processes
         shutil.rmtree(tmp_path / "warmed")
 
+
+def _make_n(target: str, tmp_path: Path) -> str:
+    """What ``make TARGET`` would run in a fresh checkout (``make -n`` with the virtualenv in ``tmp_path``, absent)."""
+    if shutil.which("make") is None or not (PACKAGE.parent / "Makefile").is_file():
+        pytest.skip("needs make and the checkout's Makefile")
+    proc = subprocess.run(["make", "-n", "-C", str(PACKAGE.parent), target, f"VENV={tmp_path / 'venv'}"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout
+
+
+def test_the_demos_set_up_installs_no_test_extra_and_compiles_nothing(tmp_path):
+    """make demo installs the CPU torch, then the package without extras, and compiles nothing before its sweep (which
+    compiles DDPG's and CMA-ES's kernels as it runs them); make test installs the test extra and compiles every
+    algorithm's kernels first, in parallel (acvsdps.algos.warm_up, one process per core), then runs the suite."""
+    demo = _make_n("demo", tmp_path)
+    assert "pip install -q torch==" in demo and "pip install -q -e .\n" in demo
+    assert "[test" not in demo and "warm_up" not in demo and "acvsdps sweep" in demo
+    assert demo.index("pip install -q torch==") < demo.index("pip install -q -e .") < demo.index("acvsdps sweep")
+    test = _make_n("test", tmp_path)
+    assert "pip install -q -e '.[test]'" in test and "warm_up(processes=None)" in test
+    assert test.index("pip install -q -e '.[test]'") < test.index("warm_up(processes=None)") < test.index("-m pytest")
