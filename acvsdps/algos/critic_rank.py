@@ -25,23 +25,24 @@ Per seed and generation (after the first, whose ``lambda`` candidates are all ru
             next generation samples)
 
 ``J`` is DDPG's actor objective (the one the *gradient-free actor* rung's CEM ascends: the same compiled
-:func:`acvsdps.algos.ddpg.actor_search.critic_objective`); the critic update is DDPG's (spec §3: its network,
-Adam, L2, soft target and learning rate, the paper's settings) without the actor step: DDPG's kernel
-(:func:`acvsdps.algos.ddpg.kernels.ddpg_update` with ``update_actor`` false), so that the critic is written
-once.  ``docs/deviations.md`` 95-98 give the choices; numba engine, the paper's network controllers (``mlp``).
+:func:`acvsdps.numerics.blocks.critic_objective`); the critic update is DDPG's (spec §3: its network, Adam, L2,
+soft target and learning rate, the paper's settings) without the actor step: DDPG's critic step
+(:func:`acvsdps.numerics.blocks.critic_update`, which DDPG's kernel calls too), so that the critic is written once.
+``docs/deviations.md`` 93-96 give the choices; numba engine, the paper's network controllers (``mlp``).
 
-A family-level module (pyproject.toml's import contract names its two imports from DDPG's folder).
+A family-level module, built from the shared blocks: it imports no algorithm's folder.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-from acvsdps.algos.ddpg.actor_search import critic_objective  # DDPG's actor objective, compiled once (the import contract says why)
-from acvsdps.algos.ddpg.kernels import ddpg_update  # DDPG's critic update, written once
 from acvsdps.core import rng as rngs
 from acvsdps.core.state import StateMismatch
+from acvsdps.numerics.blocks import critic_objective, critic_update, gather, scratch
 from acvsdps.numerics.engines import FTZ, row_width
+from acvsdps.numerics.kernels import F32, T_IN, T_OUT
 from acvsdps.numerics.nets import Controller, Critic, flatten
 
 #: States of the replay each generation's candidates are scored on (drawn uniformly, with replacement, the same
@@ -49,6 +50,29 @@ from acvsdps.numerics.nets import Controller, Critic, flatten
 SCORE_STATES = 1000
 #: The random stream of a seed's critic: its score states and its minibatch indices.
 STREAM = "critic_rank"
+
+
+@njit(cache=True, error_model="numpy")
+def critic_updates(critic, critic_t, m, v, policy, t0, n_updates, buffer, idx, Ta, Tc, terminal_mask, gamma, tau, l2, lr, beta1, beta2, eps, use_sgd):
+    """``n_updates`` of DDPG's critic steps for every learner ``l`` (:func:`acvsdps.numerics.blocks.critic_update`, Adam
+    step ``t0 + k + 1``), its TD target through the target policy ``policy[l]``: update ``k`` on the minibatch
+    ``buffer[l, idx[l, kN:(k+1)N]]``."""
+    L = critic.shape[0]
+    N = idx.shape[1] // n_updates
+    ds, da = Ta[0, T_IN], Ta[Ta.shape[0] - 1, T_OUT]
+    S, S2 = np.empty((ds, N), F32), np.empty((ds, N), F32)
+    A, API = np.empty((da, N), F32), np.empty((da, N), F32)
+    R, Dn, Y = np.empty(N, F32), np.empty(N, F32), np.empty(N, F32)
+    Za, Ha, _ = scratch(Ta, N)
+    Zc, Hc, Dc = scratch(Tc, N)
+    gc = np.empty(critic.shape[1], F32)
+    e0, e1 = np.empty(0, F32), np.empty((0, 0), F32)  # no batch normalization
+    for l in range(L):
+        for k in range(n_updates):
+            gather(buffer[l], idx, l, k, N, S, A, R, Dn, S2)
+            critic_update(critic[l], critic_t[l], m[l], v[l], policy[l], Ta, Tc, t0 + k + 1, S, A, R, Dn, S2, Y, Za, Ha, Zc, Hc, Dc, API, gc, N,
+                          terminal_mask, gamma, tau, l2, lr, beta1, beta2, eps, use_sgd, e0, e0, e0, e0, e0, e0, e0, e1, e0, e0, e0, e1, e0,
+                          False, F32(0.0), F32(0.0))  # fmt: skip
 
 
 def ddpg_critic_settings():
@@ -116,7 +140,6 @@ class CriticRanking:
         self.m, self.v = np.zeros_like(self.critic), np.zeros_like(self.critic)
         L, P = len(seeds), controller.n_params
         self.mean = np.zeros((L, P), np.float32)  # the target policy of each critic: its search's mean (internal layout)
-        self._m_a, self._v_a = np.zeros((1, P), np.float32), np.zeros((1, P), np.float32)  # DDPG's actor moments, not used
         self.steps = np.zeros(L, np.int64)  # critic updates made (Adam's step count)
         self.width = row_width(controller)
         self.buffers = [np.zeros((4096, self.width), np.float32) for _ in seeds]
@@ -125,11 +148,7 @@ class CriticRanking:
         self.batch = int(d.batch_size)
         Ta, Tc = controller.table(), self.net.table()
         self._score_cfg = (Ta, Tc)
-        self._no_bn = (np.zeros((1, 0), np.float32),) * 12  # DDPG's batch normalization's state: none
-        self._cfg = (
-            Ta, Tc, False, -1.0, 1.0, d.terminal_mask, float(gamma), d.tau, d.critic_l2, d.actor_lr, d.critic_lr,
-            d.adam_betas[0], d.adam_betas[1], d.adam_eps, d.optimizer == "sgd", False, False, 1e-5, 0.1,
-        )  # fmt: skip
+        self._cfg = (Ta, Tc, d.terminal_mask, float(gamma), d.tau, d.critic_l2, d.critic_lr, d.adam_betas[0], d.adam_betas[1], d.adam_eps, d.optimizer == "sgd")
 
     def _internal(self, vecs: np.ndarray) -> np.ndarray:
         """Flat controllers (the nn.Linear layout, float64) in the engines' internal layout, float32 ``[k, P]``."""
@@ -169,10 +188,9 @@ class CriticRanking:
             return
         self.mean[b] = self._internal(mean[None])[0]
         idx = self.rngs[b].integers(0, filled, size=(1, T * self.batch))
-        a = self.mean[b : b + 1]
         with FTZ:
-            ddpg_update(a, self.critic[b : b + 1], a, self.critic_t[b : b + 1], self._m_a, self._v_a, self.m[b : b + 1], self.v[b : b + 1],
-                        *self._no_bn, int(self.steps[b]), T, buf[None, :filled], idx, *self._cfg)  # fmt: skip
+            critic_updates(self.critic[b : b + 1], self.critic_t[b : b + 1], self.m[b : b + 1], self.v[b : b + 1], self.mean[b : b + 1],
+                           int(self.steps[b]), T, buf[None, :filled], idx, *self._cfg)  # fmt: skip
         self.steps[b] += T
 
     # -- checkpoints ------------------------------------------------------------------------------

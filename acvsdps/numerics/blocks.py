@@ -49,6 +49,7 @@ from acvsdps.numerics.kernels import (  # noqa: F401  (T_*, table: re-exported, 
     ZERO,
     adam,
     dot,
+    polyak,
     rowsum,
     sgd,
     sigmoid,
@@ -400,6 +401,76 @@ def dpg_grad(tha, Ta, thc, Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, invert
             Da[ro + j, n] = dqa * scale
     back_act(Da, Za, Ha, ro, da, N, Ta[out, T_ACT])
     backward(tha, Ta, S, S, Za, Ha, Da, ga, N, out, bna, XHa, INVa, gba, bn_mode == BN_TRAIN)
+
+
+@njit(cache=True, error_model="numpy")
+def td_target(ta, Ta, tc, Tc, S2, R, Dn, Y, Za, Ha, Zc, Hc, API, N, gamma, terminal_mask, bna, sta, XHa, INVa, bnc, stc, XHc, INVc, mode, bn_eps, bn_m):
+    """DDPG's target ``Y = r + gamma Q'(s', mu'(s'))`` (times ``1 - done`` with ``terminal_mask``) of the target actor
+    ``ta`` and target critic ``tc`` (in inference mode with batch normalization: ``mode``)."""
+    da, qa, qc = API.shape[0], Ta[Ta.shape[0] - 1, T_ROW], Tc[Tc.shape[0] - 1, T_ROW]
+    forward(ta, Ta, S2, S2, Za, Ha, N, Ta.shape[0], bna, sta, XHa, INVa, mode, bn_eps, bn_m)
+    for j in range(da):
+        for n in range(N):
+            API[j, n] = Ha[qa + j, n]
+    forward(tc, Tc, S2, API, Zc, Hc, N, Tc.shape[0], bnc, stc, XHc, INVc, mode, bn_eps, bn_m)
+    for n in range(N):
+        qn = Hc[qc, n] * (ONE - Dn[n]) if terminal_mask else Hc[qc, n]
+        Y[n] = R[n] + gamma * qn
+
+
+@njit(cache=True, error_model="numpy")
+def critic_update(th_c, tc, m_c, v_c, ta, Ta, Tc, t, S, A, R, Dn, S2, Y, Za, Ha, Zc, Hc, Dc, API, gc, N, terminal_mask, gamma, tau, l2,
+                  lr_c, beta1, beta2, eps, use_sgd, bnc, stc, bnct, stct, mbc, vbc, gbc, XHc, INVc, bnat, stat, XHa, INVa, bn_on, bn_eps, bn_m):  # fmt: skip
+    """DDPG's critic step ``t`` (its Adam step count) on a gathered minibatch: the target of :func:`td_target`
+    through the target actor ``ta``, Adam (or SGD) on ``mean_N (Q(s, a) - y)^2 + l2 (|W2|^2 + |b2|^2)``, and the
+    soft update of its target ``tc`` (with batch normalization: the critic in training mode, its gammas and betas
+    stepped by the same optimiser, and the target's copies of them and of the running statistics moved too)."""
+    f = F32
+    lr_ct = f(lr_c / (1.0 - beta1**t))
+    bc2_sqrt = f((1.0 - beta2**t) ** 0.5)
+    b1c, fb2, b2c, feps, ftau = f(1.0 - beta1), f(beta2), f(1.0 - beta2), f(eps), f(tau)
+    infer, train = (BN_EVAL, BN_TRAIN) if bn_on else (BN_OFF, BN_OFF)
+    td_target(ta, Ta, tc, Tc, S2, R, Dn, Y, Za, Ha, Zc, Hc, API, N, f(gamma), terminal_mask, bnat, stat, XHa, INVa, bnct, stct, XHc, INVc, infer, bn_eps, bn_m)
+    critic_grad(th_c, Tc, S, A, Y, Zc, Hc, Dc, gc, N, f(2.0 / N), f(2.0 * l2), bnc, stc, XHc, INVc, gbc, train, bn_eps, bn_m)
+    optimiser_step(th_c, gc, m_c, v_c, use_sgd, f(lr_c), lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
+    if bn_on:
+        optimiser_step(bnc, gbc, mbc, vbc, use_sgd, f(lr_c), lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
+    polyak(tc, th_c, ftau)
+    polyak(bnct, bnc, ftau)
+    polyak(stct, stc, ftau)
+
+
+@njit(cache=True, error_model="numpy")
+def critic_objective(cands, critic, buffer, idx, Ta, Tc):
+    """``J [L, K]`` (float64): ``mean_n Q_l(s_n, mu_{l,k}(s_n))`` of learner ``l``'s critic ``critic[l]`` (table ``Tc``) for
+    its candidate actors ``cands [L, K, P]`` (float32, the internal layout, table ``Ta``) on its minibatch states
+    ``buffer[l, idx[l, n], :ds]``: DDPG's actor objective, the score of a gradient-free search on a critic (DDPG's
+    ``actor_update=cem``, CMA-ES's ``critic_runs``); the mean over the minibatch summed in float64, sample after sample."""
+    L, K = cands.shape[0], cands.shape[1]
+    N = idx.shape[1]
+    ds, da = Ta[0, T_IN], Ta[Ta.shape[0] - 1, T_OUT]
+    qa, qc = Ta[Ta.shape[0] - 1, T_ROW], Tc[Tc.shape[0] - 1, T_ROW]
+    out = np.empty((L, K))
+    S = np.empty((ds, N), F32)
+    A = np.empty((da, N), F32)
+    Za, Ha, _ = scratch(Ta, N)
+    Zc, Hc, _ = scratch(Tc, N)
+    e0, e1 = np.empty(0, F32), np.empty((0, 0), F32)
+    for l in range(L):
+        for n in range(N):
+            for i in range(ds):
+                S[i, n] = buffer[l, idx[l, n], i]
+        for k in range(K):
+            forward(cands[l, k], Ta, S, S, Za, Ha, N, Ta.shape[0], e0, e0, e1, e0, BN_OFF, ZERO, ZERO)
+            for j in range(da):
+                for n in range(N):
+                    A[j, n] = Ha[qa + j, n]
+            forward(critic[l], Tc, S, A, Zc, Hc, N, Tc.shape[0], e0, e0, e1, e0, BN_OFF, ZERO, ZERO)
+            acc = 0.0
+            for n in range(N):
+                acc += Hc[qc, n]
+            out[l, k] = acc / N
+    return out
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -1,81 +1,16 @@
 """CEM (the cross-entropy method of CEM-RL, Pourchot & Sigaud 2019; apourchot/CEM-RL ``ES.py`` class
 ``sepCEM``, lines 438-529 at commit 1a45822): a diagonal Gaussian, its mean the weighted elites, its
 variance theirs plus an added variance that decays, in the ask-evaluate-tell family
-(:mod:`acvsdps.algos.search`).  One :class:`CEMStrategy` per seed, drawing from the seed's ``cem`` stream.
-
-Sums over candidates run in a fixed order (candidate by candidate, NumPy elementwise), not through a
-BLAS product, so that a seed's numbers depend on nothing but its own."""
+(:mod:`acvsdps.algos.search`).  One :class:`acvsdps.algos.cem_strategy.CEMStrategy` per seed, drawing from the
+seed's ``cem`` stream."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from acvsdps.algos.cem.settings import CEMSettings, elites
+from acvsdps.algos.cem.settings import CEMSettings
+from acvsdps.algos.cem_strategy import CEMStrategy, elite_weights, weighted_sum  # noqa: F401  (re-exported: the strategy, written once)
 from acvsdps.algos.search import Search
-from acvsdps.core.state import StateMismatch
-
-
-def elite_weights(k: int) -> np.ndarray:
-    """CEM-RL's elite weights (ES.py:483-485): ``log((k + 1) / i)`` for ranks ``i = 1..k``, normalised to sum 1."""
-    w = np.array([np.log((k + 1) / i) for i in range(1, k + 1)])
-    return w / w.sum()
-
-
-def weighted_sum(w: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """``sum_i w_i rows_i`` in the order of the rows (no BLAS)."""
-    out = w[0] * rows[0]
-    for i in range(1, len(w)):
-        out = out + w[i] * rows[i]
-    return out
-
-
-class CEMStrategy:
-    """One seed's sepCEM (a :class:`acvsdps.algos.search.Strategy`)."""
-
-    def __init__(self, x0: np.ndarray, rng: np.random.Generator, s: CEMSettings):
-        self.rng, self.popsize, self.n = rng, s.popsize, len(x0)
-        self.parents = elites(s)
-        self.weights = elite_weights(self.parents)
-        self.antithetic = bool(s.antithetic)
-        self.tau, self.damp_limit = float(s.damp_tau), float(s.damp_limit)
-        self.mu = np.array(x0, dtype=np.float64)  # CEM-RL: mu_init = the actor's initial parameters (es_grad.py:399)
-        self.cov = s.sigma_init * np.ones(self.n)  # ES.py:466
-        self.damp = float(s.damp)
-
-    def ask(self) -> np.ndarray:
-        if self.antithetic:  # ES.py:491-493: the second half is the first half mirrored
-            half = self.rng.standard_normal((self.popsize // 2, self.n))
-            eps = np.concatenate([half, -half])
-        else:
-            eps = self.rng.standard_normal((self.popsize, self.n))
-        return self.mu + eps * np.sqrt(self.cov)  # ES.py:498
-
-    def tell(self, candidates: np.ndarray, fitness: np.ndarray) -> None:
-        X = np.asarray(candidates, dtype=np.float64)
-        best = np.argsort(np.asarray(fitness), kind="stable")[: self.parents]  # lowest fitness = highest score first (ES.py:508-510)
-        old_mu = self.mu
-        self.damp = self.damp * self.tau + (1 - self.tau) * self.damp_limit  # ES.py:513, before the update
-        self.mu = weighted_sum(self.weights, X[best])  # ES.py:514
-        z = X[best] - old_mu  # ES.py:516
-        self.cov = 1 / self.parents * weighted_sum(self.weights, z * z) + self.damp * np.ones(self.n)  # ES.py:517-518
-
-    @property
-    def mean(self) -> np.ndarray:
-        return self.mu
-
-    @property
-    def sigma(self) -> float:
-        """The root mean variance ``sqrt(mean(cov))`` (logged; CEM has no scalar step size)."""
-        return float(np.sqrt(np.mean(self.cov)))
-
-    def state(self, arrays: dict[str, np.ndarray], prefix: str) -> dict:
-        arrays[prefix + "mu"], arrays[prefix + "cov"] = self.mu.copy(), self.cov.copy()
-        return {"n": self.n, "mu": prefix + "mu", "cov": prefix + "cov", "damp": self.damp}
-
-    def load_state(self, state: dict, arrays: dict[str, np.ndarray]) -> None:
-        if not isinstance(state, dict) or state.get("n") != self.n or {"mu", "cov", "damp"} - set(state):
-            raise StateMismatch(f"not a CEM state of {self.n} parameters")
-        self.mu, self.cov, self.damp = np.array(arrays[state["mu"]], dtype=np.float64), np.array(arrays[state["cov"]], dtype=np.float64), float(state["damp"])
 
 
 class CEM(Search):

@@ -11,9 +11,9 @@ Plain data: this module imports neither torch nor numba (the registry, the CLI a
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from acvsdps.algos.cem_strategy import elites  # noqa: F401  (the strategy's rule; re-exported)
 from acvsdps.algos.settings import SEARCH_RANGES
 from acvsdps.config import TrainSpec
 from acvsdps.core.ranges import Check, SettingError, check_ranges, flag, integer, number
@@ -93,11 +93,6 @@ class CEMSettings:
         if self.antithetic and self.popsize % 2:
             raise SettingError(("popsize", "antithetic"), "even with antithetic sampling (mirrored pairs; antithetic=false for an odd population)",
                                self.popsize)  # fmt: skip
-
-
-def elites(s: CEMSettings) -> int:
-    """The number of elites ``K = floor(elite_frac * popsize)`` (5 of the default 10)."""
-    return math.floor(s.elite_frac * s.popsize + 1e-9)  # 1e-9: 0.29 * 100 is 28.999999999999996, 29 elites
 
 
 def cem_memory(spec: TrainSpec) -> int:

@@ -92,7 +92,7 @@ class CMAESSettings:
     """0 (the paper): every candidate is run.  K >= 1: after the first generation only the K candidates that a critic
     learned from all the seed's transitions ranks best are run, the others ranked by the critic alone (surrogate
     pre-selection; DDPG's critic and its update; the factor ladder's critic rung, :mod:`acvsdps.algos.critic_rank`,
-    ``docs/deviations.md`` 95-98).  Numba engine, ``controller=mlp``, one episode per candidate, K < popsize."""
+    ``docs/deviations.md`` 93-96).  Numba engine, ``controller=mlp``, one episode per candidate, K < popsize."""
     ranker: str = "critic"
     """What ranks the candidates with ``critic_runs``: ``critic`` (its mean Q) or ``random`` (the control: a uniformly random
     order, no critic learned; what running K of the candidates does without the critic's information)."""

@@ -53,7 +53,7 @@ class DDPG(OffPolicy):
         critic_theta = flatten(self.critic.init(gens))
         engine = make_ddpg_kernels(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, critic_theta, capacity)
         if s.actor_update == "cem":  # the actor improved gradient-free on the critic (issue 20): its normal draws, a lockstep stream
-            from acvsdps.algos.ddpg.actor_search import ActorSearch, cem_settings
+            from acvsdps.algos.actor_search import ActorSearch, cem_settings
 
             if spec.engine != "numba":
                 raise ConfigError("actor_update=cem runs on the numba engine (--engine numba)")

@@ -71,7 +71,7 @@ class NumbaDDPG:
             s.gamma, s.tau, s.critic_l2, s.actor_lr, s.critic_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps,
             s.optimizer == "sgd", s.actor_update == "gradient", self.batch_norm, BN_EPS, BN_MOMENTUM,
         )  # fmt: skip
-        #: ``actor_update=cem``: the actor's gradient-free search (:class:`acvsdps.algos.ddpg.actor_search.ActorSearch`,
+        #: ``actor_update=cem``: the actor's gradient-free search (:class:`acvsdps.algos.actor_search.ActorSearch`,
         #: set by the backend), one generation after each critic update; its distributions in ``extra_state``
         self.search = None
         self.extra_state: dict[str, np.ndarray] = {}

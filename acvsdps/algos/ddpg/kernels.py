@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from acvsdps.numerics.blocks import BN_EVAL, BN_OFF, BN_TRAIN, T_IN, T_OUT, T_ROW, critic_grad, dpg_grad, forward, gather, optimiser_step, scratch, table
-from acvsdps.numerics.kernels import F32, ONE, polyak
+from acvsdps.numerics.blocks import BN_OFF, BN_TRAIN, T_IN, T_OUT, critic_update, dpg_grad, gather, optimiser_step, scratch, table
+from acvsdps.numerics.kernels import F32, polyak
 
 
 @njit(cache=True, error_model="numpy")
@@ -65,42 +65,24 @@ def ddpg_update(
     ga = np.empty(actor.shape[1], f)
     gbc = np.empty(bn_c.shape[1], f)
     gba = np.empty(bn_a.shape[1], f)
-    fgamma, ftau, fl2x2 = f(gamma), f(tau), f(2.0 * l2)
-    b1c, fb2, b2c, feps = f(1.0 - beta1), f(beta2), f(1.0 - beta2), f(eps)
+    b1c, fb2, b2c, feps, ftau = f(1.0 - beta1), f(beta2), f(1.0 - beta2), f(eps), f(tau)
     fbn_eps, fbn_m = f(bn_eps), f(bn_momentum)
-    two_over_n, m_one_over_n = f(2.0 / N), f(-1.0 / N)
-    flr_c, flr_a = f(lr_c), f(lr_a)  # SGD's step sizes
+    flr_a, m_one_over_n = f(lr_a), f(-1.0 / N)  # SGD's step size; d(-mean Q)/dQ
     lo, hi = f(inv_lo), f(inv_hi)
-    train, infer = (BN_TRAIN, BN_EVAL) if bn_on else (BN_OFF, BN_OFF)
-    qa, qc = Ta[Ta.shape[0] - 1, T_ROW], Tc[Tc.shape[0] - 1, T_ROW]  # the rows of the actor's output and the critic's Q
+    train = BN_TRAIN if bn_on else BN_OFF  # the actor learns in training mode with batch normalization
 
     for l in range(L):
         th_a, th_c, ta, tc = actor[l], critic[l], actor_t[l], critic_t[l]
-        buf = buffer[l]
         for k in range(n_updates):
             t = t0 + k + 1
-            lr_ct = f(lr_c / (1.0 - beta1**t))
-            lr_at = f(lr_a / (1.0 - beta1**t))
-            bc2_sqrt = f((1.0 - beta2**t) ** 0.5)
-            gather(buf, idx, l, k, N, S, A, R, Dn, S2)
-            # target y = r + gamma Q'(s', mu'(s')), the targets in inference mode
-            forward(ta, Ta, S2, S2, Za, Ha, N, Ta.shape[0], bn_at[l], st_at[l], XHa, INVa, infer, fbn_eps, fbn_m)
-            for j in range(da):
-                for n in range(N):
-                    API[j, n] = Ha[qa + j, n]
-            forward(tc, Tc, S2, API, Zc, Hc, N, Tc.shape[0], bn_ct[l], st_ct[l], XHc, INVc, infer, fbn_eps, fbn_m)
-            for n in range(N):
-                qn = Hc[qc, n] * (ONE - Dn[n]) if terminal_mask else Hc[qc, n]
-                Y[n] = R[n] + fgamma * qn
-            # critic step
-            critic_grad(th_c, Tc, S, A, Y, Zc, Hc, Dc, gc, N, two_over_n, fl2x2, bn_c[l], st_c[l], XHc, INVc, gbc, train, fbn_eps, fbn_m)
-            optimiser_step(th_c, gc, m_c[l], v_c[l], use_sgd, flr_c, lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
-            if bn_on:
-                optimiser_step(bn_c[l], gbc, mb_c[l], vb_c[l], use_sgd, flr_c, lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
-            polyak(tc, th_c, ftau)  # (the actor step below reads the updated critic, not its target: the order of the two soft updates is free)
-            polyak(bn_ct[l], bn_c[l], ftau)
-            polyak(st_ct[l], st_c[l], ftau)
+            gather(buffer[l], idx, l, k, N, S, A, R, Dn, S2)
+            # critic step, on y = r + gamma Q'(s', mu'(s')), and its target's soft update
+            critic_update(th_c, tc, m_c[l], v_c[l], ta, Ta, Tc, t, S, A, R, Dn, S2, Y, Za, Ha, Zc, Hc, Dc, API, gc, N, terminal_mask, gamma,
+                          tau, l2, lr_c, beta1, beta2, eps, use_sgd, bn_c[l], st_c[l], bn_ct[l], st_ct[l], mb_c[l], vb_c[l], gbc, XHc, INVc,
+                          bn_at[l], st_at[l], XHa, INVa, bn_on, fbn_eps, fbn_m)  # fmt: skip
             if update_actor:  # actor step: ascend Q(s, mu(s)) through the updated critic
+                lr_at = f(lr_a / (1.0 - beta1**t))
+                bc2_sqrt = f((1.0 - beta2**t) ** 0.5)
                 dpg_grad(th_a, Ta, th_c, Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, invert, lo, hi, m_one_over_n,
                          bn_a[l], st_a[l], XHa, INVa, gba, bn_c[l], st_c[l], XHc, INVc, train, fbn_eps, fbn_m)  # fmt: skip
                 optimiser_step(th_a, ga, m_a[l], v_a[l], use_sgd, flr_a, lr_at, b1c, fb2, b2c, bc2_sqrt, feps)

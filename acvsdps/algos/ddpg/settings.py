@@ -68,7 +68,7 @@ class DDPGSettings:
     generation of CEM-RL's cross-entropy method (the ``cem`` algorithm's strategy, its defaults: variance 1e-3,
     added variance 1e-3 decaying to 1e-5) over the actor's parameters, scoring ``actor_popsize`` candidates by
     the updated critic's mean ``Q(s, mu(s))`` over the update's minibatch: the factor ladder's analytic-gradient
-    rung (issue 20, :mod:`acvsdps.algos.ddpg.actor_search`; numba engine)."""
+    rung (issue 20, :mod:`acvsdps.algos.actor_search`; numba engine)."""
     actor_popsize: int = 10
     """Candidate actors per update with ``actor_update=cem`` (CEM-RL's population, 10; even: mirrored pairs)."""
     gamma: float = 0.99

@@ -3,7 +3,7 @@
 
 The critic learns as DDPG's does (the same minibatch, target, loss, optimiser and soft targets), but the actor
 step ``theta <- theta + Adam(grad_theta mean_n Q(s_n, mu_theta(s_n)))`` is replaced by one generation of
-CEM-RL's cross-entropy method (:class:`acvsdps.algos.cem.backend.CEMStrategy`, the ``cem`` algorithm's own
+CEM-RL's cross-entropy method (:class:`acvsdps.algos.cem_strategy.CEMStrategy`, the ``cem`` algorithm's own
 strategy, written once) on the same objective: ``actor_popsize`` candidate actors ``theta_k`` drawn around the
 current one, each scored by the updated critic's mean ``J(theta_k) = mean_n Q(s_n, mu_theta_k(s_n))`` over the
 update's minibatch states ``s_n`` (the states the gradient step would have used), the new actor the weighted
@@ -14,50 +14,18 @@ One CEM distribution per learner, over the actor's internal flat layout (CEM is 
 a permutation of its coordinates), its mean the actor (float64; the engine's actor is its float32 rounding);
 its normal draws from the learner's lockstep stream ``actor_eps``.  The distribution (``cem_mu``, ``cem_cov``,
 ``cem_damp``) is part of the engine's checkpointed state.  The candidates are scored in compiled code
-(:func:`critic_objective`, composed from the building blocks of :mod:`acvsdps.numerics.kernels`; the mean over
-the minibatch summed in float64, sample after sample).  Numba engine only.
+(:func:`acvsdps.numerics.blocks.critic_objective`; the mean over the minibatch summed in float64, sample after
+sample).  Numba engine only.  A family-level module: the variant is DDPG's loop with this step swapped in, and
+neither DDPG's folder nor CEM's imports the other.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from acvsdps.algos.cem.backend import CEMStrategy  # the CEM of the cem algorithm (pyproject.toml's import contract says why)
-from acvsdps.numerics.blocks import BN_OFF, T_IN, T_OUT, T_ROW, forward, scratch
-from acvsdps.numerics.kernels import F32, ZERO, polyak
-
-
-@njit(cache=True, error_model="numpy")
-def critic_objective(cands, critic, buffer, idx, Ta, Tc):
-    """``J [L, K]`` (float64): ``mean_n Q_l(s_n, mu_{l,k}(s_n))`` of learner ``l``'s critic ``critic[l]`` (table ``Tc``) for
-    its candidate actors ``cands [L, K, P]`` (float32, the internal layout, table ``Ta``) on its minibatch states
-    ``buffer[l, idx[l, n], :ds]``."""
-    L, K = cands.shape[0], cands.shape[1]
-    N = idx.shape[1]
-    ds, da = Ta[0, T_IN], Ta[Ta.shape[0] - 1, T_OUT]
-    qa, qc = Ta[Ta.shape[0] - 1, T_ROW], Tc[Tc.shape[0] - 1, T_ROW]
-    out = np.empty((L, K))
-    S = np.empty((ds, N), F32)
-    A = np.empty((da, N), F32)
-    Za, Ha, _ = scratch(Ta, N)
-    Zc, Hc, _ = scratch(Tc, N)
-    e0, e1 = np.empty(0, F32), np.empty((0, 0), F32)
-    for l in range(L):
-        for n in range(N):
-            for i in range(ds):
-                S[i, n] = buffer[l, idx[l, n], i]
-        for k in range(K):
-            forward(cands[l, k], Ta, S, S, Za, Ha, N, Ta.shape[0], e0, e0, e1, e0, BN_OFF, ZERO, ZERO)
-            for j in range(da):
-                for n in range(N):
-                    A[j, n] = Ha[qa + j, n]
-            forward(critic[l], Tc, S, A, Zc, Hc, N, Tc.shape[0], e0, e0, e1, e0, BN_OFF, ZERO, ZERO)
-            acc = 0.0
-            for n in range(N):
-                acc += Hc[qc, n]
-            out[l, k] = acc / N
-    return out
+from acvsdps.algos.cem_strategy import CEMStrategy  # the cem algorithm's strategy, written once
+from acvsdps.numerics.blocks import critic_objective
+from acvsdps.numerics.kernels import F32, polyak
 
 
 def cem_settings(popsize: int):
