@@ -31,24 +31,25 @@ PROTOCOLS = ("paper", "original")
 
 DEFAULT_CHECKPOINT_EVERY = 60.0  # seconds between two checkpoints of a job's unfinished runs
 
-_SIZE_RE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
+_SIZE_RE = re.compile(r"^\s*\d+(\s*[xX]\s*\d+)*\s*$")
 
 
-def parse_size(text: str) -> tuple[int, int]:
-    """Parse ``"5x5"`` / ``"20x10"`` / any ``"AxB"`` into hidden sizes ``(h1, h2)``."""
+def parse_size(text: str) -> tuple[int, ...]:
+    """Parse ``"5x5"`` / ``"20x10"`` / any ``"AxB"``, ``"AxBxC"``... (one size per hidden layer, any number of
+    layers; ``"64"``: one) into the hidden sizes ``(h1, h2, ...)``."""
     if text in SIZE_PRESETS:
         return SIZE_PRESETS[text]
-    m = _SIZE_RE.match(str(text))
-    if not m:
-        raise ConfigError(f"malformed size {text!r}: expected AxB with positive integers, e.g. 5x5 or 20x10")
-    h1, h2 = int(m.group(1)), int(m.group(2))
-    if h1 <= 0 or h2 <= 0:
+    if not _SIZE_RE.match(str(text)):
+        raise ConfigError(f"malformed size {text!r}: expected AxB (one positive integer per hidden layer, any number of layers), "
+                          "e.g. 5x5, 20x10 or 64x64x64")
+    hidden = tuple(int(x) for x in str(text).lower().replace(" ", "").split("x"))
+    if min(hidden) <= 0:
         raise ConfigError(f"malformed size {text!r}: hidden layer sizes must be positive")
-    return h1, h2
+    return hidden
 
 
-def size_name(hidden: tuple[int, int]) -> str:
-    return f"{hidden[0]}x{hidden[1]}"
+def size_name(hidden: tuple[int, ...]) -> str:
+    return "x".join(str(h) for h in hidden)
 
 
 #: Most seeds one command may name (far beyond any job that fits in memory: the list of seeds alone
@@ -111,8 +112,8 @@ class TrainSpec:
 
     algo: str
     """The algorithm's registry name (``ddpg``, ``cmaes``; :mod:`acvsdps.core.registry`)."""
-    hidden: tuple[int, int] = (5, 5)
-    """Controller hidden sizes (h1, h2)."""
+    hidden: tuple[int, ...] = (5, 5)
+    """Controller hidden sizes (h1, h2, ...: one per hidden layer)."""
     protocol: str = "paper"
     env: str = "mountaincar"
     seeds: tuple[int, ...] = (0,)

@@ -9,7 +9,7 @@ import copy
 import numpy as np
 import pytest
 import torch
-from test_ddpg import flat_ref, load_reference, reference_optimizers
+from plain_ddpg import flat_ref, load_reference, reference_optimizers
 
 from acvsdps.algos.ddpg.backend import DDPG
 from acvsdps.config import make_spec

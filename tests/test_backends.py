@@ -8,6 +8,7 @@ import os
 import numpy as np
 import pytest
 import torch
+from twins import assert_same_to_rounding
 
 from acvsdps.algos.cmaes.backend import CMAES, make_es
 from acvsdps.config import make_spec
@@ -83,12 +84,13 @@ def test_cmaes_generation_limit_without_budget():
     assert fin[0].env_steps == 2 * 15 * 7 and fin[0].extra["generations"] == 2
 
 
+
 @pytest.mark.parametrize(
     "algo,kw",
     [
         ("ddpg", dict(budget=2500, minibatches=2, eval_every=1000)),
         ("ddpg", dict(budget=1500, protocol="original", env="gymnasium", size="20x10")),
-        ("ddpg", dict(budget=600, minibatches=2, engine="torch")),  # the engine itself: tests/test_batching.py
+        # DDPG's torch engine: the same to rounding beside others (GEMM updates), tests/test_batching.py and test_contract.py
         ("cmaes", dict(generations=3)),
         ("cmaes", dict(generations=2, protocol="original", env="gymnasium")),
         ("cmaes", dict(generations=2, engine="torch")),
@@ -138,7 +140,7 @@ def test_engines_agree_where_rounding_cannot_diverge(algo, kw, env):
 def test_ddpg_minibatch_of_61_keeps_counts_exact_and_a_seed_the_same_alone_or_beside_others(engine):
     """``--set batch_size=61`` (not a multiple of the numba kernels' eight lanes: their leftover loops run;
     odd sums in the torch engine): the interaction and update counts stay exact, and a seed's records and
-    final actor are the same alone as beside three others."""
+    final actor are the same alone as beside three others (the torch engine: to float32 rounding)."""
     kw = dict(budget=305, minibatches=2, batch_size=61, eval_every=100, engine=engine)
     spec = make_spec("ddpg", seeds="0-3", **kw)
     assert spec.settings.batch_size == 61
@@ -153,8 +155,12 @@ def test_ddpg_minibatch_of_61_keeps_counts_exact_and_a_seed_the_same_alone_or_be
         assert [r["env_steps"] for r in ev] == [100, 200, 300]
     alone, fin_a = run(spec.with_seeds([2]), fixed(10))
     strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rs]  # noqa: E731
-    assert strip([r for r in together if r["seed"] == 2]) == strip(alone)
-    assert np.array_equal(fin_t[2].final_params, fin_a[2].final_params)
+    if engine == "numba":
+        assert strip([r for r in together if r["seed"] == 2]) == strip(alone)
+        assert np.array_equal(fin_t[2].final_params, fin_a[2].final_params)
+    else:  # the torch engine's GEMM updates: the same to float32 rounding beside others (docs/design.md, "The torch engine")
+        assert_same_to_rounding(strip([r for r in together if r["seed"] == 2]), strip(alone))
+        np.testing.assert_allclose(fin_t[2].final_params, fin_a[2].final_params, rtol=1e-4, atol=1e-5)
     assert not np.array_equal(fin_t[0].final_params, fin_t[1].final_params)
     # and the minibatch size was used: 64 ends elsewhere
     _, fin_64 = run(make_spec("ddpg", seeds="2", **{**kw, "batch_size": 64}), fixed(10))

@@ -298,7 +298,8 @@ BAD_SETTINGS: dict[str, dict[str, list]] = {
         "learning_starts": [-5, -1, 1.5, True],
         "minibatches": [0, -1, True, 4.0],
         "terminal_mask": [1, 0, "yes", None],
-        "critic_hidden": [(0, 10), (20, -1), (20,), (20, 10, 5), (20.0, 10), [20, 10], (True, 10)],
+        "critic_hidden": [(0, 10), (20, -1), (20,), (), (20, 0, 5), (20.0, 10), [20, 10], (True, 10)],
+        "critic_action": ["concat", "", "Hidden", None, 1],
         "critic_l2": [-0.0064, NAN, INF],
         "noise_theta": [1.0, 1.5, -0.1, NAN],
         "noise_scale": [-0.4, NAN, INF],
@@ -340,6 +341,7 @@ EDGE_SETTINGS = {
              dict(buffer_size=200, buffer_keep=199), dict(buffer_keep=0), dict(learning_starts=0), dict(noise_scale=0.0), dict(noise_theta=0.0),
              dict(noise_theta=0.999), dict(critic_l2=0.0), dict(eval_every=0), dict(eval_episodes=0), dict(eval_episodes=1),
              dict(adam_betas=(0.0, 0.0)), dict(critic_hidden=(1, 1)), dict(optimizer="sgd"),
+             dict(critic_hidden=(20, 10, 5)), dict(critic_hidden=(1,), critic_action="input"), dict(critic_action="input"),
              dict(actor_update="cem", actor_popsize=2), dict(train_freq=1), dict(train_freq=10**6),
              dict(replay="fifo"), dict(replay="fifo", buffer_size=64, buffer_keep=0, train_freq=64), dict(replay="fifo", buffer_size=2, buffer_keep=1),
              dict(invert_bounds=(-1, 1)), dict(critic_lr=1, actor_lr=1e-9), dict(activation="softplus", actor_output="linear", inverting_gradients=True),
@@ -433,8 +435,8 @@ SET_TRAIN = [
     (["--set", "actor_lr=inf"], "--set actor_lr=inf: actor_lr must be a finite number > 0"),
     (["--set", "adam_betas=0.9,1"], "--set adam_betas=0.9,1: adam_betas must be two numbers b1,b2 in [0, 1)"),
     (["--set", "adam_eps=0"], "--set adam_eps=0: adam_eps must be a finite number > 0"),
-    (["--set", "critic_hidden=20,0"], "--set critic_hidden=20,0: critic_hidden must be two positive integers"),
-    (["--set", "critic_hidden=20"], "--set critic_hidden=20: critic_hidden must be two positive integers"),
+    (["--set", "critic_hidden=20,0"], "--set critic_hidden=20,0: critic_hidden must be one or more positive integers"),
+    (["--set", "critic_hidden=20"], "--set critic_hidden=20: critic_hidden must be two sizes or more with critic_action=hidden"),
     (["--set", "critic_l2=-1"], "--set critic_l2=-1: critic_l2 must be a finite number >= 0"),
     (["--set", "noise_theta=1"], "--set noise_theta=1: noise_theta must be a number in [0, 1)"),
     (["--set", "noise_scale=-0.4"], "--set noise_scale=-0.4: noise_scale must be a finite number >= 0"),
@@ -477,7 +479,7 @@ SET_TRAIN = [
     (["--set", "critic_hidden=[20,10],[40,20]"], "--set critic_hidden=[20,10],[40,20]: 2 values of critic_hidden, but train runs one configuration"),
     (["--algo", "cmaes", "--set", "sigma0=0.3,0.5,0.7"], "--set sigma0=0.3,0.5,0.7: 3 values of sigma0, but train runs one configuration"),
     (["--set", "critic_hidden=20,10,40,20"], "ambiguous --set critic_hidden=20,10,40,20: critic_hidden is a tuple of 2"),
-    (["--set", "critic_hidden=[20,0]"], "--set critic_hidden=[20,0]: critic_hidden must be two positive integers"),  # one tuple in brackets
+    (["--set", "critic_hidden=[20,0]"], "--set critic_hidden=[20,0]: critic_hidden must be one or more positive integers"),  # one tuple in brackets
 ]
 
 
@@ -502,7 +504,7 @@ SET_SWEEP = [
     (["--algos", "cmaes", "--generations", "3", "--set", "generations=4"], "--generations and --set generations=4 both give generations"),
     # a setting as a grid axis, --set NAME=V1,V2 (issue 18, item 4): every value typed and in range, the syntax exact
     (["--algos", "ddpg", "--set", "tau=0.01,-1"], "--set tau=0.01,-1: tau must be a number in (0, 1] (the soft target update factor), got -1.0"),
-    (["--algos", "ddpg", "--set", "critic_hidden=[20,10],[20,0]"], "--set critic_hidden=[20,10],[20,0]: critic_hidden must be two positive integers"),
+    (["--algos", "ddpg", "--set", "critic_hidden=[20,10],[20,0]"], "--set critic_hidden=[20,10],[20,0]: critic_hidden must be one or more positive integers"),
     (["--algos", "cmaes", "--set", "popsize=none,1"], "--set popsize=none,1: popsize must be an integer >= 2"),
     (["--set", "gamma=0.9,5"], "--set gamma=0.9,5: gamma must be a number in [0, 1]"),
     (["--algos", "ddpg", "--set", "tau=0.1,,0.2"], "malformed --set tau=0.1,,0.2: empty item"),
@@ -545,7 +547,7 @@ CONFIG = [
     ("[ddpg]\ngamma = 5", [], "cfg.toml: [ddpg] gamma = 5: gamma must be a number in [0, 1]"),
     ('tau = "x"', [], 'cfg.toml: tau = "x": not a value of DDPG\'s tau (like 0.001)'),
     ("batch_size = 1.5", [], "cfg.toml: batch_size = 1.5: not a value of DDPG's batch_size"),
-    ("critic_hidden = [20, 0]", [], "cfg.toml: critic_hidden = [20, 0]: critic_hidden must be two positive integers"),
+    ("critic_hidden = [20, 0]", [], "cfg.toml: critic_hidden = [20, 0]: critic_hidden must be one or more positive integers"),
     ("critic_hidden = [[20, 10]]", [], "a setting takes a number, true/false, text or an array of numbers"),
     ("sigma0 = 0.3", [], "cfg.toml: sigma0 = 0.3: not a setting of ddpg (it is one of CMA-ES, sep-CMA-ES)"),
     ("colour = 1", [], "cfg.toml: colour = 1: not a setting of ddpg"),

@@ -1,6 +1,6 @@
 """DDPG with batch normalization (``--set batch_norm=true``, issue 20; Lillicrap et al. 2016 section 7, as rllab's
 DDPG places it): the numba engine's update against torch.nn (``nn.BatchNorm1d``) + autograd + torch.optim, written
-here on the modules of ``tests/test_ddpg.py``; acting with the running statistics; the saved controller (the
+here on the plain modules of ``tests/plain_ddpg.py``; acting with the running statistics; the saved controller (the
 normalisation folded into the actor's layers); the refusals."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import point_env  # noqa: F401  (registers gym:AcvsdpsPoint-v0: 3 observations, 
 import pytest
 import torch
 import torch.nn as nn
-from test_ddpg import RefActor, RefCritic, flat_ref, load_reference, reference_optimizers, reference_update
+from plain_ddpg import RefActor, RefCritic, flat_ref, load_reference, reference_optimizers, reference_update
 
 from acvsdps.algos.ddpg.backend import DDPG
 from acvsdps.config import make_spec
@@ -71,7 +71,7 @@ def _set_norms(net, gb: np.ndarray, st: np.ndarray) -> None:
 
 def load_bn_reference(agent: DDPG, b: int):
     """Learner ``b``'s twin before its first update: the modules (the engine's weights through
-    :func:`test_ddpg.load_reference`, its normalisation's state), their targets, their optimisers."""
+    :func:`plain_ddpg.load_reference`, its normalisation's state), their targets, their optimisers."""
     plain_actor, plain_critic = load_reference(agent, b)
     actor = RefBNActor(plain_actor.l1.out_features, plain_actor.l2.out_features, plain_actor.act, plain_actor.out,
                        plain_actor.l1.in_features, plain_actor.l3.out_features)  # fmt: skip
@@ -94,7 +94,7 @@ def _norm_flat(net) -> tuple[torch.Tensor, torch.Tensor]:
 
 def assert_learner_equals_reference(agent: DDPG, b: int, ref) -> None:
     """Learner ``b``'s networks, targets, gammas and betas and running statistics (and its targets') == ``ref``'s,
-    to float32 rounding (the tolerance of tests/test_ddpg.py)."""
+    to float32 rounding (the tolerance of the engines' tests)."""
     actor, critic, actor_t, critic_t = ref[:4]
     e, x = agent.engine, agent.engine.extra_state
     close = dict(rtol=1e-5, atol=1e-6)

@@ -1,11 +1,13 @@
-"""The torch engine's arithmetic does not depend on how many learners share a tensor.
+"""What the torch engine guarantees alone and batched (``docs/design.md``, "The torch engine"), and the fixed-order
+sums that its acting and CMA-ES's candidates use.
 
-The backend contract (``tests/test_backends.py``) checks a seed alone against the same seed beside
-three others, end to end.  These checks go further and faster at the engine level: many batch sizes
-(1 to 64 learners), minibatches that are not multiples of any SIMD width, two actions, both
-protocols, one and two threads — a batched ``bmm`` or a reduction whose blocking depends on the whole
-tensor's shape fails them (it did, on an AVX2 CPU: ``[L, 5, 64] x [L, 64, 5]`` rounded differently for
-L = 4 and L = 1).
+The torch engine's updates are batched matrix products (BLAS's or cuBLAS's GEMM: ``torch.baddbmm``), whose blocking
+the library picks by the whole tensor's shape, the CPU, the thread count and the device: a learner batched with
+others is guaranteed the same as alone to float32 rounding, not bit for bit (it was bit for bit on the machine these
+tests were written on, torch 2.13's CPU kernels; on an AVX2 CPU an earlier ``bmm`` rounded ``[L, 5, 64] x [L, 64, 5]``
+differently for L = 4 and L = 1).  The same run again on the same machine, device and thread count is the same bit
+for bit.  Acting (:class:`acvsdps.numerics.engines.TorchPolicy`) stays fixed-order sums, the same alone or batched.
+The numba engine is bit for bit the same alone or batched on any CPU (``tests/test_contract.py``).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import torch
 from acvsdps.algos.ddpg.engines import TorchDDPG
 from acvsdps.algos.ddpg.settings import ddpg_settings
 from acvsdps.numerics.engines import TorchPolicy, row_width
-from acvsdps.numerics.nets import Controller, Critic, contract, fixed_sum, flatten
+from acvsdps.numerics.nets import Controller, Critic, contract, fixed_sum, flatten, views
 
 BATCHES = (1, 2, 3, 4, 5, 8, 17, 64)
 
@@ -111,34 +113,59 @@ def _run(L, case, rows_from=0, device="cpu"):
     return {k: v.detach().cpu().clone() for k, v in e.state_arrays().items()}, e.act(obs), e.steps
 
 
+#: a learner alone and batched, after 12 updates: float32 rounding apart (the networks; the moments as tests/twins.py)
+ALONE = dict(rtol=1e-5, atol=1e-6)
+
+
+def _close(a: torch.Tensor, b: torch.Tensor, name: str) -> None:
+    if name.startswith(("m_", "v_")):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=max(1e-8, 1e-3 * float(b.abs().max())), msg=lambda m: f"{name}: {m}")
+    else:
+        torch.testing.assert_close(a, b, **ALONE, msg=lambda m: f"{name}: {m}")
+
+
 @pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("case", CASES, ids=lambda c: f"{c[0][0]}x{c[0][1]}-obs{c[1]}-act{c[2]}-N{c[3]}-{c[4]}")
-def test_torch_update_and_acting_do_not_depend_on_the_batch(case, device):
-    """Every learner's networks, Adam moments and actions after 12 updates equal its own run alone."""
+def test_a_torch_learner_alone_and_batched_agree_to_rounding_and_acts_the_same(case, device):
+    """Every learner's networks and Adam moments after 12 updates equal its own run alone to float32 rounding, for
+    batches of 1 to 64 learners; acting from the same parameters is the same bit for bit (fixed-order sums)."""
     full, act_full, steps = _run(64, case, device=device)
     assert steps == 12
     for L in BATCHES:
-        part, act, _ = _run(L, case, device=device)
+        part, _, _ = _run(L, case, device=device)
         for k, v in part.items():
-            assert torch.equal(v, full[k][:L]), (k, L)
-        assert np.array_equal(act, act_full[:L])
+            _close(v, full[k][:L], f"{k}, {L} learners")
     for j in (5, 40, 63):  # a learner in the middle or at the end of the batch, alone
-        alone, act, _ = _run(1, case, rows_from=j, device=device)
+        alone, _, _ = _run(1, case, rows_from=j, device=device)
         for k, v in alone.items():
-            assert torch.equal(v[0], full[k][j]), (k, j)
-        assert np.array_equal(act[0], act_full[j])
+            _close(v[0], full[k][j], f"{k}, learner {j} alone")
+    c = _engine(64, *case)[1]
+    rng = np.random.default_rng(5)
+    theta, obs = full["actor_theta"], rng.standard_normal((64, case[1]))
+    act = TorchPolicy(c, views(theta.to(device), c.shapes))(obs)
+    for L in (1, 17):
+        assert np.array_equal(TorchPolicy(c, views(theta[:L].to(device), c.shapes))(obs[:L]), act[:L])
 
 
-def test_torch_update_does_not_depend_on_the_thread_count():
+@pytest.mark.parametrize("device", DEVICES)
+def test_a_torch_run_again_is_the_same_bit_for_bit(device):
+    """Same machine, device and thread count: the same learners, the same updates give the same bits."""
+    first, act1, _ = _run(17, CASES[3], device=device)
+    again, act2, _ = _run(17, CASES[3], device=device)
+    assert all(torch.equal(first[k], again[k]) for k in first) and np.array_equal(act1, act2)
+
+
+def test_torch_updates_at_one_and_two_threads_agree_to_rounding():
     before = torch.get_num_threads()
     try:
         torch.set_num_threads(1)
-        one, act1, _ = _run(17, CASES[1])
+        one, _, _ = _run(17, CASES[1])
         torch.set_num_threads(2)
-        two, act2, _ = _run(17, CASES[1])
+        two, _, _ = _run(17, CASES[1])
     finally:
         torch.set_num_threads(before)
-    assert all(torch.equal(one[k], two[k]) for k in one) and np.array_equal(act1, act2)
+    for k in one:
+        _close(two[k], one[k], k)
 
 
 def test_torch_policy_acts_the_same_alone_or_batched():

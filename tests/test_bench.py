@@ -176,10 +176,32 @@ def test_only_the_ars_row_needs_sb3_contrib(monkeypatch):
         ["bench", "--cma-scaling", "--mem-limit-gib", "-1"],
         ["bench", "--cma-scaling", "--sizes", "5x"],
         ["bench", "--repeat", "many"],
+        ["bench", "--engine", "jax"],
+        ["bench", "--cma-scaling", "--engine", "torch"],
+        ["bench", "--quick", "--engine", "torch", "--only", "ars"],
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, argv):
     one_line_error(capsys, main(argv))
+
+
+@pytest.mark.filterwarnings("ignore")
+def test_the_torch_engine_is_what_the_acvsdps_side_runs_with_engine_torch(tmp_path, capsys, monkeypatch):
+    """``--engine torch``: the acvsdps task carries the engine, and its child trains on the torch engine."""
+    pytest.importorskip("stable_baselines3")
+    from acvsdps.bench import child
+
+    seen = []
+    real = child.acvsdps_spec
+    monkeypatch.setattr(child, "acvsdps_spec", lambda task: seen.append(real(task)) or seen[-1])
+    r = child.measure_acvsdps({"kind": "acvsdps", "algo": "td3", "size": "5x5", "minibatches": 1, "seeds": 1, "budget": 150, "engine": "torch"})
+    assert r["steps"] >= 150 and seen[-1].engine == "torch"
+    tasks_seen = []
+    not_run = bench.ChildResult(False, [], 1.0, 0.0, 0.0, 1, error="not run")
+    monkeypatch.setattr(bench.child, "run_child", lambda task, timeout: tasks_seen.append(task) or not_run)
+    main(["bench", "--quick", "--only", "sac", "--engine", "torch"])
+    assert [t.get("engine") for t in tasks_seen if t["kind"] == "acvsdps"] == ["torch"]
+    assert "torch engine" in capsys.readouterr().out
 
 
 def test_child_failure_is_reported_not_raised():

@@ -7,7 +7,9 @@ each engine:
   at the first episode boundary at or after it, a search at the first generation boundary);
 - noise-free evaluations logged and never counted, and so are the test episodes of ``eval_episodes``
   (K per evaluation point, from the fixed starts; the toys have no such setting: a plug-in need not);
-- determinism, and a seed bit-identical alone or beside others;
+- determinism, and a seed bit-identical alone or beside others (the off-policy family's torch engine, whose updates
+  are batched matrix products: the same to float32 rounding beside others, its counts exact, and bit-identical
+  again; ``docs/design.md``, "The torch engine");
 - silence (a backend prints nothing);
 - a checkpoint taken between two events, written to a file, read back and restored into a fresh backend
   goes on to exactly the uninterrupted run.
@@ -21,6 +23,7 @@ import numpy as np
 import pytest
 import toy_offpolicy  # (registers toy_offpolicy)
 import toy_strategy  # (registers toy_strategy)
+from twins import assert_same_to_rounding
 
 from acvsdps.algos.offpolicy import OffPolicy
 from acvsdps.algos.search import Search
@@ -188,9 +191,14 @@ def test_a_seed_does_the_same_alone_beside_others_and_again(algo, engine, contro
     alone, fin_a = _run(_backend(_spec(algo, engine, "2", lam, controller)))
     again, fin_g = _run(_backend(_spec(algo, engine, "2", lam, controller)))
     mine = _plain([r for r in together if r["seed"] == 2])
-    assert len(mine) > 0 and mine == _plain(alone) == _plain(again)
-    np.testing.assert_array_equal(fin_t[2].final_params, fin_a[2].final_params)
+    assert len(mine) > 0 and _plain(alone) == _plain(again)
     np.testing.assert_array_equal(fin_a[2].final_params, fin_g[2].final_params)
+    if engine == "torch" and _family(algo) == "offpolicy":  # GEMM updates: beside others the same to rounding
+        assert_same_to_rounding(mine, _plain(alone))
+        np.testing.assert_allclose(fin_t[2].final_params, fin_a[2].final_params, rtol=1e-4, atol=1e-5)
+    else:
+        assert mine == _plain(alone)
+        np.testing.assert_array_equal(fin_t[2].final_params, fin_a[2].final_params)
     assert fin_t[2].env_steps == fin_a[2].env_steps and fin_t[2].extra.keys() == fin_a[2].extra.keys()
     # the other seeds did something else (the check can fail: seeds are not all alike)
     assert _plain([r for r in together if r["seed"] == 0]) != mine

@@ -9,8 +9,8 @@ import copy
 
 import numpy as np
 import torch
+from plain_ddpg import RefActor, RefCritic, ref_critic
 from test_actor_search import _critic_step
-from test_ddpg import RefActor, RefCritic, ref_critic
 
 from acvsdps.algos.cmaes.backend import CMAES
 from acvsdps.algos.critic_rank import SCORE_STATES, CriticRanking, ddpg_critic_settings

@@ -1,274 +1,102 @@
-"""DDPG: the batched hand-written update against a plain torch.nn + autograd + torch.optim reference."""
+"""DDPG: the numba kernel against the torch engine's autograd update (:mod:`twins`), on the paper's networks and the
+field's; the replay buffer, the exploration noise, the ladder's settings."""
 
 from __future__ import annotations
-
-import copy
 
 import numpy as np
 import point_env  # noqa: F401,E402  (registers gym:AcvsdpsPoint-v0: 3 observations, 2 actions)
 import pytest
 import torch
-import torch.nn as nn
+from twins import CUDA, assert_same_state, fill, spy, twins
 
 from acvsdps.algos.ddpg.backend import DDPG
 from acvsdps.config import make_spec
 from acvsdps.envs.tasks import GymTask
 from acvsdps.testing import FixedLengthEnv
 
+GPU = pytest.mark.skipif(not CUDA, reason="no CUDA device here: the torch engine's GPU path is tested where one is present")
+DEVICES = ["cpu", pytest.param("cuda", marks=GPU)]
 
-class RefActor(nn.Module):
-    def __init__(self, h1, h2, act, out, n_in=2, n_out=1):
-        super().__init__()
-        self.l1, self.l2, self.l3 = nn.Linear(n_in, h1), nn.Linear(h1, h2), nn.Linear(h2, n_out)
-        self.act, self.out = act, out
-
-    def forward(self, s):
-        return self.out(self.l3(torch.tanh(self.l2(self.act(self.l1(s))))))
-
-
-class RefCritic(nn.Module):
-    def __init__(self, act, n_state=2, n_action=1):
-        super().__init__()
-        self.l1 = nn.Linear(n_state, 20)
-        self.l2 = nn.Linear(20, 10)  # W2, b2: the penalised layer
-        self.la = nn.Linear(n_action, 10, bias=False)  # the action joins after the first hidden layer
-        self.l3 = nn.Linear(10, 1)
-        self.act = act
-
-    def forward(self, s, a):
-        return self.l3(torch.tanh(self.l2(self.act(self.l1(s))) + self.la(a)))
-
-
-def load_reference(agent: DDPG, b: int):
-    """Plain modules holding learner ``b``'s current parameters."""
-    s = agent.s
-    act = nn.functional.relu if s.activation == "relu" else nn.functional.softplus
-    out = torch.tanh if s.actor_output == "tanh" else (lambda x: x)
-    A1, c1, A2, c2, A3, c3 = [p[b] for p in agent.actor_params]
-    actor = RefActor(A1.shape[1], A2.shape[1], act, out, agent.actor.n_in, agent.actor.n_out)
-    with torch.no_grad():
-        for lin, W, c in ((actor.l1, A1, c1), (actor.l2, A2, c2), (actor.l3, A3, c3)):
-            lin.weight.copy_(W.T)
-            lin.bias.copy_(c[0])
-    return actor, ref_critic([p[b] for p in agent.critic_params], act, agent.actor.n_in, agent.actor.n_out)
-
-
-def ref_critic(params, act, n_state: int = 2, n_action: int = 1) -> RefCritic:
-    """A plain critic module holding one learner's critic layers ``[W1, b1, W2, Wa, b2, W3, b3]`` (internal shapes)."""
-    W1, b1, W2, Wa, b2, W3, b3 = params
-    critic = RefCritic(act, n_state, n_action)
-    with torch.no_grad():
-        critic.l1.weight.copy_(W1.T), critic.l1.bias.copy_(b1[0])
-        critic.l2.weight.copy_(W2.T), critic.l2.bias.copy_(b2[0])
-        critic.la.weight.copy_(Wa.T)
-        critic.l3.weight.copy_(W3.T), critic.l3.bias.copy_(b3[0])
-    return critic
-
-
-def reference_update(actor, critic, actor_t, critic_t, opt_a, opt_c, batch, cfg):
-    """The textbook DDPG update of spec §3, one learner, written with autograd.  With batch normalization
-    (``tests/test_batch_norm.py``'s modules) the modes are rllab's: the targets, and the critic inside the actor
-    step, in inference mode; the soft update moves the running statistics too (both no-ops without it)."""
-    ds, da = actor.l1.in_features, actor.l3.out_features
-    s, a, r = batch[:, 0:ds], batch[:, ds : ds + da], batch[:, ds + da : ds + da + 1]
-    s2, d = batch[:, ds + da + 1 : 2 * ds + da + 1], batch[:, 2 * ds + da + 1 :]
-    actor_t.eval(), critic_t.eval()
-    with torch.no_grad():
-        q2 = critic_t(s2, actor_t(s2))
-        if cfg.terminal_mask:
-            q2 = q2 * (1 - d)
-        y = r + cfg.gamma * q2
-    loss = ((critic(s, a) - y) ** 2).mean() + cfg.critic_l2 * (critic.l2.weight.pow(2).sum() + critic.l2.bias.pow(2).sum())
-    opt_c.zero_grad()
-    loss.backward()
-    opt_c.step()
-    opt_a.zero_grad()
-    a_pi = actor(s)
-    critic.eval()
-    q = critic(s, a_pi)
-    critic.train()
-    if cfg.inverting_gradients:
-        (g,) = torch.autograd.grad(q.sum(), a_pi, retain_graph=True)
-        lo, hi = cfg.invert_bounds
-        g = torch.where(g > 0, g * (hi - a_pi.detach()) / (hi - lo), g * (a_pi.detach() - lo) / (hi - lo))
-        a_pi.backward(-g / len(s))
-    else:
-        (-q.mean()).backward()
-    opt_a.step()
-    with torch.no_grad():
-        for net, tgt in ((actor, actor_t), (critic, critic_t)):
-            for p, pt in zip(soft_updated(net), soft_updated(tgt)):
-                pt.mul_(1 - cfg.tau).add_(cfg.tau * p)
-
-
-def soft_updated(net: nn.Module) -> list[torch.Tensor]:
-    """What a target follows: every parameter, and the running statistics of a batch normalization (its float
-    buffers: rllab's soft update covers every value of the network; none without batch normalization)."""
-    return [*net.parameters(), *(b for b in net.buffers() if b.is_floating_point())]
-
-
-def flat_ref(actor, critic):
-    a = torch.cat([actor.l1.weight.T.flatten(), actor.l1.bias, actor.l2.weight.T.flatten(), actor.l2.bias, actor.l3.weight.T.flatten(), actor.l3.bias])
-    c = torch.cat(
-        [critic.l1.weight.T.flatten(), critic.l1.bias, critic.l2.weight.T.flatten(), critic.la.weight.T.flatten(), critic.l2.bias,
-         critic.l3.weight.T.flatten(), critic.l3.bias]
-    )
-    return a.detach(), c.detach()
-
-
-def reference_optimizers(actor, critic, cfg):
-    """The reference's torch.optim optimisers of actor and critic: Adam (the paper) or, with ``optimizer=sgd``,
-    plain SGD (torch.optim.SGD's defaults: no momentum, dampening, weight decay or Nesterov), the same rates."""
-    if cfg.optimizer == "sgd":
-        return torch.optim.SGD(actor.parameters(), lr=cfg.actor_lr), torch.optim.SGD(critic.parameters(), lr=cfg.critic_lr)
-    return (torch.optim.Adam(actor.parameters(), lr=cfg.actor_lr, betas=cfg.adam_betas, eps=cfg.adam_eps),
-            torch.optim.Adam(critic.parameters(), lr=cfg.critic_lr, betas=cfg.adam_betas, eps=cfg.adam_eps))  # fmt: skip
-
-
-GPU = pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device here: the torch engine's GPU path is tested where one is present")
+#: the paper's and the original code's settings, 3 observations and 2 actions, and the networks the field uses: three
+#: hidden layers, one, and the critic with the action at its input (``Q(concat(s, a))``)
+CONFIGS = [
+    dict(protocol="paper"),
+    dict(protocol="paper", size="20x10", terminal_mask=True),
+    dict(protocol="original"),  # softplus, linear output, inverting gradients, swapped learning rates
+    dict(protocol="paper", env="gym:AcvsdpsPoint-v0"),  # 3 observations, 2 actions (tests/point_env.py)
+    dict(protocol="original", env="gym:AcvsdpsPoint-v0", terminal_mask=True),
+    dict(protocol="paper", size="8x6x4", critic_hidden=(16, 8, 4)),
+    dict(protocol="original", size="16", critic_hidden=(12,), critic_action="input"),
+    dict(protocol="paper", env="gym:AcvsdpsPoint-v0", size="8x6", critic_hidden=(16, 8, 4), critic_action="input", terminal_mask=True),
+]
+IDS = ["paper", "paper-20x10-mask", "original", "paper-point", "original-point-mask", "3-layers", "1-layer-input", "point-input-mask"]
 
 
 @pytest.mark.parametrize("optimizer", ["adam", "sgd"])
-@pytest.mark.parametrize("engine", ["numba", "torch", pytest.param("torch-cuda", marks=GPU)])
-@pytest.mark.parametrize(
-    "kw",
-    [
-        dict(protocol="paper"),
-        dict(protocol="paper", size="20x10", terminal_mask=True),
-        dict(protocol="original"),  # softplus, linear output, inverting gradients, swapped learning rates
-        dict(protocol="paper", env="gym:AcvsdpsPoint-v0"),  # 3 observations, 2 actions (tests/point_env.py)
-        dict(protocol="original", env="gym:AcvsdpsPoint-v0", terminal_mask=True),
-    ],
-)
-def test_batched_update_equals_plain_reference(kw, engine, optimizer):
-    """Both engines' update == the textbook autograd update, to 1e-6 (float32; different summation
-    orders, and the numba engine's rational tanh, max error 3.4e-7), with either optimiser (``optimizer=sgd``:
-    torch.optim.SGD, the factor ladder's optimiser rung)."""
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("kw", CONFIGS, ids=IDS)
+def test_the_numba_update_equals_the_torch_engines_autograd_update(kw, device, optimizer):
+    """The kernel (hand-derived backward passes) == the torch engine's ``train()`` (autograd), every learner's networks,
+    targets and optimiser moments after each of 5 updates, with either optimiser (``optimizer=sgd``: plain SGD, the
+    factor ladder's rung; its moments stay zeros), on the paper's networks and the field's."""
     torch.manual_seed(0)
-    engine, _, device = engine.partition("-")
-    agent = DDPG(make_spec("ddpg", seeds="0-2", budget=1000, engine=engine, device=device or "cpu", optimizer=optimizer, **kw))
-    cfg = agent.s
-    assert cfg.optimizer == optimizer
-    b = 1
-    actor, critic = load_reference(agent, b)
-    actor_t, critic_t = copy.deepcopy(actor), copy.deepcopy(critic)
-    opt_a, opt_c = reference_optimizers(actor, critic, cfg)
-    width = 2 * agent.actor.n_in + agent.actor.n_out + 2
+    fast, readable = twins(DDPG, "ddpg", device=device, seeds="0-2", budget=1000, optimizer=optimizer, **kw)
+    assert fast.s.optimizer == optimizer and readable.engine.name == "torch" and fast.engine.name == "numba"
+    width = 2 * fast.actor.n_in + fast.actor.n_out + 2
     for _step in range(5):
         batch = torch.randn(3, 64, width)
         batch[..., width - 1] = (torch.rand(3, 64) < 0.2).float()  # some goal transitions
-        agent.update(batch)
-        reference_update(actor, critic, actor_t, critic_t, opt_a, opt_c, batch[b], cfg)
-        ra, rc = flat_ref(actor, critic)
-        rat, rct = flat_ref(actor_t, critic_t)
-        agent_tensors = [t.cpu() for t in (agent.actor_theta, agent.critic_theta, agent.actor_target, agent.critic_target)]
-        # float32, different operation order (nn.Linear's addmm vs hand-written bmm): agree to ~1e-6
-        for got, ref in zip(agent_tensors, (ra, rc, rat, rct)):
-            torch.testing.assert_close(got[b], ref, rtol=1e-5, atol=1e-6)
-    assert agent.updates == 5
+        fast.update(batch)
+        readable.update(batch)
+        assert_same_state(fast, readable)
+    assert fast.updates == readable.updates == 5
+    if optimizer == "sgd":
+        assert all(not np.asarray(v).any() for k, v in fast.engine.state_arrays().items() if k[:2] in ("m_", "v_"))
+    assert not np.array_equal(fast.engine.actor_theta[0], fast.engine.actor_theta[1])  # each learner its own
 
 
 # -- several updates per call, and minibatch sizes that are not multiples of the kernels' eight lanes --
-def fresh_reference(agent: DDPG, b: int):
-    """Learner ``b``'s plain-torch twin before its first update: modules, targets (= the modules) and its
-    optimisers (Adam, or SGD with ``optimizer=sgd``)."""
-    actor, critic = load_reference(agent, b)
-    actor_t, critic_t = copy.deepcopy(actor), copy.deepcopy(critic)
-    return actor, critic, actor_t, critic_t, *reference_optimizers(actor, critic, agent.s)
-
-
-def flat_moment(actor, critic, opt_a, opt_c, key: str):
-    """The reference Adam's ``exp_avg`` or ``exp_avg_sq`` in the engines' flat layout (that of :func:`flat_ref`)."""
-    a2, c2 = copy.deepcopy(actor), copy.deepcopy(critic)
-    with torch.no_grad():
-        for net, twin, opt in ((actor, a2, opt_a), (critic, c2, opt_c)):
-            for p, q in zip(net.parameters(), twin.parameters()):
-                q.copy_(opt.state[p][key])
-    return flat_ref(a2, c2)
-
-
-def check_train_steps_against_reference(engine: str, kw: dict, batch_size: int, minibatches: int, calls: int = 2, optimizer: str = "adam") -> None:
+def check_train_steps(kw: dict, batch_size: int, minibatches: int, calls: int = 2, optimizer: str = "adam") -> None:
     """``calls`` environment steps' worth of updates (``DDPG.train_step``: ``minibatches`` full updates in ONE
-    engine call) on a filled buffer == ``calls * minibatches`` sequential textbook updates, for every learner:
-    minibatch ``k`` of a call is the ``k``-th block of ``batch_size`` indices drawn from the seed's ``batch``
-    stream, each update moves the targets, and Adam's step count advances by one per update (``optimizer=sgd``:
-    torch.optim.SGD's steps, and the engine's Adam moments stay zeros)."""
+    engine call) on a filled buffer, on both engines: minibatch ``k`` of a call is the ``k``-th block of
+    ``batch_size`` indices drawn from the seed's ``batch`` stream, and after each call both engines' states agree
+    (so each update moved the targets, and the step count, which Adam's bias correction reads, advanced by one per
+    update in both)."""
     from acvsdps.core import rng as rngs
-    from acvsdps.numerics import engines
 
     seeds = (0, 1, 2)
-    spec = make_spec("ddpg", seeds="0-2", budget=1000, engine=engine, batch_size=batch_size, minibatches=minibatches, optimizer=optimizer, **kw)
-    agent = DDPG(spec)
-    cfg, N = agent.s, batch_size
-    width = 2 * agent.actor.n_in + agent.actor.n_out + 2
-    data = np.random.default_rng(3)
-    filled = 150
-    for _ in range(filled):  # random transitions (some goals); count < M: slots 0..149 in order
-        row = data.normal(size=(len(seeds), width))
-        row[:, -1] = data.random(len(seeds)) < 0.2
-        agent.store(row)
-    buf = agent.buffer
-    buf = buf.detach().cpu().clone() if isinstance(buf, torch.Tensor) else torch.from_numpy(np.array(buf))
-    refs = [fresh_reference(agent, b) for b in range(len(seeds))]
+    agents = twins(DDPG, "ddpg", seeds="0-2", budget=1000, batch_size=batch_size, minibatches=minibatches, optimizer=optimizer, **kw)
+    N, filled = batch_size, 150
+    fill(agents, filled)
+    seen = spy(agents[0])
     streams = [rngs.generator(seed, "batch") for seed in seeds]
-    calls_seen = []
-    real_update = agent.engine.update
-
-    def spy(idx, n_updates, *args, **kwargs):
-        calls_seen.append((np.array(idx), n_updates))
-        return real_update(idx, n_updates, *args, **kwargs)
-
-    agent.engine.update = spy
     for c in range(calls):
-        agent.train_step()
-        assert len(calls_seen) == c + 1  # all the step's updates in one engine call
-        idx, n_updates = calls_seen[-1]
+        for agent in agents:
+            agent.train_step()
+        assert len(seen) == c + 1  # all the step's updates in one engine call
+        idx, n_updates, _ = seen[-1]
         assert n_updates == minibatches and idx.shape == (len(seeds), minibatches * N)
         for b, stream in enumerate(streams):
             expect = np.minimum((stream.random(minibatches * N) * filled).astype(np.int64), filled - 1)
             np.testing.assert_array_equal(idx[b], expect)
-            for k in range(minibatches):  # update k: the k-th block of N indices, in order
-                reference_update(*refs[b], buf[b, torch.from_numpy(expect[k * N : (k + 1) * N])], cfg)
-        assert agent.updates == (c + 1) * minibatches
-        agent_tensors = [t.cpu() for t in (agent.actor_theta, agent.critic_theta, agent.actor_target, agent.critic_target)]
-        for b, (actor, critic, actor_t, critic_t, opt_a, opt_c) in enumerate(refs):
-            if optimizer == "adam":
-                assert all(int(st["step"]) == agent.updates for st in (*opt_a.state.values(), *opt_c.state.values()))
-            for got, ref in zip(agent_tensors, (*flat_ref(actor, critic), *flat_ref(actor_t, critic_t))):
-                torch.testing.assert_close(got[b], ref, rtol=1e-5, atol=1e-6)
-            # the Adam moments too: a wrong step count shows in the parameters, a lost or doubled gradient here
-            state = engines.row_state(agent.engine, b, 0)
-            if optimizer == "sgd":  # SGD keeps the state's layout, its moments never written
-                assert all(not np.asarray(state[k]).any() for k in ("m_a", "v_a", "m_c", "v_c"))
-                continue
-            for key, names in (("exp_avg", ("m_a", "m_c")), ("exp_avg_sq", ("v_a", "v_c"))):
-                for name, ref in zip(names, flat_moment(actor, critic, opt_a, opt_c, key)):
-                    torch.testing.assert_close(torch.from_numpy(np.asarray(state[name])), ref, rtol=1e-4, atol=1e-8)
-
-
-REFERENCE_CONFIGS = [
-    dict(protocol="paper"),
-    dict(protocol="original", env="gym:AcvsdpsPoint-v0", terminal_mask=True),  # 2 actions, inverting gradients, mask
-]
+        assert agents[0].updates == agents[1].updates == agents[0].engine.steps == (c + 1) * minibatches
+        assert_same_state(*agents)
 
 
 @pytest.mark.parametrize("optimizer", ["adam", "sgd"])
-@pytest.mark.parametrize("engine", ["numba", "torch"])
-@pytest.mark.parametrize("kw", REFERENCE_CONFIGS, ids=["paper", "original-point"])
-def test_four_updates_in_one_call_equal_four_sequential_reference_updates(engine, kw, optimizer):
-    """``--minibatches 4``: one engine call of 4 updates == 4 textbook updates on the matching index blocks,
-    twice (so Adam's bias correction at steps 5-8 depends on the count having advanced by 4, not 1); with
-    ``optimizer=sgd``, 4 torch.optim.SGD steps each time."""
-    check_train_steps_against_reference(engine, kw, batch_size=64, minibatches=4, calls=2, optimizer=optimizer)
+@pytest.mark.parametrize("kw", [CONFIGS[0], CONFIGS[4], CONFIGS[7]], ids=["paper", "original-point", "point-input"])
+def test_four_updates_in_one_call_equal_four_sequential_updates(kw, optimizer):
+    """``--minibatches 4``: one engine call of 4 updates on the matching index blocks, twice (so Adam's bias
+    correction at steps 5-8 depends on the count having advanced by 4, not 1); with ``optimizer=sgd``, SGD steps."""
+    check_train_steps(kw, batch_size=64, minibatches=4, calls=2, optimizer=optimizer)
 
 
-@pytest.mark.parametrize("engine", ["numba", "torch"])
-@pytest.mark.parametrize("kw", REFERENCE_CONFIGS, ids=["paper", "original-point"])
+@pytest.mark.parametrize("kw", [CONFIGS[0], CONFIGS[4]], ids=["paper", "original-point"])
 @pytest.mark.parametrize("batch_size", [1, 7, 61])
-def test_update_equals_plain_reference_for_batch_sizes_not_a_multiple_of_8(engine, kw, batch_size):
+def test_an_update_for_batch_sizes_not_a_multiple_of_8(kw, batch_size):
     """``--set batch_size=N`` with N % 8 != 0: the numba kernels' sums over the minibatch run eight lanes and
-    a leftover loop (all of it for N < 8); every sample must count once, in both engines."""
-    check_train_steps_against_reference(engine, kw, batch_size=batch_size, minibatches=1, calls=3)
+    a leftover loop (all of it for N < 8); every sample must count once."""
+    check_train_steps(kw, batch_size=batch_size, minibatches=1, calls=3)
 
 
 @pytest.mark.parametrize("engine", ["numba", "torch"])
@@ -608,7 +436,7 @@ def test_the_ladders_settings_are_settings_and_neutral_at_their_defaults():
     assert make_spec("ddpg", budget=300, optimizer="adam", train_freq=1, replay="random").config_id() == base.config_id()
     d = base.config_dict()  # the hash without the settings added after runs were published (at their neutral values)
     for k in ("random_steps", "sigma_schedule", "clip_actions", "eval_episodes", "optimizer", "train_freq", "replay", "actor_update", "actor_popsize",
-              "batch_norm"):
+              "batch_norm", "critic_action"):
         del d["settings"][k]
     assert base.config_id() == hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:10]
     others = [make_spec("ddpg", budget=300, **kw).config_id() for kw in (dict(optimizer="sgd"), dict(train_freq=64), dict(replay="fifo"))]

@@ -193,10 +193,18 @@ def test_parse_seeds_rejects(text):
         C.parse_seeds(text)
 
 
-@pytest.mark.parametrize("text", ["5", "5x", "x5", "0x5", "5x0", "5*5", "axb", "5x5x5"])
+@pytest.mark.parametrize("text", ["5x", "x5", "0x5", "5x0", "5*5", "axb", "5xx5", "5x5x0", "x", "5x5x"])
 def test_parse_size_rejects(text):
     with pytest.raises(C.ConfigError):
         C.parse_size(text)
+
+
+@pytest.mark.parametrize("text,hidden", [("5", (5,)), ("64x64x64", (64, 64, 64)), ("400x300", (400, 300)), (" 8 X 6 x 4 ", (8, 6, 4))])
+def test_parse_size_takes_any_number_of_hidden_layers(text, hidden):
+    """One size per hidden layer (the field's networks: 64x64x64, 400x300; ARS's one layer of 16), named back as typed."""
+    assert C.parse_size(text) == hidden and C.parse_size(C.size_name(hidden)) == hidden
+    spec = C.make_spec("ddpg", size=text)
+    assert spec.hidden == hidden and spec.n_params == C.n_params(hidden)
 
 
 @pytest.mark.parametrize(

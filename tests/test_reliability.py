@@ -77,12 +77,24 @@ def reference(tmp_path_factory):
 
 
 def assert_same_results(a: Path, b: Path) -> None:
+    """The same logs bit for bit; on the torch engine, whose off-policy updates are batched matrix products (a resumed
+    job's batch holds only its unfinished seeds), the same counts and rows, every float to float32 rounding
+    (``docs/design.md``, "The torch engine")."""
     df_a, m_a = logged_results(a)
     df_b, m_b = logged_results(b)
     assert len(df_a) > 0 and sorted(m_a) == sorted(m_b)
-    pd.testing.assert_frame_equal(df_a, df_b, check_exact=True)
+    if not any(m.get("engine") == "torch" for m in m_a.values()):
+        pd.testing.assert_frame_equal(df_a, df_b, check_exact=True)
+        for run in m_a:
+            assert m_a[run] == m_b[run], run
+        return
+    counts = [c for c in df_a.columns if not pd.api.types.is_float_dtype(df_a[c])]
+    pd.testing.assert_frame_equal(df_a[counts], df_b[counts], check_exact=True)
+    pd.testing.assert_frame_equal(df_a, df_b, check_exact=False, rtol=1e-4, atol=1e-6)
     for run in m_a:
-        assert m_a[run] == m_b[run], run
+        assert m_a[run].keys() == m_b[run].keys(), run
+        np.testing.assert_allclose(m_a[run]["final_params"], m_b[run]["final_params"], rtol=1e-4, atol=1e-6, err_msg=run)
+        assert {k: v for k, v in m_a[run].items() if k != "final_params"} == {k: v for k, v in m_b[run].items() if k != "final_params"}, run
 
 
 def crash_on_call(monkeypatch, owner, name: str, n: int) -> dict:

@@ -1,18 +1,17 @@
-"""SAC: the numba update against a plain torch.nn + autograd + torch.optim.Adam reference (Stable-Baselines3's
-``SAC.train`` order), exploration as the policy's sample, the noise-free action as the controller preset,
+"""SAC: the numba kernel against the torch engine's autograd update (Stable-Baselines3's ``SAC.train`` order,
+:mod:`twins`), exploration as the policy's sample, the noise-free action as the controller preset,
 the settings' ranges."""
 
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
 import point_env  # noqa: F401  (registers gym:AcvsdpsPoint-v0: 3 observations, 2 actions)
 import pytest
 import torch
-import torch.nn as nn
 import torch.nn.functional as F
+from twins import CUDA, assert_same_state, fill, spy, twins
 
 from acvsdps.algos.sac.backend import SAC
 from acvsdps.config import make_spec
@@ -22,192 +21,59 @@ from acvsdps.envs.tasks import GymTask
 from acvsdps.numerics import engines
 from acvsdps.numerics.nets import Controller
 
-
-# -- the reference: plain modules, autograd, torch.optim.Adam ---------------------------------------------
-class RefPolicy(nn.Module):
-    """One trunk (the controller's two hidden layers), a mean head and a log-std head (SB3's Actor)."""
-
-    def __init__(self, h1, h2, act, n_in, n_out, bounds):
-        super().__init__()
-        self.l1, self.l2 = nn.Linear(n_in, h1), nn.Linear(h1, h2)
-        self.mu, self.log_std = nn.Linear(h2, n_out), nn.Linear(h2, n_out)
-        self.act, self.bounds = act, bounds
-
-    def forward(self, s, eps):
-        h = torch.tanh(self.l2(self.act(self.l1(s))))
-        mean, log_std = self.mu(h), self.log_std(h).clamp(*self.bounds)
-        std = log_std.exp()
-        u = mean + std * eps
-        # the Gaussian's density at u, less log|d tanh/du| in TFP's stable form (softlearning's Tanh bijector)
-        logp = torch.distributions.Normal(mean, std).log_prob(u).sum(-1) - (2.0 * (math.log(2.0) - u - F.softplus(-2.0 * u))).sum(-1)
-        return torch.tanh(u), logp
+GPU = pytest.mark.skipif(not CUDA, reason="no CUDA device here: the torch engine's GPU path is tested where one is present")
 
 
-class RefCritic(nn.Module):
-    def __init__(self, act, c1, c2, n_state, n_action):
-        super().__init__()
-        self.l1, self.l2 = nn.Linear(n_state, c1), nn.Linear(c1, c2)
-        self.la = nn.Linear(n_action, c2, bias=False)  # the action joins after the first hidden layer
-        self.l3 = nn.Linear(c2, 1)
-        self.act = act
-
-    def forward(self, s, a):
-        return self.l3(torch.tanh(self.l2(self.act(self.l1(s))) + self.la(a)))
-
-
-def _copy_linear(lin, W, b):
-    with torch.no_grad():
-        lin.weight.copy_(W.T)
-        lin.bias.copy_(b[0])
-
-
-def fresh_reference(agent: SAC, b: int):
-    """Learner ``b``'s plain-torch twin before its first update: policy, critics, targets (= the critics), log alpha,
-    the three Adam optimisers (the policy's over trunk and both heads; one over both critics, as SB3's)."""
-    s = agent.s
-    act = F.relu if s.activation == "relu" else F.softplus
-    W1, b1, W2, b2, W3, b3 = [p[b] for p in agent.actor_params]
-    Wl, bl = [p[b] for p in agent.log_std_params]
-    pi = RefPolicy(W1.shape[1], W2.shape[1], act, agent.actor.n_in, agent.actor.n_out, s.log_std_bounds)
-    for lin, W, c in ((pi.l1, W1, b1), (pi.l2, W2, b2), (pi.mu, W3, b3), (pi.log_std, Wl, bl)):
-        _copy_linear(lin, W, c)
-    qs = []
-    for i in range(2):
-        cW1, cb1, cW2, cWa, cb2, cW3, cb3 = [p[b] for p in agent.critic_params(i)]
-        q = RefCritic(act, *s.critic_hidden, agent.actor.n_in, agent.actor.n_out)
-        _copy_linear(q.l1, cW1, cb1), _copy_linear(q.l2, cW2, cb2), _copy_linear(q.l3, cW3, cb3)
-        with torch.no_grad():
-            q.la.weight.copy_(cWa.T)
-        qs.append(q)
-    targets = [copy.deepcopy(q) for q in qs]
-    log_alpha = torch.log(torch.ones(1) * s.init_alpha).requires_grad_(True)  # SB3 sac.py:192
-    kw = dict(betas=s.adam_betas, eps=s.adam_eps)
-    opts = (torch.optim.Adam(pi.parameters(), lr=s.actor_lr, **kw), torch.optim.Adam([*qs[0].parameters(), *qs[1].parameters()], lr=s.critic_lr, **kw),
-            torch.optim.Adam([log_alpha], lr=s.alpha_lr, **kw))  # fmt: skip
-    return {"pi": pi, "qs": qs, "targets": targets, "log_alpha": log_alpha, "opts": opts, "t": 0}
-
-
-def reference_update(ref, batch, eps, cfg, target_entropy):
-    """One SAC update of one learner, SB3 2.9.2 sac/sac.py lines 229-296, written with autograd: ``eps [2 N da]``,
-    the first ``N da`` for a ~ pi(s) (sample-major), the rest for a' ~ pi(s')."""
-    pi, (q1, q2), (q1t, q2t), log_alpha = ref["pi"], ref["qs"], ref["targets"], ref["log_alpha"]
-    opt_pi, opt_q, opt_alpha = ref["opts"]
-    ds, da = pi.l1.in_features, pi.mu.out_features
-    N = batch.shape[0]
-    s, a, r = batch[:, 0:ds], batch[:, ds : ds + da], batch[:, ds + da : ds + da + 1]
-    s2, d = batch[:, ds + da + 1 : 2 * ds + da + 1], batch[:, 2 * ds + da + 1 :]
-    e1, e2 = eps[: N * da].reshape(N, da), eps[N * da :].reshape(N, da)
-    a_pi, logp = pi(s, e1)
-    logp = logp.reshape(-1, 1)
-    alpha = torch.exp(log_alpha.detach())
-    alpha_loss = -(log_alpha * (logp + target_entropy).detach()).mean()
-    opt_alpha.zero_grad()
-    alpha_loss.backward()
-    opt_alpha.step()
-    with torch.no_grad():
-        a2, logp2 = pi(s2, e2)
-        q_next = torch.min(q1t(s2, a2), q2t(s2, a2)) - alpha * logp2.reshape(-1, 1)
-        if cfg.terminal_mask:
-            q_next = (1 - d) * q_next
-        y = r + cfg.gamma * q_next
-    critic_loss = 0.5 * (F.mse_loss(q1(s, a), y) + F.mse_loss(q2(s, a), y))
-    opt_q.zero_grad()
-    critic_loss.backward()
-    opt_q.step()
-    actor_loss = (alpha * logp - torch.min(q1(s, a_pi), q2(s, a_pi))).mean()
-    opt_pi.zero_grad()
-    actor_loss.backward()
-    opt_pi.step()
-    ref["t"] += 1
-    if (ref["t"] - 1) % cfg.target_update_interval == 0:
-        with torch.no_grad():
-            for net, tgt in ((q1, q1t), (q2, q2t)):
-                for p, pt in zip(net.parameters(), tgt.parameters()):
-                    pt.mul_(1 - cfg.tau).add_(cfg.tau * p)
-
-
-def _lin(lin):
-    return [lin.weight.T.flatten(), lin.bias]
-
-
-def flat_policy(pi):
-    """The reference policy in the engine's internal layout: the controller, then the log-std head."""
-    return torch.cat([*_lin(pi.l1), *_lin(pi.l2), *_lin(pi.mu)]).detach(), torch.cat(_lin(pi.log_std)).detach()
-
-
-def flat_critics(qs):
-    return torch.cat([torch.cat([*_lin(q.l1), q.l2.weight.T.flatten(), q.la.weight.T.flatten(), q.l2.bias, *_lin(q.l3)]) for q in qs]).detach()
-
-
-def check_train_steps_against_reference(kw: dict, batch_size: int, minibatches: int, calls: int) -> None:
+def check_train_steps(kw: dict, batch_size: int, minibatches: int, calls: int, device: str = "cpu") -> None:
     """``calls`` environment steps' worth of updates (``SAC.train_step``: ``minibatches`` updates in ONE engine call) on
-    a filled buffer == ``calls * minibatches`` reference updates for every learner: update ``k`` of a call takes the
-    ``k``-th block of ``batch_size`` indices from the seed's ``batch`` stream and the ``k``-th block of
-    ``2 batch_size act_dim`` normals from its ``sac_update`` stream; Adam's step counts advance by one per update."""
+    a filled buffer, on the numba engine and on the torch engine, whose ``train()`` is Stable-Baselines3's
+    ``SAC.train`` in autograd: update ``k`` of a call takes the ``k``-th block of ``batch_size`` indices from the
+    seed's ``batch`` stream and the ``k``-th block of ``2 batch_size act_dim`` normals from its ``sac_update``
+    stream, and after each call the two engines' states agree (the policy, its log-std head, both critics, their
+    targets, the temperature and every Adam moment); Adam's step counts advance by one per update."""
     seeds = (0, 1, 2)
-    agent = SAC(make_spec("sac", seeds="0-2", budget=1000, batch_size=batch_size, minibatches=minibatches, **kw))
-    cfg, N, da = agent.s, batch_size, agent.n_act
-    te = cfg.entropy_target(da)
-    width = 2 * agent.actor.n_in + da + 2
-    data = np.random.default_rng(3)
+    fast, readable = agents = twins(SAC, "sac", device=device, seeds="0-2", budget=1000, batch_size=batch_size, minibatches=minibatches, **kw)
+    N, da = batch_size, fast.n_act
     filled = 150
-    for _ in range(filled):  # random transitions (actions in (-1, 1), some terminations)
-        row = data.normal(size=(len(seeds), width))
-        row[:, agent.actor.n_in : agent.actor.n_in + da] = np.tanh(row[:, agent.actor.n_in : agent.actor.n_in + da])
-        row[:, -1] = data.random(len(seeds)) < 0.2
-        agent.store(row)
-    buf = torch.from_numpy(np.array(agent.buffer))
-    refs = [fresh_reference(agent, b) for b in range(len(seeds))]
+    fill(agents, filled, squash_actions=True)
     batch_streams = [rngs.generator(seed, "batch") for seed in seeds]
     eps_streams = [rngs.generator(seed, "sac_update") for seed in seeds]
-    seen = []
-    real_update = agent.engine.update
-
-    def spy(idx, n_updates, *args, **kwargs):
-        seen.append((np.array(idx), n_updates, np.array(kwargs["eps"])))
-        return real_update(idx, n_updates, *args, **kwargs)
-
-    agent.engine.update = spy
+    seen = spy(fast)
     for c in range(calls):
-        agent.train_step()
+        for agent in agents:
+            agent.train_step()
         assert len(seen) == c + 1  # all the step's updates in one engine call
-        idx, n_updates, eps = seen[-1]
+        idx, n_updates, kwargs = seen[-1]
+        eps = kwargs["eps"]
         assert n_updates == minibatches and idx.shape == (3, minibatches * N) and eps.shape == (3, minibatches * 2 * N * da)
         for b in range(len(seeds)):
             expect = np.minimum((batch_streams[b].random(minibatches * N) * filled).astype(np.int64), filled - 1)
             np.testing.assert_array_equal(idx[b], expect)
-            normals = eps_streams[b].standard_normal(minibatches * 2 * N * da)
-            np.testing.assert_array_equal(eps[b], normals)
-            for k in range(minibatches):
-                block = torch.from_numpy(normals[k * 2 * N * da : (k + 1) * 2 * N * da]).float()
-                reference_update(refs[b], buf[b, torch.from_numpy(expect[k * N : (k + 1) * N])], block, cfg, te)
-        assert agent.updates == (c + 1) * minibatches
-        e = agent.engine
-        for b, ref in enumerate(refs):
-            for opt in ref["opts"]:
-                assert all(int(st["step"]) == agent.updates for st in opt.state.values())
-            pol, head = flat_policy(ref["pi"])
-            got = [e.actor_theta[b], e.log_std_theta[b], e.critic_theta[b], e.critic_target[b], e.log_alpha[b]]
-            want = [pol, head, flat_critics(ref["qs"]), flat_critics(ref["targets"]), ref["log_alpha"].detach()]
-            for name, g, w in zip(("policy", "log-std head", "critics", "targets", "log_alpha"), got, want):
-                torch.testing.assert_close(torch.from_numpy(np.asarray(g)), w, rtol=1e-5, atol=1e-6, msg=lambda m, name=name: f"{name}: {m}")
-            # the temperature's Adam moments (a lost or doubled step shows here first)
-            st = ref["opts"][2].state[ref["log_alpha"]]
-            torch.testing.assert_close(torch.from_numpy(e.m_al[b]), st["exp_avg"], rtol=1e-4, atol=1e-8)
-            torch.testing.assert_close(torch.from_numpy(e.v_al[b]), st["exp_avg_sq"], rtol=1e-4, atol=1e-10)
+            np.testing.assert_array_equal(eps[b], eps_streams[b].standard_normal(minibatches * 2 * N * da))
+        assert fast.updates == readable.updates == (c + 1) * minibatches
+        e = readable.engine
+        assert e.actor_opt.t == e.head_opt.t == e.critic_opt.t == e.alpha_opt.t == fast.updates
+        assert_same_state(fast, readable)
     # the learners differ (each its own initialisation, minibatches and normals)
-    assert not np.array_equal(agent.engine.actor_theta[0], agent.engine.actor_theta[1])
+    assert not np.array_equal(fast.engine.actor_theta[0], fast.engine.actor_theta[1])
 
 
-def test_one_update_per_call_equals_the_reference():
+@pytest.mark.parametrize("device", ["cpu", pytest.param("cuda", marks=GPU)])
+def test_one_update_per_call_equals_the_torch_engines_autograd_update(device):
     """The paper's car, 5x5, SAC's defaults (batch 256): three calls of one update."""
-    check_train_steps_against_reference({}, batch_size=256, minibatches=1, calls=3)
+    check_train_steps({}, batch_size=256, minibatches=1, calls=3, device=device)
 
 
-def test_four_updates_in_one_call_equal_four_reference_updates():
-    """``--minibatches 4``: one call of 4 updates == 4 reference updates on the matching index and normal blocks,
-    twice (Adam's bias correction at steps 5-8 needs the count to have advanced by 4)."""
-    check_train_steps_against_reference({}, batch_size=64, minibatches=4, calls=2)
+def test_four_updates_in_one_call_equal_four_updates():
+    """``--minibatches 4``: one call of 4 updates on the matching index and normal blocks, twice (Adam's bias
+    correction at steps 5-8 needs the count to have advanced by 4)."""
+    check_train_steps({}, batch_size=64, minibatches=4, calls=2)
+
+
+def test_the_fields_networks_three_layers_and_the_critics_on_concat_s_a():
+    """The policy's trunk of three hidden layers (its log-std head on the last), critics of three with the action at
+    their input (Stable-Baselines3's ``ContinuousCritic``, the paper's SAC critic)."""
+    check_train_steps(dict(size="8x6x4", critic_hidden=(16, 8, 4), critic_action="input"), batch_size=32, minibatches=2, calls=2)
 
 
 def test_two_actions_batch_61_clipped_log_std_softplus_and_sparse_target_updates():
@@ -222,7 +88,18 @@ def test_two_actions_batch_61_clipped_log_std_softplus_and_sparse_target_updates
     h = torch.tanh(F.softplus(x @ W1 + b1) @ W2 + b2)
     raw = h @ agent.log_std_params[0] + agent.log_std_params[1]
     assert (raw < -0.3).any() and (raw > 0.2).any() and ((raw > -0.3) & (raw < 0.2)).any()  # both clips and the inside are exercised
-    check_train_steps_against_reference(kw, batch_size=61, minibatches=3, calls=2)
+    check_train_steps(kw, batch_size=61, minibatches=3, calls=2)
+
+
+def test_the_torch_engine_samples_as_the_numba_engine_and_acts_noise_free_at_eps_0():
+    """Exploration on either engine: ``tanh(m(s) + exp(l(s)) eps)`` the same to float32 rounding, and with ``eps = 0``
+    exactly the noise-free action of the same engine."""
+    fast, readable = twins(SAC, "sac", seeds="0-3", budget=1000, size="20x10")
+    data = np.random.default_rng(1)
+    obs, eps = data.normal(size=(4, 2)), data.normal(size=(4, 1))
+    np.testing.assert_allclose(fast.engine.sample(obs, eps), readable.engine.sample(obs, eps), rtol=1e-5, atol=1e-6)
+    for agent in (fast, readable):
+        np.testing.assert_array_equal(agent.engine.sample(obs, 0 * eps)[:, 0], agent.engine.act(obs))
 
 
 def test_initialisation_order_from_the_init_stream():
@@ -377,5 +254,4 @@ def test_settings_from_the_command_line_and_defaults():
     d = make_spec("sac").settings
     assert d.entropy_target(1) == -1.0 and d.entropy_target(3) == -3.0
     assert (d.actor_lr, d.critic_lr, d.alpha_lr, d.batch_size, d.buffer_size, d.tau, d.gamma, d.minibatches) == (3e-4, 3e-4, 3e-4, 256, 10**6, 0.005, 0.99, 1)
-    with pytest.raises(ConfigError, match="SAC has no torch engine"):
-        make_spec("sac", engine="torch")
+    assert make_spec("sac", engine="torch").engine == "torch"  # both engines (the torch engine's update: its readable form)

@@ -164,8 +164,10 @@ def test_ddpg_on_a_gymnasium_task_counts_exactly_and_batching_changes_nothing(en
         assert tr["env_steps"].tolist() == list(np.cumsum(tr["length"]))  # every counted interaction is one real step
         assert int(tr["env_steps"].iloc[-1]) >= 700 and len(g[g["phase"] == "eval"]) == 2
     cols = ["episode", "phase", "env_steps", "length", "episode_return", "discounted_return", "reached_goal", "sigma_e", "action_abs_mean", "saturated_frac"]
+    # the numba engine: bit for bit; the torch engine's GEMM updates: to float32 rounding (docs/design.md, "The torch engine")
+    exact = dict(check_exact=True) if engine == "numba" else dict(check_exact=False, rtol=1e-4, atol=1e-5)
     pd.testing.assert_frame_equal(df[df["seed"] == 2][cols].reset_index(drop=True), logs.read_runs(tmp_path / "alone")[cols].reset_index(drop=True),
-                                  check_exact=True)
+                                  **exact)
 
 
 def test_ddpg_makes_a_gymnasium_tasks_evaluation_environments_once_and_evaluates_as_on_fresh_ones():

@@ -1,225 +1,78 @@
-"""TD3: the batched update (numba and torch engines) against a plain torch.nn + autograd + torch.optim reference
-written after sfujim/TD3's ``TD3.py`` ``train()``; exploration, warm-up, the start of learning, bad settings,
+"""TD3: the numba kernel against the torch engine's autograd update, written after sfujim/TD3's ``TD3.py``
+``train()`` (:mod:`twins`); exploration, warm-up, the start of learning, bad settings,
 checkpoints and batching with the smoothing stream in use."""
 
 from __future__ import annotations
 
-import copy
 import dataclasses
-import itertools
 
 import numpy as np
 import point_env  # noqa: F401  (registers gym:AcvsdpsPoint-v0: 3 observations, 2 actions)
 import pytest
 import torch
-import torch.nn as nn
+from twins import assert_same_state, fill, spy, twins
 
 from acvsdps.algos.td3.backend import TD3
 from acvsdps.config import make_spec
 from acvsdps.core import rng as rngs
 from acvsdps.core.errors import ConfigError
 from acvsdps.envs.tasks import GymTask
-from acvsdps.numerics import engines
+from acvsdps.numerics.nets import views
 from acvsdps.testing import FixedLengthEnv
 
 ENGINES = ["numba", "torch"]
 
 
-# -- the reference: plain modules, autograd, torch.optim.Adam ---------------------------------------------
-class RefActor(nn.Module):
-    def __init__(self, h1, h2, act, out, n_in, n_out):
-        super().__init__()
-        self.l1, self.l2, self.l3 = nn.Linear(n_in, h1), nn.Linear(h1, h2), nn.Linear(h2, n_out)
-        self.act, self.out = act, out
-
-    def forward(self, s):
-        return self.out(self.l3(torch.tanh(self.l2(self.act(self.l1(s))))))
-
-
-class RefCritic(nn.Module):
-    """The tool's critic: ``s -> act1(c1) -> tanh(W2 h + Wa a + b2) (c2) -> linear``."""
-
-    def __init__(self, c1, c2, act, n_state, n_action):
-        super().__init__()
-        self.l1, self.l2, self.la, self.l3 = nn.Linear(n_state, c1), nn.Linear(c1, c2), nn.Linear(n_action, c2, bias=False), nn.Linear(c2, 1)
-        self.act = act
-
-    def forward(self, s, a):
-        return self.l3(torch.tanh(self.l2(self.act(self.l1(s))) + self.la(a)))
-
-
-def _act(s):
-    return nn.functional.relu if s.activation == "relu" else nn.functional.softplus
-
-
-def _load_actor(agent: TD3, theta: torch.Tensor) -> RefActor:
-    s = agent.s
-    A1, c1, A2, c2, A3, c3 = engines_views(theta, agent.actor.shapes)
-    out = torch.tanh if s.actor_output == "tanh" else (lambda x: x)
-    actor = RefActor(A1.shape[1], A2.shape[1], _act(s), out, agent.actor.n_in, agent.actor.n_out)
-    with torch.no_grad():
-        for lin, W, c in ((actor.l1, A1, c1), (actor.l2, A2, c2), (actor.l3, A3, c3)):
-            lin.weight.copy_(W.T)
-            lin.bias.copy_(c[0])
-    return actor
-
-
-def _load_critic(agent: TD3, theta: torch.Tensor) -> RefCritic:
-    W1, b1, W2, Wa, b2, W3, b3 = engines_views(theta, agent.critic.shapes)
-    critic = RefCritic(W1.shape[1], W2.shape[1], _act(agent.s), agent.actor.n_in, agent.actor.n_out)
-    with torch.no_grad():
-        critic.l1.weight.copy_(W1.T), critic.l1.bias.copy_(b1[0])
-        critic.l2.weight.copy_(W2.T), critic.l2.bias.copy_(b2[0])
-        critic.la.weight.copy_(Wa.T)
-        critic.l3.weight.copy_(W3.T), critic.l3.bias.copy_(b3[0])
-    return critic
-
-
-def engines_views(theta: torch.Tensor, shapes):
-    from acvsdps.numerics.nets import views
-
-    return [v[0] for v in views(theta.detach().cpu().clone()[None], shapes)]
-
-
-def flat_actor(actor: RefActor) -> torch.Tensor:
-    return torch.cat([actor.l1.weight.T.flatten(), actor.l1.bias, actor.l2.weight.T.flatten(), actor.l2.bias, actor.l3.weight.T.flatten(),
-                      actor.l3.bias]).detach()  # fmt: skip
-
-
-def flat_critic(c: RefCritic) -> torch.Tensor:
-    return torch.cat([c.l1.weight.T.flatten(), c.l1.bias, c.l2.weight.T.flatten(), c.la.weight.T.flatten(), c.l2.bias, c.l3.weight.T.flatten(),
-                      c.l3.bias]).detach()  # fmt: skip
-
-
-class RefTD3:
-    """One learner as sfujim/TD3's ``TD3`` class (``TD3.py``:68-152): deep-copied targets, one Adam for the actor
-    and ONE Adam over both critics' parameters (the reference's single ``Critic`` module holding Q1 and Q2)."""
-
-    def __init__(self, agent: TD3, b: int):
-        cfg = agent.s
-        self.cfg = cfg
-        self.actor = _load_actor(agent, agent.actor_theta[b])
-        self.q1, self.q2 = _load_critic(agent, agent.critic1_theta[b]), _load_critic(agent, agent.critic2_theta[b])
-        self.actor_t, self.q1_t, self.q2_t = copy.deepcopy(self.actor), copy.deepcopy(self.q1), copy.deepcopy(self.q2)
-        self.opt_a = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, betas=cfg.adam_betas, eps=cfg.adam_eps)
-        self.opt_c = torch.optim.Adam(itertools.chain(self.q1.parameters(), self.q2.parameters()), lr=cfg.critic_lr, betas=cfg.adam_betas, eps=cfg.adam_eps)
-        self.total_it = 0
-        self.smoothed = 0  # how many smoothing draws the clip to [-noise_clip, noise_clip] changed
-        self.saturated = 0  # how many target actions the clip to [-1, 1] changed
-
-    def train(self, batch: torch.Tensor, eps: torch.Tensor) -> None:
-        """``TD3.train()`` on one minibatch ``[N, width]`` with the standard normal draws ``eps [N, da]`` of ``randn_like(action)``."""
-        cfg = self.cfg
-        self.total_it += 1
-        ds, da = self.actor.l1.in_features, self.actor.l3.out_features
-        s, a, r = batch[:, 0:ds], batch[:, ds : ds + da], batch[:, ds + da : ds + da + 1]
-        s2, d = batch[:, ds + da + 1 : 2 * ds + da + 1], batch[:, 2 * ds + da + 1 :]
-        not_done = 1 - d if cfg.terminal_mask else torch.ones_like(d)
-        with torch.no_grad():
-            noise = (eps * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip)
-            self.smoothed += int((noise != eps * cfg.policy_noise).sum())
-            raw = self.actor_t(s2) + noise
-            next_action = raw.clamp(-1.0, 1.0)
-            self.saturated += int((next_action != raw).sum())
-            target_q = torch.min(self.q1_t(s2, next_action), self.q2_t(s2, next_action))
-            target_q = r + not_done * cfg.gamma * target_q
-        critic_loss = nn.functional.mse_loss(self.q1(s, a), target_q) + nn.functional.mse_loss(self.q2(s, a), target_q)
-        self.opt_c.zero_grad()
-        critic_loss.backward()
-        self.opt_c.step()
-        if self.total_it % cfg.policy_delay == 0:
-            actor_loss = -self.q1(s, self.actor(s)).mean()
-            self.opt_a.zero_grad()
-            actor_loss.backward()
-            self.opt_a.step()
-            with torch.no_grad():
-                for net, tgt in ((self.q1, self.q1_t), (self.q2, self.q2_t), (self.actor, self.actor_t)):
-                    for p, pt in zip(net.parameters(), tgt.parameters()):
-                        pt.copy_(cfg.tau * p + (1 - cfg.tau) * pt)
-
-    def flats(self) -> list[torch.Tensor]:
-        """The six networks in the engines' flat layout, the order of :data:`acvsdps.algos.td3.engines.NETWORKS`."""
-        return [flat_actor(self.actor), flat_critic(self.q1), flat_critic(self.q2), flat_actor(self.actor_t), flat_critic(self.q1_t), flat_critic(self.q2_t)]
-
-    def moments(self, key: str) -> list[torch.Tensor]:
-        """Adam's ``exp_avg``/``exp_avg_sq`` of the actor, critic 1 and critic 2 in the flat layout (zeros before a first step)."""
-        out = []
-        for net, opt, flat in ((self.actor, self.opt_a, flat_actor), (self.q1, self.opt_c, flat_critic), (self.q2, self.opt_c, flat_critic)):
-            twin = copy.deepcopy(net)
-            with torch.no_grad():
-                for p, q in zip(net.parameters(), twin.parameters()):
-                    q.copy_(opt.state[p][key] if p in opt.state else torch.zeros_like(p))
-            out.append(flat(twin))
-        return out
-
-
-def _tensors(agent: TD3) -> list[torch.Tensor]:
-    return [getattr(agent, k).cpu() for k in ("actor_theta", "critic1_theta", "critic2_theta", "actor_target", "critic1_target", "critic2_target")]
-
-
-def check_train_steps_against_reference(engine: str, kw: dict, batch_size: int, minibatches: int, calls: int) -> list[RefTD3]:
-    """``calls`` environment steps' worth of updates (``TD3.train_step``: ``minibatches`` updates in ONE engine
-    call) on a filled buffer == ``calls * minibatches`` sequential ``RefTD3.train`` updates, for every learner:
-    update ``k`` of a call takes the ``k``-th block of ``batch_size`` indices of the seed's ``batch`` stream and
-    the ``k``-th block of ``batch_size * act_dim`` draws of its ``td3_target`` stream."""
+def check_train_steps(engine: str, kw: dict, batch_size: int, minibatches: int, calls: int) -> dict[str, int]:
+    """``calls`` environment steps' worth of updates (``TD3.train_step``: ``minibatches`` updates in ONE engine call) on
+    a filled buffer, on the numba engine and on the torch engine (``engine``: ``torch`` or ``torch-cuda``), whose
+    ``train()`` is sfujim/TD3's ``TD3.train()`` in autograd: update ``k`` of a call takes the ``k``-th block of
+    ``batch_size`` indices of the seed's ``batch`` stream and the ``k``-th block of ``batch_size * act_dim`` draws of
+    its ``td3_target`` stream, and after each call the two engines' states agree; Adam's counts are the updates
+    (critics) and the delayed updates (actor).  Returns how often the smoothing's clip and the target action's clip
+    changed a value (on the torch engine's target actor)."""
     seeds = (0, 1, 2)
     kw = dict(kw)
     out_bias = kw.pop("out_bias", None)
-    engine, _, device = engine.partition("-")
-    spec = make_spec("td3", seeds="0-2", budget=1000, engine=engine, device=device or "cpu", batch_size=batch_size, minibatches=minibatches, **kw)
-    agent = TD3(spec)
-    N, da = batch_size, agent.n_act
+    _, _, device = engine.partition("-")
+    agents = twins(TD3, "td3", device=device or "cpu", seeds="0-2", budget=1000, batch_size=batch_size, minibatches=minibatches, **kw)
+    fast, readable = agents
+    cfg, N, da = fast.s, batch_size, fast.n_act
     if out_bias is not None:  # the actor's (and its target's) output bias b3, the last da entries: mu'(s') about out_bias
-        with torch.no_grad():
-            agent.actor_theta[:, -da:] = out_bias
-            agent.actor_target[:, -da:] = out_bias
-    width = 2 * agent.actor.n_in + da + 2
-    data = np.random.default_rng(3)
+        for agent in agents:
+            with torch.no_grad():
+                agent.actor_theta[:, -da:] = out_bias
+                agent.actor_target[:, -da:] = out_bias
     filled = 150
-    for _ in range(filled):  # random transitions, some terminal; count < M: slots 0..149 in order
-        row = data.normal(size=(len(seeds), width))
-        row[:, -1] = data.random(len(seeds)) < 0.2
-        agent.store(row)
-    buf = agent.buffer
-    buf = buf.detach().cpu().clone() if isinstance(buf, torch.Tensor) else torch.from_numpy(np.array(buf))
-    refs = [RefTD3(agent, b) for b in range(len(seeds))]
+    fill(agents, filled)
+    buf = torch.from_numpy(np.array(fast.buffer))
     batch_streams = [rngs.generator(seed, "batch") for seed in seeds]
     noise_streams = [rngs.generator(seed, "td3_target") for seed in seeds]
-    seen = []
-    real_update = agent.engine.update
-
-    def spy(idx, n_updates, *args, **kwargs):
-        seen.append((np.array(idx), n_updates, np.array(kwargs["noise"])))
-        return real_update(idx, n_updates, *args, **kwargs)
-
-    agent.engine.update = spy
+    seen = spy(fast)
+    clips = {"smoothed": 0, "saturated": 0}
     for c in range(calls):
-        agent.train_step()
+        target = views(readable.actor_target.detach().cpu().clone(), readable.actor.shapes)  # before this call's updates
+        for agent in agents:
+            agent.train_step()
         assert len(seen) == c + 1  # all the step's updates in one engine call
-        idx, n_updates, noise = seen[-1]
+        idx, n_updates, kwargs = seen[-1]
+        noise = kwargs["noise"]
         assert n_updates == minibatches and idx.shape == (len(seeds), minibatches * N) and noise.shape == (len(seeds), minibatches * N * da)
         for b in range(len(seeds)):
             expect = np.minimum((batch_streams[b].random(minibatches * N) * filled).astype(np.int64), filled - 1)
             np.testing.assert_array_equal(idx[b], expect)
             eps = noise_streams[b].standard_normal(minibatches * N * da)
             np.testing.assert_array_equal(noise[b], eps)  # the seed's own stream, in order, nothing skipped
-            eps32 = torch.from_numpy(eps.astype(np.float32)).view(minibatches, N, da)
-            for k in range(minibatches):
-                refs[b].train(buf[b, torch.from_numpy(expect[k * N : (k + 1) * N])], eps32[k])
-        assert agent.updates == (c + 1) * minibatches
-        got = _tensors(agent)
-        for b, ref in enumerate(refs):
-            assert ref.total_it == agent.updates
-            n_actor = agent.updates // spec.settings.policy_delay
-            assert all(int(st["step"]) == agent.updates for st in ref.opt_c.state.values())
-            assert all(int(st["step"]) == n_actor for st in ref.opt_a.state.values()) and (len(ref.opt_a.state) > 0) == (n_actor > 0)
-            for name, g, r in zip(("actor", "critic1", "critic2", "actor_target", "critic1_target", "critic2_target"), got, ref.flats()):
-                torch.testing.assert_close(g[b], r, rtol=1e-5, atol=1e-6, msg=lambda m, name=name: f"{name}: {m}")
-            state = engines.row_state(agent.engine, b, 0)
-            for key, names in (("exp_avg", ("m_a", "m_c1", "m_c2")), ("exp_avg_sq", ("v_a", "v_c1", "v_c2"))):
-                for name, r in zip(names, ref.moments(key)):
-                    torch.testing.assert_close(torch.from_numpy(np.asarray(state[name])), r, rtol=1e-4, atol=1e-8, msg=lambda m, name=name: f"{name}: {m}")
-    return refs
+            smooth = torch.from_numpy(eps.astype(np.float32)) * cfg.policy_noise
+            clips["smoothed"] += int((smooth.abs() > cfg.noise_clip).sum())
+            s2 = buf[b, torch.from_numpy(expect[:N]), fast.actor.n_in + da + 1 : 2 * fast.actor.n_in + da + 1][None]
+            raw = readable.actor([p[b : b + 1] for p in target], s2) + smooth[: N * da].view(1, N, da).clamp(-cfg.noise_clip, cfg.noise_clip)
+            clips["saturated"] += int((raw.abs() > 1.0).sum())
+        assert fast.updates == readable.updates == (c + 1) * minibatches
+        assert readable.engine.critic1_opt.t == readable.engine.critic2_opt.t == fast.updates
+        assert readable.engine.actor_opt.t == fast.updates // cfg.policy_delay
+        assert_same_state(fast, readable)
+    return clips
 
 
 #: the paper's car with the paper's settings; the point task (2 actions) with softplus, a linear output, no
@@ -229,36 +82,35 @@ CONFIGS = [
     dict(),
     dict(env="gym:AcvsdpsPoint-v0", activation="softplus", actor_output="linear", terminal_mask=False, policy_noise=0.9, noise_clip=0.6, size="20x10",
          out_bias=0.6),
+    dict(size="8x6x4", critic_hidden=(16, 8, 4), critic_action="input"),  # the field's critic, Q(concat(s, a)), three layers
 ]
-IDS = ["paper", "point-2-actions"]
+IDS = ["paper", "point-2-actions", "3-layers-input"]
 
 
 GPU = pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device here: the torch engine's GPU path is tested where one is present")
 
 
-@pytest.mark.parametrize("engine", [*ENGINES, pytest.param("torch-cuda", marks=GPU)])
+@pytest.mark.parametrize("engine", ["torch", pytest.param("torch-cuda", marks=GPU)])
 @pytest.mark.parametrize("kw", CONFIGS, ids=IDS)
-def test_one_update_per_step_equals_the_plain_reference(engine, kw):
+def test_one_update_per_step_equals_the_torch_engines_autograd_update(engine, kw):
     """Three steps of one update each: update 1 moves the critics only (total_it 1 is not a multiple of
     policy_delay 2), update 2 the actor and the three targets too, update 3 the critics again."""
-    refs = check_train_steps_against_reference(engine, kw, batch_size=64, minibatches=1, calls=3)
-    if kw:  # both clips of the smoothing were exercised on the point task
-        assert all(r.smoothed > 0 and r.saturated > 0 for r in refs)
+    clips = check_train_steps(engine, kw, batch_size=64, minibatches=1, calls=3)
+    if kw.get("out_bias"):  # both clips of the smoothing were exercised on the point task
+        assert clips["smoothed"] > 0 and clips["saturated"] > 0, clips
 
 
-@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("kw", CONFIGS, ids=IDS)
-def test_several_updates_in_one_call_count_total_it_across_calls(engine, kw):
+def test_several_updates_in_one_call_count_total_it_across_calls(kw):
     """``--minibatches 4`` with ``policy_delay 3``: the actor and targets move on updates 3 and 6 of the learner
     (total_it), i.e. at different positions of the two calls; Adam's counts are 8 (critics) and 2 (actor)."""
-    check_train_steps_against_reference(engine, {**kw, "policy_delay": 3}, batch_size=64, minibatches=4, calls=2)
+    check_train_steps("torch", {**kw, "policy_delay": 3}, batch_size=64, minibatches=4, calls=2)
 
 
-@pytest.mark.parametrize("engine", ENGINES)
-@pytest.mark.parametrize("kw", CONFIGS, ids=IDS)
-def test_a_batch_size_not_a_multiple_of_8(engine, kw):
+@pytest.mark.parametrize("kw", CONFIGS[:2], ids=IDS[:2])
+def test_a_batch_size_not_a_multiple_of_8(kw):
     """61 samples: the numba kernels' sums run eight lanes and a leftover loop; every sample counts once."""
-    check_train_steps_against_reference(engine, kw, batch_size=61, minibatches=2, calls=2)
+    check_train_steps("torch", kw, batch_size=61, minibatches=2, calls=2)
 
 
 @pytest.mark.parametrize("engine", ENGINES)
@@ -406,7 +258,7 @@ def test_learning_starts_right_after_the_warm_up_as_the_reference_loop(minibatch
         (dict(tau=2.0), "tau must be a number in (0, 1]"),
         (dict(policy_noise=float("nan")), "policy_noise must be a finite number >= 0"),
         (dict(random_steps=-1), "random_steps must be an integer >= 0"),
-        (dict(critic_hidden=(0, 5)), "critic_hidden must be two positive integers"),
+        (dict(critic_hidden=(0, 5)), "critic_hidden must be one or more positive integers"),
         (dict(actor_lr=0.0), "actor_lr must be a finite number > 0"),
         (dict(terminal_mask=1), "terminal-mask must be true or false"),
         (dict(buffer_keep=10, buffer_size=10), "buffer_keep must be less than buffer_size"),
@@ -470,7 +322,7 @@ def test_a_checkpoint_while_learning_resumes_to_the_uninterrupted_run(engine, tm
         np.testing.assert_array_equal(fin_after[seed].final_params, fin_full[seed].final_params)
 
 
-@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("engine", ["numba"])  # the torch engine's GEMM updates: the same to rounding (tests/test_contract.py)
 def test_a_learning_seed_is_bit_identical_alone_and_beside_others(engine):
     make = lambda seeds: TD3(_spec(engine, seeds), env_factory=lambda n: FixedLengthEnv(n, length=10))  # noqa: E731
     together, fin_t, _ = _run(make("0-2"))

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from acvsdps.core.ranges import ACTIVATION, GAMMA, OUTPUT, Check, SettingError, integer, number, one_of
+from acvsdps.core.ranges import ACTIVATION, GAMMA, OUTPUT, Check, SettingError, integer, number, one_of, sizes
 from acvsdps.core.registry import Flag
 
 
@@ -67,6 +67,26 @@ OFFPOLICY_RANGES: dict[str, Check] = {
 #: sample overwrites a uniformly random slot among the last M - F (``random``, spec §3) or the oldest of them
 #: (``fifo``, a ring over slots F..M-1; with F = 0 SB3's replay buffer).  An algorithm without the fields reads these.
 OFFPOLICY_NEUTRAL = {"train_freq": 1, "replay": "random"}
+
+
+#: The critic of every actor-critic (DDPG, TD3, SAC): its hidden sizes, any number of layers, and where the action
+#: enters it: ``hidden``, its second layer (the paper's and Lillicrap et al.'s), or ``input``, ``Q(concat(s, a))``
+#: (Stable-Baselines3's and the zoo's ``ContinuousCritic``).  ``critic_action`` is left out of a configuration's hash
+#: at ``hidden`` (:data:`CRITIC_NEUTRAL`), so that runs published before it existed keep their ids.
+CRITIC_RANGES: dict[str, Check] = {
+    "critic_hidden": (sizes(integer(1)), "one or more positive integers h1,h2,... (the critic's hidden sizes)"),
+    "critic_action": (one_of("hidden", "input"), "hidden or input (where the action enters the critic: its second layer, the paper's, "
+                      "or its input, Q(concat(s, a)) as Stable-Baselines3's)"),
+}
+CRITIC_NEUTRAL = {"critic_action": "hidden"}
+
+
+def check_critic(settings) -> None:
+    """The rule between the critic's two settings (after each one's range): the action joins the second layer only
+    where there is one before the output (two hidden layers or more)."""
+    if settings.critic_action == "hidden" and len(settings.critic_hidden) < 2:
+        raise SettingError(("critic_hidden", "critic_action"), "two sizes or more with critic_action=hidden (the action joins the second "
+                           "hidden layer; critic_action=input takes one)", settings.critic_hidden)  # fmt: skip
 
 
 #: The range of ``random_steps``, a family setting an algorithm may have (TD3, SAC; DDPG has none: 0):

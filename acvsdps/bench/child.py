@@ -151,7 +151,7 @@ def acvsdps_spec(task: dict[str, Any]):
     seeds ``0..seeds-1``, with its ``minibatches``, ``budget``, ``generations`` and ``settings`` where given."""
     from acvsdps.config import make_spec
 
-    kw: dict[str, Any] = {"size": task["size"], "seeds": f"0-{task['seeds'] - 1}"}
+    kw: dict[str, Any] = {"size": task["size"], "seeds": f"0-{task['seeds'] - 1}", "engine": task.get("engine", "numba")}
     kw.update({k: task[k] for k in ("minibatches", "budget", "generations") if k in task})
     kw.update(task.get("settings", {}))  # the bench's own overrides (TD3: updates from the 101st step, as SB3's)
     return make_spec(task["algo"], **kw)

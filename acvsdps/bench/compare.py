@@ -328,10 +328,16 @@ def run_bench(
     json_path: str | Path | None = None,
     console=None,
     log: Callable[[str], None] | None = None,
+    engine: str = "numba",
 ) -> list[Row]:
-    """Measure every selected configuration ``repeat`` times (acvsdps and its peer side by side, one
+    """Measure every selected configuration ``repeat`` times (acvsdps on ``engine`` and its peer side by side, one
     subprocess each, one after another), print the table, write ``json_path``.  Returns the rows."""
+    from acvsdps.core.registry import get
+
     configs = select_configs(only)
+    lacking = [c.name for c in configs if engine not in get(c.algo).engines]
+    if lacking:
+        raise ConfigError(f"--engine {engine}: {', '.join(lacking)} ha{'s' if len(lacking) == 1 else 've'} no {engine} engine (choose --only among the others)")
     repeat = (1 if quick else 3) if repeat is None else repeat
     if repeat < 1:
         raise ConfigError(f"--repeat must be at least 1, got {repeat}")
@@ -347,6 +353,7 @@ def run_bench(
     for _rep in range(repeat):
         for row in rows:
             acv_task, peer_task = tasks(row.cfg, budgets)
+            acv_task["engine"] = engine
             for who, task, runs in (("acvsdps", acv_task, row.acv), (row.peer, peer_task, row.peer_runs)):
                 k += 1
                 r = child.run_child(task, timeout)
@@ -359,20 +366,20 @@ def run_bench(
                     )
                 else:
                     log(f"[{k}/{n_total}] {row.cfg.name:<14} {who:<28} FAILED: {r.error}")
-    print_bench_table(rows, budgets, repeat, quick, console)
+    print_bench_table(rows, budgets, repeat, quick, console, engine)
     if json_path is not None:
         json_path.write_text(json.dumps([r.as_json() for r in rows], indent=2) + "\n")
     return rows
 
 
 
-def print_bench_table(rows: list[Row], budgets: Budgets, repeat: int, quick: bool, console=None) -> None:
+def print_bench_table(rows: list[Row], budgets: Budgets, repeat: int, quick: bool, console=None, engine: str = "numba") -> None:
     from rich.table import Table
 
     console = console or default_console()
     mode = "quick" if quick else "full"
     t = Table(
-        title=f"acvsdps bench ({mode}): interactions/s, each side one process on one core, median of {repeat}",
+        title=f"acvsdps bench ({mode}, acvsdps's {engine} engine): interactions/s, each side one process on one core, median of {repeat}",
         caption="\n".join(budgets.describe({r.cfg.algo for r in rows})),
         caption_justify="left",
     )

@@ -13,6 +13,7 @@ Examples:
   acvsdps bench --quick                      # every configuration, short budgets (about 2 minutes)
   acvsdps bench --json bench.json            # full budgets, 3 repeats, medians
   acvsdps bench --quick --only ddpg-5x5 --repeat 3
+  acvsdps bench --quick --only ddpg,td3,sac --engine torch   # the torch engine's autograd updates
   acvsdps bench --cma-scaling --json scaling.json
 """
 
@@ -28,6 +29,7 @@ def bench(
     budget_scale: float = typer.Option(1.0, "--budget-scale", hidden=True, help="Multiply every budget (tests)."),
     sizes: Optional[str] = typer.Option(None, "--sizes", hidden=True, help="--cma-scaling: comma list of sizes (tests)."),
     generations: Optional[int] = typer.Option(None, "--generations", help="--cma-scaling: generations per measurement (fewer when the time limit comes first). [default: 10]"),
+    engine: str = typer.Option("numba", "--engine", help="The comparison: the engine acvsdps runs on (numba, or torch: its autograd updates, CPU; the algorithms that have it). [default: numba]"),
 ) -> None:
     """Speed of acvsdps beside Stable-Baselines3 (DDPG) and pycma (CMA-ES): interactions/s, one core each, and peak memory."""
     from acvsdps.bench import run_bench, run_cma_scaling
@@ -35,8 +37,8 @@ def bench(
     if repeat is not None and repeat < 1:
         raise ConfigError(f"--repeat must be at least 1, got {repeat}")
     if cma_scaling:
-        if quick or repeat is not None or only is not None or budget_scale != 1.0:
-            raise ConfigError("--quick, --repeat and --only apply to the comparison, not to --cma-scaling")
+        if quick or repeat is not None or only is not None or budget_scale != 1.0 or engine != "numba":
+            raise ConfigError("--quick, --repeat, --only and --engine apply to the comparison, not to --cma-scaling")
         size_list = [x.strip() for x in sizes.split(",") if x.strip()] if sizes else None
         rows = run_cma_scaling(
             sizes=size_list,
@@ -51,7 +53,11 @@ def bench(
     for value, name in ((time_limit, "--time-limit"), (mem_limit, "--mem-limit-gib"), (generations, "--generations"), (sizes, "--sizes")):
         if value is not None:
             raise ConfigError(f"{name} applies to --cma-scaling only, not to the comparison")
-    rows = run_bench(quick=quick, repeat=repeat, only=only, budget_scale=budget_scale, json_path=json_path)
+    from acvsdps.config import ENGINES
+
+    if engine not in ENGINES:
+        raise ConfigError(f"unknown engine {engine!r}: choose one of {', '.join(ENGINES)}")
+    rows = run_bench(quick=quick, repeat=repeat, only=only, budget_scale=budget_scale, json_path=json_path, engine=engine)
     if any(r.errors() for r in rows):
         raise typer.Exit(1)
 

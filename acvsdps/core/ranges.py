@@ -67,6 +67,11 @@ def pair(item: Callable[[Any], bool], ordered: bool = False) -> Callable[[Any], 
     return lambda v: isinstance(v, tuple) and len(v) == 2 and all(map(item, v)) and (not ordered or v[0] < v[1])
 
 
+def sizes(item: Callable[[Any], bool]) -> Callable[[Any], bool]:
+    """A tuple of one or more values that pass ``item`` (a network's hidden sizes)."""
+    return lambda v: isinstance(v, tuple) and len(v) >= 1 and all(map(item, v))
+
+
 ACTIVATION: Check = (one_of("relu", "softplus"), "relu or softplus (hidden layer 1's activation)")
 OUTPUT: Check = (one_of("tanh", "linear"), "tanh or linear (the controller's output)")
 GAMMA: Check = (number(0, 1), "a number in [0, 1] (the discount factor)")

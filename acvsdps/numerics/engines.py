@@ -4,16 +4,17 @@
     compiled per-learner kernels (:mod:`acvsdps.numerics.kernels`): one call runs all the updates of a step for
     every learner; noise-free episodes on the paper's car run entirely in compiled code.
 ``torch`` (CPU or ``--device cuda``)
-    batched torch tensors with a leading learner dimension and hand-written gradients; for large seed
-    batches (hundreds of learners) on a GPU.
+    batched torch tensors with a leading learner dimension, each update written with autograd (the algorithm's
+    readable form); for large seed batches (hundreds of learners) on a GPU.
 
 The algorithms (:mod:`acvsdps.algos.ddpg.backend`, :mod:`acvsdps.algos.cmaes.backend`) own the logic — noise,
 replay rule, minibatch indices, accounting, records — and call only what is here for arithmetic:
 ``act``, ``store``, ``update`` and noise-free ``episodes``.  Both engines hold the networks in the same
-flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.numerics.nets.views`) and are checked against the
-same plain ``torch.nn`` + autograd reference (``tests/test_ddpg.py``).  They round differently (the
-numba engine sums in a fixed eight-lane order and uses a rational ``tanh``), so a seed's numbers are
-reproducible within an engine, not across engines; both are deterministic and batching-invariant.
+flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.numerics.nets.views`); the tests check the numba
+kernels against the torch engine's autograd updates.  They round differently (the numba engine sums in a fixed
+eight-lane order and uses a rational ``tanh``; the torch engine's updates are batched matrix products), so a seed's
+numbers are reproducible within an engine, not across engines (what each guarantees alone or batched:
+``docs/design.md``, "The torch engine").
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from acvsdps.core import controller as C
 from acvsdps.core.errors import ConfigError
 from acvsdps.envs.mountaincar import BatchedEnv, MountainCar
 from acvsdps.numerics import kernels as K
-from acvsdps.numerics.nets import Controller, FlatController, fixed_sum, flatten, sigmoid
+from acvsdps.numerics.nets import Controller, FlatController, flatten
 from acvsdps.numerics.rollout import SATURATION, rollout
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -323,30 +324,38 @@ class TorchSGD:
         self.theta.add_(g, alpha=-self.lr)
 
 
-def sample_sum(parts: list) -> torch.Tensor:
-    """``sum_n`` over the samples of every per-sample gradient term at once.
-
-    ``parts`` are ``[L, N, k]`` terms in the flat parameter layout's order, or ``(x, dz)`` pairs that
-    stand for the outer products ``x[l, n, i] dz[l, n, j]`` (``[L, N, i * j]``, row-major: a
-    ``[fan_in, fan_out]`` weight).  All are written, samples outermost, into one ``[N, L, P]`` buffer,
-    summed by one :func:`fixed_sum` over ``N``: the same order for every parameter, whatever the batch."""
-    pairs = [p if isinstance(p, tuple) else (p, None) for p in parts]
-    L, N = pairs[0][0].shape[:2]
-    widths = [x.shape[2] * (1 if dz is None else dz.shape[2]) for x, dz in pairs]
-    buf = torch.empty((N, L, sum(widths)), dtype=pairs[0][0].dtype, device=pairs[0][0].device)
-    for (x, dz), dst in zip(pairs, buf.split(widths, 2)):
-        if dz is None:
-            dst.copy_(x.transpose(0, 1))
-        else:
-            torch.mul(x.transpose(0, 1).unsqueeze(-1), dz.transpose(0, 1).unsqueeze(2), out=dst.view(N, L, x.shape[2], dz.shape[2]))
-    return fixed_sum(buf, 0)
+#: The products of the torch engine's updates: batched matrix products (:func:`acvsdps.numerics.nets.gemm`)
+GEMM = "gemm"
 
 
-def d_relu(z: torch.Tensor) -> torch.Tensor:
-    return (z > 0).to(z.dtype)
+def optimiser(settings, theta: torch.Tensor, lr: float) -> TorchAdam | TorchSGD:
+    """The optimiser of the flat ``[L, P]`` tensor ``theta``: Adam with the settings' betas and eps, or plain SGD
+    with ``optimizer=sgd``."""
+    if getattr(settings, "optimizer", "adam") == "sgd":
+        return TorchSGD(theta, lr)
+    return TorchAdam(theta, lr, settings.adam_betas, settings.adam_eps)
 
 
-ACT_GRAD = {"relu": d_relu, "softplus": sigmoid, "tanh": lambda z: 1.0 - torch.tanh(z) ** 2}
+def minibatches(engine, idx: np.ndarray, n_updates: int, buffer=None):
+    """The ``n_updates`` minibatches ``[L, N, width]`` of a torch engine's call, in order: minibatch ``k`` of learner
+    ``l`` is ``buffer[l, idx[l, kN:(k+1)N]]`` (``buffer``: the engine's replay buffer unless given)."""
+    buf = engine.buffer if buffer is None else torch.as_tensor(buffer).to(engine.device)
+    idx_t = torch.from_numpy(np.ascontiguousarray(idx)).to(engine.device)
+    N = idx_t.shape[1] // n_updates
+    rows = torch.arange(buf.shape[0], device=engine.device)[:, None]
+    for k in range(n_updates):
+        yield buf[rows, idx_t[:, k * N : (k + 1) * N]]
+
+
+def split_rows(batch: torch.Tensor, ds: int, da: int) -> tuple[torch.Tensor, ...]:
+    """A minibatch of replay rows ``[L, N, width]`` as ``s [L, N, ds], a [L, N, da], r, s2, goal`` (``r``, ``goal``:
+    ``[L, N, 1]``; :func:`row_width`)."""
+    return torch.split(batch, [ds, da, 1, ds, 1], dim=-1)
+
+
+def gradient(output: torch.Tensor, wrt: torch.Tensor, **kw) -> torch.Tensor:
+    """``d output / d wrt`` (``torch.autograd.grad`` of one tensor; ``grad_outputs``, ``retain_graph`` passed on)."""
+    return torch.autograd.grad(output, wrt, **kw)[0]
 
 
 def polyak_(target: torch.Tensor, theta: torch.Tensor, tau: float) -> None:

@@ -101,6 +101,13 @@ def affine(x: torch.Tensor, W: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return contract(x, W) + b
 
 
+def gemm(x: torch.Tensor, W: torch.Tensor, b: torch.Tensor | None = None) -> torch.Tensor:
+    """``x [L, N, i] @ W [L, i, o] (+ b [L, 1, o])`` as one batched matrix product (``torch.bmm``/``baddbmm``: the
+    BLAS's or cuBLAS's GEMM), the torch engine's layers: fast at any size, its rounding the library's (what that does
+    to a learner alone or batched: ``docs/design.md``, "The torch engine")."""
+    return torch.bmm(x, W) if b is None else torch.baddbmm(b, x, W)
+
+
 def views(theta: torch.Tensor, shapes: list[tuple[int, int]]) -> list[torch.Tensor]:
     """Views ``[L, *shape]`` into a flat ``[L, P]`` parameter tensor, laid out one after another."""
     out, k = [], 0
@@ -163,11 +170,21 @@ class Controller:
             parts.append(_uniform(gen, (o,), bound))
         return torch.cat(parts)
 
-    def forward(self, params: list[torch.Tensor], x: torch.Tensor) -> torch.Tensor:
-        """``x [L, N, n_in] -> action [L, N, n_out]``."""
-        h = x
+    def forward(self, params: list[torch.Tensor], x: torch.Tensor, products: str = "fixed") -> torch.Tensor:
+        """``x [L, N, n_in] -> action [L, N, n_out]``; ``products``: ``"fixed"``, every layer a fixed-order sum
+        (:func:`affine`: a learner's numbers independent of the batch, the CPU and the device), or ``"gemm"``
+        (:func:`gemm`: the torch engine's update)."""
+        h, dense = x, (gemm if products == "gemm" else affine)
         for W, b, act in zip(params[0::2], params[1::2], self.acts):
-            h = ACTIVATIONS[act](affine(h, W, b))
+            h = ACTIVATIONS[act](dense(h, W, b))
+        return h
+
+    def trunk(self, params: list[torch.Tensor], x: torch.Tensor, products: str = "fixed") -> torch.Tensor:
+        """The last hidden layer's activations ``[L, N, h]`` (SAC's log-std head reads them); ``products`` as
+        :meth:`forward`'s."""
+        h, dense = x, (gemm if products == "gemm" else affine)
+        for W, b, act in zip(params[0:-2:2], params[1:-2:2], self.acts[:-1]):
+            h = ACTIVATIONS[act](dense(h, W, b))
         return h
 
     __call__ = forward
@@ -288,18 +305,26 @@ class Critic:
             per.append(blocks)
         return [torch.stack([p[k] for p in per]).contiguous() for k in range(len(per[0]))]
 
-    def forward(self, params: list[torch.Tensor], s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-        """``s [L, N, n_state], a [L, N, n_action] -> Q [L, N, 1]``."""
+    def forward(self, params: list[torch.Tensor], s: torch.Tensor, a: torch.Tensor, products: str = "fixed") -> torch.Tensor:
+        """``s [L, N, n_state], a [L, N, n_action] -> Q [L, N, 1]``; ``products`` as :meth:`Controller.forward`'s."""
         h, k = s, 0
+        dense, product = (gemm, gemm) if products == "gemm" else (affine, contract)
         for l, act in enumerate(self.acts):
             W = params[k]
             if l == self.join:
-                z = affine(h, W, params[k + 2]) + contract(a, params[k + 1])  # one action: a [L,N,1] * Wa [L,1,c]
+                z = dense(h, W, params[k + 2]) + product(a, params[k + 1])  # one action: a [L,N,1] * Wa [L,1,c]
                 k += 3
             else:
-                z = affine(h, W, params[k + 1])
+                z = dense(h, W, params[k + 1])
                 k += 2
             h = ACTIVATIONS[act](z)
         return h
+
+    @property
+    def penalised(self) -> tuple[int, int]:
+        """The blocks (indices into :attr:`shapes`) of the second layer's ``W`` and ``b``, which the paper's L2 term
+        penalises (not the action's weights ``Wa``)."""
+        k = 2 if self.join != 0 else 3  # the first layer's blocks: W, b (and Wa when the action joins it)
+        return k, k + (2 if self.join == 1 else 1)
 
     __call__ = forward

@@ -8,7 +8,7 @@ the family's loop.
 from __future__ import annotations
 
 from acvsdps.algos.ddpg.settings import DDPG_RANGES, DEFAULT_DDPG_BUDGET, DDPGSettings, ddpg_cost, ddpg_memory
-from acvsdps.algos.settings import OFFPOLICY_NEUTRAL, offpolicy_flags
+from acvsdps.algos.settings import CRITIC_NEUTRAL, OFFPOLICY_NEUTRAL, offpolicy_flags
 from acvsdps.core.registry import Algorithm, register
 
 ENTRY = register(
@@ -33,7 +33,7 @@ ENTRY = register(
         budget_flag=True,
         # added after runs were published: left out of the configuration's hash at these values
         id_neutral={"random_steps": 0, "sigma_schedule": True, "clip_actions": False, "eval_episodes": 0, "optimizer": "adam", "actor_update": "gradient",
-                    "actor_popsize": 10, "batch_norm": False, **OFFPOLICY_NEUTRAL},
+                    "actor_popsize": 10, "batch_norm": False, **OFFPOLICY_NEUTRAL, **CRITIC_NEUTRAL},
         presets={"zoo": "acvsdps.algos.ddpg.settings:zoo_settings"},
     )
 )

@@ -44,7 +44,7 @@ class DDPG(OffPolicy):
     def make_learners(self, n_obs: int, n_act: int, capacity: int):
         s, spec = self.s, self.spec
         self.actor = Controller(spec.hidden, s.activation, s.actor_output, n_obs, n_act)
-        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act)
+        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act, s.critic_action)
         if s.batch_norm and spec.engine != "numba":
             raise ConfigError("batch_norm=true runs on the numba engine (--engine numba)")
         gens = [rngs.torch_generator(seed, "init") for seed in self.seeds]

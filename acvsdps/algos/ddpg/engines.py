@@ -9,12 +9,12 @@ the moments are kept, zeros, so that the state and the checkpoints have one layo
     state in ``extra_state`` (:data:`BN_STATE`), and the policy the actors with their normalisation folded in
     (:meth:`NumbaDDPG.controller_theta`; ``docs/deviations.md`` 77-80).
 ``torch`` (CPU or ``--device cuda``)
-    torch tensors with a leading learner dimension, updated by batched elementwise ops with hand-written
-    gradients (no matrix product: the numbers do not depend on the batch), from the building blocks of
-    :mod:`acvsdps.numerics.nets` and :mod:`acvsdps.numerics.engines`.  No batch normalization (refused).
+    torch tensors with a leading learner dimension, updated by autograd (:meth:`TorchDDPG.train`: the losses,
+    their gradients, the optimiser steps, as Stable-Baselines3's ``train()``), the layers batched matrix products
+    over the learners (:func:`acvsdps.numerics.nets.gemm`): the update's readable form, which the tests check the
+    numba kernel against.  No batch normalization and no ``actor_update=cem`` (refused).
 
-Both hold the networks in the same flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.numerics.nets.views`)
-and are checked against the same plain ``torch.nn`` + autograd reference (``tests/test_ddpg.py``).
+Both hold the networks in the same flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.numerics.nets.views`).
 """
 
 from __future__ import annotations
@@ -24,8 +24,8 @@ import torch
 
 from acvsdps.algos.ddpg import kernels as K
 from acvsdps.numerics import kernels as NK
-from acvsdps.numerics.engines import ACT_GRAD, FTZ, NumbaPolicy, TorchAdam, TorchPolicy, TorchSGD, finite_rows, polyak_, row_width, sample_sum
-from acvsdps.numerics.nets import Controller, Critic, affine, contract, views
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaPolicy, TorchPolicy, finite_rows, gradient, minibatches, optimiser, polyak_, row_width, split_rows
+from acvsdps.numerics.nets import Controller, Critic, views
 
 #: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic).
 NETWORKS = ("actor_theta", "critic_theta", "actor_target", "critic_target")
@@ -164,32 +164,22 @@ class NumbaDDPG:
 
 
 class TorchDDPG:
-    """DDPG state as torch tensors on ``device``, updated by batched tensor ops with hand-written gradients."""
+    """DDPG state as torch tensors on ``device``, updated by autograd: the update's readable form."""
 
     name = "torch"
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic_theta: torch.Tensor, capacity: int, device: str = "cpu"):
         self.s, self.actor, self.critic, self.device = settings, actor, critic, torch.device(device)
-        s = settings
         self.actor_theta = actor_theta.to(self.device).clone()
         self.critic_theta = critic_theta.to(self.device).clone()
         self.actor_target = self.actor_theta.clone()
         self.critic_target = self.critic_theta.clone()
-        if s.optimizer == "sgd":
-            self.actor_opt, self.critic_opt = TorchSGD(self.actor_theta, s.actor_lr), TorchSGD(self.critic_theta, s.critic_lr)
-        else:
-            self.actor_opt = TorchAdam(self.actor_theta, s.actor_lr, s.adam_betas, s.adam_eps)
-            self.critic_opt = TorchAdam(self.critic_theta, s.critic_lr, s.adam_betas, s.adam_eps)
-        self._d_act = ACT_GRAD[s.activation]
-        # per-layer views, made once: every update writes these flat tensors in place, so the views stay valid
-        self.actor_v = views(self.actor_theta, actor.shapes)
-        self.critic_v = views(self.critic_theta, critic.shapes)
-        self._actor_tv = views(self.actor_target, actor.shapes)
-        self._critic_tv = views(self.critic_target, critic.shapes)
+        self.actor_opt = optimiser(settings, self.actor_theta, settings.actor_lr)
+        self.critic_opt = optimiser(settings, self.critic_theta, settings.critic_lr)
         L = self.actor_theta.shape[0]
         self.buffer = torch.zeros((L, capacity, row_width(actor)), dtype=torch.float32, device=self.device)
         self._rows = torch.arange(L, device=self.device)
-        self.policy = TorchPolicy(actor, self.actor_v)
+        self.policy = TorchPolicy(actor, views(self.actor_theta, actor.shapes))  # shares memory: always the current actor
 
     @property
     def steps(self) -> int:
@@ -211,68 +201,39 @@ class TorchDDPG:
         self.buffer[self._rows, torch.from_numpy(slot).to(self.device)] = torch.from_numpy(rows).to(torch.float32).to(self.device)
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None) -> None:
-        buf = self.buffer if buffer is None else torch.as_tensor(buffer).to(self.device)
-        idx_t = torch.from_numpy(np.ascontiguousarray(idx)).to(self.device)
-        N = idx_t.shape[1] // n_updates
         with FTZ:
-            for k in range(n_updates):
-                self._update(buf[self._rows[:, None], idx_t[:, k * N : (k + 1) * N]])
+            for batch in minibatches(self, idx, n_updates, buffer):
+                self.train(batch)
 
     def tensors(self) -> dict[str, torch.Tensor]:
         return {k: getattr(self, k) for k in NETWORKS}
 
-    def _update(self, batch: torch.Tensor) -> None:
-        """Critic step, actor step through the updated critic, both soft target updates (spec §3)."""
-        c = self.s
-        ds, da = self.actor.n_in, self.actor.n_out
-        s, a, r = batch[..., 0:ds], batch[..., ds : ds + da], batch[..., ds + da : ds + da + 1]
-        s2, d = batch[..., ds + da + 1 : 2 * ds + da + 1], batch[..., 2 * ds + da + 1 : 2 * ds + da + 2]
-        N = s.shape[1]
-        actor, critic = self.actor, self.critic
-        act1, d_act1 = critic.act1, self._d_act
-        # target: y = r + gamma Q'(s', mu'(s'))   (times (1 - goal) only with the terminal mask)
-        q_next = critic(self._critic_tv, s2, actor(self._actor_tv, s2))
-        if c.terminal_mask:
-            q_next = q_next * (1.0 - d)
-        y = r + c.gamma * q_next
-
-        # critic: L = mean_N (Q(s,a) - y)^2 + l2 (|W2|^2 + |b2|^2)
-        W1, b1, W2, Wa, b2, W3, b3 = self.critic_v
-        z1 = affine(s, W1, b1)
-        h1 = act1(z1)
-        h2 = torch.tanh(affine(h1, W2, b2) + contract(a, Wa))
-        q = affine(h2, W3, b3)
-        dq = (q - y) * (2.0 / N)  # dL/dq   [L, N, 1]
-        dz2 = (dq * W3.transpose(1, 2)) * (1.0 - h2 * h2)  # [L, N, c2]  (outer product as a broadcast)
-        dz1 = contract(dz2, W2.transpose(1, 2)) * d_act1(z1)  # [L, N, c1]
-        # per-sample terms of dW1, db1, dW2, dWa, db2, dW3, db3 (the critic's flat layout), summed over N
-        g = sample_sum([(s, dz1), dz1, (h1, dz2), (a, dz2), dz2, h2 * dq, dq])
-        gv = views(g, critic.shapes)  # plus the L2 term's gradient on W2 and b2 (spec §3)
-        gv[2] += (2.0 * c.critic_l2) * W2
-        gv[4] += (2.0 * c.critic_l2) * b2
-        self.critic_opt.step(g)
-
-        # actor: ascend mean_N Q(s, mu(s)) through the updated critic (deterministic policy gradient)
-        A1, c1, A2, c2, A3, c3 = self.actor_v
-        x1 = affine(s, A1, c1)
-        g1 = actor.act1(x1)
-        g2 = torch.tanh(affine(g1, A2, c2))
-        x3 = affine(g2, A3, c3)
-        a_pi = actor.out(x3)
-        W1, b1, W2, Wa, b2, W3, b3 = self.critic_v
-        h2 = torch.tanh(affine(act1(affine(s, W1, b1)), W2, b2) + contract(a_pi, Wa))
-        dq_da = contract(1.0 - h2 * h2, (W3.transpose(1, 2) * Wa).transpose(1, 2))  # dQ/da_j = sum_k (1 - h2_k^2) W3_k Wa_jk  [L, N, da]
-        if c.inverting_gradients:
-            # Hausknecht & Stone: scale dQ/da by the room left towards the bound it pushes to
+    def train(self, batch: torch.Tensor) -> None:
+        """One DDPG update of every learner on its minibatch ``batch [L, N, width]`` (spec §3).  Each loss is the sum
+        over the learners of each learner's loss, so that each learner's gradient is its own."""
+        c, actor, critic = self.s, self.actor, self.critic
+        s, a, r, s2, goal = split_rows(batch, actor.n_in, actor.n_out)
+        # the target  y = r + gamma Q'(s', mu'(s'))  (times 1 - goal with the terminal mask)
+        with torch.no_grad():
+            q_next = critic(views(self.critic_target, critic.shapes), s2, actor(views(self.actor_target, actor.shapes), s2, GEMM), GEMM)
+            y = r + c.gamma * (q_next * (1.0 - goal) if c.terminal_mask else q_next)
+        # critic: mean_N (Q(s, a) - y)^2 + l2 (|W2|^2 + |b2|^2)
+        theta = self.critic_theta.detach().requires_grad_()
+        params = views(theta, critic.shapes)
+        W2, b2 = (params[k] for k in critic.penalised)
+        loss = ((critic(params, s, a, GEMM) - y) ** 2).mean(1).sum() + c.critic_l2 * (W2.square().sum() + b2.square().sum())
+        self.critic_opt.step(gradient(loss, theta))
+        # actor: ascend mean_N Q(s, mu(s)) through the updated critic (the deterministic policy gradient)
+        theta = self.actor_theta.detach().requires_grad_()
+        a_pi = actor(views(theta, actor.shapes), s, GEMM)
+        q = critic(views(self.critic_theta, critic.shapes), s, a_pi, GEMM)
+        if c.inverting_gradients:  # Hausknecht & Stone: dQ/da scaled by the room left towards the bound it pushes to
+            dq_da = gradient(q.sum(), a_pi, retain_graph=True)
             lo, hi = c.invert_bounds
-            dq_da = torch.where(dq_da > 0, dq_da * (hi - a_pi) / (hi - lo), dq_da * (a_pi - lo) / (hi - lo))
-        dx3 = dq_da * (-1.0 / N)  # d(-mean Q)/da
-        if c.actor_output == "tanh":
-            dx3 = dx3 * (1.0 - a_pi * a_pi)
-        dx2 = contract(dx3, A3.transpose(1, 2)) * (1.0 - g2 * g2)
-        dx1 = contract(dx2, A2.transpose(1, 2)) * self._d_act(x1)
-        # per-sample terms of dA1, dc1, dA2, dc2, dA3, dc3 (the actor's flat layout), summed over N
-        g = sample_sum([(s, dx1), dx1, (g1, dx2), dx2, (g2, dx3), dx3])
+            room = torch.where(dq_da > 0, (hi - a_pi.detach()) / (hi - lo), (a_pi.detach() - lo) / (hi - lo))
+            g = gradient(a_pi, theta, grad_outputs=dq_da * room * (-1.0 / s.shape[1]))
+        else:
+            g = gradient(-q.mean(1).sum(), theta)
         self.actor_opt.step(g)
         # theta' <- (1 - tau) theta' + tau theta, for both targets
         polyak_(self.actor_target, self.actor_theta, c.tau)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from acvsdps.algos.settings import OFFPOLICY_RANGES, RANDOM_STEPS, check_replay
+from acvsdps.algos.settings import CRITIC_RANGES, OFFPOLICY_RANGES, RANDOM_STEPS, check_critic, check_replay
 from acvsdps.config import TrainSpec, critic_n_params
 from acvsdps.core.ranges import ACTIVATION, OUTPUT, Check, SettingError, check_ranges, flag, integer, number, one_of, pair
 from acvsdps.envs import env_dims
@@ -29,7 +29,7 @@ DDPG_RANGES: dict[str, Check] = {
     "adam_eps": (number(0, lo_open=True), "a finite number > 0 (Adam's epsilon)"),
     "tau": (number(0, 1, lo_open=True), "a number in (0, 1] (the soft target update factor)"),
     "terminal_mask": (flag, "true or false (mask the bootstrap at goal terminations)"),
-    "critic_hidden": (pair(integer(1)), "two positive integers h1,h2 (the critic's hidden sizes)"),
+    **CRITIC_RANGES,
     "critic_l2": (number(0), "a finite number >= 0 (the critic's L2 coefficient)"),
     "random_steps": RANDOM_STEPS,
     "sigma_schedule": (flag, "true or false (the paper's per-episode exploration scale sigma_e: 1, then U(0, 1) per episode; false: 1)"),
@@ -87,8 +87,11 @@ class DDPGSettings:
     """Full updates per environment step (1 or 4 in the paper)."""
     terminal_mask: bool = False
     """Mask the bootstrap at goal terminations; the paper and original code do not (they bootstrap)."""
-    critic_hidden: tuple[int, int] = (20, 10)
-    """Critic hidden sizes; the action joins after the first hidden layer."""
+    critic_hidden: tuple[int, ...] = (20, 10)
+    """The critic's hidden sizes, any number (:data:`acvsdps.algos.settings.CRITIC_RANGES`)."""
+    critic_action: str = "hidden"
+    """Where the action enters the critic: ``hidden``, its second layer (the paper's), or ``input``, ``Q(concat(s, a))``
+    (Stable-Baselines3's)."""
     critic_l2: float = 0.0064
     """Coefficient of ||W2||^2 + ||b2||^2 (critic layer-2 weights from hidden 1, and its biases)."""
     noise_theta: float = 0.4
@@ -124,19 +127,24 @@ class DDPGSettings:
 
     def __post_init__(self):
         check_ranges(self, DDPG_RANGES)
+        check_critic(self)
         check_replay(self)
         check_batch_norm(self)
 
 
 def check_batch_norm(settings: DDPGSettings) -> None:
     """The rules of ``batch_norm=true`` with other settings (after each one's range): a minibatch of at least two
-    samples (its unbiased variance), and the actor's analytic gradient (``actor_update=gradient``)."""
+    samples (its unbiased variance), the actor's analytic gradient (``actor_update=gradient``) and the paper's critic
+    (``critic_action=hidden``)."""
     if not settings.batch_norm:
         return
     if settings.batch_size < 2:
         raise SettingError(("batch_size", "batch_norm"), "at least 2 with batch_norm=true (the minibatch's variance)", settings.batch_size)
     if settings.actor_update != "gradient":
         raise SettingError(("batch_norm", "actor_update"), "false with actor_update=cem (batch normalization is DDPG's gradient actor's)", True)
+    if settings.critic_action != "hidden":
+        raise SettingError(("batch_norm", "critic_action"), "false with critic_action=input (it normalises the critic's layers before the "
+                           "action joins the second)", True)  # fmt: skip
 
 
 def ddpg_memory(spec: TrainSpec) -> int:

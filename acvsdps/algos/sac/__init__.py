@@ -3,13 +3,14 @@ Gaussian policy, the entropy temperature tuned automatically) in the off-policy 
 
 This module is the algorithm's registry entry; it imports neither torch nor numba.  ``settings.py``: its
 settings, their ranges, the memory and cost of a job; ``backend.py``: its networks and update on the
-family's loop; ``engines.py``, ``kernels.py``: its numba learners and update.
+family's loop; ``engines.py``: its learners on each engine (the torch engine's update its readable form); ``kernels.py``: its
+numba update.
 """
 
 from __future__ import annotations
 
 from acvsdps.algos.sac.settings import DEFAULT_SAC_BUDGET, SAC_RANGES, SACSettings, sac_cost, sac_memory
-from acvsdps.algos.settings import OFFPOLICY_NEUTRAL, offpolicy_flags
+from acvsdps.algos.settings import CRITIC_NEUTRAL, OFFPOLICY_NEUTRAL, offpolicy_flags
 from acvsdps.core.registry import Algorithm, register
 
 ENTRY = register(
@@ -25,11 +26,10 @@ ENTRY = register(
         memory=sac_memory,
         cost=sac_cost,
         warm_up="acvsdps.algos.sac.kernels:warm_up",
-        engines=("numba",),
         flags=offpolicy_flags(terminal_mask_default="on"),
         budget_flag=True,
         # added after runs were published: left out of the configuration's hash at these values
-        id_neutral=OFFPOLICY_NEUTRAL,
+        id_neutral={**OFFPOLICY_NEUTRAL, **CRITIC_NEUTRAL},
         presets={"zoo": "acvsdps.algos.sac.settings:zoo_settings"},
     )
 )

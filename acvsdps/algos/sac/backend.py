@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.offpolicy import OffPolicy
-from acvsdps.algos.sac.engines import NumbaSAC
+from acvsdps.algos.sac.engines import NumbaSAC, TorchSAC, make_sac_learners
 from acvsdps.algos.sac.settings import SACSettings, head_n_params
 from acvsdps.core import rng as rngs
 from acvsdps.numerics.nets import Controller, Critic, flatten, views
@@ -40,6 +40,11 @@ def log_std_head_init(gen: torch.Generator, h2: int, da: int) -> torch.Tensor:
     return torch.cat([W.T.reshape(-1), b])
 
 
+def _tensor(x) -> torch.Tensor:
+    """An engine's array as a CPU torch tensor (the numba engine's numpy arrays shared, the torch engine's copied)."""
+    return x.detach().cpu() if isinstance(x, torch.Tensor) else torch.from_numpy(x)
+
+
 class SAC(OffPolicy):
     """Batched SAC learners for ``spec.seeds``."""
 
@@ -52,19 +57,20 @@ class SAC(OffPolicy):
         # the update's standard normals: 2 N act_dim per update (a ~ pi(s), then a' ~ pi(s')), read in lockstep
         self.sac_update = rngs.Lockstep([rngs.generator(x, "sac_update") for x in self.seeds], "normal", block=64 * 1024)
 
-    def make_learners(self, n_obs: int, n_act: int, capacity: int) -> NumbaSAC:
+    def make_learners(self, n_obs: int, n_act: int, capacity: int) -> NumbaSAC | TorchSAC:
         s, spec = self.s, self.spec
         # the noise-free policy: the controller preset with its tanh output; the update reads its output pre-squash
         self.actor = Controller(spec.hidden, s.activation, "tanh", n_obs, n_act)
-        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act)
+        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act, s.critic_action)
         gens = [rngs.torch_generator(seed, "init") for seed in self.seeds]
         # from each seed's init stream: policy (trunk + mean head), log-std head, critic 1, critic 2
         actor_theta = flatten(self.actor.init(gens))
-        head = torch.stack([log_std_head_init(g, spec.hidden[1], n_act) for g in gens])
+        head = torch.stack([log_std_head_init(g, spec.hidden[-1], n_act) for g in gens])
         critic1 = flatten(self.critic.init(gens))
         critic2 = flatten(self.critic.init(gens))
         assert head.shape[1] == head_n_params(spec.hidden, n_act)
-        return NumbaSAC(s, self.actor, self.critic, actor_theta, head, torch.cat([critic1, critic2], dim=1), capacity)
+        critics = torch.cat([critic1, critic2], dim=1)
+        return make_sac_learners(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, head, critics, capacity)
 
     # -- acting and learning -----------------------------------------------------------------------
     def explore(self, obs: np.ndarray, mu: np.ndarray, noise: np.ndarray, sigma_e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -98,25 +104,25 @@ class SAC(OffPolicy):
                 for res in ev.finished:
                     b = self.seeds.index(res.seed)
                     res.extra["log_std_head"] = heads[b].tolist()
-                    res.extra["alpha"] = float(np.exp(np.float64(self.engine.log_alpha[b, 0])))
+                    res.extra["alpha"] = float(np.exp(np.float64(float(self.engine.log_alpha[b, 0]))))
             yield ev
 
     # -- parameters --------------------------------------------------------------------------------
     @property
     def actor_params(self) -> list[torch.Tensor]:
         """Per-layer views ``[L, ...]`` of the current controller (W1, b1, W2, b2, W3, b3; W3, b3: the mean head)."""
-        return views(torch.from_numpy(self.engine.actor_theta), self.actor.shapes)
+        return views(_tensor(self.engine.actor_theta), self.actor.shapes)
 
     @property
     def log_std_params(self) -> list[torch.Tensor]:
         """Views ``[L, h2, da]``, ``[L, 1, da]`` of the log-std head."""
-        return views(torch.from_numpy(self.engine.log_std_theta), [(self.spec.hidden[1], self.n_act), (1, self.n_act)])
+        return views(_tensor(self.engine.log_std_theta), [(self.spec.hidden[-1], self.n_act), (1, self.n_act)])
 
     def critic_params(self, i: int, target: bool = False) -> list[torch.Tensor]:
         """Per-layer views of critic ``i`` (0 or 1), or of its target."""
         flat = self.engine.critic_target if target else self.engine.critic_theta
         P = self.critic.n_params
-        return views(torch.from_numpy(flat[:, i * P : (i + 1) * P]), self.critic.shapes)
+        return views(_tensor(flat[:, i * P : (i + 1) * P]), self.critic.shapes)
 
     def actor_vectors(self) -> np.ndarray:
         """The controller (noise-free action ``tanh(mean(s))``), flat in the nn.Linear layout (spec §2 order)."""

@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from acvsdps.algos.settings import OFFPOLICY_RANGES, RANDOM_STEPS, check_replay
+from acvsdps.algos.settings import CRITIC_RANGES, OFFPOLICY_RANGES, RANDOM_STEPS, check_critic, check_replay
 from acvsdps.config import TrainSpec, critic_n_params
 from acvsdps.core.ranges import ACTIVATION, Check, check_ranges, flag, integer, number, pair
 from acvsdps.envs import env_dims
@@ -42,7 +42,7 @@ SAC_RANGES: dict[str, Check] = {
     "log_std_bounds": (pair(number(), ordered=True), "two finite numbers lo,hi with lo < hi (the policy's log-std is clipped to [lo, hi])"),
     "target_update_interval": (integer(1), "a positive integer (updates between two soft target updates)"),
     "terminal_mask": (flag, "true or false (stop bootstrapping at terminations)"),
-    "critic_hidden": (pair(integer(1)), "two positive integers h1,h2 (the critics' hidden sizes)"),
+    **CRITIC_RANGES,
 }
 
 DEFAULT_SAC_BUDGET = 200_000  # interactions per seed when none is given: as DDPG's
@@ -100,8 +100,11 @@ class SACSettings:
     """A soft target update after every this many updates (paper, Table 1: 1)."""
     terminal_mask: bool = True
     """y = r + gamma (1 - done) (...): no bootstrap from a termination (a time-limit truncation bootstraps)."""
-    critic_hidden: tuple[int, int] = (20, 10)
-    """The critics' hidden sizes (the tool's critic, the action joining after the first hidden layer; the paper: 256, 256)."""
+    critic_hidden: tuple[int, ...] = (20, 10)
+    """The critics' hidden sizes, any number (the tool's critic; the paper: 256, 256)."""
+    critic_action: str = "hidden"
+    """Where the action enters the critics: ``hidden``, their second layer (the tool's), or ``input``, ``Q(concat(s, a))``
+    (Stable-Baselines3's and the paper's)."""
     train_freq: int = 1
     """The ``minibatches`` updates happen only at the counted interactions ``k * train_freq`` (1: every step; the
     family's, :data:`acvsdps.algos.settings.OFFPOLICY_NEUTRAL`; Stable-Baselines3's ``train_freq``)."""
@@ -119,6 +122,7 @@ class SACSettings:
         elif isinstance(te, int) and not isinstance(te, bool):
             object.__setattr__(self, "target_entropy", float(te))
         check_ranges(self, SAC_RANGES)
+        check_critic(self)
         check_replay(self)
 
     def entropy_target(self, act_dim: int) -> float:
@@ -130,9 +134,9 @@ class SACSettings:
         return math.log(self.init_alpha)
 
 
-def head_n_params(hidden: tuple[int, int], act_dim: int) -> int:
-    """Parameters of the log-std head: a linear layer from the second hidden layer to the actions."""
-    return hidden[1] * act_dim + act_dim
+def head_n_params(hidden: tuple[int, ...], act_dim: int) -> int:
+    """Parameters of the log-std head: a linear layer from the last hidden layer to the actions."""
+    return hidden[-1] * act_dim + act_dim
 
 
 def sac_memory(spec: TrainSpec) -> int:

@@ -8,7 +8,7 @@ family's loop; ``engines.py`` and ``kernels.py``: the update on the numba and to
 
 from __future__ import annotations
 
-from acvsdps.algos.settings import OFFPOLICY_NEUTRAL, offpolicy_flags
+from acvsdps.algos.settings import CRITIC_NEUTRAL, OFFPOLICY_NEUTRAL, offpolicy_flags
 from acvsdps.algos.td3.settings import DEFAULT_TD3_BUDGET, TD3_RANGES, TD3Settings, td3_cost, td3_memory
 from acvsdps.core.registry import Algorithm, register
 
@@ -34,7 +34,7 @@ ENTRY = register(
         flags=offpolicy_flags(terminal_mask_default="on"),
         budget_flag=True,
         # added after runs were published: left out of the configuration's hash at these values
-        id_neutral=OFFPOLICY_NEUTRAL,
+        id_neutral={**OFFPOLICY_NEUTRAL, **CRITIC_NEUTRAL},
         presets={"zoo": "acvsdps.algos.td3.settings:zoo_settings"},
     )
 )

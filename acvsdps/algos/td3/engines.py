@@ -5,12 +5,10 @@ targets, the Adam moments and the replay buffers of every learner, and the updat
     numpy arrays updated by :func:`acvsdps.algos.td3.kernels.td3_update` (one call: all the updates of a
     step, every learner).
 ``torch`` (CPU or ``--device cuda``)
-    torch tensors with a leading learner dimension, updated by batched elementwise ops with hand-written
-    gradients (no matrix product over learners: the numbers do not depend on the batch), from the
-    building blocks of :mod:`acvsdps.numerics.nets` and :mod:`acvsdps.numerics.engines`, as DDPG's torch engine.
+    torch tensors with a leading learner dimension, updated by autograd (:meth:`TorchTD3.train`, as DDPG's torch
+    engine): the update's readable form, which the tests check the numba kernel against.
 
-Both hold the networks in the same flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.numerics.nets.views`)
-and are checked against the same plain ``torch.nn`` + autograd reference (``tests/test_td3.py``).
+Both hold the networks in the same flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.numerics.nets.views`).
 
 Adam: the reference code has one Adam over both critics' parameters (sfujim/TD3 ``TD3.py``:85-87, one
 ``Critic`` module holding Q1 and Q2); Adam is elementwise and the two critics' parameters are disjoint, so
@@ -23,8 +21,8 @@ import numpy as np
 import torch
 
 from acvsdps.algos.td3 import kernels as K
-from acvsdps.numerics.engines import ACT_GRAD, FTZ, NumbaPolicy, TorchAdam, TorchPolicy, finite_rows, polyak_, row_width, sample_sum
-from acvsdps.numerics.nets import Controller, Critic, affine, contract, views
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaPolicy, TorchPolicy, finite_rows, gradient, minibatches, optimiser, polyak_, row_width, split_rows
+from acvsdps.numerics.nets import Controller, Critic, views
 
 #: The flat ``[L, P]`` networks every TD3 engine holds (current and target actor and critics).
 NETWORKS = ("actor_theta", "critic1_theta", "critic2_theta", "actor_target", "critic1_target", "critic2_target")
@@ -96,35 +94,26 @@ class NumbaTD3:
 
 
 class TorchTD3:
-    """TD3 state as torch tensors on ``device``, updated by batched tensor ops with hand-written gradients."""
+    """TD3 state as torch tensors on ``device``, updated by autograd: the update's readable form."""
 
     name = "torch"
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic1_theta: torch.Tensor,
                  critic2_theta: torch.Tensor, capacity: int, device: str = "cpu"):  # fmt: skip
         self.s, self.actor, self.critic, self.device = settings, actor, critic, torch.device(device)
-        s = settings
         self.actor_theta = actor_theta.to(self.device).clone()
         self.critic1_theta = critic1_theta.to(self.device).clone()
         self.critic2_theta = critic2_theta.to(self.device).clone()
         self.actor_target = self.actor_theta.clone()
         self.critic1_target = self.critic1_theta.clone()
         self.critic2_target = self.critic2_theta.clone()
-        self.actor_opt = TorchAdam(self.actor_theta, s.actor_lr, s.adam_betas, s.adam_eps)
-        self.critic1_opt = TorchAdam(self.critic1_theta, s.critic_lr, s.adam_betas, s.adam_eps)
-        self.critic2_opt = TorchAdam(self.critic2_theta, s.critic_lr, s.adam_betas, s.adam_eps)
-        self._d_act = ACT_GRAD[s.activation]
-        # per-layer views, made once: every update writes these flat tensors in place, so the views stay valid
-        self.actor_v = views(self.actor_theta, actor.shapes)
-        self.critic1_v = views(self.critic1_theta, critic.shapes)
-        self.critic2_v = views(self.critic2_theta, critic.shapes)
-        self._actor_tv = views(self.actor_target, actor.shapes)
-        self._critic1_tv = views(self.critic1_target, critic.shapes)
-        self._critic2_tv = views(self.critic2_target, critic.shapes)
+        self.actor_opt = optimiser(settings, self.actor_theta, settings.actor_lr)
+        self.critic1_opt = optimiser(settings, self.critic1_theta, settings.critic_lr)
+        self.critic2_opt = optimiser(settings, self.critic2_theta, settings.critic_lr)
         L = self.actor_theta.shape[0]
         self.buffer = torch.zeros((L, capacity, row_width(actor)), dtype=torch.float32, device=self.device)
         self._rows = torch.arange(L, device=self.device)
-        self.policy = TorchPolicy(actor, self.actor_v)
+        self.policy = TorchPolicy(actor, views(self.actor_theta, actor.shapes))  # shares memory: always the current actor
 
     @property
     def steps(self) -> int:
@@ -149,68 +138,40 @@ class TorchTD3:
         self.buffer[self._rows, torch.from_numpy(slot).to(self.device)] = torch.from_numpy(rows).to(torch.float32).to(self.device)
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None, noise: np.ndarray | None = None) -> None:
-        buf = self.buffer if buffer is None else torch.as_tensor(buffer).to(self.device)
-        idx_t = torch.from_numpy(np.ascontiguousarray(idx)).to(self.device)
-        N = idx_t.shape[1] // n_updates
-        da = self.actor.n_out
+        """``n_updates`` updates; update ``k``'s smoothing draws ``noise[l, k N da:(k+1) N da]`` (standard normal)."""
+        N, da = idx.shape[1] // n_updates, self.actor.n_out
         eps = torch.from_numpy(np.ascontiguousarray(noise, dtype=np.float32)).to(self.device).view(-1, n_updates, N, da)
         with FTZ:
-            for k in range(n_updates):
-                self._update(buf[self._rows[:, None], idx_t[:, k * N : (k + 1) * N]], eps[:, k])
+            for k, batch in enumerate(minibatches(self, idx, n_updates, buffer)):
+                self.train(batch, eps[:, k])
 
     def tensors(self) -> dict[str, torch.Tensor]:
         return {k: getattr(self, k) for k in NETWORKS}
 
-    def _critic_grad(self, cv: list[torch.Tensor], s: torch.Tensor, a: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        """The gradient ``[L, P]`` of ``mean_N (Q(s, a) - y)^2`` for the critic of views ``cv``."""
-        N = s.shape[1]
-        W1, b1, W2, Wa, b2, W3, b3 = cv
-        z1 = affine(s, W1, b1)
-        h1 = self.critic.act1(z1)
-        h2 = torch.tanh(affine(h1, W2, b2) + contract(a, Wa))
-        q = affine(h2, W3, b3)
-        dq = (q - y) * (2.0 / N)  # dL/dq   [L, N, 1]
-        dz2 = (dq * W3.transpose(1, 2)) * (1.0 - h2 * h2)  # [L, N, c2]
-        dz1 = contract(dz2, W2.transpose(1, 2)) * self._d_act(z1)  # [L, N, c1]
-        # per-sample terms of dW1, db1, dW2, dWa, db2, dW3, db3 (the critic's flat layout), summed over N
-        return sample_sum([(s, dz1), dz1, (h1, dz2), (a, dz2), dz2, h2 * dq, dq])
-
-    def _update(self, batch: torch.Tensor, eps: torch.Tensor) -> None:
-        """One TD3 update (TD3.py:104-152): the clipped double-Q target with smoothing, both critics, and on
-        every ``policy_delay``-th update the actor through the updated critic 1 and the three soft updates."""
-        c = self.s
-        ds, da = self.actor.n_in, self.actor.n_out
-        s, a, r = batch[..., 0:ds], batch[..., ds : ds + da], batch[..., ds + da : ds + da + 1]
-        s2, d = batch[..., ds + da + 1 : 2 * ds + da + 1], batch[..., 2 * ds + da + 1 : 2 * ds + da + 2]
-        N = s.shape[1]
-        actor, critic = self.actor, self.critic
+    def train(self, batch: torch.Tensor, eps: torch.Tensor) -> None:
+        """One TD3 update (sfujim/TD3 ``TD3.py``:104-152) of every learner on ``batch [L, N, width]`` with smoothing
+        normals ``eps [L, N, da]``: the clipped double-Q target, both critics, and on every ``policy_delay``-th update
+        the actor through the updated critic 1 and the three soft updates.  Each loss is the sum over the learners
+        of each learner's loss, so that each learner's gradient is its own."""
+        c, actor, critic = self.s, self.actor, self.critic
+        s, a, r, s2, goal = split_rows(batch, actor.n_in, actor.n_out)
         # target policy smoothing and the clipped double-Q target
-        smooth = (eps * c.policy_noise).clamp(-c.noise_clip, c.noise_clip)
-        a2 = (actor(self._actor_tv, s2) + smooth).clamp(-1.0, 1.0)
-        q_next = torch.minimum(critic(self._critic1_tv, s2, a2), critic(self._critic2_tv, s2, a2))
-        if c.terminal_mask:
-            q_next = q_next * (1.0 - d)
-        y = r + c.gamma * q_next
-        self.critic1_opt.step(self._critic_grad(self.critic1_v, s, a, y))
-        self.critic2_opt.step(self._critic_grad(self.critic2_v, s, a, y))
+        with torch.no_grad():
+            smooth = (eps * c.policy_noise).clamp(-c.noise_clip, c.noise_clip)
+            a2 = (actor(views(self.actor_target, actor.shapes), s2, GEMM) + smooth).clamp(-1.0, 1.0)
+            q1 = critic(views(self.critic1_target, critic.shapes), s2, a2, GEMM)
+            q_next = torch.minimum(q1, critic(views(self.critic2_target, critic.shapes), s2, a2, GEMM))
+            y = r + c.gamma * (q_next * (1.0 - goal) if c.terminal_mask else q_next)
+        # each critic: mean_N (Q_i(s, a) - y)^2 (one Adam over both in the reference code: the same arithmetic)
+        for theta, opt in ((self.critic1_theta, self.critic1_opt), (self.critic2_theta, self.critic2_opt)):
+            theta = theta.detach().requires_grad_()
+            opt.step(gradient(((critic(views(theta, critic.shapes), s, a, GEMM) - y) ** 2).mean(1).sum(), theta))
         if self.critic1_opt.t % c.policy_delay != 0:
             return
         # delayed actor step: ascend mean_N Q1(s, mu(s)) through the updated critic 1
-        A1, c1, A2, c2, A3, c3 = self.actor_v
-        x1 = affine(s, A1, c1)
-        g1 = actor.act1(x1)
-        g2 = torch.tanh(affine(g1, A2, c2))
-        x3 = affine(g2, A3, c3)
-        a_pi = actor.out(x3)
-        W1, b1, W2, Wa, b2, W3, b3 = self.critic1_v
-        h2 = torch.tanh(affine(critic.act1(affine(s, W1, b1)), W2, b2) + contract(a_pi, Wa))
-        dq_da = contract(1.0 - h2 * h2, (W3.transpose(1, 2) * Wa).transpose(1, 2))  # dQ1/da_j  [L, N, da]
-        dx3 = dq_da * (-1.0 / N)  # d(-mean Q1)/da
-        if c.actor_output == "tanh":
-            dx3 = dx3 * (1.0 - a_pi * a_pi)
-        dx2 = contract(dx3, A3.transpose(1, 2)) * (1.0 - g2 * g2)
-        dx1 = contract(dx2, A2.transpose(1, 2)) * self._d_act(x1)
-        self.actor_opt.step(sample_sum([(s, dx1), dx1, (g1, dx2), dx2, (g2, dx3), dx3]))
+        theta = self.actor_theta.detach().requires_grad_()
+        q = critic(views(self.critic1_theta, critic.shapes), s, actor(views(theta, actor.shapes), s, GEMM), GEMM)
+        self.actor_opt.step(gradient(-q.mean(1).sum(), theta))
         # the soft target updates, only on the delayed updates (TD3.py:148-152)
         polyak_(self.critic1_target, self.critic1_theta, c.tau)
         polyak_(self.critic2_target, self.critic2_theta, c.tau)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from acvsdps.algos.settings import OFFPOLICY_RANGES, RANDOM_STEPS, check_replay
+from acvsdps.algos.settings import CRITIC_RANGES, OFFPOLICY_RANGES, RANDOM_STEPS, check_critic, check_replay
 from acvsdps.config import TrainSpec, critic_n_params
 from acvsdps.core.ranges import ACTIVATION, OUTPUT, Check, check_ranges, flag, integer, number, pair
 from acvsdps.envs import env_dims
@@ -32,7 +32,7 @@ TD3_RANGES: dict[str, Check] = {
     "noise_clip": (number(0), "a finite number >= 0 (the target smoothing noise is clipped to [-noise_clip, noise_clip])"),
     "policy_delay": (integer(1), "a positive integer (critic updates per actor and target update)"),
     "terminal_mask": (flag, "true or false (stop bootstrapping at terminations)"),
-    "critic_hidden": (pair(integer(1)), "two positive integers h1,h2 (each critic's hidden sizes)"),
+    **CRITIC_RANGES,
 }
 
 #: Interactions per seed when none is given: DDPG's (the paper's curves), so that the two compare on one axis.
@@ -71,8 +71,11 @@ class TD3Settings:
     terminal_mask: bool = True
     """``y = r + gamma (1 - d) min(Q1', Q2')`` with d the replay row's termination (TD3.py:123 ``not_done``);
     truncations are never terminal (main.py:127)."""
-    critic_hidden: tuple[int, int] = (20, 10)
-    """Each critic's hidden sizes; the action joins after the first hidden layer (the tool's critic, as DDPG here)."""
+    critic_hidden: tuple[int, ...] = (20, 10)
+    """The critic's hidden sizes, any number (:data:`acvsdps.algos.settings.CRITIC_RANGES`)."""
+    critic_action: str = "hidden"
+    """Where the action enters the critic: ``hidden``, its second layer (the paper's), or ``input``, ``Q(concat(s, a))``
+    (Stable-Baselines3's)."""
     batch_size: int = 100
     """Minibatch size N, uniform with replacement (paper Table 3: 100; bc98e62 main.py:43; current code 256)."""
     buffer_size: int = 1_000_000
@@ -105,6 +108,7 @@ class TD3Settings:
 
     def __post_init__(self):
         check_ranges(self, TD3_RANGES)
+        check_critic(self)
         check_replay(self)
 
 
