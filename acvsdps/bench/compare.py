@@ -387,7 +387,7 @@ def print_bench_table(rows: list[Row], budgets: Budgets, repeat: int, quick: boo
         t.add_column(col, justify="left" if col in ("configuration", "peer") else "right")
     for r in rows:
         ratio = r.ratio
-        met = "" if ratio is None else ("met" if ratio >= r.cfg.target else "not met")
+        met = "" if ratio is None or engine != "numba" else ("met" if ratio >= r.cfg.target else "not met")  # the targets are the numba engine's
         t.add_row(
             r.cfg.name,
             fmt(r.acv_rate),
