@@ -28,7 +28,7 @@ from acvsdps.core import controller as C
 from acvsdps.core.errors import ConfigError
 from acvsdps.envs.mountaincar import BatchedEnv, MountainCar
 from acvsdps.numerics import kernels as K
-from acvsdps.numerics.nets import Controller, FlatController, flatten
+from acvsdps.numerics.nets import Controller, FlatController, flatten, views
 from acvsdps.numerics.rollout import SATURATION, rollout
 
 Policy = Callable[[np.ndarray], np.ndarray]
@@ -322,6 +322,72 @@ class TorchSGD:
     def step(self, g: torch.Tensor) -> None:
         self.t += 1
         self.theta.add_(g, alpha=-self.lr)
+
+
+class NumbaLearners:
+    """What the numba engine's learners of every off-policy algorithm share: numpy arrays ``[L, ...]``, ``policy`` (a
+    :class:`NumbaPolicy` on the current actor), ``buffer`` ``[L, capacity, row_width]``, ``steps`` (the update count),
+    the arrays named by the class's ``STATE`` (every one checkpointed) and ``NETWORKS`` (the flat networks)."""
+
+    name = "numba"
+    NETWORKS: tuple[str, ...] = ()
+    STATE: tuple[str, ...] = ()
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.policy(obs)
+
+    def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
+        self.buffer[self._rows, slot] = rows  # _rows: arange(L), made once
+
+    def set_steps(self, steps: int) -> None:
+        self.steps = int(steps)
+
+    def finite_rows(self) -> np.ndarray:
+        return finite_rows(self)
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self, k) for k in self.STATE}
+
+    def tensors(self) -> dict[str, torch.Tensor]:
+        """The networks as torch tensors ``[L, P]`` sharing the arrays' memory (updated in place, so made once)."""
+        if getattr(self, "_tensors", None) is None:
+            self._tensors = {k: torch.from_numpy(getattr(self, k)) for k in self.NETWORKS}
+        return self._tensors
+
+
+class TorchLearners:
+    """What the torch engine's learners of every off-policy algorithm share: torch tensors ``[L, ...]`` on ``device``,
+    ``policy`` (a :class:`TorchPolicy` on the current actor), ``buffer`` ``[L, capacity, row_width]`` and the flat
+    networks the class's ``NETWORKS`` names."""
+
+    name = "torch"
+    NETWORKS: tuple[str, ...] = ()
+
+    def hold(self, settings, actor: Controller, critic, device: str, capacity: int, nets: dict[str, torch.Tensor], targets: tuple[str, ...]) -> None:
+        """The state every torch learner starts with: the settings and networks' shapes, each flat network of ``nets``
+        (``name_theta``: its ``[L, P]`` initial values) on ``device``, a copy of each named in ``targets`` as its target
+        (``name_target``), an empty replay buffer of ``capacity`` rows, and the policy on the actor's memory."""
+        self.s, self.actor, self.critic, self.device = settings, actor, critic, torch.device(device)
+        for name, theta in nets.items():
+            setattr(self, f"{name}_theta", theta.to(self.device).clone())
+        for name in targets:
+            setattr(self, f"{name}_target", getattr(self, f"{name}_theta").clone())
+        L = self.actor_theta.shape[0]
+        self.buffer = torch.zeros((L, capacity, row_width(actor)), dtype=torch.float32, device=self.device)
+        self._rows = torch.arange(L, device=self.device)
+        self.policy = TorchPolicy(actor, views(self.actor_theta, actor.shapes))  # shares memory: always the current actor
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.policy(obs)
+
+    def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
+        self.buffer[self._rows, torch.from_numpy(slot).to(self.device)] = torch.from_numpy(rows).to(torch.float32).to(self.device)
+
+    def finite_rows(self) -> np.ndarray:
+        return finite_rows(self)
+
+    def tensors(self) -> dict[str, torch.Tensor]:
+        return {k: getattr(self, k) for k in self.NETWORKS}
 
 
 #: The products of the torch engine's updates: batched matrix products (:func:`acvsdps.numerics.nets.gemm`)

@@ -24,7 +24,7 @@ import torch
 
 from acvsdps.algos.ddpg import kernels as K
 from acvsdps.numerics import kernels as NK
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaPolicy, TorchPolicy, finite_rows, gradient, minibatches, optimiser, polyak_, row_width, split_rows
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, optimiser, polyak_, row_width, split_rows
 from acvsdps.numerics.nets import Controller, Critic, views
 
 #: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic).
@@ -43,10 +43,10 @@ BN_EPS = 1e-5
 BN_MOMENTUM = 0.1
 
 
-class NumbaDDPG:
+class NumbaDDPG(NumbaLearners):
     """DDPG state as numpy arrays, updated by :func:`acvsdps.algos.ddpg.kernels.ddpg_update`."""
 
-    name = "numba"
+    NETWORKS, STATE = NETWORKS, STATE
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic_theta: torch.Tensor, capacity: int):
         self.s, self.actor, self.critic = settings, actor, critic
@@ -124,12 +124,6 @@ class NumbaDDPG:
     def policy(self, value: NumbaPolicy) -> None:
         self._policy = value
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.policy(obs)
-
-    def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
-        self.buffer[self._rows, slot] = rows
-
     def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None) -> None:
         """``n_updates`` full updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``."""
         buf = self.buffer if buffer is None else buffer
@@ -147,39 +141,19 @@ class NumbaDDPG:
                     self.search.step(part, buf)
         self.steps += n_updates
 
-    def set_steps(self, steps: int) -> None:
-        self.steps = int(steps)
-
-    def finite_rows(self) -> np.ndarray:
-        return finite_rows(self)
-
     def state_arrays(self) -> dict[str, np.ndarray]:
         return {**{k: getattr(self, k) for k in STATE}, **self.extra_state}
 
-    def tensors(self) -> dict[str, torch.Tensor]:
-        """The networks as torch tensors ``[L, P]`` sharing the arrays' memory (updated in place, so made once)."""
-        if self._tensors is None:
-            self._tensors = {k: torch.from_numpy(getattr(self, k)) for k in NETWORKS}
-        return self._tensors
 
-
-class TorchDDPG:
+class TorchDDPG(TorchLearners):
     """DDPG state as torch tensors on ``device``, updated by autograd: the update's readable form."""
 
-    name = "torch"
+    NETWORKS = NETWORKS
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic_theta: torch.Tensor, capacity: int, device: str = "cpu"):
-        self.s, self.actor, self.critic, self.device = settings, actor, critic, torch.device(device)
-        self.actor_theta = actor_theta.to(self.device).clone()
-        self.critic_theta = critic_theta.to(self.device).clone()
-        self.actor_target = self.actor_theta.clone()
-        self.critic_target = self.critic_theta.clone()
+        self.hold(settings, actor, critic, device, capacity, {"actor": actor_theta, "critic": critic_theta}, targets=("actor", "critic"))
         self.actor_opt = optimiser(settings, self.actor_theta, settings.actor_lr)
         self.critic_opt = optimiser(settings, self.critic_theta, settings.critic_lr)
-        L = self.actor_theta.shape[0]
-        self.buffer = torch.zeros((L, capacity, row_width(actor)), dtype=torch.float32, device=self.device)
-        self._rows = torch.arange(L, device=self.device)
-        self.policy = TorchPolicy(actor, views(self.actor_theta, actor.shapes))  # shares memory: always the current actor
 
     @property
     def steps(self) -> int:
@@ -188,25 +162,13 @@ class TorchDDPG:
     def set_steps(self, steps: int) -> None:
         self.actor_opt.t = self.critic_opt.t = int(steps)
 
-    def finite_rows(self) -> np.ndarray:
-        return finite_rows(self)
-
     def state_arrays(self) -> dict[str, torch.Tensor]:
         return {**self.tensors(), "m_a": self.actor_opt.m, "v_a": self.actor_opt.v, "m_c": self.critic_opt.m, "v_c": self.critic_opt.v}
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.policy(obs)
-
-    def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
-        self.buffer[self._rows, torch.from_numpy(slot).to(self.device)] = torch.from_numpy(rows).to(torch.float32).to(self.device)
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None) -> None:
         with FTZ:
             for batch in minibatches(self, idx, n_updates, buffer):
                 self.train(batch)
-
-    def tensors(self) -> dict[str, torch.Tensor]:
-        return {k: getattr(self, k) for k in NETWORKS}
 
     def train(self, batch: torch.Tensor) -> None:
         """One DDPG update of every learner on its minibatch ``batch [L, N, width]`` (spec §3).  Each loss is the sum

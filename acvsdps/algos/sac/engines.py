@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.sac import kernels as K
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaPolicy, TorchAdam, TorchPolicy, finite_rows, gradient, minibatches, polyak_, row_width, split_rows
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchAdam, TorchLearners, gradient, minibatches, polyak_, row_width, split_rows
 from acvsdps.numerics.nets import Controller, Critic, affine, gemm, softplus, views
 
 #: The flat ``[L, P]`` arrays of a SAC learner: the policy's controller (its mean, pre-squash; ``tanh`` of it is the
@@ -31,10 +31,10 @@ NETWORKS = ("actor_theta", "log_std_theta", "critic_theta", "critic_target", "lo
 STATE = NETWORKS + ("m_a", "v_a", "m_h", "v_h", "m_c", "v_c", "m_al", "v_al")
 
 
-class NumbaSAC:
+class NumbaSAC(NumbaLearners):
     """SAC state as numpy arrays, updated by :func:`acvsdps.algos.sac.kernels.sac_update`."""
 
-    name = "numba"
+    NETWORKS, STATE = NETWORKS, STATE
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, log_std_theta: torch.Tensor,
                  critic_theta: torch.Tensor, capacity: int):  # fmt: skip
@@ -64,18 +64,12 @@ class NumbaSAC:
             float(s.log_std_bounds[0]), float(s.log_std_bounds[1]), self.target_entropy,
         )  # fmt: skip
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.policy(obs)
-
     def sample(self, obs: np.ndarray, eps: np.ndarray) -> np.ndarray:
         """The policy's samples ``[L, da]`` (float64) for observations ``[L, ds]`` and standard normals ``eps [L, da]``."""
         obs = np.ascontiguousarray(np.asarray(obs, dtype=np.float64).reshape(len(self.actor_theta), self.actor.n_in))
         lo, hi = self.s.log_std_bounds
         with FTZ:
             return K.sac_sample(self.actor_theta, self.log_std_theta, obs, np.ascontiguousarray(eps, dtype=np.float64), self.table, float(lo), float(hi))
-
-    def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
-        self.buffer[self._rows, slot] = rows
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None, eps: np.ndarray | None = None) -> None:
         """``n_updates`` updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``, its normals
@@ -92,29 +86,16 @@ class NumbaSAC:
                          np.ascontiguousarray(idx, dtype=np.int64), np.ascontiguousarray(eps, dtype=np.float64), *self._cfg)  # fmt: skip
         self.steps += n_updates
 
-    def set_steps(self, steps: int) -> None:
-        self.steps = int(steps)
 
-    def finite_rows(self) -> np.ndarray:
-        return finite_rows(self)
-
-    def state_arrays(self) -> dict[str, np.ndarray]:
-        return {k: getattr(self, k) for k in STATE}
-
-
-class TorchSAC:
+class TorchSAC(TorchLearners):
     """SAC state as torch tensors on ``device``, updated by autograd: the update's readable form."""
 
-    name = "torch"
+    NETWORKS = NETWORKS
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, log_std_theta: torch.Tensor,
                  critic_theta: torch.Tensor, capacity: int, device: str = "cpu"):  # fmt: skip
-        s = self.s = settings
-        self.actor, self.critic, self.device = actor, critic, torch.device(device)
-        self.actor_theta = actor_theta.to(self.device).clone()
-        self.log_std_theta = log_std_theta.to(self.device).clone()
-        self.critic_theta = critic_theta.to(self.device).clone()  # [L, 2 Pc]: critic 1 | critic 2
-        self.critic_target = self.critic_theta.clone()
+        s = settings  # the critics: [L, 2 Pc], critic 1 | critic 2
+        self.hold(settings, actor, critic, device, capacity, {"actor": actor_theta, "log_std": log_std_theta, "critic": critic_theta}, targets=("critic",))
         L = self.actor_theta.shape[0]
         # SB3 sac.py:192: log_ent_coef = log(ones(1) * init_value), in float32
         self.log_alpha = torch.full((L, 1), float(np.log(np.float32(s.init_alpha))), dtype=torch.float32, device=self.device)
@@ -123,9 +104,6 @@ class TorchSAC:
         self.head_opt = TorchAdam(self.log_std_theta, s.actor_lr, betas, eps)  # one Adam over the policy's parameters in SB3
         self.critic_opt = TorchAdam(self.critic_theta, s.critic_lr, betas, eps)
         self.alpha_opt = TorchAdam(self.log_alpha, s.alpha_lr, betas, eps)
-        self.buffer = torch.zeros((L, capacity, row_width(actor)), dtype=torch.float32, device=self.device)
-        self._rows = torch.arange(L, device=self.device)
-        self.policy = TorchPolicy(actor, views(self.actor_theta, actor.shapes))  # tanh(mean(s)), always the current policy
         self.target_entropy = s.entropy_target(actor.n_out)
         self.head_shapes = [(actor.hidden[-1], actor.n_out), (1, actor.n_out)]
 
@@ -137,17 +115,11 @@ class TorchSAC:
         for opt in (self.actor_opt, self.head_opt, self.critic_opt, self.alpha_opt):
             opt.t = int(steps)
 
-    def finite_rows(self) -> np.ndarray:
-        return finite_rows(self)
-
     def state_arrays(self) -> dict[str, torch.Tensor]:
         out = {k: getattr(self, k) for k in NETWORKS}
         for key, opt in (("a", self.actor_opt), ("h", self.head_opt), ("c", self.critic_opt), ("al", self.alpha_opt)):
             out[f"m_{key}"], out[f"v_{key}"] = opt.m, opt.v
         return out
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.policy(obs)
 
     def sample(self, obs: np.ndarray, eps: np.ndarray) -> np.ndarray:
         """The policy's samples ``[L, da]`` (float64) for observations ``[L, ds]`` and standard normals ``eps [L, da]``
@@ -157,9 +129,6 @@ class TorchSAC:
             e = torch.from_numpy(np.ascontiguousarray(eps, dtype=np.float32)).to(self.device).view(len(self.actor_theta), 1, -1)
             a, _ = self.squashed(self.actor_theta, self.log_std_theta, s, e, products="fixed")
             return a[:, 0].to(torch.float64).cpu().numpy()
-
-    def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
-        self.buffer[self._rows, torch.from_numpy(slot).to(self.device)] = torch.from_numpy(rows).to(torch.float32).to(self.device)
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None, eps: np.ndarray | None = None) -> None:
         """``n_updates`` updates; update ``k`` reads the normals ``eps[l, 2kN da : 2(k+1)N da]``, the first ``N da`` for

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.td3 import kernels as K
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaPolicy, TorchPolicy, finite_rows, gradient, minibatches, optimiser, polyak_, row_width, split_rows
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, optimiser, polyak_, row_width, split_rows
 from acvsdps.numerics.nets import Controller, Critic, views
 
 #: The flat ``[L, P]`` networks every TD3 engine holds (current and target actor and critics).
@@ -31,10 +31,10 @@ NETWORKS = ("actor_theta", "critic1_theta", "critic2_theta", "actor_target", "cr
 STATE = NETWORKS + ("m_a", "v_a", "m_c1", "v_c1", "m_c2", "v_c2")
 
 
-class NumbaTD3:
+class NumbaTD3(NumbaLearners):
     """TD3 state as numpy arrays, updated by :func:`acvsdps.algos.td3.kernels.td3_update`."""
 
-    name = "numba"
+    NETWORKS, STATE = NETWORKS, STATE
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic1_theta: torch.Tensor,
                  critic2_theta: torch.Tensor, capacity: int):  # fmt: skip
@@ -60,12 +60,6 @@ class NumbaTD3:
             s.policy_noise, s.noise_clip, s.policy_delay,
         )  # fmt: skip
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.policy(obs)
-
-    def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
-        self.buffer[self._rows, slot] = rows
-
     def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None, noise: np.ndarray | None = None) -> None:
         """``n_updates`` updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``, its smoothing
         draws ``noise[l, k N da:(k+1) N da]`` (standard normal, ``[L, n_updates N da]``)."""
@@ -77,43 +71,19 @@ class NumbaTD3:
                          np.ascontiguousarray(idx, dtype=np.int64), eps, *self._cfg)  # fmt: skip
         self.steps += n_updates
 
-    def set_steps(self, steps: int) -> None:
-        self.steps = int(steps)
 
-    def finite_rows(self) -> np.ndarray:
-        return finite_rows(self)
-
-    def state_arrays(self) -> dict[str, np.ndarray]:
-        return {k: getattr(self, k) for k in STATE}
-
-    def tensors(self) -> dict[str, torch.Tensor]:
-        """The networks as torch tensors ``[L, P]`` sharing the arrays' memory (updated in place, so made once)."""
-        if self._tensors is None:
-            self._tensors = {k: torch.from_numpy(getattr(self, k)) for k in NETWORKS}
-        return self._tensors
-
-
-class TorchTD3:
+class TorchTD3(TorchLearners):
     """TD3 state as torch tensors on ``device``, updated by autograd: the update's readable form."""
 
-    name = "torch"
+    NETWORKS = NETWORKS
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic1_theta: torch.Tensor,
                  critic2_theta: torch.Tensor, capacity: int, device: str = "cpu"):  # fmt: skip
-        self.s, self.actor, self.critic, self.device = settings, actor, critic, torch.device(device)
-        self.actor_theta = actor_theta.to(self.device).clone()
-        self.critic1_theta = critic1_theta.to(self.device).clone()
-        self.critic2_theta = critic2_theta.to(self.device).clone()
-        self.actor_target = self.actor_theta.clone()
-        self.critic1_target = self.critic1_theta.clone()
-        self.critic2_target = self.critic2_theta.clone()
+        nets = {"actor": actor_theta, "critic1": critic1_theta, "critic2": critic2_theta}
+        self.hold(settings, actor, critic, device, capacity, nets, targets=tuple(nets))
         self.actor_opt = optimiser(settings, self.actor_theta, settings.actor_lr)
         self.critic1_opt = optimiser(settings, self.critic1_theta, settings.critic_lr)
         self.critic2_opt = optimiser(settings, self.critic2_theta, settings.critic_lr)
-        L = self.actor_theta.shape[0]
-        self.buffer = torch.zeros((L, capacity, row_width(actor)), dtype=torch.float32, device=self.device)
-        self._rows = torch.arange(L, device=self.device)
-        self.policy = TorchPolicy(actor, views(self.actor_theta, actor.shapes))  # shares memory: always the current actor
 
     @property
     def steps(self) -> int:
@@ -124,18 +94,9 @@ class TorchTD3:
         self.critic1_opt.t = self.critic2_opt.t = int(steps)
         self.actor_opt.t = int(steps) // self.s.policy_delay
 
-    def finite_rows(self) -> np.ndarray:
-        return finite_rows(self)
-
     def state_arrays(self) -> dict[str, torch.Tensor]:
         return {**self.tensors(), "m_a": self.actor_opt.m, "v_a": self.actor_opt.v, "m_c1": self.critic1_opt.m, "v_c1": self.critic1_opt.v,
                 "m_c2": self.critic2_opt.m, "v_c2": self.critic2_opt.v}  # fmt: skip
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.policy(obs)
-
-    def store(self, slot: np.ndarray, rows: np.ndarray) -> None:
-        self.buffer[self._rows, torch.from_numpy(slot).to(self.device)] = torch.from_numpy(rows).to(torch.float32).to(self.device)
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None, noise: np.ndarray | None = None) -> None:
         """``n_updates`` updates; update ``k``'s smoothing draws ``noise[l, k N da:(k+1) N da]`` (standard normal)."""
@@ -144,9 +105,6 @@ class TorchTD3:
         with FTZ:
             for k, batch in enumerate(minibatches(self, idx, n_updates, buffer)):
                 self.train(batch, eps[:, k])
-
-    def tensors(self) -> dict[str, torch.Tensor]:
-        return {k: getattr(self, k) for k in NETWORKS}
 
     def train(self, batch: torch.Tensor, eps: torch.Tensor) -> None:
         """One TD3 update (sfujim/TD3 ``TD3.py``:104-152) of every learner on ``batch [L, N, width]`` with smoothing
