@@ -65,7 +65,7 @@ lint: $(VENV)/.test-extra
 	$(PY) tests/check_cycles.py
 
 test: $(VENV)/.test-extra compile lint
-	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder --durations=12
 
 test-slow: $(VENV)/.test-extra compile
 	$(PY) -m pytest -q -m slow
