@@ -234,14 +234,20 @@ def policy_row(th, x, T, buf, y):
     output at a time over its inputs; the others add one input at a time to all outputs (outputs innermost, so it
     vectorises): the same sums either way."""
     nl = T.shape[0]
-    for l in range(nl):
+    n_in, n_out, ow, ob, kind, r = T[0, T_IN], T[0, T_OUT], T[0, T_W], T[0, T_B], T[0, T_ACT], T[0, T_ROW]
+    for j in range(n_out):  # the first layer reads the observation
+        z = th[ob + j]
+        for i in range(n_in):
+            z += th[ow + i * n_out + j] * x[i]
+        buf[r + j] = act_value(z, kind)
+    for l in range(1, nl):
         n_in, n_out, ow, ob, kind, r = T[l, T_IN], T[l, T_OUT], T[l, T_W], T[l, T_B], T[l, T_ACT], T[l, T_ROW]
-        pr = T[l - 1, T_ROW] if l > 0 else 0
-        if l == 0 or n_out == 1 or l == nl - 1:
+        pr = T[l - 1, T_ROW]
+        if n_out == 1 or l == nl - 1:
             for j in range(n_out):
                 z = th[ob + j]
                 for i in range(n_in):
-                    z += th[ow + i * n_out + j] * (x[i] if l == 0 else buf[pr + i])
+                    z += th[ow + i * n_out + j] * buf[pr + i]
                 buf[r + j] = act_value(z, kind)
         else:
             for k in range(n_out):
