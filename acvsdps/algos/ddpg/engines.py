@@ -5,7 +5,7 @@ the moments are kept, zeros, so that the state and the checkpoints have one layo
 ``numba`` (default, CPU)
     numpy arrays updated by :func:`acvsdps.algos.ddpg.kernels.ddpg_update` (one call: all the updates of
     a step, every learner).
-    With ``batch_norm=true``: :func:`acvsdps.algos.ddpg.kernels.ddpg_bn_update` instead, the normalisation's
+    With ``batch_norm=true``: the same kernel in its normalised mode, the normalisation's
     state in ``extra_state`` (:data:`BN_STATE`), and the policy the actors with their normalisation folded in
     (:meth:`NumbaDDPG.controller_theta`; ``docs/deviations.md`` 77-80).
 ``torch`` (CPU or ``--device cuda``)
