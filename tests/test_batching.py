@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from twins import assert_close_array
 
 from acvsdps.algos.ddpg.engines import TorchDDPG
 from acvsdps.algos.ddpg.settings import ddpg_settings
@@ -113,15 +114,9 @@ def _run(L, case, rows_from=0, device="cpu"):
     return {k: v.detach().cpu().clone() for k, v in e.state_arrays().items()}, e.act(obs), e.steps
 
 
-#: a learner alone and batched, after 12 updates: float32 rounding apart (the networks; the moments as tests/twins.py)
-ALONE = dict(rtol=1e-5, atol=1e-6)
-
-
 def _close(a: torch.Tensor, b: torch.Tensor, name: str) -> None:
-    if name.startswith(("m_", "v_")):
-        torch.testing.assert_close(a, b, rtol=1e-4, atol=max(1e-8, 1e-3 * float(b.abs().max())), msg=lambda m: f"{name}: {m}")
-    else:
-        torch.testing.assert_close(a, b, **ALONE, msg=lambda m: f"{name}: {m}")
+    """A learner alone and batched, after 12 updates: float32 rounding apart (:func:`twins.assert_close_array`)."""
+    assert_close_array(b, a, name)
 
 
 @pytest.mark.parametrize("device", DEVICES)

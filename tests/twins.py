@@ -66,12 +66,17 @@ def assert_same_state(fast, readable, rtol: float = 1e-5, atol: float = 1e-6) ->
     assert a.keys() == b.keys()
     assert fast.engine.steps == readable.engine.steps
     for name in a:
-        x, y = _cpu(a[name]), _cpu(b[name])
-        if name.startswith(("m_", "v_")):
-            tol = dict(rtol=1e-4, atol=max(1e-8, 1e-3 * float(x.abs().max())))
-        else:
-            tol = dict(rtol=rtol, atol=atol)
-        torch.testing.assert_close(x, y, **tol, msg=lambda m, name=name: f"{name}: {m}")
+        assert_close_array(_cpu(a[name]), _cpu(b[name]), name, rtol, atol)
+
+
+def assert_close_array(x: torch.Tensor, y: torch.Tensor, name: str, rtol: float = 1e-5, atol: float = 1e-6) -> None:
+    """One state array ``name`` alike to float32 rounding: a network to ``rtol``, ``atol``; an optimiser moment (``m_*``,
+    ``v_*``) as :func:`assert_same_state` says."""
+    if name.startswith(("m_", "v_")):
+        tol = dict(rtol=1e-4, atol=max(1e-8, 1e-3 * float(x.abs().max())))
+    else:
+        tol = dict(rtol=rtol, atol=atol)
+    torch.testing.assert_close(x, y, **tol, msg=lambda m: f"{name}: {m}")
 
 
 def assert_same_to_rounding(a: list[dict], b: list[dict]) -> None:

@@ -408,7 +408,7 @@ def minibatches(engine, idx: np.ndarray, n_updates: int, buffer=None):
     buf = engine.buffer if buffer is None else torch.as_tensor(buffer).to(engine.device)
     idx_t = torch.from_numpy(np.ascontiguousarray(idx)).to(engine.device)
     N = idx_t.shape[1] // n_updates
-    rows = torch.arange(buf.shape[0], device=engine.device)[:, None]
+    rows = engine._rows[:, None]  # arange(L), made once by the engine
     for k in range(n_updates):
         yield buf[rows, idx_t[:, k * N : (k + 1) * N]]
 

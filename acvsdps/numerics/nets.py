@@ -174,10 +174,8 @@ class Controller:
         """``x [L, N, n_in] -> action [L, N, n_out]``; ``products``: ``"fixed"``, every layer a fixed-order sum
         (:func:`affine`: a learner's numbers independent of the batch, the CPU and the device), or ``"gemm"``
         (:func:`gemm`: the torch engine's update)."""
-        h, dense = x, (gemm if products == "gemm" else affine)
-        for W, b, act in zip(params[0::2], params[1::2], self.acts):
-            h = ACTIVATIONS[act](dense(h, W, b))
-        return h
+        dense = gemm if products == "gemm" else affine
+        return ACTIVATIONS[self.acts[-1]](dense(self.trunk(params, x, products), params[-2], params[-1]))
 
     def trunk(self, params: list[torch.Tensor], x: torch.Tensor, products: str = "fixed") -> torch.Tensor:
         """The last hidden layer's activations ``[L, N, h]`` (SAC's log-std head reads them); ``products`` as
