@@ -1,40 +1,17 @@
-"""The two families' settings: what each family's loop reads, the ranges of those settings, the rule
-between two replay settings.  Plain data (no torch, no numba, no pycma): an algorithm's settings module,
-which the registry imports, builds on it.
+"""The two families' settings, declared once: :class:`OffPolicySettings` (what the off-policy loop and every
+actor-critic read) and :class:`SearchSettings` (what the search loop reads), their ranges and the rules between
+them.  An algorithm's settings extend one of them: its own fields, and a new default where its source differs
+(a field redeclared with its default only).  Plain data (no torch, no numba, no pycma): an algorithm's settings
+module, which the registry imports, builds on it.
 """
 
 from __future__ import annotations
 
-from typing import Protocol
+from dataclasses import dataclass
+from typing import ClassVar
 
-from acvsdps.core.ranges import ACTIVATION, GAMMA, OUTPUT, Check, SettingError, integer, number, one_of, sizes
-from acvsdps.core.registry import Flag
-
-
-class OffPolicySettings(Protocol):
-    """The settings the family reads (each algorithm's dataclass has these fields, and its own)."""
-
-    gamma: float
-    batch_size: int
-    """Minibatch size N, drawn uniformly with replacement."""
-    buffer_size: int
-    """Replay capacity M."""
-    buffer_keep: int
-    """First F samples that are never replaced (de Bruin et al. 2015)."""
-    learning_starts: int
-    """Updates start once the buffer holds MORE than this many samples."""
-    minibatches: int
-    """Full updates per environment step."""
-    noise_theta: float
-    noise_scale: float
-    eval_every: int
-    """A noise-free evaluation episode every this many interactions (0 = none).  Logged, not counted."""
-    eval_episodes: int
-    """K test episodes (:data:`EVAL_EPISODES`) at each evaluation point (every ``eval_every``) and at the end."""
-    # optional (read with these defaults when an algorithm has no such field): random_steps (0;
-    # :data:`RANDOM_STEPS`), sigma_schedule (the class's SIGMA_SCHEDULE), clip_actions (False),
-    # train_freq (1) and replay ("random") (:data:`OFFPOLICY_NEUTRAL`)
-
+from acvsdps.core.ranges import ACTIVATION, GAMMA, OUTPUT, Check, SettingError, check_ranges, flag, integer, number, one_of, pair, sizes
+from acvsdps.core.registry import Algorithm, Flag, register
 
 #: ``eval_episodes`` (both families): K test episodes of the current policy (the search distribution's
 #: mean), noise-free, from the fixed starts ``reset(seed=0) .. reset(seed=K-1)``
@@ -43,22 +20,6 @@ class OffPolicySettings(Protocol):
 #: At every ``eval_every`` point (off-policy: every N counted interactions; search: its mean, at the first
 #: generation end at or after every multiple of N) and at the run's end.  0 (default): none.
 EVAL_EPISODES: Check = (integer(0), "an integer >= 0 (test episodes from fixed starts per evaluation, not counted; 0 = none)")
-
-#: The ranges of the family's settings (an algorithm's table of ranges includes these).
-OFFPOLICY_RANGES: dict[str, Check] = {
-    "gamma": GAMMA,
-    "batch_size": (integer(1), "a positive integer (the minibatch size N)"),
-    "buffer_size": (integer(1), "a positive integer (the replay capacity M)"),
-    "buffer_keep": (integer(0), "an integer >= 0 (the first F replay samples, never replaced)"),
-    "learning_starts": (integer(0), "an integer >= 0 (updates start once the buffer holds more samples than this)"),
-    "minibatches": (integer(1), "a positive integer (full updates per environment step)"),
-    "noise_theta": (number(0, 1, hi_open=True), "a number in [0, 1) (the AR(1) coefficient of the exploration noise)"),
-    "noise_scale": (number(0), "a finite number >= 0 (the scale of the exploration noise)"),
-    "eval_every": (integer(0), "an integer >= 0 (interactions between noise-free evaluation episodes; 0 = none)"),
-    "eval_episodes": EVAL_EPISODES,
-    "train_freq": (integer(1), "a positive integer (environment steps between two rounds of the minibatches updates; 1 = every step)"),
-    "replay": (one_of("random", "fifo"), "random or fifo (once the buffer is full, a new sample overwrites a random slot of the last M - F, or the oldest)"),
-}
 
 #: The family's settings added for the factor ladder (issue 20), at their neutral values (the paper's loop; left
 #: out of a configuration's hash at them, so that runs published before they existed keep their ids):
@@ -89,9 +50,35 @@ def check_critic(settings) -> None:
                            "hidden layer; critic_action=input takes one)", settings.critic_hidden)  # fmt: skip
 
 
-#: The range of ``random_steps``, a family setting an algorithm may have (TD3, SAC; DDPG has none: 0):
+#: The range of ``random_steps``, a family setting (DDPG's paper default: 0):
 #: the first this many interactions of each learner send uniform actions in [-1, 1] instead of its own.
 RANDOM_STEPS: Check = (integer(0), "an integer >= 0 (interactions of uniform random actions before the learner's own)")
+
+
+#: The ranges of the family's settings (an algorithm's table of ranges includes these).
+OFFPOLICY_RANGES: dict[str, Check] = {
+    "gamma": GAMMA,
+    "batch_size": (integer(1), "a positive integer (the minibatch size N)"),
+    "buffer_size": (integer(1), "a positive integer (the replay capacity M)"),
+    "buffer_keep": (integer(0), "an integer >= 0 (the first F replay samples, never replaced)"),
+    "learning_starts": (integer(0), "an integer >= 0 (updates start once the buffer holds more samples than this)"),
+    "minibatches": (integer(1), "a positive integer (full updates per environment step)"),
+    "noise_theta": (number(0, 1, hi_open=True), "a number in [0, 1) (the AR(1) coefficient of the exploration noise)"),
+    "noise_scale": (number(0), "a finite number >= 0 (the scale of the exploration noise)"),
+    "eval_every": (integer(0), "an integer >= 0 (interactions between noise-free evaluation episodes; 0 = none)"),
+    "eval_episodes": EVAL_EPISODES,
+    "train_freq": (integer(1), "a positive integer (environment steps between two rounds of the minibatches updates; 1 = every step)"),
+    "replay": (one_of("random", "fifo"), "random or fifo (once the buffer is full, a new sample overwrites a random slot of the last M - F, or the oldest)"),
+    "random_steps": RANDOM_STEPS,
+    "terminal_mask": (flag, "true or false (stop bootstrapping at terminations)"),
+    "activation": ACTIVATION,
+    "actor_lr": (number(0, lo_open=True), "a finite number > 0 (the actor's Adam learning rate)"),
+    "critic_lr": (number(0, lo_open=True), "a finite number > 0 (the critic's Adam learning rate)"),
+    "adam_betas": (pair(number(0, 1, hi_open=True)), "two numbers b1,b2 in [0, 1) (Adam's moment decays)"),
+    "adam_eps": (number(0, lo_open=True), "a finite number > 0 (Adam's epsilon)"),
+    "tau": (number(0, 1, lo_open=True), "a number in (0, 1] (the soft target update factor)"),
+    **CRITIC_RANGES,
+}
 
 
 def check_replay(settings: OffPolicySettings) -> None:
@@ -99,26 +86,6 @@ def check_replay(settings: OffPolicySettings) -> None:
     if settings.buffer_keep >= settings.buffer_size:  # F = M: the slot F + min(floor(u (M - F)), M - F - 1) is M - 1, a kept one
         raise SettingError(("buffer_keep", "buffer_size"), f"less than buffer_size ({settings.buffer_size}; the first F replay samples are never "
                            "replaced, each new one overwrites a random slot among the last M - F)", settings.buffer_keep)  # fmt: skip
-
-
-class SearchSettings(Protocol):
-    """The settings the family reads (each algorithm's dataclass has these fields, and its own)."""
-
-    gamma: float
-    """Discount of the paper's fitness."""
-    fitness: str
-    """``discounted``: -sum_t gamma^t r_t (paper); ``undiscounted``: 100 - sum_t r_t (original code)."""
-    generations: int
-    activation: str
-    actor_output: str
-    episodes_per_candidate: int
-    eval_episodes: int
-    """K test episodes of the mean (:data:`EVAL_EPISODES`) at each ``eval_every`` point and at the end."""
-    eval_every: int
-    """Counted interactions between the mean's tests (0: at the run's end only)."""
-    # optional (read with these defaults when an algorithm has no such field): controller ("mlp"; what the search
-    # searches, acvsdps.core.controller.KINDS: the paper's network of --size, "linear" W x + b, or "dmp", an
-    # open-loop DMP of ``basis`` (10) Gaussians over ``dmp_steps`` (200) environment steps; CONTROLLER_RANGES)
 
 
 def search_task_defaults(env: str) -> dict:
@@ -151,6 +118,132 @@ SEARCH_RANGES: dict[str, Check] = {
     "eval_every": (integer(0), "an integer >= 0 (counted interactions between the mean's test episodes; 0 = at the end only)"),
     **CONTROLLER_RANGES,
 }
+
+
+@dataclass(frozen=True)
+class OffPolicySettings:
+    """What the off-policy family's loop and its actor-critics read, with the paper's DDPG values as defaults
+    (spec §3).  An algorithm's dataclass extends it (DDPG, TD3, SAC): its own fields, and its source's default
+    where it differs.  ``__post_init__`` checks every field against the class's :attr:`RANGES` and the rules
+    between critic and replay settings."""
+
+    RANGES: ClassVar[dict[str, Check]] = OFFPOLICY_RANGES
+
+    gamma: float = 0.99
+    """Discount factor (the paper's, also its CMA-ES fitness's)."""
+    batch_size: int = 64
+    """Minibatch size N, drawn uniformly with replacement."""
+    buffer_size: int = 100_000
+    """Replay capacity M."""
+    buffer_keep: int = 20_000
+    """First F samples that are never replaced (de Bruin et al. 2015)."""
+    learning_starts: int = 100
+    """Updates start once the buffer holds MORE than this many samples."""
+    minibatches: int = 1
+    """Full updates per environment step (1 or 4 in the paper)."""
+    noise_theta: float = 0.4
+    """AR(1) exploration noise: n <- noise_theta * n + noise_scale * sigma_e * eps."""
+    noise_scale: float = 0.4
+    eval_every: int = 0
+    """A noise-free evaluation episode every this many interactions (0 = none).  Logged, not counted."""
+    eval_episodes: int = 0
+    """K test episodes from fixed starts (``reset(seed=0..K-1)``), noise-free, not counted, logged as ``phase=test``
+    at each evaluation point and at the run's end (0 = none; :data:`EVAL_EPISODES`)."""
+    train_freq: int = 1
+    """The ``minibatches`` updates happen only at the counted interactions ``k * train_freq`` (the paper: 1, every
+    step; Stable-Baselines3's ``train_freq``; :data:`OFFPOLICY_NEUTRAL`)."""
+    replay: str = "random"
+    """Once the buffer is full, a new sample overwrites a uniformly random slot among the last M - F (``random``, the
+    paper's) or the oldest of them (``fifo``, a ring; with ``buffer_keep=0`` Stable-Baselines3's buffer)."""
+    random_steps: int = 0
+    """The first this many interactions send uniform random actions in [-1, 1] (the paper: none; Stable-Baselines3
+    does so during its ``learning_starts``)."""
+    terminal_mask: bool = False
+    """``y = r + gamma (1 - d) Q'`` with d the replay row's termination; the paper and its code bootstrap (false).
+    Truncations are never terminal."""
+    activation: str = "relu"
+    """Hidden-layer-1 activation of actor and critic (paper: relu; original: softplus).  Layer 2 is tanh."""
+    actor_lr: float = 0.01
+    """The actor's Adam learning rate (paper 0.01; original 0.005)."""
+    critic_lr: float = 0.005
+    """The critic's Adam learning rate (paper 0.005; original 0.01)."""
+    adam_betas: tuple[float, float] = (0.9, 0.999)
+    """Adam's moment decays (torch.optim.Adam's defaults)."""
+    adam_eps: float = 1e-8
+    tau: float = 0.001
+    """Soft target update factor: theta' <- (1 - tau) theta' + tau theta."""
+    critic_hidden: tuple[int, ...] = (20, 10)
+    """The critic's hidden sizes, any number (:data:`CRITIC_RANGES`)."""
+    critic_action: str = "hidden"
+    """Where the action enters the critic: ``hidden``, its second layer (the paper's), or ``input``, ``Q(concat(s, a))``
+    (Stable-Baselines3's)."""
+
+    def __post_init__(self):
+        check_ranges(self, self.RANGES)
+        check_critic(self)
+        check_replay(self)
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """What the search family's loop reads (every direct search: CMA-ES, sep-CMA-ES, CEM, ARS, OpenAI-ES).  An
+    algorithm's dataclass extends it: its own fields, ``generations`` and, where its source differs, ``fitness``.
+    ``__post_init__`` checks every field against the class's :attr:`RANGES`."""
+
+    RANGES: ClassVar[dict[str, Check]] = SEARCH_RANGES
+
+    fitness: str = "undiscounted"
+    """``undiscounted``: 100 - sum_t r_t on the paper's cars (it ranks as -sum_t r_t; the original code's and the
+    direct-search literature's return); ``discounted``: -sum_t gamma^t r_t (the paper's CMA-ES)."""
+    gamma: float = 0.99
+    """The discount of the ``discounted`` fitness."""
+    generations: int = 200
+    """Stop after this many generations (or at the interaction budget, whichever comes first)."""
+    activation: str = "relu"
+    """Controller hidden-layer-1 activation (paper relu, original softplus)."""
+    actor_output: str = "tanh"
+    """Controller output (paper tanh, original linear)."""
+    episodes_per_candidate: int = 1
+    """Noise-free episodes per candidate, every one counted; its fitness is their mean (the paper: 1).  On a task
+    with random starts one episode is a noisy fitness: more episodes per candidate average the noise."""
+    eval_episodes: int = 0
+    """K test episodes from fixed starts (``reset(seed=0..K-1)``), noise-free, not counted, logged as ``phase=test``
+    at each evaluation point and at the run's end (0 = none; :data:`EVAL_EPISODES`)."""
+    eval_every: int = 0
+    """The mean's test episodes (``eval_episodes``) at the first generation end at or after every this many counted
+    interactions, and at the run's end (0: at the run's end only)."""
+    controller: str = "mlp"
+    """The controller searched: ``mlp`` (the paper's network, ``--size``), ``linear`` (``out(W x + b)``) or ``dmp``
+    (an open-loop DMP; :mod:`acvsdps.core.controller`)."""
+    basis: int = 10
+    """The DMP's Gaussian basis functions per action (``controller = dmp``)."""
+    dmp_steps: int = 200
+    """The environment steps the DMP's movement lasts (its ``tau``); after them it settles on its goal."""
+
+    def __post_init__(self):
+        check_ranges(self, self.RANGES)
+
+
+#: The ranges of the pycma strategies' shared settings (CMA-ES, sep-CMA-ES).
+PYCMA_RANGES: dict[str, Check] = {
+    **SEARCH_RANGES,
+    "sigma0": (number(0, lo_open=True), "a finite number > 0 (the initial step size)"),
+    "popsize": (lambda v: v is None or integer(2)(v), "an integer >= 2, or none for pycma's default floor(4 + 3 ln n)"),
+}
+
+
+@dataclass(frozen=True)
+class PycmaSettings(SearchSettings):
+    """The search family's settings with pycma's two (CMA-ES, sep-CMA-ES), at the paper's CMA-ES values (spec §4)."""
+
+    RANGES: ClassVar[dict[str, Check]] = PYCMA_RANGES
+
+    fitness: str = "discounted"
+    """The paper's CMA-ES fitness, -sum_t gamma^t r_t; ``undiscounted``: 100 - sum_t r_t (its original code)."""
+    sigma0: float = 0.5
+    """Initial step size."""
+    popsize: int | None = None
+    """Population size; ``None`` means pycma's default floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
 
 
 # -- presets: rl-baselines3-zoo's hyperparameters (acvsdps/presets.py, --preset zoo) ---------------------
@@ -253,3 +346,58 @@ def generations_flag(default: int) -> Flag:
 def popsize_flag(default: str) -> Flag:
     """``--popsize`` of a search algorithm, its default as said in the help."""
     return Flag("popsize", "--popsize", train=f"{{only}}: population size. [default: {default}]")
+
+
+# -- the families' registry entries, declared once (an algorithm's __init__.py gives its own fields) --
+#: A direct search's logged episodes per episode view: its mean's noise-free episodes stand for it.
+SEARCH_EPISODES = {"paper": "mean", "train": "candidates", "eval": "mean", "candidates": "candidates", "mean": "mean"}
+
+#: The 2016 code's controller (the acvsdps paper's original protocol): softplus, a linear output.
+SEARCH_ORIGINAL = {"activation": "softplus", "actor_output": "linear"}
+
+
+def _backend(name: str, backend: str) -> str:
+    """``module:Class`` of a backend named by its class in ``acvsdps/algos/<name>/backend.py`` (or given whole)."""
+    return backend if ":" in backend else f"acvsdps.algos.{name}.backend:{backend}"
+
+
+def search_entry(name: str, display: str, settings: type, backend: str, *, generations: int, popsize: str | None = None,
+                 flags: tuple[Flag, ...] = (), original: dict | None = None, id_neutral: dict | None = None, **entry) -> Algorithm:
+    """Register a direct search ``name`` (shown as ``display``; its ``settings`` dataclass; its ``backend`` class in
+    its folder's ``backend.py``): the family's protocols (``original``: :data:`SEARCH_ORIGINAL` and the algorithm's
+    own overrides), episodes, controller settings and flags (``--generations`` at its default, ``--popsize`` when its
+    default is said, its own ``flags``, then the family's), with ``entry``'s other fields (memory, cost, ...)."""
+    return register(Algorithm(
+        name=name, display=display, settings=settings, backend=_backend(name, backend),
+        protocols={"paper": {}, "original": {**SEARCH_ORIGINAL, **(original or {})}},
+        default_budget=None,  # the settings' generations
+        paper_phase="eval",
+        episodes=SEARCH_EPISODES,
+        # added after runs were published (the controller, and the algorithm's own): left out of the hash at these values
+        id_neutral={**CONTROLLER_NEUTRAL, **(id_neutral or {})},
+        grid_settings=CONTROLLER_GRID,
+        flags=(generations_flag(generations), *(() if popsize is None else (popsize_flag(popsize),)), *flags,
+               EVAL_EVERY_FLAG, EVAL_EPISODES_FLAG, *CONTROLLER_FLAGS),
+        budget_flag=True,
+        budget_note=f", {generations} generations",
+        **entry,
+    ))  # fmt: skip
+
+
+def offpolicy_entry(name: str, display: str, settings: type, backend: str, *, terminal_mask_default: str,
+                    id_neutral: dict | None = None, **entry) -> Algorithm:
+    """Register an off-policy actor-critic ``name`` (as :func:`search_entry`; its numba kernels' ``warm_up`` in its
+    folder's ``kernels.py``): the family's grid (``--minibatches``, in its label), flags (its default of the terminal
+    mask, ``on`` or ``off``) and neutral settings, with ``entry``'s other fields (protocols, budget, memory, ...)."""
+    return register(Algorithm(
+        name=name, display=display, settings=settings, backend=_backend(name, backend),
+        warm_up=f"acvsdps.algos.{name}.kernels:warm_up",
+        label_settings=(("minibatches", "x{}"),),
+        grid_settings=("minibatches",),
+        paper_phase="train",
+        flags=offpolicy_flags(terminal_mask_default=terminal_mask_default),
+        budget_flag=True,
+        # added after runs were published: left out of the configuration's hash at these values
+        id_neutral={**OFFPOLICY_NEUTRAL, **CRITIC_NEUTRAL, **(id_neutral or {})},
+        **entry,
+    ))  # fmt: skip

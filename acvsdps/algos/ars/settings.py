@@ -6,10 +6,11 @@ Plain data: this module imports neither torch nor numba (the registry, the CLI a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
-from acvsdps.algos.settings import SEARCH_RANGES
+from acvsdps.algos.settings import SEARCH_RANGES, SearchSettings
 from acvsdps.config import TrainSpec
-from acvsdps.core.ranges import Check, SettingError, check_ranges, integer, number, one_of
+from acvsdps.core.ranges import Check, SettingError, integer, number, one_of
 
 DEFAULT_ARS_GENERATIONS = 1000  # modestyachts/ARS code/ars.py:390 (--n_iter, default 1000)
 
@@ -46,31 +47,16 @@ def check_top(s: ARSSettings) -> None:
 
 
 @dataclass(frozen=True)
-class ARSSettings:
+class ARSSettings(SearchSettings):
     """ARS as the paper's Algorithm 2 (the fields of :class:`acvsdps.algos.search.SearchSettings`, and its own).
 
     The defaults of ``step_size``, ``directions``, ``top`` and ``noise`` are the paper's Swimmer row
     (Table 9; V1 and V2-t alike): alpha 0.02, nu 0.01, N = b = 1 (``docs/drafts/ars.md``)."""
 
-    fitness: str = "undiscounted"
-    """ARS ranks and steps on the return: ``undiscounted`` 100 - sum_t r_t (the differences r+ - r- and
-    sigma_R are the returns'); ``discounted`` -sum_t gamma^t r_t."""
-    gamma: float = 0.99
-    """The discount of the ``discounted`` fitness (unused by the default)."""
+    RANGES: ClassVar[dict[str, Check]] = ARS_RANGES
+
     generations: int = DEFAULT_ARS_GENERATIONS
     """Stop after this many generations (or at the interaction budget, whichever comes first)."""
-    activation: str = "relu"
-    """Controller hidden-layer-1 activation (the tool's controller preset, not the paper's linear policy)."""
-    actor_output: str = "tanh"
-    """Controller output."""
-    episodes_per_candidate: int = 1
-    """Episodes per candidate, every one counted; its return is their mean (the paper: 1)."""
-    eval_episodes: int = 0
-    """K test episodes from fixed starts (``reset(seed=0..K-1)``), noise-free, not counted, logged as
-    ``phase=test`` at each evaluation point and at the run's end (0 = none; :mod:`acvsdps.algos.settings`)."""
-    eval_every: int = 0
-    """The mean's test episodes (``eval_episodes``) at the first generation end at or after every this many
-    counted interactions, and at the run's end (0: at the run's end only)."""
     version: str = "v2t"
     """``v1``/``v1t``: raw states; ``v2``/``v2t``: states normalised by the running mean and std of every
     state of the candidates' episodes so far; ``t``: the top b directions by max(r+, r-)."""
@@ -87,16 +73,8 @@ class ARSSettings:
     0 for Swimmer and HalfCheetah, 1 for Hopper, Walker2d and Ant, 5 for Humanoid); the mean's evaluation
     logs its fitness with the same shift."""
 
-    controller: str = "mlp"
-    """The controller searched: ``mlp`` (the paper's network, ``--size``), ``linear`` (``out(W x + b)``) or ``dmp``
-    (an open-loop DMP; :mod:`acvsdps.core.controller`)."""
-    basis: int = 10
-    """The DMP's Gaussian basis functions per action (``controller = dmp``)."""
-    dmp_steps: int = 200
-    """The environment steps the DMP's movement lasts (its ``tau``); after them it settles on its goal."""
-
     def __post_init__(self):
-        check_ranges(self, ARS_RANGES)
+        super().__post_init__()
         check_top(self)
         if self.version.startswith("v2") and self.controller == "dmp":
             raise SettingError(("version", "controller"), f"v1 or v1t with controller dmp ({self.version} normalises the states the controller "

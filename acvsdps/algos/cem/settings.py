@@ -12,11 +12,12 @@ Plain data: this module imports neither torch nor numba (the registry, the CLI a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from acvsdps.algos.cem_strategy import elites  # noqa: F401  (the strategy's rule; re-exported)
-from acvsdps.algos.settings import SEARCH_RANGES
+from acvsdps.algos.settings import SEARCH_RANGES, SearchSettings
 from acvsdps.config import TrainSpec
-from acvsdps.core.ranges import Check, SettingError, check_ranges, flag, integer, number
+from acvsdps.core.ranges import Check, SettingError, flag, integer, number
 
 DEFAULT_CEM_GENERATIONS = 200  # the search family's (CMA-ES's, spec §4); CEM-RL runs to an interaction budget (es_grad.py:336)
 
@@ -34,13 +35,15 @@ CEM_RANGES: dict[str, Check] = {
 
 
 @dataclass(frozen=True)
-class CEMSettings:
+class CEMSettings(SearchSettings):
     """sepCEM as CEM-RL (the fields of :class:`acvsdps.algos.search.SearchSettings`, and its own).
 
     Per generation (``ES.py`` 487-522): ``x_k = mu + eps_k * sqrt(cov)``; the ``K = floor(elite_frac * popsize)``
     best ``x_(i)`` give ``mu' = sum_i lambda_i x_(i)`` with ``lambda_i ~ log((K + 1) / i)`` normalised,
     ``damp <- damp_tau damp + (1 - damp_tau) damp_limit`` and
     ``cov' = (1 / K) sum_i lambda_i (x_(i) - mu)^2 + damp`` (elementwise; ``mu`` the mean before the update)."""
+
+    RANGES: ClassVar[dict[str, Check]] = CEM_RANGES
 
     popsize: int = 10
     """Candidates per generation (es_grad.py:326 ``--pop_size 10``)."""
@@ -57,36 +60,11 @@ class CEMSettings:
     antithetic: bool = True
     """Mirrored sampling: ``eps`` of the second half of the population is minus the first half's (ES.py:491-493;
     es_grad.py:400 turns it on for an even population, as the default 10).  Needs an even ``popsize``."""
-    fitness: str = "undiscounted"
-    """``undiscounted`` (CEM-RL ranks by the episode's return: 100 - sum_t r_t ranks as -sum_t r_t);
-    ``discounted``: -sum_t gamma^t r_t (the 2016 paper's CMA-ES fitness)."""
-    gamma: float = 0.99
-    """The discount of the ``discounted`` fitness (unused by the default fitness)."""
     generations: int = DEFAULT_CEM_GENERATIONS
     """Stop after this many generations (or at the interaction budget, whichever comes first)."""
-    activation: str = "relu"
-    """Controller hidden-layer-1 activation (paper relu, original softplus)."""
-    actor_output: str = "tanh"
-    """Controller output (paper tanh, original linear)."""
-    episodes_per_candidate: int = 1
-    """Noise-free episodes per candidate, every one counted; its fitness is their mean (CEM-RL: 1, es_grad.py:335)."""
-    eval_episodes: int = 0
-    """K test episodes from fixed starts (``reset(seed=0..K-1)``), noise-free, not counted, logged as
-    ``phase=test`` at each evaluation point and at the run's end (0 = none; :mod:`acvsdps.algos.settings`)."""
-    eval_every: int = 0
-    """The mean's test episodes (``eval_episodes``) at the first generation end at or after every this many
-    counted interactions, and at the run's end (0: at the run's end only)."""
-
-    controller: str = "mlp"
-    """The controller searched: ``mlp`` (the paper's network, ``--size``), ``linear`` (``out(W x + b)``) or ``dmp``
-    (an open-loop DMP; :mod:`acvsdps.core.controller`)."""
-    basis: int = 10
-    """The DMP's Gaussian basis functions per action (``controller = dmp``)."""
-    dmp_steps: int = 200
-    """The environment steps the DMP's movement lasts (its ``tau``); after them it settles on its goal."""
 
     def __post_init__(self):
-        check_ranges(self, CEM_RANGES)
+        super().__post_init__()
         if elites(self) < 1:
             raise SettingError(("elite_frac", "popsize"), f"at least 1 / popsize ({1 / self.popsize:g}; floor(elite_frac * popsize) elites, at least one)",
                                self.elite_frac)  # fmt: skip

@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
-from acvsdps.algos.settings import SEARCH_RANGES
+from acvsdps.algos.settings import PYCMA_RANGES, PycmaSettings
 from acvsdps.config import TrainSpec
 from acvsdps.core.errors import ConfigError
-from acvsdps.core.ranges import Check, check_ranges, flag, integer, number, one_of
+from acvsdps.core.ranges import Check, flag, integer, one_of
 
 DEFAULT_CMAES_GENERATIONS = 200  # spec §4: "stop: 200 generations"
 
@@ -41,9 +41,7 @@ def cmaes_options(popsize: int, diagonal: bool, rng: Any) -> dict[str, Any]:
 
 #: The range of every setting (issue 17): a test and the rule as the error says it.
 CMAES_RANGES: dict[str, Check] = {
-    **SEARCH_RANGES,
-    "sigma0": (number(0, lo_open=True), "a finite number > 0 (the initial step size)"),
-    "popsize": (lambda v: v is None or integer(2)(v), "an integer >= 2, or none for pycma's default floor(4 + 3 ln n)"),
+    **PYCMA_RANGES,
     "diagonal": (flag, "true or false (pycma's separable CMA-ES)"),
     "critic_runs": (integer(0), "an integer >= 0 (candidates run per generation, the ones a critic ranks best; 0 = all, no critic)"),
     "ranker": (one_of("critic", "random"), "critic or random (what ranks the candidates with critic_runs: the critic, or a random order: the control)"),
@@ -51,43 +49,18 @@ CMAES_RANGES: dict[str, Check] = {
 
 
 @dataclass(frozen=True)
-class CMAESSettings:
+class CMAESSettings(PycmaSettings):
     """CMA-ES as spec §4 (the fields of :class:`acvsdps.algos.search.SearchSettings`, and its own)."""
 
-    sigma0: float = 0.5
-    """Initial step size."""
-    popsize: int | None = None
-    """Population size; ``None`` means pycma's default floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
-    fitness: str = "discounted"
-    """``discounted``: -sum_t gamma^t r_t (paper); ``undiscounted``: 100 - sum_t r_t (original code)."""
-    gamma: float = 0.99
+    RANGES: ClassVar[dict[str, Check]] = CMAES_RANGES
+
     generations: int = DEFAULT_CMAES_GENERATIONS
     """Stop after this many generations (or at the interaction budget, whichever comes first)."""
-    activation: str = "relu"
-    """Controller hidden-layer-1 activation (paper relu, original softplus)."""
-    actor_output: str = "tanh"
-    """Controller output (paper tanh, original linear)."""
     diagonal: bool = False
     """pycma's separable CMA-ES (option ``CMA_diagonal=True``): a diagonal covariance, linear time and
     memory in the parameter count, instead of the full ``n x n`` matrix (the paper: full).  Not a
     protocol difference; for large actors, where the full matrix does not fit (``acvsdps bench --cma-scaling``)."""
-    episodes_per_candidate: int = 1
-    """Noise-free episodes per candidate, every one counted; its fitness is their mean (the paper: 1).  On a
-    task with random starts one episode is a noisy fitness: more episodes per candidate average the noise."""
-    eval_episodes: int = 0
-    """K test episodes from fixed starts (``reset(seed=0..K-1)``), noise-free, not counted, logged as
-    ``phase=test`` at each evaluation point and at the run's end (0 = none; :mod:`acvsdps.algos.settings`)."""
-    eval_every: int = 0
-    """The mean's test episodes (``eval_episodes``) at the first generation end at or after every this many
-    counted interactions, and at the run's end (0: at the run's end only)."""
 
-    controller: str = "mlp"
-    """The controller searched: ``mlp`` (the paper's network, ``--size``), ``linear`` (``out(W x + b)``) or ``dmp``
-    (an open-loop DMP; :mod:`acvsdps.core.controller`)."""
-    basis: int = 10
-    """The DMP's Gaussian basis functions per action (``controller = dmp``)."""
-    dmp_steps: int = 200
-    """The environment steps the DMP's movement lasts (its ``tau``); after them it settles on its goal."""
     critic_runs: int = 0
     """0 (the paper): every candidate is run.  K >= 1: after the first generation only the K candidates that a critic
     learned from all the seed's transitions ranks best are run, the others ranked by the critic alone (surrogate
@@ -96,9 +69,6 @@ class CMAESSettings:
     ranker: str = "critic"
     """What ranks the candidates with ``critic_runs``: ``critic`` (its mean Q) or ``random`` (the control: a uniformly random
     order, no critic learned; what running K of the candidates does without the critic's information)."""
-
-    def __post_init__(self):
-        check_ranges(self, CMAES_RANGES)
 
 
 def check_cmaes_spec(spec: TrainSpec) -> None:

@@ -8,34 +8,17 @@ the family's loop.
 from __future__ import annotations
 
 from acvsdps.algos.ddpg.settings import DDPG_RANGES, DEFAULT_DDPG_BUDGET, DDPGSettings, ddpg_cost, ddpg_memory
-from acvsdps.algos.settings import CRITIC_NEUTRAL, OFFPOLICY_NEUTRAL, offpolicy_flags
-from acvsdps.core.registry import Algorithm, register
+from acvsdps.algos.settings import offpolicy_entry
 
-ENTRY = register(
-    Algorithm(
-        name="ddpg",
-        display="DDPG",
-        backend="acvsdps.algos.ddpg.backend:DDPG",
-        settings=DDPGSettings,
-        protocols={
-            "paper": {},
-            # spec §3, the 2016 code: softplus, a linear actor output with inverting gradients, swapped rates
-            "original": {"activation": "softplus", "actor_output": "linear", "inverting_gradients": True, "critic_lr": 0.01, "actor_lr": 0.005},
-        },
-        default_budget=DEFAULT_DDPG_BUDGET,
-        label_settings=(("minibatches", "x{}"),),
-        grid_settings=("minibatches",),
-        paper_phase="train",
-        memory=ddpg_memory,
-        cost=ddpg_cost,
-        warm_up="acvsdps.algos.ddpg.kernels:warm_up",
-        flags=offpolicy_flags(terminal_mask_default="off"),
-        budget_flag=True,
-        # added after runs were published: left out of the configuration's hash at these values
-        id_neutral={"random_steps": 0, "sigma_schedule": True, "clip_actions": False, "eval_episodes": 0, "optimizer": "adam", "actor_update": "gradient",
-                    "actor_popsize": 10, "batch_norm": False, **OFFPOLICY_NEUTRAL, **CRITIC_NEUTRAL},
-        presets={"zoo": "acvsdps.algos.ddpg.settings:zoo_settings"},
-    )
-)
+ENTRY = offpolicy_entry(
+    "ddpg", "DDPG", DDPGSettings, "DDPG", default_budget=DEFAULT_DDPG_BUDGET, memory=ddpg_memory, cost=ddpg_cost, terminal_mask_default="off",
+    # spec §3, the 2016 code: softplus, a linear actor output with inverting gradients, swapped rates
+    protocols={"paper": {}, "original": {"activation": "softplus", "actor_output": "linear", "inverting_gradients": True, "critic_lr": 0.01,
+                                         "actor_lr": 0.005}},
+    # added after runs were published (with the family's): left out of the configuration's hash at these values
+    id_neutral={"random_steps": 0, "sigma_schedule": True, "clip_actions": False, "eval_episodes": 0, "optimizer": "adam", "actor_update": "gradient",
+                "actor_popsize": 10, "batch_norm": False},
+    presets={"zoo": "acvsdps.algos.ddpg.settings:zoo_settings"},
+)  # fmt: skip
 
 __all__ = ["DDPG_RANGES", "DDPGSettings", "ENTRY", "ddpg_memory"]

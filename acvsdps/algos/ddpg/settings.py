@@ -6,32 +6,24 @@ Plain data: this module imports neither torch nor numba (the registry, the CLI a
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
-from acvsdps.algos.settings import CRITIC_RANGES, OFFPOLICY_RANGES, RANDOM_STEPS, check_critic, check_replay
+from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings
 from acvsdps.config import TrainSpec, critic_n_params
-from acvsdps.core.ranges import ACTIVATION, OUTPUT, Check, SettingError, check_ranges, flag, integer, number, one_of, pair
+from acvsdps.core.ranges import OUTPUT, Check, SettingError, flag, integer, number, one_of, pair
 from acvsdps.envs import env_dims
 
-#: The range of every setting (issue 17): the family's (replay, noise, schedule), then DDPG's own.
+#: The range of every setting (issue 17): the family's (:data:`acvsdps.algos.settings.OFFPOLICY_RANGES`), then DDPG's own.
 DDPG_RANGES: dict[str, Check] = {
     **OFFPOLICY_RANGES,
-    "activation": ACTIVATION,
     "actor_output": OUTPUT,
     "inverting_gradients": (flag, "true or false (inverting gradients in the actor update)"),
     "invert_bounds": (pair(number(), ordered=True), "two finite numbers lo,hi with lo < hi (the action bounds of inverting gradients)"),
-    "critic_lr": (number(0, lo_open=True), "a finite number > 0 (the critic's Adam learning rate)"),
-    "actor_lr": (number(0, lo_open=True), "a finite number > 0 (the actor's Adam learning rate)"),
     "optimizer": (one_of("adam", "sgd"), "adam or sgd (the optimiser of actor and critic: Adam, the paper's, or plain SGD theta -= lr grad, no momentum)"),
     "actor_update": (one_of("gradient", "cem"), "gradient or cem (how the actor ascends the critic: its analytic gradient, the paper's, or one "
                      "generation of CEM-RL's cross-entropy method per update on the same mean Q)"),
     "actor_popsize": (lambda v: integer(2)(v) and v % 2 == 0, "an even integer >= 2 (candidate actors per update of actor_update=cem; mirrored pairs)"),
-    "adam_betas": (pair(number(0, 1, hi_open=True)), "two numbers b1,b2 in [0, 1) (Adam's moment decays)"),
-    "adam_eps": (number(0, lo_open=True), "a finite number > 0 (Adam's epsilon)"),
-    "tau": (number(0, 1, lo_open=True), "a number in (0, 1] (the soft target update factor)"),
-    "terminal_mask": (flag, "true or false (mask the bootstrap at goal terminations)"),
-    **CRITIC_RANGES,
     "critic_l2": (number(0), "a finite number >= 0 (the critic's L2 coefficient)"),
-    "random_steps": RANDOM_STEPS,
     "sigma_schedule": (flag, "true or false (the paper's per-episode exploration scale sigma_e: 1, then U(0, 1) per episode; false: 1)"),
     "clip_actions": (flag, "true or false (clip the explored action into [-1, 1] before it is sent and stored, as Stable-Baselines3 does)"),
     "batch_norm": (flag, "true or false (batch normalization of the actor and of the critic's layers before the action, Lillicrap et al. 2016)"),
@@ -41,24 +33,18 @@ DEFAULT_DDPG_BUDGET = 200_000  # interactions per seed when none is given: cover
 
 
 @dataclass(frozen=True)
-class DDPGSettings:
-    """DDPG as spec §3.  Defaults are the paper column; the registry entry's protocols give the original
-    code's (the fields of :class:`acvsdps.algos.offpolicy.OffPolicySettings`, and its own)."""
+class DDPGSettings(OffPolicySettings):
+    """DDPG as spec §3: the family's settings (:class:`acvsdps.algos.settings.OffPolicySettings`, whose defaults
+    are the paper column) and its own.  The registry entry's protocols give the original code's."""
 
-    activation: str = "relu"
-    """Hidden-layer-1 activation of actor and critic (paper: relu; original: softplus).  Layer 2 is tanh."""
+    RANGES: ClassVar[dict[str, Check]] = DDPG_RANGES
+
     actor_output: str = "tanh"
     """Actor output: ``tanh`` (paper, action in [-1, 1]) or ``linear`` (original, unbounded)."""
     inverting_gradients: bool = False
     """Hausknecht & Stone's inverting gradients in the actor update (original: on, bounds ±1.2)."""
     invert_bounds: tuple[float, float] = (-1.2, 1.2)
     """Action bounds used by inverting gradients (spec §3, original code)."""
-    critic_lr: float = 0.005
-    """Critic Adam learning rate (paper 0.005; original 0.01)."""
-    actor_lr: float = 0.01
-    """Actor Adam learning rate (paper 0.01; original 0.005)."""
-    adam_betas: tuple[float, float] = (0.9, 0.999)
-    adam_eps: float = 1e-8
     optimizer: str = "adam"
     """``adam`` (the paper) or ``sgd``: plain SGD, ``theta <- theta - lr grad`` with the same ``actor_lr`` and
     ``critic_lr``, no momentum (torch.optim.SGD's defaults; the Adam moments stay zero, ``adam_betas`` and
@@ -71,52 +57,14 @@ class DDPGSettings:
     rung (issue 20, :mod:`acvsdps.algos.actor_search`; numba engine)."""
     actor_popsize: int = 10
     """Candidate actors per update with ``actor_update=cem`` (CEM-RL's population, 10; even: mirrored pairs)."""
-    gamma: float = 0.99
-    """Discount factor, also used by the paper's CMA-ES fitness."""
-    tau: float = 0.001
-    """Soft target update factor for both targets: theta' <- (1 - tau) theta' + tau theta."""
-    batch_size: int = 64
-    """Minibatch size N, drawn uniformly with replacement."""
-    buffer_size: int = 100_000
-    """Replay capacity M."""
-    buffer_keep: int = 20_000
-    """First F samples that are never replaced (de Bruin et al. 2015)."""
-    learning_starts: int = 100
-    """Updates start once the buffer holds MORE than this many samples."""
-    minibatches: int = 1
-    """Full updates per environment step (1 or 4 in the paper)."""
-    terminal_mask: bool = False
-    """Mask the bootstrap at goal terminations; the paper and original code do not (they bootstrap)."""
-    critic_hidden: tuple[int, ...] = (20, 10)
-    """The critic's hidden sizes, any number (:data:`acvsdps.algos.settings.CRITIC_RANGES`)."""
-    critic_action: str = "hidden"
-    """Where the action enters the critic: ``hidden``, its second layer (the paper's), or ``input``, ``Q(concat(s, a))``
-    (Stable-Baselines3's)."""
     critic_l2: float = 0.0064
     """Coefficient of ||W2||^2 + ||b2||^2 (critic layer-2 weights from hidden 1, and its biases)."""
-    noise_theta: float = 0.4
-    """AR(1) exploration noise: n <- noise_theta * n + noise_scale * sigma_e * eps."""
-    noise_scale: float = 0.4
-    eval_every: int = 0
-    """Noise-free evaluation episode every this many interactions (0 = none).  Logged, not counted."""
-    eval_episodes: int = 0
-    """K test episodes from fixed starts (``reset(seed=0..K-1)``), noise-free, not counted, logged as
-    ``phase=test`` at each evaluation point and at the run's end (0 = none; :mod:`acvsdps.algos.settings`)."""
-    random_steps: int = 0
-    """The first this many interactions send uniform random actions in [-1, 1] (the paper: none;
-    Stable-Baselines3 does so during its ``learning_starts``)."""
     sigma_schedule: bool = True
     """The paper's per-episode exploration scale (spec §3): sigma_e = 1 in the first episode, then U(0, 1)
     per episode; false: sigma_e = 1 throughout (constant noise, as Stable-Baselines3's action noise)."""
     clip_actions: bool = False
     """Clip ``mu(s) + noise`` into [-1, 1] before it is sent and stored (Stable-Baselines3); the paper's DDPG
     sends it unclipped (the car clips it for the dynamics, its reward uses it raw)."""
-    train_freq: int = 1
-    """The ``minibatches`` updates happen only at the counted interactions ``k * train_freq`` (the paper: 1, every
-    step; Stable-Baselines3's ``train_freq``; :data:`acvsdps.algos.settings.OFFPOLICY_NEUTRAL`)."""
-    replay: str = "random"
-    """Once the buffer is full, a new sample overwrites a uniformly random slot among the last M - F (``random``,
-    the paper's) or the oldest of them (``fifo``, a ring; with ``buffer_keep=0`` Stable-Baselines3's buffer)."""
     batch_norm: bool = False
     """Batch normalization (Ioffe & Szegedy 2015) as Lillicrap et al. 2016 use it (section 7) and rllab's DDPG
     implements it: on the actor's state input and before each of its hidden nonlinearities, on the critic's state
@@ -126,9 +74,7 @@ class DDPGSettings:
     normalisation folded in (``docs/deviations.md`` 77-80)."""
 
     def __post_init__(self):
-        check_ranges(self, DDPG_RANGES)
-        check_critic(self)
-        check_replay(self)
+        super().__post_init__()
         check_batch_norm(self)
 
 

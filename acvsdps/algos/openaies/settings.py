@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 from acvsdps.algos.pycma_strategy import default_popsize
-from acvsdps.algos.settings import SEARCH_RANGES
+from acvsdps.algos.settings import SEARCH_RANGES, SearchSettings
 from acvsdps.config import TrainSpec
-from acvsdps.core.ranges import Check, check_ranges, integer, number
+from acvsdps.core.ranges import Check, integer, number
 
 DEFAULT_OPENAIES_GENERATIONS = 200  # the search family's (CMA-ES's, spec §4); the reference runs until stopped
 ADAM_BETA1, ADAM_BETA2, ADAM_EPSILON = 0.9, 0.999, 1e-08  # optimizers.py:35, Adam's defaults (not in the configuration)
@@ -40,13 +41,15 @@ OPENAIES_RANGES: dict[str, Check] = {
 
 
 @dataclass(frozen=True)
-class OpenAIESSettings:
+class OpenAIESSettings(SearchSettings):
     """OpenAI's evolution strategy (the fields of :class:`acvsdps.algos.search.SearchSettings`, and its own).
 
     Per generation (es.py:228-249, 354-367): ``N = popsize / 2`` directions ``eps_i ~ N(0, I)``, candidates
     ``theta + noise_stdev eps_i`` and ``theta - noise_stdev eps_i``; their returns' centred ranks
     ``R`` (all ``2N`` together, in ``[-0.5, 0.5]``); ``g = sum_i (R_i+ - R_i-) eps_i / (2N)``;
     Adam on ``-g + l2coeff theta``."""
+
+    RANGES: ClassVar[dict[str, Check]] = OPENAIES_RANGES
 
     popsize: int | None = None
     """Candidates per generation, an even number (``popsize / 2`` mirrored pairs); ``None``: the even number at or
@@ -57,36 +60,11 @@ class OpenAIESSettings:
     """Adam's step size (humanoid.json:17)."""
     l2coeff: float = 0.005
     """L2 weight decay: ``l2coeff * theta`` is added to the (descent) gradient Adam takes (humanoid.json:6, es.py:249)."""
-    fitness: str = "undiscounted"
-    """``undiscounted`` (the paper ranks by the episode's return: 100 - sum_t r_t ranks as -sum_t r_t);
-    ``discounted``: -sum_t gamma^t r_t (the 2016 paper's CMA-ES fitness)."""
-    gamma: float = 0.99
-    """The discount of the ``discounted`` fitness (unused by the default fitness)."""
     generations: int = DEFAULT_OPENAIES_GENERATIONS
     """Stop after this many generations (or at the interaction budget, whichever comes first)."""
-    activation: str = "relu"
-    """Controller hidden-layer-1 activation (paper relu, original softplus)."""
-    actor_output: str = "tanh"
-    """Controller output (paper tanh, original linear)."""
-    episodes_per_candidate: int = 1
-    """Noise-free episodes per candidate, every one counted; its fitness is their mean (the reference: 1)."""
-    eval_episodes: int = 0
-    """K test episodes from fixed starts (``reset(seed=0..K-1)``), noise-free, not counted, logged as
-    ``phase=test`` at each evaluation point and at the run's end (0 = none; :mod:`acvsdps.algos.settings`)."""
-    eval_every: int = 0
-    """The mean's test episodes (``eval_episodes``) at the first generation end at or after every this many
-    counted interactions, and at the run's end (0: at the run's end only)."""
-
-    controller: str = "mlp"
-    """The controller searched: ``mlp`` (the paper's network, ``--size``), ``linear`` (``out(W x + b)``) or ``dmp``
-    (an open-loop DMP; :mod:`acvsdps.core.controller`)."""
-    basis: int = 10
-    """The DMP's Gaussian basis functions per action (``controller = dmp``)."""
-    dmp_steps: int = 200
-    """The environment steps the DMP's movement lasts (its ``tau``); after them it settles on its goal."""
 
     def __post_init__(self):
-        check_ranges(self, OPENAIES_RANGES)
+        super().__post_init__()
 
 
 def openaies_memory(spec: TrainSpec) -> int:

@@ -10,28 +10,9 @@ numba update.
 from __future__ import annotations
 
 from acvsdps.algos.sac.settings import DEFAULT_SAC_BUDGET, SAC_RANGES, SACSettings, sac_cost, sac_memory
-from acvsdps.algos.settings import CRITIC_NEUTRAL, OFFPOLICY_NEUTRAL, offpolicy_flags
-from acvsdps.core.registry import Algorithm, register
+from acvsdps.algos.settings import offpolicy_entry
 
-ENTRY = register(
-    Algorithm(
-        name="sac",
-        display="SAC",
-        backend="acvsdps.algos.sac.backend:SAC",
-        settings=SACSettings,
-        default_budget=DEFAULT_SAC_BUDGET,
-        label_settings=(("minibatches", "x{}"),),
-        grid_settings=("minibatches",),
-        paper_phase="train",
-        memory=sac_memory,
-        cost=sac_cost,
-        warm_up="acvsdps.algos.sac.kernels:warm_up",
-        flags=offpolicy_flags(terminal_mask_default="on"),
-        budget_flag=True,
-        # added after runs were published: left out of the configuration's hash at these values
-        id_neutral={**OFFPOLICY_NEUTRAL, **CRITIC_NEUTRAL},
-        presets={"zoo": "acvsdps.algos.sac.settings:zoo_settings"},
-    )
-)
+ENTRY = offpolicy_entry("sac", "SAC", SACSettings, "SAC", default_budget=DEFAULT_SAC_BUDGET, memory=sac_memory, cost=sac_cost,
+                        terminal_mask_default="on", presets={"zoo": "acvsdps.algos.sac.settings:zoo_settings"})
 
 __all__ = ["ENTRY", "SAC_RANGES", "SACSettings", "sac_memory"]

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
-from acvsdps.algos.settings import CRITIC_RANGES, OFFPOLICY_RANGES, RANDOM_STEPS, check_critic, check_replay
+from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings
 from acvsdps.config import TrainSpec, critic_n_params
-from acvsdps.core.ranges import ACTIVATION, Check, check_ranges, flag, integer, number, pair
+from acvsdps.core.ranges import Check, integer, number, pair
 from acvsdps.envs import env_dims
 
 
@@ -26,70 +26,51 @@ def _target_entropy(v: Any) -> bool:
     return v == "auto" or number()(v)
 
 
-#: The range of every setting (issue 17): the family's (replay, the unused noise ones, schedule), then SAC's own.
+#: The range of every setting (issue 17): the family's (:data:`acvsdps.algos.settings.OFFPOLICY_RANGES`), then SAC's own.
 SAC_RANGES: dict[str, Check] = {
     **OFFPOLICY_RANGES,
-    "random_steps": RANDOM_STEPS,
-    "activation": ACTIVATION,
-    "actor_lr": (number(0, lo_open=True), "a finite number > 0 (the policy's Adam learning rate)"),
-    "critic_lr": (number(0, lo_open=True), "a finite number > 0 (the twin critics' Adam learning rate)"),
     "alpha_lr": (number(0, lo_open=True), "a finite number > 0 (the Adam learning rate of log alpha, the entropy temperature)"),
-    "adam_betas": (pair(number(0, 1, hi_open=True)), "two numbers b1,b2 in [0, 1) (Adam's moment decays)"),
-    "adam_eps": (number(0, lo_open=True), "a finite number > 0 (Adam's epsilon)"),
-    "tau": (number(0, 1, lo_open=True), "a number in (0, 1] (the soft target update factor of the critics)"),
     "init_alpha": (number(0, lo_open=True), "a finite number > 0 (the initial entropy temperature alpha)"),
     "target_entropy": (_target_entropy, "auto (= -act_dim) or a finite number (the entropy the temperature is tuned to)"),
     "log_std_bounds": (pair(number(), ordered=True), "two finite numbers lo,hi with lo < hi (the policy's log-std is clipped to [lo, hi])"),
     "target_update_interval": (integer(1), "a positive integer (updates between two soft target updates)"),
-    "terminal_mask": (flag, "true or false (stop bootstrapping at terminations)"),
-    **CRITIC_RANGES,
 }
 
 DEFAULT_SAC_BUDGET = 200_000  # interactions per seed when none is given: as DDPG's
 
 
 @dataclass(frozen=True)
-class SACSettings:
-    """SAC with automatic entropy tuning (Haarnoja et al. 2018b).  The fields of
-    :class:`acvsdps.algos.offpolicy.OffPolicySettings`, ``random_steps``, and its own."""
+class SACSettings(OffPolicySettings):
+    """SAC with automatic entropy tuning (Haarnoja et al. 2018b): the family's settings
+    (:class:`acvsdps.algos.settings.OffPolicySettings`) at the paper's values (its Table 1) and SB3's where the paper
+    is silent, and its own.  The actor's settings are the policy's (trunk, mean and log-std heads)."""
 
-    gamma: float = 0.99
-    """Discount factor (paper, Table 1)."""
+    RANGES: ClassVar[dict[str, Check]] = SAC_RANGES
+
+    # the family's, at SAC's values
     batch_size: int = 256
-    """Minibatch size N, drawn uniformly with replacement (paper, Table 1: 256)."""
+    """Paper, Table 1: 256."""
     buffer_size: int = 1_000_000
-    """Replay capacity M (paper, Table 1: 1e6)."""
+    """Paper, Table 1: 1e6."""
     buffer_keep: int = 0
-    """First F samples never replaced once the buffer is full (the family's rule; SAC's buffers are FIFO, none kept)."""
-    learning_starts: int = 100
-    """Updates start once the buffer holds MORE than this many samples (SB3 ``learning_starts=100``)."""
-    minibatches: int = 1
-    """Gradient steps per environment step (paper, Table 1: 1; SB3 ``gradient_steps``)."""
+    """SAC's buffers are FIFO: none kept."""
     noise_theta: float = 0.0
     """Unused by SAC (its exploration is the policy's own sample); kept for the family, ranged."""
     noise_scale: float = 0.0
-    """Unused by SAC; kept for the family, ranged."""
-    eval_every: int = 0
-    """Noise-free evaluation episode (``tanh(mean(s))``) every this many interactions (0 = none).  Logged, not counted."""
-    eval_episodes: int = 0
-    """K test episodes from fixed starts (``reset(seed=0..K-1)``), noise-free, not counted, logged as
-    ``phase=test`` at each evaluation point and at the run's end (0 = none; :mod:`acvsdps.algos.settings`)."""
+    """Unused by SAC."""
     random_steps: int = 100
-    """The first this many interactions send uniform actions in [-1, 1] (SB3: sampled from the action space while ``num_timesteps < learning_starts``)."""
-    activation: str = "relu"
-    """Hidden-layer-1 activation of policy and critics (paper, Table 1: ReLU).  The preset's layer 2 is tanh."""
+    """SB3: sampled from the action space while ``num_timesteps < learning_starts`` (100)."""
+    terminal_mask: bool = True
+    """No bootstrap from a termination (a time-limit truncation bootstraps)."""
     actor_lr: float = 3e-4
-    """The policy's Adam learning rate, trunk, mean and log-std heads (paper, Table 1)."""
+    """The policy's (paper, Table 1)."""
     critic_lr: float = 3e-4
-    """The twin critics' Adam learning rate (one optimiser over both, as SB3's)."""
+    """The twin critics' (one optimiser over both, as SB3's)."""
+    tau: float = 0.005
+    """Both critics' soft target update (paper, Table 1)."""
+    # SAC's own
     alpha_lr: float = 3e-4
     """The Adam learning rate of log alpha (SB3: the same schedule as the others; softlearning ``alpha_lr=3e-4``)."""
-    adam_betas: tuple[float, float] = (0.9, 0.999)
-    """torch.optim.Adam's defaults (SB3)."""
-    adam_eps: float = 1e-8
-    """torch.optim.Adam's default (SB3)."""
-    tau: float = 0.005
-    """Soft target update of both critics: theta' <- (1 - tau) theta' + tau theta (paper, Table 1)."""
     init_alpha: float = 1.0
     """Initial entropy temperature (SB3 ``ent_coef="auto"``: 1.0; softlearning: log alpha = 0)."""
     target_entropy: Any = "auto"
@@ -98,19 +79,6 @@ class SACSettings:
     """The policy's log-std is clipped to [lo, hi] (SB3 ``LOG_STD_MIN``, ``LOG_STD_MAX``)."""
     target_update_interval: int = 1
     """A soft target update after every this many updates (paper, Table 1: 1)."""
-    terminal_mask: bool = True
-    """y = r + gamma (1 - done) (...): no bootstrap from a termination (a time-limit truncation bootstraps)."""
-    critic_hidden: tuple[int, ...] = (20, 10)
-    """The critics' hidden sizes, any number (the tool's critic; the paper: 256, 256)."""
-    critic_action: str = "hidden"
-    """Where the action enters the critics: ``hidden``, their second layer (the tool's), or ``input``, ``Q(concat(s, a))``
-    (Stable-Baselines3's and the paper's)."""
-    train_freq: int = 1
-    """The ``minibatches`` updates happen only at the counted interactions ``k * train_freq`` (1: every step; the
-    family's, :data:`acvsdps.algos.settings.OFFPOLICY_NEUTRAL`; Stable-Baselines3's ``train_freq``)."""
-    replay: str = "random"
-    """Once the buffer is full, a new sample overwrites a random slot among the last M - F (``random``, the family's
-    rule) or the oldest of them (``fifo``: with ``buffer_keep=0`` Stable-Baselines3's buffer and the reference code's)."""
 
     def __post_init__(self):
         te = self.target_entropy
@@ -121,9 +89,7 @@ class SACSettings:
                 pass  # refused by its range below
         elif isinstance(te, int) and not isinstance(te, bool):
             object.__setattr__(self, "target_entropy", float(te))
-        check_ranges(self, SAC_RANGES)
-        check_critic(self)
-        check_replay(self)
+        super().__post_init__()
 
     def entropy_target(self, act_dim: int) -> float:
         """The target entropy for ``act_dim`` actions: -act_dim for ``auto`` (SB3 sac.py:172-174)."""

@@ -9,43 +9,11 @@ settings, their ranges, memory and cost; ``backend.py``: the strategy (the famil
 from __future__ import annotations
 
 from acvsdps.algos.sepcmaes.settings import DEFAULT_SEPCMAES_GENERATIONS, SEPCMAES_RANGES, SepCMAESSettings, sepcmaes_cost, sepcmaes_memory
-from acvsdps.algos.settings import (
-    CONTROLLER_FLAGS,
-    CONTROLLER_GRID,
-    CONTROLLER_NEUTRAL,
-    EVAL_EPISODES_FLAG,
-    EVAL_EVERY_FLAG,
-    generations_flag,
-    popsize_flag,
-    search_task_defaults,
-)
-from acvsdps.core.registry import Algorithm, register
+from acvsdps.algos.settings import search_entry, search_task_defaults
 
-ENTRY = register(
-    Algorithm(
-        name="sepcmaes",
-        display="sep-CMA-ES",
-        backend="acvsdps.algos.sepcmaes.backend:SepCMAES",
-        settings=SepCMAESSettings,
-        protocols={
-            "paper": {},
-            # as CMA-ES's (spec §4, the 2016 code): undiscounted fitness 100 - sum r, softplus, a linear output
-            "original": {"fitness": "undiscounted", "activation": "softplus", "actor_output": "linear"},
-        },
-        default_budget=None,  # 200 generations (SepCMAESSettings.generations)
-        paper_phase="eval",
-        episodes={"paper": "mean", "train": "candidates", "eval": "mean", "candidates": "candidates", "mean": "mean"},
-        memory=sepcmaes_memory,
-        cost=sepcmaes_cost,
-        # added after runs were published (the controller): left out of the configuration's hash at these values
-        id_neutral=CONTROLLER_NEUTRAL,
-        grid_settings=CONTROLLER_GRID,
-        flags=(generations_flag(DEFAULT_SEPCMAES_GENERATIONS), popsize_flag("pycma's floor(4 + 3 ln n)"), EVAL_EVERY_FLAG, EVAL_EPISODES_FLAG,
-               *CONTROLLER_FLAGS),
-        budget_flag=True,
-        task_defaults=search_task_defaults,
-        budget_note=f", {DEFAULT_SEPCMAES_GENERATIONS} generations",
-    )
-)
+# as CMA-ES's original protocol: the 2016 code's fitness 100 - sum r
+ENTRY = search_entry("sepcmaes", "sep-CMA-ES", SepCMAESSettings, "SepCMAES", generations=DEFAULT_SEPCMAES_GENERATIONS,
+                     popsize="pycma's floor(4 + 3 ln n)", original={"fitness": "undiscounted"}, memory=sepcmaes_memory, cost=sepcmaes_cost,
+                     task_defaults=search_task_defaults)
 
 __all__ = ["ENTRY", "SEPCMAES_RANGES", "SepCMAESSettings", "sepcmaes_memory"]

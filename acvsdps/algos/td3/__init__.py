@@ -8,35 +8,14 @@ family's loop; ``engines.py`` and ``kernels.py``: the update on the numba and to
 
 from __future__ import annotations
 
-from acvsdps.algos.settings import CRITIC_NEUTRAL, OFFPOLICY_NEUTRAL, offpolicy_flags
+from acvsdps.algos.settings import offpolicy_entry
 from acvsdps.algos.td3.settings import DEFAULT_TD3_BUDGET, TD3_RANGES, TD3Settings, td3_cost, td3_memory
-from acvsdps.core.registry import Algorithm, register
 
-ENTRY = register(
-    Algorithm(
-        name="td3",
-        display="TD3",
-        backend="acvsdps.algos.td3.backend:TD3",
-        settings=TD3Settings,
-        protocols={
-            "paper": {},
-            # sfujim/TD3's current defaults (main.py:41,45; TD3.py:83,87): batch 256, Adam 3e-4, 25,000 random steps
-            "original": {"batch_size": 256, "actor_lr": 3e-4, "critic_lr": 3e-4, "random_steps": 25_000, "learning_starts": 25_000},
-        },
-        default_budget=DEFAULT_TD3_BUDGET,
-        label_settings=(("minibatches", "x{}"),),
-        grid_settings=("minibatches",),
-        paper_phase="train",
-        memory=td3_memory,
-        cost=td3_cost,
-        warm_up="acvsdps.algos.td3.kernels:warm_up",
-        engines=("numba", "torch"),
-        flags=offpolicy_flags(terminal_mask_default="on"),
-        budget_flag=True,
-        # added after runs were published: left out of the configuration's hash at these values
-        id_neutral={**OFFPOLICY_NEUTRAL, **CRITIC_NEUTRAL},
-        presets={"zoo": "acvsdps.algos.td3.settings:zoo_settings"},
-    )
-)
+ENTRY = offpolicy_entry(
+    "td3", "TD3", TD3Settings, "TD3", default_budget=DEFAULT_TD3_BUDGET, memory=td3_memory, cost=td3_cost, terminal_mask_default="on",
+    # sfujim/TD3's current defaults (main.py:41,45; TD3.py:83,87): batch 256, Adam 3e-4, 25,000 random steps
+    protocols={"paper": {}, "original": {"batch_size": 256, "actor_lr": 3e-4, "critic_lr": 3e-4, "random_steps": 25_000, "learning_starts": 25_000}},
+    presets={"zoo": "acvsdps.algos.td3.settings:zoo_settings"},
+)  # fmt: skip
 
 __all__ = ["ENTRY", "TD3_RANGES", "TD3Settings", "td3_memory"]

@@ -11,28 +11,20 @@ whose later defaults (batch 256, Adam 3e-4, 25,000 random steps) are the ``origi
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
-from acvsdps.algos.settings import CRITIC_RANGES, OFFPOLICY_RANGES, RANDOM_STEPS, check_critic, check_replay
+from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings
 from acvsdps.config import TrainSpec, critic_n_params
-from acvsdps.core.ranges import ACTIVATION, OUTPUT, Check, check_ranges, flag, integer, number, pair
+from acvsdps.core.ranges import OUTPUT, Check, integer, number
 from acvsdps.envs import env_dims
 
-#: The range of every setting: the family's (replay, noise, schedule, warm-up), then TD3's own.
+#: The range of every setting: the family's (:data:`acvsdps.algos.settings.OFFPOLICY_RANGES`), then TD3's own.
 TD3_RANGES: dict[str, Check] = {
     **OFFPOLICY_RANGES,
-    "random_steps": RANDOM_STEPS,
-    "activation": ACTIVATION,
     "actor_output": OUTPUT,
-    "critic_lr": (number(0, lo_open=True), "a finite number > 0 (the critics' Adam learning rate)"),
-    "actor_lr": (number(0, lo_open=True), "a finite number > 0 (the actor's Adam learning rate)"),
-    "adam_betas": (pair(number(0, 1, hi_open=True)), "two numbers b1,b2 in [0, 1) (Adam's moment decays)"),
-    "adam_eps": (number(0, lo_open=True), "a finite number > 0 (Adam's epsilon)"),
-    "tau": (number(0, 1, lo_open=True), "a number in (0, 1] (the soft target update factor)"),
     "policy_noise": (number(0), "a finite number >= 0 (the std of the target policy smoothing noise)"),
     "noise_clip": (number(0), "a finite number >= 0 (the target smoothing noise is clipped to [-noise_clip, noise_clip])"),
     "policy_delay": (integer(1), "a positive integer (critic updates per actor and target update)"),
-    "terminal_mask": (flag, "true or false (stop bootstrapping at terminations)"),
-    **CRITIC_RANGES,
 }
 
 #: Interactions per seed when none is given: DDPG's (the paper's curves), so that the two compare on one axis.
@@ -42,74 +34,47 @@ START_TIMESTEPS = 10_000
 
 
 @dataclass(frozen=True)
-class TD3Settings:
-    """TD3 as Fujimoto et al. (2018) on the tool's networks.  Defaults: the paper (Appendix C, Table 3) and its
-    code at the camera-ready commit; the registry entry's ``original`` protocol gives the reference code's
-    current defaults.  The fields of :class:`acvsdps.algos.offpolicy.OffPolicySettings`, ``random_steps``, and its own."""
+class TD3Settings(OffPolicySettings):
+    """TD3 as Fujimoto et al. (2018) on the tool's networks: the family's settings
+    (:class:`acvsdps.algos.settings.OffPolicySettings`) at the paper's values (Appendix C, Table 3) and its code's at
+    the camera-ready commit, and its own; the registry entry's ``original`` protocol gives the reference code's
+    current defaults."""
 
-    activation: str = "relu"
-    """Hidden-layer-1 activation of actor and critics (the paper: relu everywhere; layer 2 is the tool's tanh)."""
+    RANGES: ClassVar[dict[str, Check]] = TD3_RANGES
+
+    # the family's, at TD3's values
+    actor_lr: float = 1e-3
+    """Paper Table 3: 1e-3 (bc98e62 TD3.py:70 torch's default; current code 3e-4)."""
+    critic_lr: float = 1e-3
+    """Paper Table 3: 1e-3 (current code 3e-4, TD3.py:87)."""
+    tau: float = 0.005
+    """For the actor target and both critic targets (paper Table 3; TD3.py:75)."""
+    terminal_mask: bool = True
+    """``not_done`` (TD3.py:123); truncations are never terminal (main.py:127)."""
+    batch_size: int = 100
+    """Paper Table 3: 100 (bc98e62 main.py:43; current code 256)."""
+    buffer_size: int = 1_000_000
+    """Paper: 1e6 (utils.py ``max_size=int(1e6)``)."""
+    buffer_keep: int = 0
+    """TD3 replaces first-in first-out: none kept (deviation 41)."""
+    learning_starts: int = START_TIMESTEPS
+    """With ``random_steps`` equal to it, the first update follows the warm-up as in main.py:136 (``if t >=
+    start_timesteps: train``)."""
+    random_steps: int = START_TIMESTEPS
+    """main.py ``start_timesteps``: 1e4 in the paper's code (bc98e62 main.py:38), 25e3 in the current code (main.py:41)."""
+    noise_theta: float = 0.0
+    """Plain Gaussian exploration noise, as TD3's."""
+    noise_scale: float = 0.1
+    """Its std, N(0, 0.1) (paper Table 3; main.py ``--expl_noise`` 0.1)."""
+    # TD3's own
     actor_output: str = "tanh"
     """Actor output: ``tanh`` (the paper: ``max_action * tanh``, actions in [-1, 1] here) or ``linear``."""
-    actor_lr: float = 1e-3
-    """The actor's Adam learning rate (paper Table 3: 1e-3; bc98e62 TD3.py:70 torch's default; current code 3e-4)."""
-    critic_lr: float = 1e-3
-    """The critics' Adam learning rate (paper Table 3: 1e-3; current code 3e-4, TD3.py:87)."""
-    adam_betas: tuple[float, float] = (0.9, 0.999)
-    """Adam's moment decays (torch.optim.Adam's defaults, which the reference code uses)."""
-    adam_eps: float = 1e-8
-    gamma: float = 0.99
-    """Discount factor (paper Table 3; main.py ``--discount`` 0.99)."""
-    tau: float = 0.005
-    """Soft target update factor, for the actor target and both critic targets (paper Table 3; TD3.py:75)."""
     policy_noise: float = 0.2
     """Std of the target policy smoothing noise (paper Sec. 5.3 / App. C: N(0, 0.2); TD3.py:76)."""
     noise_clip: float = 0.5
     """The smoothing noise is clipped to [-noise_clip, noise_clip] (paper: (-0.5, 0.5); TD3.py:77)."""
     policy_delay: int = 2
     """The actor and the targets are updated on every ``policy_delay``-th update (paper: d = 2; TD3.py:78 policy_freq)."""
-    terminal_mask: bool = True
-    """``y = r + gamma (1 - d) min(Q1', Q2')`` with d the replay row's termination (TD3.py:123 ``not_done``);
-    truncations are never terminal (main.py:127)."""
-    critic_hidden: tuple[int, ...] = (20, 10)
-    """The critic's hidden sizes, any number (:data:`acvsdps.algos.settings.CRITIC_RANGES`)."""
-    critic_action: str = "hidden"
-    """Where the action enters the critic: ``hidden``, its second layer (the paper's), or ``input``, ``Q(concat(s, a))``
-    (Stable-Baselines3's)."""
-    batch_size: int = 100
-    """Minibatch size N, uniform with replacement (paper Table 3: 100; bc98e62 main.py:43; current code 256)."""
-    buffer_size: int = 1_000_000
-    """Replay capacity M (paper: 1e6; utils.py ``max_size=int(1e6)``)."""
-    buffer_keep: int = 0
-    """The family's first F samples never replaced; TD3 replaces first-in first-out (deviation 41)."""
-    learning_starts: int = START_TIMESTEPS
-    """Updates start once the buffer holds MORE than this many samples: with ``random_steps`` equal to it, the
-    first update follows the warm-up as in main.py:136 (``if t >= start_timesteps: train``)."""
-    random_steps: int = START_TIMESTEPS
-    """The first this many interactions send uniform actions in [-1, 1] (main.py ``start_timesteps``: 1e4 in the
-    paper's code, bc98e62 main.py:38; 25e3 in the current code, main.py:41)."""
-    minibatches: int = 1
-    """Updates per environment step (the paper: one iteration per time step)."""
-    noise_theta: float = 0.0
-    """The family's AR(1) coefficient: 0, plain Gaussian exploration noise as TD3's."""
-    noise_scale: float = 0.1
-    """Std of the Gaussian exploration noise N(0, 0.1) (paper Table 3; main.py ``--expl_noise`` 0.1)."""
-    eval_every: int = 0
-    """A noise-free evaluation episode every this many interactions (0 = none).  Logged, not counted."""
-    eval_episodes: int = 0
-    """K test episodes from fixed starts (``reset(seed=0..K-1)``), noise-free, not counted, logged as
-    ``phase=test`` at each evaluation point and at the run's end (0 = none; :mod:`acvsdps.algos.settings`)."""
-    train_freq: int = 1
-    """The ``minibatches`` updates happen only at the counted interactions ``k * train_freq`` (1: every step; the
-    family's, :data:`acvsdps.algos.settings.OFFPOLICY_NEUTRAL`; Stable-Baselines3's ``train_freq``)."""
-    replay: str = "random"
-    """Once the buffer is full, a new sample overwrites a random slot among the last M - F (``random``, the family's
-    rule) or the oldest of them (``fifo``: with ``buffer_keep=0`` Stable-Baselines3's buffer and the reference code's)."""
-
-    def __post_init__(self):
-        check_ranges(self, TD3_RANGES)
-        check_critic(self)
-        check_replay(self)
 
 
 #: The blocks of a TD3 learner's lockstep streams, doubles: the family's noise, replay, batch and warm-up
