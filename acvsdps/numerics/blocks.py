@@ -474,6 +474,15 @@ def critic_objective(cands, critic, buffer, idx, Ta, Tc):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def batch_scratch(ds, da, N, n_actions, n_values):
+    """Empty rows of one minibatch of ``N``: states and next states ``[ds, N]``, ``n_actions`` rows of actions
+    ``[n_actions, da, N]`` and ``n_values`` rows of scalars ``[n_values, N]`` (rewards, done flags, targets...), each
+    taken by its first index."""
+    f = F32
+    return np.empty((ds, N), f), np.empty((ds, N), f), np.empty((n_actions, da, N), f), np.empty((n_values, N), f)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def scratch(T, N):
     """Empty tapes ``Z``, ``H``, ``D`` ``[R, N]`` for a network of table ``T``."""
     R = T[T.shape[0] - 1, T_ROW] + T[T.shape[0] - 1, T_OUT]

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from acvsdps.numerics.blocks import BN_OFF, BN_TRAIN, T_IN, T_OUT, critic_update, dpg_grad, gather, optimiser_step, scratch, table
+from acvsdps.numerics.blocks import BN_OFF, BN_TRAIN, T_IN, T_OUT, batch_scratch, critic_update, dpg_grad, gather, optimiser_step, scratch, table
 from acvsdps.numerics.kernels import F32, polyak
 
 
@@ -49,14 +49,9 @@ def ddpg_update(
     N = idx.shape[1] // n_updates
     ds, da = Ta[0, T_IN], Ta[Ta.shape[0] - 1, T_OUT]
     f = F32
-    S = np.empty((ds, N), f)
-    S2 = np.empty((ds, N), f)
-    A = np.empty((da, N), f)
-    API = np.empty((da, N), f)
-    DA = np.empty((da, N), f)
-    R = np.empty(N, f)
-    Dn = np.empty(N, f)
-    Y = np.empty(N, f)
+    S, S2, W, V = batch_scratch(ds, da, N, 3, 3)
+    A, API, DA = W[0], W[1], W[2]  # the minibatch's actions, mu(s), dQ/da
+    R, Dn, Y = V[0], V[1], V[2]  # rewards, goal flags, targets
     Za, Ha, Da = scratch(Ta, N)
     Zc, Hc, Dc = scratch(Tc, N)
     XHa, XHc = np.empty_like(Za), np.empty_like(Zc)

@@ -37,6 +37,7 @@ from acvsdps.numerics.blocks import (
     back_act,
     back_dense,
     backward,
+    batch_scratch,
     critic_grad,
     dense,
     forward,
@@ -121,37 +122,16 @@ def sac_update(
     ds, da, h = Ta[0, T_IN], Ta[out, T_OUT], Ta[out, T_IN]
     rh, qa, qc, nc = Ta[out - 1, T_ROW] if out > 0 else 0, Ta[out, T_ROW], Tc[Tc.shape[0] - 1, T_ROW], Tc.shape[0]
     f = F32
-    S = np.empty((ds, N), f)
-    S2 = np.empty((ds, N), f)
-    A = np.empty((da, N), f)
-    R = np.empty(N, f)
-    Dn = np.empty(N, f)
-    E1 = np.empty((da, N), f)  # eps of a ~ pi(s)
-    E2 = np.empty((da, N), f)  # eps of a' ~ pi(s')
+    S, S2, W, V = batch_scratch(ds, da, N, 19, 6)
+    A, E1, E2 = W[0], W[1], W[2]  # the minibatch's actions; the eps of a ~ pi(s) and of a' ~ pi(s')
+    M, LSR, LS, SIG, U, API = W[3], W[4], W[5], W[6], W[7], W[8]  # the policy at s: mean, log std (raw, clipped), std, u, a
+    Mn, LSRn, LSn, SIGn, Un, An = W[9], W[10], W[11], W[12], W[13], W[14]  # the same at s' (the target)
+    DQA1, DQA2, DM, DLS = W[15], W[16], W[17], W[18]  # dQ_i/da; the policy loss's gradients in its mean and log std
+    R, Dn, Y, Q1, LOGP, LOGPn = V[0], V[1], V[2], V[3], V[4], V[5]  # rewards, done flags, targets, Q1, log pi(a|s), log pi(a'|s')
     Za, Ha, Da = scratch(Ta, N)  # the policy at s (kept for its backward pass)
     Zn, Hn, _ = scratch(Ta, N)  # the policy at s' (the target)
     Zc, Hc, Dc = scratch(Tc, N)
-    LSR = np.empty((da, N), f)
-    LS = np.empty((da, N), f)
-    SIG = np.empty((da, N), f)
-    U = np.empty((da, N), f)
-    API = np.empty((da, N), f)
-    LOGP = np.empty(N, f)
-    LSRn = np.empty((da, N), f)
-    LSn = np.empty((da, N), f)
-    SIGn = np.empty((da, N), f)
-    Un = np.empty((da, N), f)
-    An = np.empty((da, N), f)
-    LOGPn = np.empty(N, f)
-    M = np.empty((da, N), f)
-    Mn = np.empty((da, N), f)
-    Q1 = np.empty(N, f)
-    Y = np.empty(N, f)
-    DQA1 = np.empty((da, N), f)
-    DQA2 = np.empty((da, N), f)
     TMP = np.empty((1, N), f)
-    DM = np.empty((da, N), f)
-    DLS = np.empty((da, N), f)
     e0, e1 = np.empty(0, f), np.empty((0, 0), f)  # no batch normalization
     gc = np.empty(critic.shape[1], f)
     ga = np.empty(actor.shape[1], f)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from acvsdps.numerics.blocks import BN_OFF, T_IN, T_OUT, T_ROW, critic_grad, dpg_grad, forward, gather, scratch, table
+from acvsdps.numerics.blocks import BN_OFF, T_IN, T_OUT, T_ROW, batch_scratch, critic_grad, dpg_grad, forward, gather, scratch, table
 from acvsdps.numerics.kernels import F32, ONE, ZERO, adam, polyak
 
 
@@ -39,15 +39,9 @@ def td3_update(
     N = idx.shape[1] // n_updates
     ds, da = Ta[0, T_IN], Ta[Ta.shape[0] - 1, T_OUT]
     f = F32
-    S = np.empty((ds, N), f)
-    S2 = np.empty((ds, N), f)
-    A = np.empty((da, N), f)
-    A2 = np.empty((da, N), f)
-    API = np.empty((da, N), f)
-    DA = np.empty((da, N), f)
-    R = np.empty(N, f)
-    Dn = np.empty(N, f)
-    Y = np.empty(N, f)
+    S, S2, W, V = batch_scratch(ds, da, N, 4, 3)
+    A, A2, API, DA = W[0], W[1], W[2], W[3]  # the minibatch's actions, a', mu(s), dQ1/da
+    R, Dn, Y = V[0], V[1], V[2]  # rewards, done flags, targets
     Za, Ha, Da = scratch(Ta, N)
     Zc, Hc, Dc = scratch(Tc, N)
     e0, e1 = np.empty(0, f), np.empty((0, 0), f)  # no batch normalization
