@@ -52,7 +52,7 @@ def check_train_steps(kw: dict, batch_size: int, minibatches: int, calls: int, d
             np.testing.assert_array_equal(eps[b], eps_streams[b].standard_normal(minibatches * 2 * N * da))
         assert fast.updates == readable.updates == (c + 1) * minibatches
         e = readable.engine
-        assert e.actor_opt.t == e.head_opt.t == e.critic_opt.t == e.alpha_opt.t == fast.updates
+        assert e.actor_opt.t == e.log_std_opt.t == e.critic_opt.t == e.log_alpha_opt.t == fast.updates
         assert_same_state(fast, readable)
     # the learners differ (each its own initialisation, minibatches and normals)
     assert not np.array_equal(fast.engine.actor_theta[0], fast.engine.actor_theta[1])

@@ -377,6 +377,30 @@ class TorchLearners:
         self._rows = torch.arange(L, device=self.device)
         self.policy = TorchPolicy(actor, views(self.actor_theta, actor.shapes))  # shares memory: always the current actor
 
+    def optimisers(self, **rates: tuple[str, float]) -> None:
+        """For each ``key=(name, lr)``, the optimiser (:func:`optimiser`, at rate ``lr``) of the tensor ``name_theta``
+        (or ``name``) as ``name_opt``; its moments are ``m_<key>`` and ``v_<key>`` in the state."""
+        self.opts = {}
+        for key, (name, lr) in rates.items():
+            theta = getattr(self, f"{name}_theta", None)
+            self.opts[key] = opt = optimiser(self.s, getattr(self, name) if theta is None else theta, lr)
+            setattr(self, f"{name}_opt", opt)
+
+    @property
+    def steps(self) -> int:
+        """The updates done: the count of the optimiser that stepped most (the critics', which step on every update)."""
+        return max(opt.t for opt in self.opts.values())
+
+    def set_steps(self, steps: int) -> None:
+        for opt in self.opts.values():
+            opt.t = int(steps)
+
+    def state_arrays(self) -> dict[str, torch.Tensor]:
+        out = dict(self.tensors())
+        for key, opt in self.opts.items():
+            out[f"m_{key}"], out[f"v_{key}"] = opt.m, opt.v
+        return out
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.policy(obs)
 

@@ -24,7 +24,7 @@ import torch
 
 from acvsdps.algos.ddpg import kernels as K
 from acvsdps.numerics import kernels as NK
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, optimiser, polyak_, row_width, split_rows
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, polyak_, row_width, split_rows
 from acvsdps.numerics.nets import Controller, Critic, views
 
 #: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic).
@@ -152,18 +152,7 @@ class TorchDDPG(TorchLearners):
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic_theta: torch.Tensor, capacity: int, device: str = "cpu"):
         self.hold(settings, actor, critic, device, capacity, {"actor": actor_theta, "critic": critic_theta}, targets=("actor", "critic"))
-        self.actor_opt = optimiser(settings, self.actor_theta, settings.actor_lr)
-        self.critic_opt = optimiser(settings, self.critic_theta, settings.critic_lr)
-
-    @property
-    def steps(self) -> int:
-        return self.critic_opt.t
-
-    def set_steps(self, steps: int) -> None:
-        self.actor_opt.t = self.critic_opt.t = int(steps)
-
-    def state_arrays(self) -> dict[str, torch.Tensor]:
-        return {**self.tensors(), "m_a": self.actor_opt.m, "v_a": self.actor_opt.v, "m_c": self.critic_opt.m, "v_c": self.critic_opt.v}
+        self.optimisers(a=("actor", settings.actor_lr), c=("critic", settings.critic_lr))
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None) -> None:
         with FTZ:

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.sac import kernels as K
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchAdam, TorchLearners, gradient, minibatches, polyak_, row_width, split_rows
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, polyak_, row_width, split_rows
 from acvsdps.numerics.nets import Controller, Critic, affine, gemm, softplus, views
 
 #: The flat ``[L, P]`` arrays of a SAC learner: the policy's controller (its mean, pre-squash; ``tanh`` of it is the
@@ -99,27 +99,10 @@ class TorchSAC(TorchLearners):
         L = self.actor_theta.shape[0]
         # SB3 sac.py:192: log_ent_coef = log(ones(1) * init_value), in float32
         self.log_alpha = torch.full((L, 1), float(np.log(np.float32(s.init_alpha))), dtype=torch.float32, device=self.device)
-        betas, eps = s.adam_betas, s.adam_eps
-        self.actor_opt = TorchAdam(self.actor_theta, s.actor_lr, betas, eps)
-        self.head_opt = TorchAdam(self.log_std_theta, s.actor_lr, betas, eps)  # one Adam over the policy's parameters in SB3
-        self.critic_opt = TorchAdam(self.critic_theta, s.critic_lr, betas, eps)
-        self.alpha_opt = TorchAdam(self.log_alpha, s.alpha_lr, betas, eps)
+        # the policy's layers and its log-std head: one Adam over the policy's parameters in SB3 (elementwise: the same)
+        self.optimisers(a=("actor", s.actor_lr), h=("log_std", s.actor_lr), c=("critic", s.critic_lr), al=("log_alpha", s.alpha_lr))
         self.target_entropy = s.entropy_target(actor.n_out)
         self.head_shapes = [(actor.hidden[-1], actor.n_out), (1, actor.n_out)]
-
-    @property
-    def steps(self) -> int:
-        return self.critic_opt.t
-
-    def set_steps(self, steps: int) -> None:
-        for opt in (self.actor_opt, self.head_opt, self.critic_opt, self.alpha_opt):
-            opt.t = int(steps)
-
-    def state_arrays(self) -> dict[str, torch.Tensor]:
-        out = {k: getattr(self, k) for k in NETWORKS}
-        for key, opt in (("a", self.actor_opt), ("h", self.head_opt), ("c", self.critic_opt), ("al", self.alpha_opt)):
-            out[f"m_{key}"], out[f"v_{key}"] = opt.m, opt.v
-        return out
 
     def sample(self, obs: np.ndarray, eps: np.ndarray) -> np.ndarray:
         """The policy's samples ``[L, da]`` (float64) for observations ``[L, ds]`` and standard normals ``eps [L, da]``
@@ -175,7 +158,7 @@ class TorchSAC(TorchLearners):
         # temperature: -mean_N log_alpha (log pi(a|s) + target_entropy)  (lines 240-252)
         log_alpha = self.log_alpha.detach().requires_grad_()
         alpha_loss = -(log_alpha.view(-1, 1, 1) * (logp.detach() + self.target_entropy)).mean(1).sum()
-        self.alpha_opt.step(gradient(alpha_loss, log_alpha))
+        self.log_alpha_opt.step(gradient(alpha_loss, log_alpha))
         # the target  y = r + gamma (1 - done) (min_i Q_i'(s', a') - alpha log pi(a'|s')),  a' ~ pi(s')  (lines 254-263)
         with torch.no_grad():
             a2, logp2 = self.squashed(self.actor_theta, self.log_std_theta, s2, eps_next)
@@ -188,7 +171,7 @@ class TorchSAC(TorchLearners):
         q_pi = q_values(self.critic_theta, s, a_pi).min(-1, keepdim=True).values  # torch.min: the first critic on a tie
         g_actor, g_head = torch.autograd.grad((alpha * logp - q_pi).mean(1).sum(), (actor_theta, head_theta))
         self.actor_opt.step(g_actor)
-        self.head_opt.step(g_head)
+        self.log_std_opt.step(g_head)
         if (self.critic_opt.t - 1) % c.target_update_interval == 0:  # softlearning: iteration % target_update_interval == 0
             polyak_(self.critic_target, self.critic_theta, c.tau)
 

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.td3 import kernels as K
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, optimiser, polyak_, row_width, split_rows
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, polyak_, row_width, split_rows
 from acvsdps.numerics.nets import Controller, Critic, views
 
 #: The flat ``[L, P]`` networks every TD3 engine holds (current and target actor and critics).
@@ -81,22 +81,12 @@ class TorchTD3(TorchLearners):
                  critic2_theta: torch.Tensor, capacity: int, device: str = "cpu"):  # fmt: skip
         nets = {"actor": actor_theta, "critic1": critic1_theta, "critic2": critic2_theta}
         self.hold(settings, actor, critic, device, capacity, nets, targets=tuple(nets))
-        self.actor_opt = optimiser(settings, self.actor_theta, settings.actor_lr)
-        self.critic1_opt = optimiser(settings, self.critic1_theta, settings.critic_lr)
-        self.critic2_opt = optimiser(settings, self.critic2_theta, settings.critic_lr)
-
-    @property
-    def steps(self) -> int:
-        return self.critic1_opt.t
+        self.optimisers(a=("actor", settings.actor_lr), c1=("critic1", settings.critic_lr), c2=("critic2", settings.critic_lr))
 
     def set_steps(self, steps: int) -> None:
         # the critics step on every update, the actor on every policy_delay-th (its Adam count: total_it // d)
-        self.critic1_opt.t = self.critic2_opt.t = int(steps)
+        super().set_steps(steps)
         self.actor_opt.t = int(steps) // self.s.policy_delay
-
-    def state_arrays(self) -> dict[str, torch.Tensor]:
-        return {**self.tensors(), "m_a": self.actor_opt.m, "v_a": self.actor_opt.v, "m_c1": self.critic1_opt.m, "v_c1": self.critic1_opt.v,
-                "m_c2": self.critic2_opt.m, "v_c2": self.critic2_opt.v}  # fmt: skip
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None, noise: np.ndarray | None = None) -> None:
         """``n_updates`` updates; update ``k``'s smoothing draws ``noise[l, k N da:(k+1) N da]`` (standard normal)."""
