@@ -430,12 +430,12 @@ def test_logged_discounted_return_by_hand(algo):
 
 
 def test_make_es_and_the_memory_measurement_pass_pycma_the_same_options(monkeypatch):
-    """One set of pycma options (algos.cmaes.settings.cmaes_options): training's make_es and claim 5's memory measurement."""
+    """One set of pycma options (algos.pycma_strategy.pycma_options): training's make_es and claim 5's memory measurement."""
     import math
 
     import cma
 
-    from acvsdps.algos.cmaes.settings import cmaes_options
+    from acvsdps.algos.pycma_strategy import pycma_options
     from acvsdps.studies.paper2016 import cmaes_memory_bytes
 
     seen = []
@@ -453,8 +453,8 @@ def test_make_es_and_the_memory_measurement_pass_pycma_the_same_options(monkeypa
         return {k: ("nan" if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items() if k != "randn"}
 
     assert len(seen) == 2
-    assert plain(seen[0]) == plain(seen[1]) == plain(cmaes_options(15, False, None))
-    assert set(seen[0]) == set(seen[1]) == set(cmaes_options(15, False, None))
+    assert plain(seen[0]) == plain(seen[1]) == plain(pycma_options(15, False, None))
+    assert set(seen[0]) == set(seen[1]) == set(pycma_options(15, False, None))
     assert all(opts["randn"](2, 3).shape == (2, 3) for opts in seen)
-    randn = cmaes_options(15, False, np.random.default_rng(5))["randn"]  # pycma's N(0, 1) is the generator's
+    randn = pycma_options(15, False, np.random.default_rng(5))["randn"]  # pycma's N(0, 1) is the generator's
     np.testing.assert_array_equal(randn(2, 3), np.random.default_rng(5).standard_normal((2, 3)))

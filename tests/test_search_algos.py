@@ -18,7 +18,6 @@ covers these three by their registration.  Tiny runs: :class:`~acvsdps.testing.F
 
 from __future__ import annotations
 
-import math
 import warnings
 
 import numpy as np
@@ -338,13 +337,3 @@ def test_the_generations_and_popsize_options_are_shared_with_cmaes():
     assert make_spec("sepcmaes", protocol="original").settings.fitness == "undiscounted"
 
 
-def test_the_pycma_options_are_cmaes_options():
-    """One set of pycma options: the family-level module's (training, sep-CMA-ES) and CMA-ES's settings' (the memory measurement)."""
-    from acvsdps.algos.cmaes.settings import cmaes_options
-    from acvsdps.algos.pycma_strategy import pycma_options
-
-    for popsize, diagonal in ((15, False), (20, True)):
-        a, b = pycma_options(popsize, diagonal, np.random.default_rng(0)), cmaes_options(popsize, diagonal, np.random.default_rng(0))
-        assert a.keys() == b.keys()
-        assert all(a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k])) for k in a if k != "randn")
-        np.testing.assert_array_equal(a["randn"](3, 2), b["randn"](3, 2))

@@ -34,8 +34,8 @@ def default_popsize(n: int) -> int:
 def pycma_options(popsize: int, diagonal: bool, rng: Any) -> dict[str, Any]:
     """The options of every pycma ``CMAEvolutionStrategy`` acvsdps trains with: silent, and random only
     through ``rng`` (a ``numpy.random.Generator``: no clock, no global NumPy state).  ``diagonal``: pycma's
-    separable variant (``CMA_diagonal=True``, linear memory) instead of the full covariance.  The same
-    options as :func:`acvsdps.algos.cmaes.settings.cmaes_options` (the memory measurement's; tested)."""
+    separable variant (``CMA_diagonal=True``, linear memory) instead of the full covariance.  The memory
+    measurement of claim 5 (:mod:`acvsdps.studies.paper2016`) makes its optimisers with them too."""
     return {
         "popsize": popsize,
         "CMA_diagonal": bool(diagonal),

@@ -41,7 +41,7 @@ import warnings
 import numpy as np
 import pandas as pd
 
-from acvsdps.algos.cmaes.settings import cmaes_options, default_popsize
+from acvsdps.algos.pycma_strategy import default_popsize, pycma_options
 from acvsdps.analysis.complexity import compare_pair, compare_values, horizon_sides, kaplan_meier
 from acvsdps.analysis.episodes import RUN_KEYS, Config
 from acvsdps.analysis.options import TEST_SHORT
@@ -111,14 +111,14 @@ FIGURES = (
 
 def cmaes_memory_bytes(n: int, popsize: int | None = None) -> int:
     """Bytes that a pycma ``CMAEvolutionStrategy`` in ``n`` dimensions, made with training's options
-    (:func:`acvsdps.algos.cmaes.settings.cmaes_options`, full covariance, pycma's default population unless
+    (:func:`acvsdps.algos.pycma_strategy.pycma_options`, full covariance, pycma's default population unless
     ``popsize``), holds after one ask/tell (``tracemalloc``; numpy reports its buffers to it).  Its
     covariance matrix alone is ``n^2`` float64 = ``8 n^2`` bytes."""
     import tracemalloc
 
     import cma
 
-    opts = cmaes_options(popsize or default_popsize(n), False, np.random.default_rng(0))  # training's options
+    opts = pycma_options(popsize or default_popsize(n), False, np.random.default_rng(0))  # training's options
     tracemalloc.start()
     try:
         with warnings.catch_warnings():

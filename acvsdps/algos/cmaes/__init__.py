@@ -8,16 +8,7 @@ optimiser captured and restored for checkpoints.
 
 from __future__ import annotations
 
-from acvsdps.algos.cmaes.settings import (
-    CMAES_RANGES,
-    DEFAULT_CMAES_GENERATIONS,
-    CMAESSettings,
-    check_cmaes_spec,
-    cmaes_cost,
-    cmaes_memory,
-    cmaes_options,
-    default_popsize,
-)
+from acvsdps.algos.cmaes.settings import CMAES_RANGES, DEFAULT_CMAES_GENERATIONS, CMAESSettings, check_cmaes_spec, cmaes_cost, cmaes_memory
 from acvsdps.algos.settings import search_entry, search_task_defaults
 from acvsdps.core.registry import Flag
 
@@ -31,4 +22,4 @@ ENTRY = search_entry("cmaes", "CMA-ES", CMAESSettings, "CMAES", generations=DEFA
                      id_neutral={"diagonal": False, "critic_runs": 0, "ranker": "critic", "episodes_per_candidate": 1, "eval_episodes": 0, "eval_every": 0},
                      task_defaults=search_task_defaults)  # fmt: skip
 
-__all__ = ["CMAES_RANGES", "CMAESSettings", "ENTRY", "cmaes_memory", "cmaes_options", "default_popsize"]
+__all__ = ["CMAES_RANGES", "CMAESSettings", "ENTRY", "cmaes_memory"]

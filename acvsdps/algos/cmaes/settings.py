@@ -1,42 +1,20 @@
-"""CMA-ES's settings (spec §4), their ranges, pycma's options and the memory a seed needs.
+"""CMA-ES's settings (spec §4), their ranges and the memory a seed needs (pycma's options: :mod:`acvsdps.algos.pycma_strategy`).
 
 Plain data: this module imports neither pycma nor torch (the registry, the CLI and the analysis read it).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
+from acvsdps.algos.pycma_strategy import default_popsize
 from acvsdps.algos.settings import PYCMA_RANGES, PycmaSettings
 from acvsdps.config import TrainSpec
 from acvsdps.core.errors import ConfigError
 from acvsdps.core.ranges import Check, flag, integer, one_of
 
 DEFAULT_CMAES_GENERATIONS = 200  # spec §4: "stop: 200 generations"
-
-
-def default_popsize(n: int) -> int:
-    """pycma's default population size floor(4 + 3 ln n): 15 for 51 parameters, 20 for 281."""
-    return int(4 + 3 * math.log(n))
-
-
-def cmaes_options(popsize: int, diagonal: bool, rng: Any) -> dict[str, Any]:
-    """The options of every pycma ``CMAEvolutionStrategy`` acvsdps makes (training, and the memory
-    measurement of claim 5): silent, and random only through ``rng`` (a ``numpy.random.Generator``:
-    no clock, no global NumPy state).  ``diagonal``: pycma's separable variant (``CMA_diagonal``,
-    linear memory) instead of the full covariance.  Plain data: this module does not import pycma."""
-    return {
-        "popsize": popsize,
-        "CMA_diagonal": bool(diagonal),
-        "randn": lambda *shape: rng.standard_normal(shape),
-        "seed": float("nan"),  # nan: pycma does not seed (or touch) numpy's global generator
-        "verbose": -9,
-        "verb_log": 0,
-        "verb_disp": 0,
-        "maxiter": float("inf"),  # the paper runs a fixed number of generations (spec §4), no pycma stop
-    }
 
 
 #: The range of every setting (issue 17): a test and the rule as the error says it.
