@@ -123,11 +123,11 @@ def test_the_smoothing_noise_and_the_second_critic_shape_the_target(engine):
     batch = torch.randn(1, 100, 7)
     batch[..., 6] = 0.0
     eps = np.random.default_rng(0).standard_normal((1, 100))
-    a0.update(batch.clone(), eps)
-    a1.update(batch.clone(), eps)
+    a0.update(batch.clone(), noise=eps)
+    a1.update(batch.clone(), noise=eps)
     assert torch.equal(a0.critic1_theta, a1.critic1_theta) and torch.equal(a0.critic2_theta, a1.critic2_theta)
-    a0.update(batch.clone(), eps)
-    a1.update(batch.clone(), -eps)
+    a0.update(batch.clone(), noise=eps)
+    a1.update(batch.clone(), noise=-eps)
     assert not torch.equal(a0.critic1_theta, a1.critic1_theta)
 
 

@@ -32,6 +32,7 @@ from collections.abc import Iterator
 from typing import Any, Protocol
 
 import numpy as np
+import torch
 
 from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings, check_replay  # noqa: F401  (re-exported: the family's settings)
 from acvsdps.config import TrainSpec
@@ -39,6 +40,7 @@ from acvsdps.core import rng as rngs
 from acvsdps.core.protocols import Event, SeedResult
 from acvsdps.envs import EnvCache, EnvFactory, default_env_factory, env_dims
 from acvsdps.numerics import engines
+from acvsdps.numerics.nets import views
 from acvsdps.numerics.rollout import EpisodeStats
 
 
@@ -101,7 +103,20 @@ class OffPolicy:
 
     def actor_vectors(self) -> np.ndarray:
         """``[L, P]`` float64: each learner's current controller, flat in the nn.Linear layout (spec §2 order)."""
-        raise NotImplementedError
+        return self.actor.to_vectors(views(self.actor_theta.cpu(), self.actor.shapes)).double().numpy()
+
+    def draws(self, samples: int) -> dict[str, np.ndarray]:
+        """The random draws of updates on ``samples`` minibatch samples in all, besides their minibatches, as the keywords
+        of the engine's ``update`` (TD3's target smoothing, SAC's normals), taken from the algorithm's lockstep streams;
+        none by default."""
+        return {}
+
+    def __getattr__(self, name: str):
+        """The engine's flat ``[L, P]`` networks (its ``NETWORKS``: ``actor_theta``, ``critic_target``...) as torch tensors."""
+        engine = self.__dict__.get("engine")
+        if engine is not None and name in engine.NETWORKS:
+            return engine.tensors()[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def __init__(self, spec: TrainSpec, env_factory: EnvFactory | None = None):
         self.spec = spec
@@ -163,9 +178,17 @@ class OffPolicy:
         return np.minimum((u * size).astype(np.int64), size - 1)
 
     def train_step(self) -> None:
-        """The ``minibatches`` updates of one environment step, each on a fresh minibatch."""
+        """The ``minibatches`` updates of one environment step, each on a fresh minibatch (and fresh :meth:`draws`)."""
         n = self.s.minibatches
-        self.engine.update(self.sample_indices(n), n)
+        self.engine.update(self.sample_indices(n), n, **self.draws(n * self.s.batch_size))
+
+    def update(self, batch, **draws: np.ndarray) -> None:
+        """One update of every learner on the minibatch ``batch [L, N, width]`` (tests: the checks against the readable
+        form), with the given draws (by default the next of the algorithm's streams: :meth:`draws`)."""
+        batch = batch.cpu().numpy() if isinstance(batch, torch.Tensor) else np.asarray(batch)
+        batch = np.ascontiguousarray(batch, dtype=np.float32)
+        idx = np.tile(np.arange(batch.shape[1]), (batch.shape[0], 1))
+        self.engine.update(idx, 1, buffer=batch, **(draws or self.draws(batch.shape[1])))
 
     @property
     def updates(self) -> int:

@@ -333,6 +333,31 @@ class NumbaLearners:
     NETWORKS: tuple[str, ...] = ()
     STATE: tuple[str, ...] = ()
 
+    def hold(self, settings, actor: Controller, critic, capacity: int, nets: dict[str, torch.Tensor], targets: tuple[str, ...]) -> None:
+        """The state every numba learner starts with (as :meth:`TorchLearners.hold`): the settings and networks' shapes,
+        each flat network of ``nets`` (``name_theta``, a float32 copy of its ``[L, P]`` initial values), a copy of each
+        named in ``targets`` as its target (``name_target``), an empty replay buffer of ``capacity`` rows, no update
+        done, and the policy on the actor's memory."""
+        self.s, self.actor, self.critic = settings, actor, critic
+        for name, theta in nets.items():
+            setattr(self, f"{name}_theta", theta.numpy().astype(np.float32, copy=True))
+        for name in targets:
+            setattr(self, f"{name}_target", getattr(self, f"{name}_theta").copy())
+        L = self.actor_theta.shape[0]
+        self.buffer = np.zeros((L, capacity, row_width(actor)), dtype=np.float32)
+        self.steps = 0  # updates done (the same for every learner)
+        self._rows = np.arange(L)
+        self._tensors: dict[str, torch.Tensor] | None = None
+        self.policy = NumbaPolicy(actor, self.actor_theta)  # shares memory: always the current actor
+
+    def moments(self, **names: str) -> None:
+        """For each ``key=name``, the Adam moments ``m_<key>``, ``v_<key>`` (zeros) of the array ``name_theta`` (or ``name``)."""
+        for key, name in names.items():
+            theta = getattr(self, f"{name}_theta", None)
+            theta = getattr(self, name) if theta is None else theta
+            setattr(self, f"m_{key}", np.zeros_like(theta))
+            setattr(self, f"v_{key}", np.zeros_like(theta))
+
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.policy(obs)
 

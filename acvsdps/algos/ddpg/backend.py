@@ -29,11 +29,6 @@ from acvsdps.numerics.rollout import SATURATION
 # (:func:`acvsdps.numerics.engines.row_width`)
 
 
-def _network(name: str) -> property:
-    """One of the engine's flat ``[L, P]`` networks (:data:`acvsdps.algos.ddpg.engines.NETWORKS`) as a torch tensor."""
-    return property(lambda self: self.engine.tensors()[name], doc=f"The engine's ``{name}`` ``[L, P]`` as a torch tensor.")
-
-
 class DDPG(OffPolicy):
     """Batched DDPG learners for ``spec.seeds``."""
 
@@ -62,19 +57,7 @@ class DDPG(OffPolicy):
             engine.search = ActorSearch(engine, cem_settings(s.actor_popsize), self.actor_eps)
         return engine
 
-    def update(self, batch) -> None:
-        """One full update of every learner on the given minibatch ``[L, N, width]`` (tests: the reference check)."""
-        batch = batch.cpu().numpy() if isinstance(batch, torch.Tensor) else np.asarray(batch)
-        batch = np.ascontiguousarray(batch, dtype=np.float32)
-        idx = np.tile(np.arange(batch.shape[1]), (batch.shape[0], 1))
-        self.engine.update(idx, 1, buffer=batch)
-
     # -- parameters ------------------------------------------------------------------------------
-    actor_theta = _network("actor_theta")
-    critic_theta = _network("critic_theta")
-    actor_target = _network("actor_target")
-    critic_target = _network("critic_target")
-
     @property
     def actor_params(self) -> list[torch.Tensor]:
         """Per-layer views ``[L, ...]`` of the current actor (W1, b1, W2, b2, W3, b3)."""
@@ -91,7 +74,7 @@ class DDPG(OffPolicy):
         if self.s.batch_norm:
             theta = torch.from_numpy(self.engine.controller_theta().copy())
             return self.actor.to_vectors(views(theta, self.actor.shapes)).double().numpy()
-        return self.actor.to_vectors(views(self.actor_theta.cpu(), self.actor.shapes)).double().numpy()
+        return super().actor_vectors()
 
 
 __all__ = ["DDPG", "SATURATION", "env_dims"]

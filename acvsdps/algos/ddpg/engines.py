@@ -24,7 +24,7 @@ import torch
 
 from acvsdps.algos.ddpg import kernels as K
 from acvsdps.numerics import kernels as NK
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, polyak_, row_width, split_rows
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, polyak_, split_rows
 from acvsdps.numerics.nets import Controller, Critic, views
 
 #: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic).
@@ -49,19 +49,9 @@ class NumbaDDPG(NumbaLearners):
     NETWORKS, STATE = NETWORKS, STATE
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic_theta: torch.Tensor, capacity: int):
-        self.s, self.actor, self.critic = settings, actor, critic
-        self.actor_theta = actor_theta.numpy().copy()
-        self.critic_theta = critic_theta.numpy().copy()
-        self.actor_target = self.actor_theta.copy()
-        self.critic_target = self.critic_theta.copy()
-        self.m_a, self.v_a = np.zeros_like(self.actor_theta), np.zeros_like(self.actor_theta)
-        self.m_c, self.v_c = np.zeros_like(self.critic_theta), np.zeros_like(self.critic_theta)
+        self.hold(settings, actor, critic, capacity, {"actor": actor_theta, "critic": critic_theta}, targets=("actor", "critic"))
+        self.moments(a="actor", c="critic")
         L = self.actor_theta.shape[0]
-        self.buffer = np.zeros((L, capacity, row_width(actor)), dtype=np.float32)
-        self.steps = 0  # optimiser steps taken (the same for every learner)
-        self._rows = np.arange(L)
-        self._tensors: dict[str, torch.Tensor] | None = None
-        self.policy = NumbaPolicy(actor, self.actor_theta)  # shares memory: always the current actor
         s = settings
         self.batch_norm = bool(getattr(s, "batch_norm", False))
         #: the networks' tables (:func:`acvsdps.numerics.kernels.table`), with batch normalization when it is on

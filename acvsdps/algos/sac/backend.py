@@ -79,22 +79,10 @@ class SAC(OffPolicy):
         a = self.engine.sample(obs, self.noise_eps.take(self.n_act))
         return (a[:, 0] if self.n_act == 1 else a), np.zeros_like(noise)
 
-    def update_normals(self, n_updates: int) -> np.ndarray:
-        """The standard normals ``[L, n_updates * 2 * N * act_dim]`` of ``n_updates`` updates, from ``sac_update``."""
-        return self.sac_update.take(n_updates * 2 * self.s.batch_size * self.n_act)
-
-    def train_step(self) -> None:
-        """The ``minibatches`` updates of one environment step (SB3's gradient_steps), each on a fresh minibatch."""
-        n = self.s.minibatches
-        idx = self.sample_indices(n)
-        self.engine.update(idx, n, eps=self.update_normals(n))
-
-    def update(self, batch, eps: np.ndarray) -> None:
-        """One update of every learner on the given minibatch ``[L, N, width]`` with normals ``eps [L, 2 N act_dim]`` (tests)."""
-        batch = batch.cpu().numpy() if isinstance(batch, torch.Tensor) else np.asarray(batch)
-        batch = np.ascontiguousarray(batch, dtype=np.float32)
-        idx = np.tile(np.arange(batch.shape[1]), (batch.shape[0], 1))
-        self.engine.update(idx, 1, buffer=batch, eps=np.asarray(eps, dtype=np.float64))
+    def draws(self, samples: int) -> dict[str, np.ndarray]:
+        """The standard normals ``eps [L, 2 * samples * act_dim]`` of updates on ``samples`` minibatch samples (each
+        update's ``a ~ pi(s)``, then its ``a' ~ pi(s')``), from ``sac_update``."""
+        return {"eps": self.sac_update.take(2 * samples * self.n_act)}
 
     def run(self):
         """The family's run; a finished seed's result also carries its log-std head and temperature (``extra``)."""
@@ -123,10 +111,6 @@ class SAC(OffPolicy):
         flat = self.engine.critic_target if target else self.engine.critic_theta
         P = self.critic.n_params
         return views(_tensor(flat[:, i * P : (i + 1) * P]), self.critic.shapes)
-
-    def actor_vectors(self) -> np.ndarray:
-        """The controller (noise-free action ``tanh(mean(s))``), flat in the nn.Linear layout (spec §2 order)."""
-        return self.actor.to_vectors(self.actor_params).double().numpy()
 
     def log_std_vectors(self) -> np.ndarray:
         """``[L, h2 da + da]`` float64: each learner's log-std head in the nn.Linear layout (``W [da, h2]`` row-major, ``b``)."""

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.sac import kernels as K
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, polyak_, row_width, split_rows
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, TorchLearners, gradient, minibatches, polyak_, split_rows
 from acvsdps.numerics.nets import Controller, Critic, affine, gemm, softplus, views
 
 #: The flat ``[L, P]`` arrays of a SAC learner: the policy's controller (its mean, pre-squash; ``tanh`` of it is the
@@ -38,24 +38,11 @@ class NumbaSAC(NumbaLearners):
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, log_std_theta: torch.Tensor,
                  critic_theta: torch.Tensor, capacity: int):  # fmt: skip
-        s = self.s = settings
-        self.actor, self.critic = actor, critic
-        self.actor_theta = actor_theta.numpy().copy()
-        self.log_std_theta = log_std_theta.numpy().copy()
-        self.critic_theta = critic_theta.numpy().copy()  # [L, 2 Pc]: critic 1 | critic 2
-        self.critic_target = self.critic_theta.copy()
-        L = self.actor_theta.shape[0]
+        s = settings  # the critics: [L, 2 Pc], critic 1 | critic 2
+        self.hold(settings, actor, critic, capacity, {"actor": actor_theta, "log_std": log_std_theta, "critic": critic_theta}, targets=("critic",))
         # SB3 sac.py:192: log_ent_coef = log(ones(1) * init_value), in float32
-        self.log_alpha = np.full((L, 1), np.log(np.float32(s.init_alpha)), dtype=np.float32)
-        for name in ("actor_theta", "log_std_theta", "critic_theta", "log_alpha"):
-            a = getattr(self, name)
-            key = {"actor_theta": "a", "log_std_theta": "h", "critic_theta": "c", "log_alpha": "al"}[name]
-            setattr(self, f"m_{key}", np.zeros_like(a))
-            setattr(self, f"v_{key}", np.zeros_like(a))
-        self.buffer = np.zeros((L, capacity, row_width(actor)), dtype=np.float32)
-        self.steps = 0  # Adam steps taken (the same for every learner and optimiser)
-        self._rows = np.arange(L)
-        self.policy = NumbaPolicy(actor, self.actor_theta)  # shares memory: tanh(mean(s)), always the current policy
+        self.log_alpha = np.full((len(self.actor_theta), 1), np.log(np.float32(s.init_alpha)), dtype=np.float32)
+        self.moments(a="actor", h="log_std", c="critic", al="log_alpha")
         self.target_entropy = s.entropy_target(actor.n_out)
         self.table = actor.table()
         self._cfg = (

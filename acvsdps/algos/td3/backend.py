@@ -17,18 +17,12 @@ evaluations, checkpoints) is the family's.
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 from acvsdps.algos.offpolicy import OffPolicy
 from acvsdps.algos.td3.engines import make_td3_learners
 from acvsdps.algos.td3.settings import TD3Settings
 from acvsdps.core import rng as rngs
-from acvsdps.numerics.nets import Controller, Critic, flatten, views
-
-
-def _network(name: str) -> property:
-    """One of the engine's flat ``[L, P]`` networks (:data:`acvsdps.algos.td3.engines.NETWORKS`) as a torch tensor."""
-    return property(lambda self: self.engine.tensors()[name], doc=f"The engine's ``{name}`` ``[L, P]`` as a torch tensor.")
+from acvsdps.numerics.nets import Controller, Critic, flatten
 
 
 class TD3(OffPolicy):
@@ -62,36 +56,9 @@ class TD3(OffPolicy):
         action, noise = super().explore(obs, mu, noise, sigma_e)
         return np.clip(action, -1.0, 1.0), noise
 
-    def smoothing_draws(self, n_updates: int) -> np.ndarray:
-        """The standard normal draws ``[L, n_updates * N * act_dim]`` of ``n_updates`` updates' target smoothing."""
-        return self.target_eps.take(n_updates * self.s.batch_size * self.n_act)
-
-    def train_step(self) -> None:
-        """The ``minibatches`` updates of one environment step, each on a fresh minibatch and fresh smoothing draws."""
-        n = self.s.minibatches
-        self.engine.update(self.sample_indices(n), n, noise=self.smoothing_draws(n))
-
-    def update(self, batch, noise=None) -> None:
-        """One update of every learner on the minibatch ``[L, N, width]`` with smoothing draws ``noise``
-        ``[L, N * act_dim]`` (None: the next of the seeds' streams); tests: the reference check."""
-        batch = batch.cpu().numpy() if isinstance(batch, torch.Tensor) else np.asarray(batch)
-        batch = np.ascontiguousarray(batch, dtype=np.float32)
-        idx = np.tile(np.arange(batch.shape[1]), (batch.shape[0], 1))
-        if noise is None:
-            noise = self.target_eps.take(batch.shape[1] * self.n_act)
-        self.engine.update(idx, 1, buffer=batch, noise=np.asarray(noise))
-
-    # -- parameters ------------------------------------------------------------------------------
-    actor_theta = _network("actor_theta")
-    critic1_theta = _network("critic1_theta")
-    critic2_theta = _network("critic2_theta")
-    actor_target = _network("actor_target")
-    critic1_target = _network("critic1_target")
-    critic2_target = _network("critic2_target")
-
-    def actor_vectors(self) -> np.ndarray:
-        """Actor parameters as flat vectors in the nn.Linear layout (spec §2 order)."""
-        return self.actor.to_vectors(views(self.actor_theta.cpu(), self.actor.shapes)).double().numpy()
+    def draws(self, samples: int) -> dict[str, np.ndarray]:
+        """The standard normal draws ``noise [L, samples * act_dim]`` of the target smoothing, from ``td3_target``."""
+        return {"noise": self.target_eps.take(samples * self.n_act)}
 
 
 __all__ = ["TD3"]

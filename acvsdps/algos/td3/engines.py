@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.td3 import kernels as K
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, polyak_, row_width, split_rows
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, TorchLearners, gradient, minibatches, polyak_, split_rows
 from acvsdps.numerics.nets import Controller, Critic, views
 
 #: The flat ``[L, P]`` networks every TD3 engine holds (current and target actor and critics).
@@ -38,22 +38,9 @@ class NumbaTD3(NumbaLearners):
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic1_theta: torch.Tensor,
                  critic2_theta: torch.Tensor, capacity: int):  # fmt: skip
-        self.s, self.actor, self.critic = settings, actor, critic
-        self.actor_theta = actor_theta.numpy().copy()
-        self.critic1_theta = critic1_theta.numpy().copy()
-        self.critic2_theta = critic2_theta.numpy().copy()
-        self.actor_target = self.actor_theta.copy()
-        self.critic1_target = self.critic1_theta.copy()
-        self.critic2_target = self.critic2_theta.copy()
-        self.m_a, self.v_a = np.zeros_like(self.actor_theta), np.zeros_like(self.actor_theta)
-        self.m_c1, self.v_c1 = np.zeros_like(self.critic1_theta), np.zeros_like(self.critic1_theta)
-        self.m_c2, self.v_c2 = np.zeros_like(self.critic2_theta), np.zeros_like(self.critic2_theta)
-        L = self.actor_theta.shape[0]
-        self.buffer = np.zeros((L, capacity, row_width(actor)), dtype=np.float32)
-        self.steps = 0  # updates done (total_it, the same for every learner)
-        self._rows = np.arange(L)
-        self._tensors: dict[str, torch.Tensor] | None = None
-        self.policy = NumbaPolicy(actor, self.actor_theta)  # shares memory: always the current actor
+        self.hold(settings, actor, critic, capacity, {"actor": actor_theta, "critic1": critic1_theta, "critic2": critic2_theta},
+                  targets=("actor", "critic1", "critic2"))
+        self.moments(a="actor", c1="critic1", c2="critic2")
         s = settings
         self._cfg = (
             actor.table(), critic.table(), s.terminal_mask, s.gamma, s.tau, s.actor_lr, s.critic_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps,
