@@ -332,6 +332,19 @@ class NumbaLearners:
     name = "numba"
     NETWORKS: tuple[str, ...] = ()
     STATE: tuple[str, ...] = ()
+    #: The update's kernel (a ``staticmethod``), called by :meth:`update`, and the random draws it takes after the
+    #: minibatch indices (the keywords of :meth:`update`, in the kernel's order, with the dtype it reads them in).
+    KERNEL: Callable | None = None
+    DRAWS: dict[str, type] = {}
+
+    def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None, **draws: np.ndarray) -> None:
+        """``n_updates`` updates per learner in one call of :attr:`KERNEL`: ``KERNEL(*STATE, steps, n_updates, buffer,
+        idx, *DRAWS, *_cfg)``; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]`` (the engine's buffer unless given)."""
+        buf = self.buffer if buffer is None else buffer
+        extra = [np.ascontiguousarray(draws[k], dtype=dtype) for k, dtype in self.DRAWS.items()]
+        with FTZ:
+            self.KERNEL(*(getattr(self, k) for k in self.STATE), self.steps, n_updates, buf, np.ascontiguousarray(idx, dtype=np.int64), *extra, *self._cfg)
+        self.steps += n_updates
 
     def hold(self, settings, actor: Controller, critic, capacity: int, nets: dict[str, torch.Tensor], targets: tuple[str, ...]) -> None:
         """The state every numba learner starts with (as :meth:`TorchLearners.hold`): the settings and networks' shapes,
@@ -425,6 +438,15 @@ class TorchLearners:
         for key, opt in self.opts.items():
             out[f"m_{key}"], out[f"v_{key}"] = opt.m, opt.v
         return out
+
+    def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None, **draws: np.ndarray) -> None:
+        """``n_updates`` updates, the class's ``train(batch, **draws_k)`` on each minibatch in turn (:func:`minibatches`);
+        update ``k``'s draws are the ``k``-th of ``n_updates`` equal parts of each draw's rows ``[L, n_updates X]``, as float32
+        ``[L, X]``."""
+        parts = {k: torch.from_numpy(np.ascontiguousarray(v, dtype=np.float32)).to(self.device).view(len(idx), n_updates, -1) for k, v in draws.items()}
+        with FTZ:
+            for k, batch in enumerate(minibatches(self, idx, n_updates, buffer)):
+                self.train(batch, **{name: d[:, k] for name, d in parts.items()})
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.policy(obs)

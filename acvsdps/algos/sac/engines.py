@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.sac import kernels as K
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, TorchLearners, gradient, minibatches, polyak_, split_rows
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, TorchLearners, gradient, polyak_, split_rows
 from acvsdps.numerics.nets import Controller, Critic, affine, gemm, softplus, views
 
 #: The flat ``[L, P]`` arrays of a SAC learner: the policy's controller (its mean, pre-squash; ``tanh`` of it is the
@@ -34,7 +34,7 @@ STATE = NETWORKS + ("m_a", "v_a", "m_h", "v_h", "m_c", "v_c", "m_al", "v_al")
 class NumbaSAC(NumbaLearners):
     """SAC state as numpy arrays, updated by :func:`acvsdps.algos.sac.kernels.sac_update`."""
 
-    NETWORKS, STATE = NETWORKS, STATE
+    NETWORKS, STATE, KERNEL, DRAWS = NETWORKS, STATE, staticmethod(K.sac_update), {"eps": np.float64}
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, log_std_theta: torch.Tensor,
                  critic_theta: torch.Tensor, capacity: int):  # fmt: skip
@@ -57,21 +57,6 @@ class NumbaSAC(NumbaLearners):
         lo, hi = self.s.log_std_bounds
         with FTZ:
             return K.sac_sample(self.actor_theta, self.log_std_theta, obs, np.ascontiguousarray(eps, dtype=np.float64), self.table, float(lo), float(hi))
-
-    def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None, eps: np.ndarray | None = None) -> None:
-        """``n_updates`` updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``, its normals
-        ``eps[l, 2kN da : 2(k+1)N da]`` (:func:`acvsdps.algos.sac.kernels.sac_update`)."""
-        buf = self.buffer if buffer is None else buffer
-        if eps is None:
-            raise ValueError("SAC's update needs its standard normals (eps [L, n_updates * 2 * N * act_dim])")
-        N = idx.shape[1] // n_updates
-        if eps.shape != (len(self.actor_theta), n_updates * 2 * N * self.actor.n_out):
-            raise ValueError(f"eps of shape {eps.shape} for {n_updates} updates of {N} samples")
-        with FTZ:
-            K.sac_update(self.actor_theta, self.log_std_theta, self.critic_theta, self.critic_target, self.log_alpha,
-                         self.m_a, self.v_a, self.m_h, self.v_h, self.m_c, self.v_c, self.m_al, self.v_al, self.steps, n_updates, buf,
-                         np.ascontiguousarray(idx, dtype=np.int64), np.ascontiguousarray(eps, dtype=np.float64), *self._cfg)  # fmt: skip
-        self.steps += n_updates
 
 
 class TorchSAC(TorchLearners):
@@ -100,19 +85,6 @@ class TorchSAC(TorchLearners):
             a, _ = self.squashed(self.actor_theta, self.log_std_theta, s, e, products="fixed")
             return a[:, 0].to(torch.float64).cpu().numpy()
 
-    def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None, eps: np.ndarray | None = None) -> None:
-        """``n_updates`` updates; update ``k`` reads the normals ``eps[l, 2kN da : 2(k+1)N da]``, the first ``N da`` for
-        ``a ~ pi(s)`` (sample ``n``, dimension ``j`` at ``n da + j``), the next for ``a' ~ pi(s')``."""
-        if eps is None:
-            raise ValueError("SAC's update needs its standard normals (eps [L, n_updates * 2 * N * act_dim])")
-        N, da = idx.shape[1] // n_updates, self.actor.n_out
-        if eps.shape != (len(self.actor_theta), n_updates * 2 * N * da):
-            raise ValueError(f"eps of shape {eps.shape} for {n_updates} updates of {N} samples")
-        e = torch.from_numpy(np.ascontiguousarray(eps, dtype=np.float32)).to(self.device).view(-1, n_updates, 2, N, da)
-        with FTZ:
-            for k, batch in enumerate(minibatches(self, idx, n_updates, buffer)):
-                self.train(batch, e[:, k, 0], e[:, k, 1])
-
     def squashed(self, actor_theta: torch.Tensor, head_theta: torch.Tensor, s: torch.Tensor, eps: torch.Tensor, products: str = GEMM):
         """The reparameterised sample ``a = tanh(u)``, ``u = m(s) + exp(l(s)) eps`` (``l`` clipped to the bounds), and
         ``log pi(a|s) [L, N, 1]``: the Gaussian's log-density at ``u`` (whose standardised value is ``eps``) less
@@ -128,12 +100,14 @@ class TorchSAC(TorchLearners):
         logp = (gaussian - 2.0 * (math.log(2.0) - u - softplus(-2.0 * u))).sum(-1, keepdim=True)
         return torch.tanh(u), logp
 
-    def train(self, batch: torch.Tensor, eps: torch.Tensor, eps_next: torch.Tensor) -> None:
+    def train(self, batch: torch.Tensor, eps: torch.Tensor) -> None:
         """One SAC update of every learner on ``batch [L, N, width]`` (Stable-Baselines3 2.9.2 ``SAC.train``, lines
-        229-296), ``eps``/``eps_next [L, N, da]`` the normals of ``a ~ pi(s)`` and ``a' ~ pi(s')``.  Each loss is the
-        sum over the learners of each learner's loss, so that each learner's gradient is its own."""
+        229-296), ``eps [L, 2 N da]`` the normals of ``a ~ pi(s)`` (the first ``N da``: sample ``n``, dimension ``j`` at
+        ``n da + j``), then of ``a' ~ pi(s')``.  Each loss is the sum over the learners of each learner's loss, so that
+        each learner's gradient is its own."""
         c, critic = self.s, self.critic
         s, a, r, s2, goal = split_rows(batch, self.actor.n_in, self.actor.n_out)
+        eps, eps_next = eps.view(s.shape[0], 2, s.shape[1], -1).unbind(1)
         P = critic.n_params
 
         def q_values(theta, states, actions):  # [L, N, 2]: both critics (critic 1 then critic 2 in one flat row)

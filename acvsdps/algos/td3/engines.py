@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.td3 import kernels as K
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, TorchLearners, gradient, minibatches, polyak_, split_rows
+from acvsdps.numerics.engines import GEMM, NumbaLearners, TorchLearners, gradient, polyak_, split_rows
 from acvsdps.numerics.nets import Controller, Critic, views
 
 #: The flat ``[L, P]`` networks every TD3 engine holds (current and target actor and critics).
@@ -34,7 +34,7 @@ STATE = NETWORKS + ("m_a", "v_a", "m_c1", "v_c1", "m_c2", "v_c2")
 class NumbaTD3(NumbaLearners):
     """TD3 state as numpy arrays, updated by :func:`acvsdps.algos.td3.kernels.td3_update`."""
 
-    NETWORKS, STATE = NETWORKS, STATE
+    NETWORKS, STATE, KERNEL, DRAWS = NETWORKS, STATE, staticmethod(K.td3_update), {"noise": np.float32}
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic1_theta: torch.Tensor,
                  critic2_theta: torch.Tensor, capacity: int):  # fmt: skip
@@ -46,17 +46,6 @@ class NumbaTD3(NumbaLearners):
             actor.table(), critic.table(), s.terminal_mask, s.gamma, s.tau, s.actor_lr, s.critic_lr, s.adam_betas[0], s.adam_betas[1], s.adam_eps,
             s.policy_noise, s.noise_clip, s.policy_delay,
         )  # fmt: skip
-
-    def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None, noise: np.ndarray | None = None) -> None:
-        """``n_updates`` updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``, its smoothing
-        draws ``noise[l, k N da:(k+1) N da]`` (standard normal, ``[L, n_updates N da]``)."""
-        buf = self.buffer if buffer is None else buffer
-        eps = np.ascontiguousarray(noise, dtype=np.float32)
-        with FTZ:
-            K.td3_update(self.actor_theta, self.critic1_theta, self.critic2_theta, self.actor_target, self.critic1_target, self.critic2_target,
-                         self.m_a, self.v_a, self.m_c1, self.v_c1, self.m_c2, self.v_c2, self.steps, n_updates, buf,
-                         np.ascontiguousarray(idx, dtype=np.int64), eps, *self._cfg)  # fmt: skip
-        self.steps += n_updates
 
 
 class TorchTD3(TorchLearners):
@@ -75,24 +64,16 @@ class TorchTD3(TorchLearners):
         super().set_steps(steps)
         self.actor_opt.t = int(steps) // self.s.policy_delay
 
-    def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None, noise: np.ndarray | None = None) -> None:
-        """``n_updates`` updates; update ``k``'s smoothing draws ``noise[l, k N da:(k+1) N da]`` (standard normal)."""
-        N, da = idx.shape[1] // n_updates, self.actor.n_out
-        eps = torch.from_numpy(np.ascontiguousarray(noise, dtype=np.float32)).to(self.device).view(-1, n_updates, N, da)
-        with FTZ:
-            for k, batch in enumerate(minibatches(self, idx, n_updates, buffer)):
-                self.train(batch, eps[:, k])
-
-    def train(self, batch: torch.Tensor, eps: torch.Tensor) -> None:
+    def train(self, batch: torch.Tensor, noise: torch.Tensor) -> None:
         """One TD3 update (sfujim/TD3 ``TD3.py``:104-152) of every learner on ``batch [L, N, width]`` with smoothing
-        normals ``eps [L, N, da]``: the clipped double-Q target, both critics, and on every ``policy_delay``-th update
+        normals ``noise [L, N da]`` (``torch.randn_like(action)``'s layout): the clipped double-Q target, both critics, and on every ``policy_delay``-th update
         the actor through the updated critic 1 and the three soft updates.  Each loss is the sum over the learners
         of each learner's loss, so that each learner's gradient is its own."""
         c, actor, critic = self.s, self.actor, self.critic
         s, a, r, s2, goal = split_rows(batch, actor.n_in, actor.n_out)
         # target policy smoothing and the clipped double-Q target
         with torch.no_grad():
-            smooth = (eps * c.policy_noise).clamp(-c.noise_clip, c.noise_clip)
+            smooth = (noise.view(s2.shape[0], s2.shape[1], -1) * c.policy_noise).clamp(-c.noise_clip, c.noise_clip)
             a2 = (actor(views(self.actor_target, actor.shapes), s2, GEMM) + smooth).clamp(-1.0, 1.0)
             q1 = critic(views(self.critic1_target, critic.shapes), s2, a2, GEMM)
             q_next = torch.minimum(q1, critic(views(self.critic2_target, critic.shapes), s2, a2, GEMM))
