@@ -105,6 +105,10 @@ class OffPolicy:
         """``[L, P]`` float64: each learner's current controller, flat in the nn.Linear layout (spec §2 order)."""
         return self.actor.to_vectors(views(self.actor_theta.cpu(), self.actor.shapes)).double().numpy()
 
+    def learners(self, numba: type, torch_engine: type, *args) -> Learners:
+        """The learners on the spec's engine: ``numba(*args)``, or ``torch_engine(*args, device)``."""
+        return numba(*args) if self.spec.engine == "numba" else torch_engine(*args, self.spec.device)
+
     def draws(self, samples: int) -> dict[str, np.ndarray]:
         """The random draws of updates on ``samples`` minibatch samples in all, besides their minibatches, as the keywords
         of the engine's ``update`` (TD3's target smoothing, SAC's normals), taken from the algorithm's lockstep streams;
@@ -442,3 +446,15 @@ class OffPolicy:
             "action_abs_mean": float(abs_mean),
             "saturated_frac": float(sat),
         }
+
+
+def warm_up(name: str) -> None:
+    """Compile (or load from numba's on-disk cache) the numba kernels of the off-policy algorithm ``name`` by running it:
+    one learner of a tiny spec on the paper's car, updating from its 9th step to its first episode's end (the kernels
+    take the networks' shapes, depths and activations as runtime values, so that one compilation serves every run)."""
+    from acvsdps.config import make_spec
+    from acvsdps.core.registry import get_backend
+
+    spec = make_spec(name, budget=32, batch_size=4, learning_starts=8, random_steps=0)
+    for _ in get_backend(name)(spec).run():
+        pass

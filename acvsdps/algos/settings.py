@@ -385,13 +385,14 @@ def search_entry(name: str, display: str, settings: type, backend: str, *, gener
 
 
 def offpolicy_entry(name: str, display: str, settings: type, backend: str, *, terminal_mask_default: str,
-                    id_neutral: dict | None = None, **entry) -> Algorithm:
-    """Register an off-policy actor-critic ``name`` (as :func:`search_entry`; its numba kernels' ``warm_up`` in its
-    folder's ``kernels.py``): the family's grid (``--minibatches``, in its label), flags (its default of the terminal
-    mask, ``on`` or ``off``) and neutral settings, with ``entry``'s other fields (protocols, budget, memory, ...)."""
+                    id_neutral: dict | None = None, warm_up: str = "acvsdps.algos.offpolicy:warm_up", **entry) -> Algorithm:
+    """Register an off-policy actor-critic ``name`` (as :func:`search_entry`; its numba kernels compiled ahead by the
+    family's :func:`acvsdps.algos.offpolicy.warm_up` unless ``warm_up`` is given): the family's grid (``--minibatches``,
+    in its label), flags (its default of the terminal mask, ``on`` or ``off``) and neutral settings, with ``entry``'s
+    other fields (protocols, budget, memory, ...)."""
     return register(Algorithm(
         name=name, display=display, settings=settings, backend=_backend(name, backend),
-        warm_up=f"acvsdps.algos.{name}.kernels:warm_up",
+        warm_up=warm_up,
         label_settings=(("minibatches", "x{}"),),
         grid_settings=("minibatches",),
         paper_phase="train",

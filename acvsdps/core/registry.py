@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import inspect
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -99,6 +100,8 @@ class Algorithm:
     (:meth:`acvsdps.config.TrainSpec.config_id`, the ``cfg=`` folder) as it was before the setting existed."""
     warm_up: str | None = None
     """``"module:function"`` compiling (or loading from numba's on-disk cache) its numba kernels ahead of a run, called
+    with the algorithm's name if it takes an argument (the off-policy family's :func:`acvsdps.algos.offpolicy.warm_up`
+    serves any of its algorithms),
     by :func:`acvsdps.algos.warm_up` (``make compile``, before the test suite) only: a run compiles the kernels it runs
     when it first runs them; None: it has none."""
     engines: tuple[str, ...] = ("numba", "torch")
@@ -181,8 +184,9 @@ class Algorithm:
     def compile_kernels(self) -> None:
         """Call :attr:`warm_up` (nothing if it has none)."""
         if self.warm_up is not None:
-            mod, fn = self.warm_up.split(":")
-            getattr(importlib.import_module(mod), fn)()
+            mod, name = self.warm_up.split(":")
+            fn = getattr(importlib.import_module(mod), name)
+            fn(self.name) if inspect.signature(fn).parameters else fn()
 
     def label(self, settings: Any) -> str:
         """The label's settings part, e.g. ``"x4"`` (empty when it has none)."""

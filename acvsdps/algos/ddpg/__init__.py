@@ -12,6 +12,7 @@ from acvsdps.algos.settings import offpolicy_entry
 
 ENTRY = offpolicy_entry(
     "ddpg", "DDPG", DDPGSettings, "DDPG", default_budget=DEFAULT_DDPG_BUDGET, memory=ddpg_memory, cost=ddpg_cost, terminal_mask_default="off",
+    warm_up="acvsdps.algos.ddpg.kernels:warm_up",  # its batch-norm and gradient-free actor variants too
     # spec §3, the 2016 code: softplus, a linear actor output with inverting gradients, swapped rates
     protocols={"paper": {}, "original": {"activation": "softplus", "actor_output": "linear", "inverting_gradients": True, "critic_lr": 0.01,
                                          "actor_lr": 0.005}},

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from acvsdps.algos.ddpg.engines import make_ddpg_kernels
+from acvsdps.algos.ddpg.engines import NumbaDDPG, TorchDDPG
 from acvsdps.algos.ddpg.settings import DDPGSettings
 from acvsdps.algos.offpolicy import OffPolicy
 from acvsdps.core import rng as rngs
@@ -46,7 +46,7 @@ class DDPG(OffPolicy):
         # actor first, then critic, from each seed's init stream; each network is one flat [L, P] tensor
         actor_theta = flatten(self.actor.init(gens))
         critic_theta = flatten(self.critic.init(gens))
-        engine = make_ddpg_kernels(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, critic_theta, capacity)
+        engine = self.learners(NumbaDDPG, TorchDDPG, s, self.actor, self.critic, actor_theta, critic_theta, capacity)
         if s.actor_update == "cem":  # the actor improved gradient-free on the critic (issue 20): its normal draws, a lockstep stream
             from acvsdps.algos.actor_search import ActorSearch, cem_settings
 

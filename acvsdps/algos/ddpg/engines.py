@@ -179,9 +179,3 @@ class TorchDDPG(TorchLearners):
         # theta' <- (1 - tau) theta' + tau theta, for both targets
         polyak_(self.actor_target, self.actor_theta, c.tau)
         polyak_(self.critic_target, self.critic_theta, c.tau)
-
-
-def make_ddpg_kernels(engine: str, device: str, settings, actor, critic, actor_theta, critic_theta, capacity):
-    if engine == "numba":
-        return NumbaDDPG(settings, actor, critic, actor_theta, critic_theta, capacity)
-    return TorchDDPG(settings, actor, critic, actor_theta, critic_theta, capacity, device)

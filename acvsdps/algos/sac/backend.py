@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from acvsdps.algos.offpolicy import OffPolicy
-from acvsdps.algos.sac.engines import NumbaSAC, TorchSAC, make_sac_learners
+from acvsdps.algos.sac.engines import NumbaSAC, TorchSAC
 from acvsdps.algos.sac.settings import SACSettings, head_n_params
 from acvsdps.core import rng as rngs
 from acvsdps.numerics.nets import Controller, Critic, flatten, views
@@ -70,7 +70,7 @@ class SAC(OffPolicy):
         critic2 = flatten(self.critic.init(gens))
         assert head.shape[1] == head_n_params(spec.hidden, n_act)
         critics = torch.cat([critic1, critic2], dim=1)
-        return make_sac_learners(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, head, critics, capacity)
+        return self.learners(NumbaSAC, TorchSAC, s, self.actor, self.critic, actor_theta, head, critics, capacity)
 
     # -- acting and learning -----------------------------------------------------------------------
     def explore(self, obs: np.ndarray, mu: np.ndarray, noise: np.ndarray, sigma_e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -135,9 +135,3 @@ class TorchSAC(TorchLearners):
         self.log_std_opt.step(g_head)
         if (self.critic_opt.t - 1) % c.target_update_interval == 0:  # softlearning: iteration % target_update_interval == 0
             polyak_(self.critic_target, self.critic_theta, c.tau)
-
-
-def make_sac_learners(engine: str, device: str, settings, actor, critic, actor_theta, log_std_theta, critic_theta, capacity):
-    if engine == "numba":
-        return NumbaSAC(settings, actor, critic, actor_theta, log_std_theta, critic_theta, capacity)
-    return TorchSAC(settings, actor, critic, actor_theta, log_std_theta, critic_theta, capacity, device)

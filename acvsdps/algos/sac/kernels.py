@@ -44,7 +44,6 @@ from acvsdps.numerics.blocks import (
     gather,
     grad_dense,
     scratch,
-    table,
 )  # fmt: skip
 from acvsdps.numerics.kernels import F32, ONE, ZERO, adam, policy_row, polyak, rowsum, softplus, tanh32
 
@@ -251,16 +250,3 @@ def sac_sample(actor, head, obs, eps, T, ls_lo, ls_hi):
                 ls += th[kk * da + j] * buf[rh + kk]
             out[r, j] = tanh32(y[j] + exp32(clip(ls, lo, hi)) * F32(eps[r, j]))
     return out
-
-
-def warm_up() -> None:
-    """Compile (or load from the on-disk cache) SAC's kernels once (the activations and depths are runtime values)."""
-    f = np.float32
-    Ta = table(2, (5, 5, 1), ("relu", "tanh", "linear"))
-    Tc = table(2, (20, 10, 1), ("relu", "tanh", "linear"), 1, 1)
-    a, h = np.zeros((1, 51), f), np.zeros((1, 6), f)
-    c, la = np.zeros((1, 2 * 291), f), np.zeros((1, 1), f)
-    sac_update(a, h, c, c.copy(), la, a.copy(), a.copy(), h.copy(), h.copy(), c.copy(), c.copy(), la.copy(), la.copy(), 0, 1,
-               np.zeros((1, 4, 7), f), np.zeros((1, 8), np.int64), np.zeros((1, 16)), Ta, Tc, True, 0.99, 0.005, 1, 3e-4, 3e-4, 3e-4,
-               0.9, 0.999, 1e-8, -20.0, 2.0, -1.0)  # fmt: skip
-    sac_sample(a, h, np.zeros((1, 2)), np.zeros((1, 1)), Ta, -20.0, 2.0)

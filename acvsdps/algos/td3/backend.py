@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from acvsdps.algos.offpolicy import OffPolicy
-from acvsdps.algos.td3.engines import make_td3_learners
+from acvsdps.algos.td3.engines import NumbaTD3, TorchTD3
 from acvsdps.algos.td3.settings import TD3Settings
 from acvsdps.core import rng as rngs
 from acvsdps.numerics.nets import Controller, Critic, flatten
@@ -48,7 +48,7 @@ class TD3(OffPolicy):
         actor_theta = flatten(self.actor.init(gens))
         critic1_theta = flatten(self.critic.init(gens))
         critic2_theta = flatten(self.critic.init(gens))
-        return make_td3_learners(spec.engine, spec.device, s, self.actor, self.critic, actor_theta, critic1_theta, critic2_theta, capacity)
+        return self.learners(NumbaTD3, TorchTD3, s, self.actor, self.critic, actor_theta, critic1_theta, critic2_theta, capacity)
 
     def explore(self, obs: np.ndarray, mu: np.ndarray, noise: np.ndarray, sigma_e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``clip(mu(s) + n, -1, 1)`` (main.py:120-123, ``max_action`` 1 here: the task scales [-1, 1] to its

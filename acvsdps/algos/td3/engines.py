@@ -1,18 +1,8 @@
-"""TD3's learners on each engine (:class:`acvsdps.algos.offpolicy.Learners`): the actor, the two critics, their
-targets, the Adam moments and the replay buffers of every learner, and the update.
-
-``numba`` (default, CPU)
-    numpy arrays updated by :func:`acvsdps.algos.td3.kernels.td3_update` (one call: all the updates of a
-    step, every learner).
-``torch`` (CPU or ``--device cuda``)
-    torch tensors with a leading learner dimension, updated by autograd (:meth:`TorchTD3.train`, as DDPG's torch
-    engine): the update's readable form, which the tests check the numba kernel against.
-
-Both hold the networks in the same flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.numerics.nets.views`).
-
-Adam: the reference code has one Adam over both critics' parameters (sfujim/TD3 ``TD3.py``:85-87, one
-``Critic`` module holding Q1 and Q2); Adam is elementwise and the two critics' parameters are disjoint, so
-one Adam per critic with the same step count is the same arithmetic, which is what both engines do.
+"""TD3's learners on each engine (:class:`acvsdps.algos.offpolicy.Learners`): ``numba`` (default, CPU), numpy arrays
+updated by :func:`acvsdps.algos.td3.kernels.td3_update`; ``torch`` (CPU or ``--device cuda``), torch tensors updated by
+autograd (:meth:`TorchTD3.train`): the update's readable form, which the tests check the kernel against.  Both hold
+the networks in the same flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.numerics.nets.views`).  The
+reference code's one Adam over both critics (TD3.py:85-87) is one Adam per critic at the same count (elementwise).
 """
 
 from __future__ import annotations
@@ -92,9 +82,3 @@ class TorchTD3(TorchLearners):
         polyak_(self.critic1_target, self.critic1_theta, c.tau)
         polyak_(self.critic2_target, self.critic2_theta, c.tau)
         polyak_(self.actor_target, self.actor_theta, c.tau)
-
-
-def make_td3_learners(engine: str, device: str, settings, actor, critic, actor_theta, critic1_theta, critic2_theta, capacity):
-    if engine == "numba":
-        return NumbaTD3(settings, actor, critic, actor_theta, critic1_theta, critic2_theta, capacity)
-    return TorchTD3(settings, actor, critic, actor_theta, critic1_theta, critic2_theta, capacity, device)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from acvsdps.numerics.blocks import BN_OFF, T_IN, T_OUT, T_ROW, batch_scratch, critic_grad, dpg_grad, forward, gather, scratch, table
+from acvsdps.numerics.blocks import BN_OFF, T_IN, T_OUT, T_ROW, batch_scratch, critic_grad, dpg_grad, forward, gather, scratch
 from acvsdps.numerics.kernels import F32, ONE, ZERO, adam, polyak
 
 
@@ -20,21 +20,12 @@ def td3_update(
     actor, critic1, critic2, actor_t, critic1_t, critic2_t, m_a, v_a, m_c1, v_c1, m_c2, v_c2, t0, n_updates, buffer, idx, noise,
     Ta, Tc, terminal_mask, gamma, tau, lr_a, lr_c, beta1, beta2, eps, policy_noise, noise_clip, policy_delay,
 ):  # fmt: skip
-    """``n_updates`` TD3 updates for every learner ``l``, the k-th being the learner's update ``u = t0 + k + 1``
-    (``total_it`` of sfujim/TD3's ``TD3.py``: counted over all updates of the learner).  ``Ta``, ``Tc``: the actor's
-    and each critic's tables (:func:`acvsdps.numerics.blocks.table`).
-
-    A replay row is ``s (ds) | a (da) | r | s' (ds) | d``.  Update ``k`` of learner ``l`` uses the minibatch
-    ``buffer[l, idx[l, kN:(k+1)N]]`` and the standard normal draws ``noise[l, k N da : (k+1) N da]`` (sample
-    ``n``, action ``j`` at ``(k N + n) da + j``: ``torch.randn_like(action)``'s layout), then (TD3.py:110-152)
-
-        a'      = clip(mu'(s') + clip(policy_noise eps, -noise_clip, noise_clip), -1, 1)
-        y       = r + gamma (1 - d) min(Q1'(s', a'), Q2'(s', a'))          (1 - d only with the terminal mask)
-        critics : Adam step u on MSE(Q1, y) + MSE(Q2, y)   (one Adam over both = one per critic: elementwise)
-        if u % policy_delay == 0:
-            actor  : Adam step u // policy_delay on -mean_N Q1(s, mu(s)) through the updated critic 1
-            targets: theta' <- theta' + tau (theta - theta'), actor and both critics
-    """
+    """``n_updates`` TD3 updates (the update of :mod:`acvsdps.algos.td3.backend`) for every learner ``l``, the k-th
+    being its update ``u = t0 + k + 1`` (``total_it``: the critics' Adam step ``u``, the actor's ``u // policy_delay``
+    when ``u % policy_delay == 0``).  ``Ta``, ``Tc``: the actor's and each critic's tables
+    (:func:`acvsdps.numerics.blocks.table`).  Update ``k`` of learner ``l`` takes the minibatch
+    ``buffer[l, idx[l, kN:(k+1)N]]`` (rows ``s | a | r | s' | d``) and the normals ``noise[l, k N da : (k+1) N da]``
+    (sample ``n``, action ``j`` at ``(k N + n) da + j``: ``torch.randn_like(action)``'s layout)."""
     L = actor.shape[0]
     N = idx.shape[1] // n_updates
     ds, da = Ta[0, T_IN], Ta[Ta.shape[0] - 1, T_OUT]
@@ -96,14 +87,3 @@ def td3_update(
             polyak(tc1, th_c1, ftau)
             polyak(tc2, th_c2, ftau)
             polyak(ta, th_a, ftau)
-
-
-def warm_up() -> None:
-    """Compile (or load from the on-disk cache) TD3's update once (the activations and depths are runtime values)."""
-    f = np.float32
-    Ta = table(2, (5, 5, 1), ("relu", "tanh", "tanh"))
-    Tc = table(2, (20, 10, 1), ("relu", "tanh", "linear"), 1, 1)
-    a, c = np.zeros((1, 51), f), np.zeros((1, 291), f)
-    td3_update(a, c, c.copy(), a.copy(), c.copy(), c.copy(), a.copy(), a.copy(), c.copy(), c.copy(), c.copy(), c.copy(), 0, 2,
-               np.zeros((1, 4, 7), f), np.zeros((1, 16), np.int64), np.zeros((1, 16), f), Ta, Tc, True, 0.99, 0.005, 1e-3, 1e-3,
-               0.9, 0.999, 1e-8, 0.2, 0.5, 2)  # fmt: skip

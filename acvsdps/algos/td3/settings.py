@@ -103,13 +103,6 @@ def td3_cost(spec: TrainSpec) -> float:
     return (spec.budget or 0) * len(spec.seeds) * (4.0 + spec.minibatches * per_update / s.train_freq)
 
 
-def td3_settings(protocol: str = "paper", **overrides) -> TD3Settings:
-    """The TD3 settings of a protocol, with optional overrides (unknown names raise)."""
-    from acvsdps.core.registry import get
-
-    return get("td3").make_settings(protocol, overrides)
-
-
 def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str]]:
     """TD3's settings from rl-baselines3-zoo's hyperparameters ``hp`` (the zoo's entry over SB3's TD3
     defaults; :func:`acvsdps.algos.settings.sb3_offpolicy` for the family's): one learning rate for actor and
