@@ -34,7 +34,7 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
-from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings, check_replay  # noqa: F401  (re-exported: the family's settings)
+from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings, check_replay, replay_capacity  # noqa: F401  (re-exported: the family's settings)
 from acvsdps.config import TrainSpec
 from acvsdps.core import rng as rngs
 from acvsdps.core.protocols import Event, SeedResult
@@ -129,10 +129,7 @@ class OffPolicy:
         self.L = len(self.seeds)
         self.env_factory = env_factory or default_env_factory(spec.env)
         n_obs, self.n_act = env_dims(spec.env)  # 2 and 1 on the mountain car; a Gymnasium task's own
-        cap = s.buffer_size
-        if spec.budget is not None:  # never allocate more than the run can fill
-            cap = min(cap, spec.budget + 1000)
-        self.engine = self.make_learners(n_obs, self.n_act, cap)
+        self.engine = self.make_learners(n_obs, self.n_act, replay_capacity(spec))  # never more rows than the run can fill
         self.count = 0  # samples ever stored (the same for every learner)
 
         self.noise_eps = rngs.Lockstep([rngs.generator(x, "noise") for x in self.seeds], "normal")

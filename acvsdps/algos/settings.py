@@ -81,6 +81,21 @@ OFFPOLICY_RANGES: dict[str, Check] = {
 }
 
 
+def replay_capacity(spec) -> int:
+    """The rows of each learner's replay buffer: ``buffer_size``, or fewer when the budget cannot fill it (``budget + 1000``)."""
+    M = spec.settings.buffer_size
+    return M if spec.budget is None else min(M, spec.budget + 1000)
+
+
+def offpolicy_memory(spec, streams: int, floats: int) -> int:
+    """One off-policy learner's bytes: its replay buffer (:func:`replay_capacity` rows of ``2 obs + act + 2`` float32),
+    ``streams`` doubles of lockstep random blocks and ``floats`` float32 of networks, moments and scratch."""
+    from acvsdps.envs import env_dims
+
+    ds, da = env_dims(spec.env)
+    return replay_capacity(spec) * (2 * ds + da + 2) * 4 + streams * 8 + floats * 4
+
+
 def check_replay(settings: OffPolicySettings) -> None:
     """The rule between two replay settings (after each one's range): F < M."""
     if settings.buffer_keep >= settings.buffer_size:  # F = M: the slot F + min(floor(u (M - F)), M - F - 1) is M - 1, a kept one

@@ -364,7 +364,9 @@ class NumbaLearners:
         self.policy = NumbaPolicy(actor, self.actor_theta)  # shares memory: always the current actor
 
     def moments(self, **names: str) -> None:
-        """For each ``key=name``, the Adam moments ``m_<key>``, ``v_<key>`` (zeros) of the array ``name_theta`` (or ``name``)."""
+        """For each ``key=name``, the Adam moments ``m_<key>``, ``v_<key>`` (zeros) of the array ``name_theta`` (or ``name``);
+        the learner's ``STATE`` is its ``NETWORKS`` and these moments, in this order."""
+        self.STATE = self.NETWORKS + tuple(f"{m}_{key}" for key in names for m in "mv")
         for key, name in names.items():
             theta = getattr(self, f"{name}_theta", None)
             theta = getattr(self, name) if theta is None else theta

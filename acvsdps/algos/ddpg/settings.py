@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings
+from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings, offpolicy_memory
 from acvsdps.config import TrainSpec, critic_n_params
 from acvsdps.core.ranges import OUTPUT, Check, SettingError, flag, integer, number, one_of, pair
 from acvsdps.envs import env_dims
@@ -99,9 +99,8 @@ def ddpg_memory(spec: TrainSpec) -> int:
     actor and critic with their targets and Adam moments (8 float32 copies)."""
     s, n = spec.settings, spec.n_params
     ds, da = env_dims(spec.env)
-    cap = s.buffer_size if spec.budget is None else min(s.buffer_size, spec.budget + 1000)
-    bn = 6 * 2 * (ds + sum(spec.hidden) + ds + s.critic_hidden[0]) * 4 + n * 4 if s.batch_norm else 0  # BN_STATE (6 [2U] per network), the folded actor
-    return cap * (2 * ds + da + 2) * 4 + (8192 + 8192 + 65536) * 8 + 8 * (n + critic_n_params(s.critic_hidden, ds, da)) * 4 + bn
+    bn = 6 * 2 * (ds + sum(spec.hidden) + ds + s.critic_hidden[0]) + n if s.batch_norm else 0  # BN_STATE (6 [2U] per network), the folded actor
+    return offpolicy_memory(spec, 8192 + 8192 + 65536, 8 * (n + critic_n_params(s.critic_hidden, ds, da)) + bn)
 
 
 def ddpg_cost(spec: TrainSpec) -> float:

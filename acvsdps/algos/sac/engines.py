@@ -9,7 +9,7 @@ replay buffers, and the update.
     torch tensors with a leading learner dimension, updated by autograd (:meth:`TorchSAC.train`, in the order of
     Stable-Baselines3's ``SAC.train``): the update's readable form, which the tests check the numba kernel against.
 
-Both hold the arrays of :data:`STATE` in the same flat ``[learners, parameters]`` float32 layout.
+Both hold the arrays of :data:`NETWORKS` and the Adam moments in the same flat ``[learners, parameters]`` float32 layout.
 """
 
 from __future__ import annotations
@@ -26,15 +26,12 @@ from acvsdps.numerics.nets import Controller, Critic, affine, gemm, softplus, vi
 #: The flat ``[L, P]`` arrays of a SAC learner: the policy's controller (its mean, pre-squash; ``tanh`` of it is the
 #: noise-free action) and log-std head, the twin critics (critic 1 then critic 2 in one row) and their targets, log alpha.
 NETWORKS = ("actor_theta", "log_std_theta", "critic_theta", "critic_target", "log_alpha")
-#: Everything of a learner's state but the replay buffer and the Adam step count: the networks and the Adam moments
-#: (first m, second v) of the controller, the log-std head, the critics and log alpha.
-STATE = NETWORKS + ("m_a", "v_a", "m_h", "v_h", "m_c", "v_c", "m_al", "v_al")
 
 
 class NumbaSAC(NumbaLearners):
     """SAC state as numpy arrays, updated by :func:`acvsdps.algos.sac.kernels.sac_update`."""
 
-    NETWORKS, STATE, KERNEL, DRAWS = NETWORKS, STATE, staticmethod(K.sac_update), {"eps": np.float64}
+    NETWORKS, KERNEL, DRAWS = NETWORKS, staticmethod(K.sac_update), {"eps": np.float64}
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, log_std_theta: torch.Tensor,
                  critic_theta: torch.Tensor, capacity: int):  # fmt: skip

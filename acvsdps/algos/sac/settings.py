@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings
+from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings, offpolicy_memory
 from acvsdps.config import TrainSpec, critic_n_params
 from acvsdps.core.ranges import Check, integer, number, pair
 from acvsdps.envs import env_dims
@@ -112,10 +112,8 @@ def sac_memory(spec: TrainSpec) -> int:
     and the twin critics (current, target and two Adam moments: 4 copies of two critics)."""
     s, n = spec.settings, spec.n_params
     ds, da = env_dims(spec.env)
-    cap = s.buffer_size if spec.budget is None else min(s.buffer_size, spec.budget + 1000)
     streams = 8192 + 8192 + max(65536, s.batch_size * s.minibatches) + 1024 + max(65536, 2 * s.batch_size * s.minibatches * da)
-    nets = 3 * (n + head_n_params(spec.hidden, da)) + 8 * critic_n_params(s.critic_hidden, ds, da) + 3
-    return cap * (2 * ds + da + 2) * 4 + streams * 8 + nets * 4
+    return offpolicy_memory(spec, streams, 3 * (n + head_n_params(spec.hidden, da)) + 8 * critic_n_params(s.critic_hidden, ds, da) + 3)
 
 
 def sac_cost(spec: TrainSpec) -> float:

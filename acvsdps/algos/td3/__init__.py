@@ -1,10 +1,6 @@
-"""TD3 (Fujimoto, van Hoof & Meger 2018) in the off-policy actor-critic family: twin critics with the
-clipped double-Q target, delayed actor and target updates, target policy smoothing, Gaussian exploration.
-
-This module is the algorithm's registry entry; it imports neither torch nor numba.  ``settings.py``: its
-settings, their ranges, the memory and cost of a job; ``backend.py``: its networks and update on the
-family's loop; ``engines.py`` and ``kernels.py``: the update on the numba and torch engines.
-"""
+"""TD3 (Fujimoto, van Hoof & Meger 2018): twin critics, clipped double Q, delayed actor and target updates, target
+policy smoothing.  The registry entry (no torch, no numba); ``settings.py``, ``backend.py`` (the update, stated),
+``engines.py`` (its torch form, autograd) and ``kernels.py`` (its numba form)."""
 
 from __future__ import annotations
 

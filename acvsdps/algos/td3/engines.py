@@ -16,15 +16,12 @@ from acvsdps.numerics.nets import Controller, Critic, views
 
 #: The flat ``[L, P]`` networks every TD3 engine holds (current and target actor and critics).
 NETWORKS = ("actor_theta", "critic1_theta", "critic2_theta", "actor_target", "critic1_target", "critic2_target")
-#: Everything of a TD3 engine's learner state but the replay buffer and the update count: the networks and
-#: the Adam moments (first m, second v) of the actor and each critic.
-STATE = NETWORKS + ("m_a", "v_a", "m_c1", "v_c1", "m_c2", "v_c2")
 
 
 class NumbaTD3(NumbaLearners):
     """TD3 state as numpy arrays, updated by :func:`acvsdps.algos.td3.kernels.td3_update`."""
 
-    NETWORKS, STATE, KERNEL, DRAWS = NETWORKS, STATE, staticmethod(K.td3_update), {"noise": np.float32}
+    NETWORKS, KERNEL, DRAWS = NETWORKS, staticmethod(K.td3_update), {"noise": np.float32}
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic1_theta: torch.Tensor,
                  critic2_theta: torch.Tensor, capacity: int):  # fmt: skip

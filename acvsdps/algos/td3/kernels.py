@@ -1,10 +1,6 @@
-"""TD3's update as a numba kernel, composed of the building blocks of :mod:`acvsdps.numerics.blocks` (the
-minibatch gather, a network's forward pass, the critic's step, the deterministic policy gradient, Adam, Polyak
-averaging), as :mod:`acvsdps.algos.ddpg.kernels` is DDPG's: the algorithm's arithmetic written once for speed.
-
-The conventions are those of :mod:`acvsdps.numerics.blocks`: one learner at a time, samples innermost, float32, a
-fixed summation order (a learner's numbers depend neither on the learners beside it nor on the CPU's vector width).
-"""
+"""TD3's update as a numba kernel composed of :mod:`acvsdps.numerics.blocks` (gather, forward, critic step, policy
+gradient, Adam, Polyak), in its conventions: one learner at a time, float32, a fixed summation order (a learner's numbers
+depend neither on the learners beside it nor on the CPU's vector width): the update's arithmetic written once for speed."""
 
 from __future__ import annotations
 

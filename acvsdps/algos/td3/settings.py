@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings
+from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings, offpolicy_memory
 from acvsdps.config import TrainSpec, critic_n_params
 from acvsdps.core.ranges import OUTPUT, Check, integer, number
 from acvsdps.envs import env_dims
@@ -42,30 +42,18 @@ class TD3Settings(OffPolicySettings):
 
     RANGES: ClassVar[dict[str, Check]] = TD3_RANGES
 
-    # the family's, at TD3's values
-    actor_lr: float = 1e-3
-    """Paper Table 3: 1e-3 (bc98e62 TD3.py:70 torch's default; current code 3e-4)."""
-    critic_lr: float = 1e-3
-    """Paper Table 3: 1e-3 (current code 3e-4, TD3.py:87)."""
-    tau: float = 0.005
-    """For the actor target and both critic targets (paper Table 3; TD3.py:75)."""
-    terminal_mask: bool = True
-    """``not_done`` (TD3.py:123); truncations are never terminal (main.py:127)."""
-    batch_size: int = 100
-    """Paper Table 3: 100 (bc98e62 main.py:43; current code 256)."""
-    buffer_size: int = 1_000_000
-    """Paper: 1e6 (utils.py ``max_size=int(1e6)``)."""
-    buffer_keep: int = 0
-    """TD3 replaces first-in first-out: none kept (deviation 41)."""
-    learning_starts: int = START_TIMESTEPS
-    """With ``random_steps`` equal to it, the first update follows the warm-up as in main.py:136 (``if t >=
-    start_timesteps: train``)."""
-    random_steps: int = START_TIMESTEPS
-    """main.py ``start_timesteps``: 1e4 in the paper's code (bc98e62 main.py:38), 25e3 in the current code (main.py:41)."""
-    noise_theta: float = 0.0
-    """Plain Gaussian exploration noise, as TD3's."""
-    noise_scale: float = 0.1
-    """Its std, N(0, 0.1) (paper Table 3; main.py ``--expl_noise`` 0.1)."""
+    # the family's, at TD3's values (the paper's Table 3 and the camera-ready code bc98e62; current code: the original protocol)
+    actor_lr: float = 1e-3  # Table 3 (bc98e62 TD3.py:70, torch's default; current code 3e-4)
+    critic_lr: float = 1e-3  # Table 3 (current code 3e-4, TD3.py:87)
+    tau: float = 0.005  # for the actor target and both critic targets (Table 3; TD3.py:75)
+    terminal_mask: bool = True  # not_done (TD3.py:123); truncations are never terminal (main.py:127)
+    batch_size: int = 100  # Table 3 (bc98e62 main.py:43; current code 256)
+    buffer_size: int = 1_000_000  # utils.py max_size=int(1e6)
+    buffer_keep: int = 0  # none kept (deviation 41)
+    random_steps: int = START_TIMESTEPS  # main.py start_timesteps: 1e4 (bc98e62 main.py:38), 25e3 in the current code (main.py:41)
+    learning_starts: int = START_TIMESTEPS  # the first update right after the warm-up, as main.py:136 (if t >= start_timesteps: train)
+    noise_theta: float = 0.0  # plain Gaussian exploration noise,
+    noise_scale: float = 0.1  # N(0, 0.1) (Table 3; main.py --expl_noise 0.1)
     # TD3's own
     actor_output: str = "tanh"
     """Actor output: ``tanh`` (the paper: ``max_action * tanh``, actions in [-1, 1] here) or ``linear``."""
@@ -83,15 +71,12 @@ STREAM_DOUBLES = 8192 + 8192 + 65536 + 1024 + 65536
 
 
 def td3_memory(spec: TrainSpec) -> int:
-    """One TD3 learner: the replay buffer (``min(M, budget + 1000)`` rows of ``2 obs + act + 2`` float32), the
-    blocks of its lockstep streams (:data:`STREAM_DOUBLES`), the actor and two critics with their targets and
-    Adam moments (4 float32 copies of each network), and the numba kernel's scratch (a few ``[width, N]`` rows)."""
+    """One TD3 learner (:func:`acvsdps.algos.settings.offpolicy_memory`): its streams' blocks, the actor and two critics
+    with their targets and Adam moments (4 float32 copies of each), the kernel's scratch (a few ``[width, N]`` rows)."""
     s, n = spec.settings, spec.n_params
     ds, da = env_dims(spec.env)
-    cap = s.buffer_size if spec.budget is None else min(s.buffer_size, spec.budget + 1000)
-    nc = critic_n_params(s.critic_hidden, ds, da)
-    scratch = (4 * sum(spec.hidden) + 4 * sum(s.critic_hidden) + 4 * (ds + da) + 8) * s.batch_size * s.minibatches * 4
-    return cap * (2 * ds + da + 2) * 4 + STREAM_DOUBLES * 8 + 4 * (n + 2 * nc) * 4 + scratch
+    scratch = (4 * sum(spec.hidden) + 4 * sum(s.critic_hidden) + 4 * (ds + da) + 8) * s.batch_size * s.minibatches
+    return offpolicy_memory(spec, STREAM_DOUBLES, 4 * (n + 2 * critic_n_params(s.critic_hidden, ds, da)) + scratch)
 
 
 def td3_cost(spec: TrainSpec) -> float:
