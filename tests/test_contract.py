@@ -21,9 +21,10 @@ import dataclasses
 
 import numpy as np
 import pytest
+import torch
 import toy_offpolicy  # (registers toy_offpolicy)
 import toy_strategy  # (registers toy_strategy)
-from twins import assert_same_to_rounding
+from twins import assert_same_state, assert_same_to_rounding, fill, twins
 
 from acvsdps.algos.offpolicy import OffPolicy
 from acvsdps.algos.search import Search
@@ -80,9 +81,34 @@ def _tests(algo: str) -> int:
 def test_the_registry_holds_both_families_and_the_toys():
     assert {"ddpg", "toy_offpolicy"} <= {a for a in ALGOS if _family(a) == "offpolicy"}
     assert {"cmaes", "toy_strategy"} <= {a for a in ALGOS if _family(a) == "search"}
-    assert ("toy_offpolicy", "numba") not in CASES and ("toy_offpolicy", "torch") in CASES  # the engines it has
-    with pytest.raises(ConfigError, match="ToyOffPolicy has no numba engine: choose torch"):
-        make_spec("toy_offpolicy", engine="numba")
+    assert ("toy_offpolicy", "numba") in CASES and ("toy_offpolicy", "torch") in CASES  # both its engines run the contract
+
+
+def test_an_engine_an_algorithm_lacks_is_refused():
+    """A plug-in may have one engine only (its entry's ``engines``): the other is refused in one line."""
+    algorithms.unregister("toy_offpolicy")
+    algorithms.register(dataclasses.replace(toy_offpolicy.TOY_OFFPOLICY, engines=("torch",)))
+    try:
+        with pytest.raises(ConfigError, match="ToyOffPolicy has no numba engine: choose torch"):
+            make_spec("toy_offpolicy", engine="numba")
+    finally:
+        algorithms.unregister("toy_offpolicy")
+        algorithms.register(toy_offpolicy.TOY_OFFPOLICY)
+
+
+def test_the_toys_numba_kernel_equals_its_autograd_update():
+    """The plug-in's two forms of one update (its kernel composed of the blocks, its torch engine's autograd ``train()``)
+    on the same replay rows and streams: after each step's 2 updates every array of the learners' state agrees to float32
+    rounding; the hard copies of the targets happen after updates 3 and 6 only."""
+    fast, readable = agents = twins(toy_offpolicy.HardTargetDDPG, "toy_offpolicy", seeds="0-2", budget=1000, minibatches=2, target_every=3)
+    fill(agents)
+    for step in range(3):
+        for agent in agents:
+            agent.train_step()
+        assert fast.updates == readable.updates == 2 * (step + 1)
+        assert_same_state(fast, readable)
+        copied = [torch.equal(a.actor_target, a.actor_theta) and torch.equal(a.critic_target, a.critic_theta) for a in agents]
+        assert copied == [step == 2] * 2  # after update 4 the networks moved on from the copy at 3; at 6 they were copied
 
 
 @pytest.mark.parametrize("algo", ALGOS)
