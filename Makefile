@@ -72,10 +72,11 @@ test-slow: $(VENV)/.test-extra compile
 
 # The real thing, smaller: the paper's whole grid (DDPG 1 and 4 minibatches, CMA-ES; 51 and 281 parameters)
 # at the paper's budgets (DDPG 200,000 interactions, CMA-ES 200 generations) on DEMO_SEEDS seeds (5: the
-# fewest the report tests the paper's claims on); ends in a report.  About 4 minutes on 2 cores from a fresh
-# clone, set-up and the first compilation of the kernels included.  Re-running resumes.
+# fewest the report tests the paper's claims on); ends in a report.  Jobs of at most 3 seeds keep both cores busy
+# to the end (the DDPG x4 20x10 job of 5 seeds alone took 4.7 of the sweep's 5.5 minutes).  About 7 minutes on
+# 2 cores from a fresh clone, set-up and the first compilation of the kernels included.  Re-running resumes.
 demo: setup
-	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds $(DEMO_SEEDS) --out $(DEMO)/runs
+	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds $(DEMO_SEEDS) --seeds-per-job 3 --out $(DEMO)/runs
 	$(ACV) report $(DEMO)/runs --out $(DEMO)/report
 	@echo "Report: $(DEMO)/report/report.md and $(DEMO)/report/report.html"
 
