@@ -92,6 +92,33 @@ def squashed_sample(M, LSR, EPS, LS, SIG, U, A, LOGP, da, N, lo, hi):
 
 
 @njit(cache=True, error_model="numpy")
+def policy_grad(th_a, th_h, Ta, S, Za, Ha, Da, Q1, Q2, DQA1, DQA2, API, LSR, SIG, E1, DM, DLS, ga, gh, alpha, h, rh, N, lo, hi):
+    """The gradients ``ga`` (the controller) and ``gh`` (the log-std head on its last hidden layer, rows ``rh..rh+h``)
+    of the policy's loss ``mean_N (alpha log pi(a|s) - min(Q1, Q2)(s, a))`` at the reparameterised ``a = API``, from the
+    critics' values ``Q1``, ``Q2 [N]`` and action gradients ``DQA1``, ``DQA2`` there (the forward pass ``Za``, ``Ha``)."""
+    out, da = Ta.shape[0] - 1, DM.shape[0]
+    inv_n, m_inv_n = F32(1.0 / N), F32(-1.0 / N)
+    a_over_n = alpha * inv_n
+    for j in range(da):
+        for n in range(N):
+            dqa = DQA1[j, n] if Q1[n] <= Q2[n] else DQA2[j, n]  # the smaller critic's (torch.min: the first on a tie)
+            a_jn = API[j, n]
+            # d/du of -Q/N through a = tanh(u), and of alpha logp / N: d logp/du = 2 tanh(u)
+            du = (dqa * m_inv_n) * (ONE - a_jn * a_jn) + a_over_n * (TWO * a_jn)
+            DM[j, n] = du
+            lsr = LSR[j, n]
+            # d/dl: through u = m + e^l eps, and logp's -l; zero where the clip holds it
+            DLS[j, n] = (du * SIG[j, n] * E1[j, n] - a_over_n) if (lsr >= lo and lsr <= hi) else ZERO
+    # the two heads' gradients, then back into the trunk's last hidden layer through both
+    grad_dense(ga, Ta[out, T_W], Ta[out, T_B], Ha, rh, DM, 0, h, da, N)
+    grad_dense(gh, 0, h * da, Ha, rh, DLS, 0, h, da, N)
+    back_dense(th_a, Ta[out, T_W], DM, 0, h, da, Da, rh, N, False)
+    back_dense(th_h, 0, DLS, 0, h, da, Da, rh, N, True)
+    back_act(Da, Za, Ha, rh, h, N, Ta[out - 1, T_ACT])
+    backward(th_a, Ta, S, S, Za, Ha, Da, ga, N, out - 1, np.empty(0, F32), np.empty((0, 0), F32), np.empty(0, F32), np.empty(0, F32), False)
+
+
+@njit(cache=True, error_model="numpy")
 def sac_update(
     actor, head, critic, critic_t, log_alpha, m_a, v_a, m_h, v_h, m_c, v_c, m_al, v_al, t0, n_updates, buffer, idx, eps,
     Ta, Tc, terminal_mask, gamma, tau, target_every, lr_a, lr_c, lr_al, beta1, beta2, adam_eps, ls_lo, ls_hi, target_entropy,
@@ -134,12 +161,11 @@ def sac_update(
     e0, e1 = np.empty(0, f), np.empty((0, 0), f)  # no batch normalization
     gc = np.empty(critic.shape[1], f)
     ga = np.empty(actor.shape[1], f)
-    gh = np.empty(head.shape[1], f)
-    gal = np.empty(1, f)
+    gh, gal = np.empty(head.shape[1], f), np.empty(1, f)
     fgamma, ftau, fte = f(gamma), f(tau), f(target_entropy)
     lo, hi = f(ls_lo), f(ls_hi)
     b1c, fb2, b2c, feps = f(1.0 - beta1), f(beta2), f(1.0 - beta2), f(adam_eps)
-    inv_n, m_inv_n = f(1.0 / N), f(-1.0 / N)
+    inv_n = f(1.0 / N)
     fN = f(N)
     twoNda = 2 * N * da
 
@@ -188,24 +214,7 @@ def sac_update(
             action_grad(th_c1, Tc, Zc, Hc, Dc, DQA1, N)
             forward(th_c2, Tc, S, API, Zc, Hc, N, nc, e0, e0, e1, e0, BN_OFF, ZERO, ZERO)
             action_grad(th_c2, Tc, Zc, Hc, Dc, DQA2, N)
-            a_over_n = alpha * inv_n
-            for j in range(da):
-                for n in range(N):
-                    dqa = DQA1[j, n] if Q1[n] <= Hc[qc, n] else DQA2[j, n]  # the smaller critic's (torch.min: the first on a tie)
-                    a_jn = API[j, n]
-                    # d/du of -Q/N through a = tanh(u), and of alpha logp / N: d logp/du = 2 tanh(u)
-                    du = (dqa * m_inv_n) * (ONE - a_jn * a_jn) + a_over_n * (TWO * a_jn)
-                    DM[j, n] = du
-                    lsr = LSR[j, n]
-                    # d/dl: through u = m + e^l eps, and logp's -l; zero where the clip holds it
-                    DLS[j, n] = (du * SIG[j, n] * E1[j, n] - a_over_n) if (lsr >= lo and lsr <= hi) else ZERO
-            # the two heads' gradients, then back into the trunk's last hidden layer through both
-            grad_dense(ga, Ta[out, T_W], Ta[out, T_B], Ha, rh, DM, 0, h, da, N)
-            grad_dense(gh, 0, h * da, Ha, rh, DLS, 0, h, da, N)
-            back_dense(th_a, Ta[out, T_W], DM, 0, h, da, Da, rh, N, False)
-            back_dense(th_h, 0, DLS, 0, h, da, Da, rh, N, True)
-            back_act(Da, Za, Ha, rh, h, N, Ta[out - 1, T_ACT])
-            backward(th_a, Ta, S, S, Za, Ha, Da, ga, N, out - 1, e0, e1, e0, e0, False)
+            policy_grad(th_a, th_h, Ta, S, Za, Ha, Da, Q1, Hc[qc], DQA1, DQA2, API, LSR, SIG, E1, DM, DLS, ga, gh, alpha, h, rh, N, lo, hi)
             adam(th_a, ga, m_a[l], v_a[l], lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
             adam(th_h, gh, m_h[l], v_h[l], lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
             if (t - 1) % target_every == 0:  # softlearning sac.py: iteration % target_update_interval == 0
