@@ -98,9 +98,7 @@ class TorchHardTarget(TorchLearners):
         """One update of every learner on ``batch [L, N, width]``, each loss summed over the learners."""
         c, actor, critic = self.s, self.actor, self.critic
         s, a, r, s2, goal = split_rows(batch, actor.n_in, actor.n_out)
-        with torch.no_grad():
-            q_next = critic(views(self.critic_target, critic.shapes), s2, actor(views(self.actor_target, actor.shapes), s2, GEMM), GEMM)
-            y = r + c.gamma * (q_next * (1.0 - goal) if c.terminal_mask else q_next)
+        y = self.td_target(s2, r, goal)
         theta = self.critic_theta.detach().requires_grad_()
         self.critic_opt.step(gradient(((critic(views(theta, critic.shapes), s, a, GEMM) - y) ** 2).mean(1).sum(), theta))
         theta = self.actor_theta.detach().requires_grad_()

@@ -12,6 +12,7 @@ from typing import ClassVar
 
 from acvsdps.core.ranges import ACTIVATION, GAMMA, OUTPUT, Check, SettingError, check_ranges, flag, integer, number, one_of, pair, sizes
 from acvsdps.core.registry import Algorithm, Flag, register
+from acvsdps.envs import env_dims
 
 #: ``eval_episodes`` (both families): K test episodes of the current policy (the search distribution's
 #: mean), noise-free, from the fixed starts ``reset(seed=0) .. reset(seed=K-1)``
@@ -90,8 +91,6 @@ def replay_capacity(spec) -> int:
 def offpolicy_memory(spec, streams: int, floats: int) -> int:
     """One off-policy learner's bytes: its replay buffer (:func:`replay_capacity` rows of ``2 obs + act + 2`` float32),
     ``streams`` doubles of lockstep random blocks and ``floats`` float32 of networks, moments and scratch."""
-    from acvsdps.envs import env_dims
-
     ds, da = env_dims(spec.env)
     return replay_capacity(spec) * (2 * ds + da + 2) * 4 + streams * 8 + floats * 4
 
@@ -387,7 +386,7 @@ def search_entry(name: str, display: str, settings: type, backend: str, *, gener
         protocols={"paper": {}, "original": {**SEARCH_ORIGINAL, **(original or {})}},
         default_budget=None,  # the settings' generations
         paper_phase="eval",
-        episodes=SEARCH_EPISODES,
+        episodes=dict(SEARCH_EPISODES),
         # added after runs were published (the controller, and the algorithm's own): left out of the hash at these values
         id_neutral={**CONTROLLER_NEUTRAL, **(id_neutral or {})},
         grid_settings=CONTROLLER_GRID,

@@ -154,10 +154,8 @@ class TorchDDPG(TorchLearners):
         over the learners of each learner's loss, so that each learner's gradient is its own."""
         c, actor, critic = self.s, self.actor, self.critic
         s, a, r, s2, goal = split_rows(batch, actor.n_in, actor.n_out)
-        # the target  y = r + gamma Q'(s', mu'(s'))  (times 1 - goal with the terminal mask)
-        with torch.no_grad():
-            q_next = critic(views(self.critic_target, critic.shapes), s2, actor(views(self.actor_target, actor.shapes), s2, GEMM), GEMM)
-            y = r + c.gamma * (q_next * (1.0 - goal) if c.terminal_mask else q_next)
+        # the target  y = r + gamma Q'(s', mu'(s'))  (times 1 - goal with the terminal mask; TorchLearners.td_target)
+        y = self.td_target(s2, r, goal)
         # critic: mean_N (Q(s, a) - y)^2 + l2 (|W2|^2 + |b2|^2)
         theta = self.critic_theta.detach().requires_grad_()
         params = views(theta, critic.shapes)
