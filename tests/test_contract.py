@@ -268,3 +268,32 @@ def test_the_registry_and_the_analysis_import_no_numerics():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == f"{len(algorithms.BUILTIN)} []", proc.stdout  # every built-in algorithm, no numerics
+
+
+@pytest.mark.parametrize("algo, draw, per", [("td3", "noise", 1), ("sac", "eps", 2)])
+def test_a_kernels_draws_and_indices_of_the_wrong_shape_are_refused_before_it_runs(algo, draw, per):
+    """A numba kernel reads its arrays unchecked: the family's update checks the minibatch indices and each draw
+    (``[L, n_updates * per * N * act_dim]``) first, so a short draw is an error, not numbers read past its end, and
+    the learners' state is left as it was.  The right shapes run."""
+    agent = get_backend(algo)(make_spec(algo, seeds="0-1", budget=1000, batch_size=8))
+    fill([agent])
+    before = {k: v.copy() for k, v in agent.engine.state_arrays().items()}
+    idx = agent.sample_indices(2)  # [2, 2 * 8]
+    good = agent.draws(2 * 8)[draw]
+    assert good.shape == (2, 2 * per * 8)
+    bad = [
+        (dict(idx=idx, draws={draw: good[:, :-1]}), f"{draw} of shape \\(2, {2 * per * 8 - 1}\\)"),
+        (dict(idx=idx, draws={draw: good[:1]}), f"{draw} of shape \\(1, {2 * per * 8}\\)"),
+        (dict(idx=idx, draws={}), "takes the draws"),
+        (dict(idx=idx, draws={draw: good, "extra": good}), "takes the draws"),
+        (dict(idx=idx[:, :15], draws={draw: good}), "minibatch indices of shape \\(2, 15\\)"),
+        (dict(idx=idx[:1], draws={draw: good}), "minibatch indices of shape \\(1, 16\\)"),
+    ]
+    for case, message in bad:
+        with pytest.raises(ValueError, match=message):
+            agent.engine.update(case["idx"], 2, **case["draws"])
+        assert agent.updates == 0
+        for k, v in agent.engine.state_arrays().items():
+            assert np.array_equal(v, before[k]), k
+    agent.engine.update(idx, 2, **{draw: good})
+    assert agent.updates == 2 and any(not np.array_equal(v, before[k]) for k, v in agent.engine.state_arrays().items())

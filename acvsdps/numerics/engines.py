@@ -333,17 +333,31 @@ class NumbaLearners:
     NETWORKS: tuple[str, ...] = ()
     STATE: tuple[str, ...] = ()
     #: The update's kernel (a ``staticmethod``), called by :meth:`update`, and the random draws it takes after the
-    #: minibatch indices (the keywords of :meth:`update`, in the kernel's order, with the dtype it reads them in).
+    #: minibatch indices (the keywords of :meth:`update`, in the kernel's order): for each, the dtype the kernel reads
+    #: it in and how many values it reads per minibatch sample and action dimension (TD3's target noise 1, SAC's
+    #: normals 2: ``[L, n_updates * k * N * act_dim]``).
     KERNEL: Callable | None = None
-    DRAWS: dict[str, type] = {}
+    DRAWS: dict[str, tuple[type, int]] = {}
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None, **draws: np.ndarray) -> None:
         """``n_updates`` updates per learner in one call of :attr:`KERNEL`: ``KERNEL(*STATE, steps, n_updates, buffer,
-        idx, *DRAWS, *_cfg)``; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]`` (the engine's buffer unless given)."""
+        idx, *DRAWS, *_cfg)``; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]`` (the engine's buffer unless given).
+        The shapes are checked here: a kernel reads its arrays unchecked, and a short draw would be read past its end."""
         buf = self.buffer if buffer is None else buffer
-        extra = [np.ascontiguousarray(draws[k], dtype=dtype) for k, dtype in self.DRAWS.items()]
+        idx = np.ascontiguousarray(idx, dtype=np.int64)
+        L = self.actor_theta.shape[0]
+        if n_updates < 1 or idx.ndim != 2 or idx.shape[0] != L or idx.shape[1] % n_updates or idx.shape[1] == 0:
+            raise ValueError(f"minibatch indices of shape {idx.shape} for {n_updates} updates of {L} learners: [L, n_updates * N] wanted")
+        if set(draws) != set(self.DRAWS):
+            raise ValueError(f"{type(self).__name__}'s update takes the draws {sorted(self.DRAWS)}, got {sorted(draws)}")
+        per_update = idx.shape[1] // n_updates * self.actor.n_out
+        extra = [np.ascontiguousarray(draws[k], dtype=dtype) for k, (dtype, _) in self.DRAWS.items()]
+        for (k, (_, per)), x in zip(self.DRAWS.items(), extra):
+            if x.shape != (L, n_updates * per * per_update):
+                raise ValueError(f"{k} of shape {x.shape} for {n_updates} updates of {per_update // self.actor.n_out} samples: "
+                                 f"[{L}, {n_updates * per * per_update}] wanted")  # fmt: skip
         with FTZ:
-            self.KERNEL(*(getattr(self, k) for k in self.STATE), self.steps, n_updates, buf, np.ascontiguousarray(idx, dtype=np.int64), *extra, *self._cfg)
+            self.KERNEL(*(getattr(self, k) for k in self.STATE), self.steps, n_updates, buf, idx, *extra, *self._cfg)
         self.steps += n_updates
 
     def hold(self, settings, actor: Controller, critic, capacity: int, nets: dict[str, torch.Tensor], targets: tuple[str, ...]) -> None:

@@ -31,7 +31,7 @@ NETWORKS = ("actor_theta", "log_std_theta", "critic_theta", "critic_target", "lo
 class NumbaSAC(NumbaLearners):
     """SAC state as numpy arrays, updated by :func:`acvsdps.algos.sac.kernels.sac_update`."""
 
-    NETWORKS, KERNEL, DRAWS = NETWORKS, staticmethod(K.sac_update), {"eps": np.float64}
+    NETWORKS, KERNEL, DRAWS = NETWORKS, staticmethod(K.sac_update), {"eps": (np.float64, 2)}
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, log_std_theta: torch.Tensor,
                  critic_theta: torch.Tensor, capacity: int):  # fmt: skip

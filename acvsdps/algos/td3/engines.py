@@ -21,7 +21,7 @@ NETWORKS = ("actor_theta", "critic1_theta", "critic2_theta", "actor_target", "cr
 class NumbaTD3(NumbaLearners):
     """TD3 state as numpy arrays, updated by :func:`acvsdps.algos.td3.kernels.td3_update`."""
 
-    NETWORKS, KERNEL, DRAWS = NETWORKS, staticmethod(K.td3_update), {"noise": np.float32}
+    NETWORKS, KERNEL, DRAWS = NETWORKS, staticmethod(K.td3_update), {"noise": (np.float32, 1)}
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic1_theta: torch.Tensor,
                  critic2_theta: torch.Tensor, capacity: int):  # fmt: skip
