@@ -233,7 +233,7 @@ def test_checkpoint_holds_every_piece_of_state_and_only_arrays_and_json(tmp_path
         assert all(z[k].dtype != object for k in names)
     meta, arrays = checkpoint.read(f)
     assert meta["seed"] == 1 and meta["config_id"] == spec.config_id() and meta["engine"] == "numba"
-    for k in ddpg_engines.STATE + ("buffer",):
+    for k in ("actor_theta", "critic_theta", "actor_target", "critic_target", "m_a", "v_a", "m_c", "v_c", "buffer"):
         assert f"engine/{k}" in arrays
     assert {"env/p", "env/v", "env/t", "stats/ret", "unread/noise_eps", "unread/replay_u", "unread/batch_u", "unread/warmup_u"} <= set(arrays)
     state = state_tree.unpack(meta["state"], arrays)

@@ -27,11 +27,10 @@ from acvsdps.numerics import kernels as NK
 from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, polyak_, split_rows
 from acvsdps.numerics.nets import Controller, Critic, views
 
-#: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic).
+#: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic); with the Adam
+#: moments of actor and critic (``m_a v_a m_c v_c``, :meth:`NumbaLearners.moments`) the learner's state but the
+#: replay buffer and the update count.
 NETWORKS = ("actor_theta", "critic_theta", "actor_target", "critic_target")
-#: Everything of a DDPG engine's learner state but the replay buffer and the Adam step count:
-#: the networks and the Adam moments (first m, second v) of actor and critic.
-STATE = NETWORKS + ("m_a", "v_a", "m_c", "v_c")
 #: ``batch_norm=true`` (numba engine): the normalisation's state, each ``[L, 2U]`` (``U`` normalised units of the
 #: network: actor ``obs + h1 + h2``, critic ``obs + c1``), in the engine's ``extra_state`` (checkpointed with the
 #: rest): ``bn_*`` ``[gamma | beta]`` and their targets ``bn_*_t``, their Adam moments ``m_bn_*``, ``v_bn_*``,
@@ -46,7 +45,7 @@ BN_MOMENTUM = 0.1
 class NumbaDDPG(NumbaLearners):
     """DDPG state as numpy arrays, updated by :func:`acvsdps.algos.ddpg.kernels.ddpg_update`."""
 
-    NETWORKS, STATE = NETWORKS, STATE
+    NETWORKS = NETWORKS
 
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic_theta: torch.Tensor, capacity: int):
         self.hold(settings, actor, critic, capacity, {"actor": actor_theta, "critic": critic_theta}, targets=("actor", "critic"))
@@ -132,7 +131,7 @@ class NumbaDDPG(NumbaLearners):
         self.steps += n_updates
 
     def state_arrays(self) -> dict[str, np.ndarray]:
-        return {**{k: getattr(self, k) for k in STATE}, **self.extra_state}
+        return {**super().state_arrays(), **self.extra_state}
 
 
 class TorchDDPG(TorchLearners):
