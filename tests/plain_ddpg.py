@@ -1,7 +1,7 @@
 """DDPG's update written with plain ``torch.nn`` modules, autograd and ``torch.optim`` for one learner: the reference
-of the DDPG variants that the torch engine does not run (batch normalization, ``tests/test_batch_norm.py``; the actor
-improved by CEM, ``tests/test_actor_search.py``; CMA-ES's critic ranking, ``tests/test_critic_rank.py``).  DDPG itself
-is checked against its torch engine's autograd update (``tests/test_ddpg.py``, :mod:`twins`)."""
+of the DDPG variants that the torch engine does not run (the actor improved by CEM, ``tests/test_actor_search.py``;
+CMA-ES's critic ranking, ``tests/test_critic_rank.py``).  DDPG itself, with batch normalization too, is checked
+against its torch engine's autograd update (``tests/test_ddpg.py``, ``tests/test_batch_norm.py``, :mod:`twins`)."""
 
 from __future__ import annotations
 
@@ -58,48 +58,6 @@ def ref_critic(params, act, n_state: int = 2, n_action: int = 1) -> RefCritic:
         critic.la.weight.copy_(Wa.T)
         critic.l3.weight.copy_(W3.T), critic.l3.bias.copy_(b3[0])
     return critic
-
-
-def reference_update(actor, critic, actor_t, critic_t, opt_a, opt_c, batch, cfg):
-    """The textbook DDPG update of spec §3, one learner, written with autograd.  With batch normalization
-    (``tests/test_batch_norm.py``'s modules) the modes are rllab's: the targets, and the critic inside the actor
-    step, in inference mode; the soft update moves the running statistics too (both no-ops without it)."""
-    ds, da = actor.l1.in_features, actor.l3.out_features
-    s, a, r = batch[:, 0:ds], batch[:, ds : ds + da], batch[:, ds + da : ds + da + 1]
-    s2, d = batch[:, ds + da + 1 : 2 * ds + da + 1], batch[:, 2 * ds + da + 1 :]
-    actor_t.eval(), critic_t.eval()
-    with torch.no_grad():
-        q2 = critic_t(s2, actor_t(s2))
-        if cfg.terminal_mask:
-            q2 = q2 * (1 - d)
-        y = r + cfg.gamma * q2
-    loss = ((critic(s, a) - y) ** 2).mean() + cfg.critic_l2 * (critic.l2.weight.pow(2).sum() + critic.l2.bias.pow(2).sum())
-    opt_c.zero_grad()
-    loss.backward()
-    opt_c.step()
-    opt_a.zero_grad()
-    a_pi = actor(s)
-    critic.eval()
-    q = critic(s, a_pi)
-    critic.train()
-    if cfg.inverting_gradients:
-        (g,) = torch.autograd.grad(q.sum(), a_pi, retain_graph=True)
-        lo, hi = cfg.invert_bounds
-        g = torch.where(g > 0, g * (hi - a_pi.detach()) / (hi - lo), g * (a_pi.detach() - lo) / (hi - lo))
-        a_pi.backward(-g / len(s))
-    else:
-        (-q.mean()).backward()
-    opt_a.step()
-    with torch.no_grad():
-        for net, tgt in ((actor, actor_t), (critic, critic_t)):
-            for p, pt in zip(soft_updated(net), soft_updated(tgt)):
-                pt.mul_(1 - cfg.tau).add_(cfg.tau * p)
-
-
-def soft_updated(net: nn.Module) -> list[torch.Tensor]:
-    """What a target follows: every parameter, and the running statistics of a batch normalization (its float
-    buffers: rllab's soft update covers every value of the network; none without batch normalization)."""
-    return [*net.parameters(), *(b for b in net.buffers() if b.is_floating_point())]
 
 
 def flat_ref(actor, critic):

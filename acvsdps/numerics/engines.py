@@ -464,13 +464,14 @@ class TorchLearners:
             for k, batch in enumerate(minibatches(self, idx, n_updates, buffer)):
                 self.train(batch, **{name: d[:, k] for name, d in parts.items()})
 
-    def td_target(self, s2: torch.Tensor, r: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+    def td_target(self, s2: torch.Tensor, r: torch.Tensor, goal: torch.Tensor, actor_norm=None, critic_norm=None) -> torch.Tensor:
         """DDPG's target ``y = r + gamma Q'(s', mu'(s'))`` (times ``1 - goal`` with the terminal mask) through the target
-        actor and critic (``actor_target``, ``critic_target``), without gradient: the numba engine's
-        :func:`acvsdps.numerics.blocks.td_target`."""
+        actor and critic (``actor_target``, ``critic_target``; their batch normalizations, in inference mode, when
+        given), without gradient: the numba engine's :func:`acvsdps.numerics.blocks.td_target`."""
         c, actor, critic = self.s, self.actor, self.critic
         with torch.no_grad():
-            q_next = critic(views(self.critic_target, critic.shapes), s2, actor(views(self.actor_target, actor.shapes), s2, GEMM), GEMM)
+            a2 = actor(views(self.actor_target, actor.shapes), s2, GEMM, actor_norm)
+            q_next = critic(views(self.critic_target, critic.shapes), s2, a2, GEMM, critic_norm)
             return r + c.gamma * (q_next * (1.0 - goal) if c.terminal_mask else q_next)
 
     def act(self, obs: np.ndarray) -> np.ndarray:

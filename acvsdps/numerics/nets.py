@@ -108,6 +108,35 @@ def gemm(x: torch.Tensor, W: torch.Tensor, b: torch.Tensor | None = None) -> tor
     return torch.bmm(x, W) if b is None else torch.baddbmm(b, x, W)
 
 
+class Norm:
+    """Batch normalization of one network on the torch engine (Ioffe & Szegedy 2015), for every learner: ``bn [L, 2U]``
+    its ``[gamma | beta]`` and ``st [L, 2U]`` its running ``[mean | var]`` over its ``U`` normalised units (the input's,
+    then each normalised layer's, in order: the numba engine's layout, :func:`acvsdps.numerics.kernels.table_units`).
+    ``train``: the minibatch's mean and biased variance normalise, and the running statistics move in place towards
+    its mean and unbiased variance (``r <- (1 - m) r + m x``); else the running statistics normalise.  ``layers``: how
+    many of the network's first layers are normalised (its table's).  Each call is ``torch.nn.functional.batch_norm``
+    (what ``torch.nn.BatchNorm1d`` runs, and its fused backward pass: the numba engine's formula) over the learners'
+    units side by side as channels."""
+
+    def __init__(self, bn: torch.Tensor, st: torch.Tensor, layers: int, train: bool, eps: float, momentum: float):
+        self.bn, self.st, self.layers, self.train, self.eps, self.momentum = bn, st, int(layers), bool(train), eps, momentum
+        self.U = st.shape[1] // 2
+
+    def __call__(self, x: torch.Tensor, u0: int) -> torch.Tensor:
+        """``x [L, N, w]`` (units ``u0..u0+w``) normalised."""
+        L, N, w = x.shape
+        U = self.U
+        mean, var = self.st[:, u0 : u0 + w], self.st[:, U + u0 : U + u0 + w]
+        rm, rv = mean.reshape(-1).clone(), var.reshape(-1).clone()  # [L w] channels, contiguous (batch_norm moves them in place)
+        y = torch.nn.functional.batch_norm(x.transpose(0, 1).reshape(N, L * w), rm, rv, self.bn[:, u0 : u0 + w].reshape(-1),
+                                           self.bn[:, U + u0 : U + u0 + w].reshape(-1), self.train, self.momentum, self.eps)  # fmt: skip
+        if self.train:
+            with torch.no_grad():
+                mean.copy_(rm.view(L, w))
+                var.copy_(rv.view(L, w))
+        return y.view(N, L, w).transpose(0, 1)
+
+
 def views(theta: torch.Tensor, shapes: list[tuple[int, int]]) -> list[torch.Tensor]:
     """Views ``[L, *shape]`` into a flat ``[L, P]`` parameter tensor, laid out one after another."""
     out, k = [], 0
@@ -170,19 +199,24 @@ class Controller:
             parts.append(_uniform(gen, (o,), bound))
         return torch.cat(parts)
 
-    def forward(self, params: list[torch.Tensor], x: torch.Tensor, products: str = "fixed") -> torch.Tensor:
+    def forward(self, params: list[torch.Tensor], x: torch.Tensor, products: str = "fixed", norm: Norm | None = None) -> torch.Tensor:
         """``x [L, N, n_in] -> action [L, N, n_out]``; ``products``: ``"fixed"``, every layer a fixed-order sum
         (:func:`affine`: a learner's numbers independent of the batch, the CPU and the device), or ``"gemm"``
-        (:func:`gemm`: the torch engine's update)."""
+        (:func:`gemm`: the torch engine's update); ``norm``: batch normalization of the input and of the hidden
+        layers' pre-activations (the torch engine's ``batch_norm=true``)."""
         dense = gemm if products == "gemm" else affine
-        return ACTIVATIONS[self.acts[-1]](dense(self.trunk(params, x, products), params[-2], params[-1]))
+        return ACTIVATIONS[self.acts[-1]](dense(self.trunk(params, x, products, norm), params[-2], params[-1]))
 
-    def trunk(self, params: list[torch.Tensor], x: torch.Tensor, products: str = "fixed") -> torch.Tensor:
-        """The last hidden layer's activations ``[L, N, h]`` (SAC's log-std head reads them); ``products`` as
+    def trunk(self, params: list[torch.Tensor], x: torch.Tensor, products: str = "fixed", norm: Norm | None = None) -> torch.Tensor:
+        """The last hidden layer's activations ``[L, N, h]`` (SAC's log-std head reads them); ``products``, ``norm`` as
         :meth:`forward`'s."""
-        h, dense = x, (gemm if products == "gemm" else affine)
-        for W, b, act in zip(params[0:-2:2], params[1:-2:2], self.acts[:-1]):
-            h = ACTIVATIONS[act](dense(h, W, b))
+        h, dense = (x if norm is None else norm(x, 0)), (gemm if products == "gemm" else affine)
+        u = self.n_in
+        for l, (W, b, act) in enumerate(zip(params[0:-2:2], params[1:-2:2], self.acts[:-1])):
+            z = dense(h, W, b)
+            if norm is not None and l < norm.layers:
+                z, u = norm(z, u), u + z.shape[-1]
+            h = ACTIVATIONS[act](z)
         return h
 
     __call__ = forward
@@ -303,9 +337,10 @@ class Critic:
             per.append(blocks)
         return [torch.stack([p[k] for p in per]).contiguous() for k in range(len(per[0]))]
 
-    def forward(self, params: list[torch.Tensor], s: torch.Tensor, a: torch.Tensor, products: str = "fixed") -> torch.Tensor:
-        """``s [L, N, n_state], a [L, N, n_action] -> Q [L, N, 1]``; ``products`` as :meth:`Controller.forward`'s."""
-        h, k = s, 0
+    def forward(self, params: list[torch.Tensor], s: torch.Tensor, a: torch.Tensor, products: str = "fixed", norm: Norm | None = None) -> torch.Tensor:
+        """``s [L, N, n_state], a [L, N, n_action] -> Q [L, N, 1]``; ``products`` as :meth:`Controller.forward`'s;
+        ``norm``: batch normalization of the state and of the layers before the action joins."""
+        h, k, u = (s if norm is None else norm(s, 0)), 0, self.n_state
         dense, product = (gemm, gemm) if products == "gemm" else (affine, contract)
         for l, act in enumerate(self.acts):
             W = params[k]
@@ -315,6 +350,8 @@ class Critic:
             else:
                 z = dense(h, W, params[k + 1])
                 k += 2
+            if norm is not None and l < norm.layers:
+                z, u = norm(z, u), u + z.shape[-1]
             h = ACTIVATIONS[act](z)
         return h
 

@@ -40,8 +40,6 @@ class DDPG(OffPolicy):
         s, spec = self.s, self.spec
         self.actor = Controller(spec.hidden, s.activation, s.actor_output, n_obs, n_act)
         self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act, s.critic_action)
-        if s.batch_norm and spec.engine != "numba":
-            raise ConfigError("batch_norm=true runs on the numba engine (--engine numba)")
         gens = [rngs.torch_generator(seed, "init") for seed in self.seeds]
         # actor first, then critic, from each seed's init stream; each network is one flat [L, P] tensor
         actor_theta = flatten(self.actor.init(gens))

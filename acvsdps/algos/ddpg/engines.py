@@ -12,7 +12,8 @@ the moments are kept, zeros, so that the state and the checkpoints have one layo
     torch tensors with a leading learner dimension, updated by autograd (:meth:`TorchDDPG.train`: the losses,
     their gradients, the optimiser steps, as Stable-Baselines3's ``train()``), the layers batched matrix products
     over the learners (:func:`acvsdps.numerics.nets.gemm`): the update's readable form, which the tests check the
-    numba kernel against.  No batch normalization and no ``actor_update=cem`` (refused).
+    numba kernel against; with ``batch_norm=true`` its networks normalised (:class:`acvsdps.numerics.nets.Norm`) and
+    the policy the folded actors, as the numba engine's.  No ``actor_update=cem`` (refused).
 
 Both hold the networks in the same flat ``[learners, parameters]`` float32 layout (:func:`acvsdps.numerics.nets.views`).
 """
@@ -24,14 +25,14 @@ import torch
 
 from acvsdps.algos.ddpg import kernels as K
 from acvsdps.numerics import kernels as NK
-from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, gradient, minibatches, polyak_, split_rows
-from acvsdps.numerics.nets import Controller, Critic, views
+from acvsdps.numerics.engines import FTZ, GEMM, NumbaLearners, NumbaPolicy, TorchLearners, TorchPolicy, gradient, minibatches, optimiser, polyak_, split_rows
+from acvsdps.numerics.nets import Controller, Critic, Norm, views
 
 #: The flat ``[L, P]`` networks every DDPG engine holds (current and target actor and critic); with the Adam
 #: moments of actor and critic (``m_a v_a m_c v_c``, :meth:`NumbaLearners.moments`) the learner's state but the
 #: replay buffer and the update count.
 NETWORKS = ("actor_theta", "critic_theta", "actor_target", "critic_target")
-#: ``batch_norm=true`` (numba engine): the normalisation's state, each ``[L, 2U]`` (``U`` normalised units of the
+#: ``batch_norm=true`` (both engines): the normalisation's state, each ``[L, 2U]`` (``U`` normalised units of the
 #: network: actor ``obs + h1 + h2``, critic ``obs + c1``), in the engine's ``extra_state`` (checkpointed with the
 #: rest): ``bn_*`` ``[gamma | beta]`` and their targets ``bn_*_t``, their Adam moments ``m_bn_*``, ``v_bn_*``,
 #: and the running statistics ``st_*`` ``[mean | var]`` and the targets' ``st_*_t``.
@@ -40,6 +41,37 @@ BN_STATE = ("bn_a", "bn_c", "bn_a_t", "bn_c_t", "st_a", "st_c", "st_a_t", "st_c_
 #: statistics' weight of each minibatch, ``r <- (1 - m) r + m x``), which lasagne's (rllab's) alpha = 0.1 shares.
 BN_EPS = 1e-5
 BN_MOMENTUM = 0.1
+
+
+def batch_norm_state(actor_table: np.ndarray, critic_table: np.ndarray, *thetas) -> dict[str, np.ndarray]:
+    """``batch_norm=true``'s initial state (:data:`BN_STATE`, numpy, both engines): gammas 1, betas 0, running means 0
+    and variances 1 (torch.nn.BatchNorm1d's and lasagne's initial values), the targets' copies, the moments zeros.
+    The normalised layers' biases in ``thetas`` (the actor, its target, the critic, its target: ``[L, P]``, numpy or
+    torch) are set to zero, where the update holds them: beta replaces them (Ioffe & Szegedy 2015 section 3.2,
+    lasagne's ``batch_norm`` removes them)."""
+    L = thetas[0].shape[0]
+    x = {}
+    for (net, t), pair in zip((("a", actor_table), ("c", critic_table)), (thetas[:2], thetas[2:])):
+        for theta in pair:
+            for row in t[t[:, NK.T_BN] == 1]:
+                theta[:, row[NK.T_B] : row[NK.T_B] + row[NK.T_OUT]] = 0.0
+        U = NK.table_units(t)
+        ones_zeros = np.concatenate([np.ones((L, U), np.float32), np.zeros((L, U), np.float32)], axis=1)
+        x[f"bn_{net}"], x[f"bn_{net}_t"] = ones_zeros.copy(), ones_zeros.copy()
+        x[f"st_{net}"], x[f"st_{net}_t"] = ones_zeros[:, ::-1].copy(), ones_zeros[:, ::-1].copy()  # [mean 0 | var 1]
+        x[f"m_bn_{net}"], x[f"v_bn_{net}"] = np.zeros((L, 2 * U), np.float32), np.zeros((L, 2 * U), np.float32)
+    return {k: x[k] for k in BN_STATE}
+
+
+def held_at_zero(table: np.ndarray, n_params: int) -> tuple[np.ndarray, np.ndarray]:
+    """``batch_norm=true``: the entries of a network's flat vector ``[P]`` (its normalised layers' biases) and of its
+    ``[gamma | beta]`` (the input's betas: the next layer's normalization removes any shift of the input) that the
+    update holds at zero (their gradients written 0), as boolean masks."""
+    flat, bn = np.zeros(n_params, bool), np.zeros(2 * NK.table_units(table), bool)
+    for row in table[table[:, NK.T_BN] == 1]:
+        flat[row[NK.T_B] : row[NK.T_B] + row[NK.T_OUT]] = True
+    bn[bn.shape[0] // 2 : bn.shape[0] // 2 + table[0, NK.T_IN]] = True
+    return flat, bn
 
 
 class NumbaDDPG(NumbaLearners):
@@ -69,24 +101,11 @@ class NumbaDDPG(NumbaLearners):
             self._init_batch_norm()
 
     def _init_batch_norm(self) -> None:
-        """``batch_norm=true``: gammas 1, betas 0, running means 0 and variances 1 (torch.nn.BatchNorm1d's and
-        lasagne's initial values), the targets copies, the moments zeros; the normalised layers' biases (the actor's
-        hidden layers', the critic's before the action joins) set to zero and held there (beta replaces them: Ioffe &
-        Szegedy 2015 section 3.2, lasagne's ``batch_norm`` removes them).  The policy acts as the folded controller
-        (:meth:`controller_theta`)."""
-        L = self.actor_theta.shape[0]
-        x = self.extra_state
-        nets = (("a", self.actor_table, (self.actor_theta, self.actor_target)), ("c", self.critic_table, (self.critic_theta, self.critic_target)))
-        for net, t, thetas in nets:
-            for theta in thetas:
-                for row in t[t[:, NK.T_BN] == 1]:
-                    theta[:, row[NK.T_B] : row[NK.T_B] + row[NK.T_OUT]] = 0.0
-            U = NK.table_units(t)
-            ones_zeros = np.concatenate([np.ones((L, U), np.float32), np.zeros((L, U), np.float32)], axis=1)
-            x[f"bn_{net}"], x[f"bn_{net}_t"] = ones_zeros.copy(), ones_zeros.copy()
-            x[f"st_{net}"], x[f"st_{net}_t"] = ones_zeros[:, ::-1].copy(), ones_zeros[:, ::-1].copy()  # [mean 0 | var 1]
-            x[f"m_bn_{net}"], x[f"v_bn_{net}"] = np.zeros((L, 2 * U), np.float32), np.zeros((L, 2 * U), np.float32)
-        self._bn_args = tuple(x[k] for k in BN_STATE)  # in ddpg_update's order
+        """``batch_norm=true``: :func:`batch_norm_state` (the normalised layers' biases zeroed, held there by the
+        kernel); the policy acts as the folded controller (:meth:`controller_theta`)."""
+        self.extra_state = batch_norm_state(self.actor_table, self.critic_table, self.actor_theta, self.actor_target, self.critic_theta,
+                                            self.critic_target)  # fmt: skip
+        self._bn_args = tuple(self.extra_state[k] for k in BN_STATE)  # in ddpg_update's order
         self._folded = np.empty_like(self.actor_theta)
         self._bn_policy = NumbaPolicy(self.actor, self._folded)  # shares memory with the folded controllers
 
@@ -142,6 +161,26 @@ class TorchDDPG(TorchLearners):
     def __init__(self, settings, actor: Controller, critic: Critic, actor_theta: torch.Tensor, critic_theta: torch.Tensor, capacity: int, device: str = "cpu"):
         self.hold(settings, actor, critic, device, capacity, {"actor": actor_theta, "critic": critic_theta}, targets=("actor", "critic"))
         self.optimisers(a=("actor", settings.actor_lr), c=("critic", settings.critic_lr))
+        self.batch_norm = bool(getattr(settings, "batch_norm", False))
+        #: ``batch_norm=true``: :data:`BN_STATE`'s tensors but the moments (the optimisers ``bn_a``, ``bn_c`` hold those)
+        self.bn: dict[str, torch.Tensor] = {}
+        if self.batch_norm:
+            self.actor_table, self.critic_table = actor.table(True), critic.table(True)
+            init = batch_norm_state(self.actor_table, self.critic_table, self.actor_theta, self.actor_target, self.critic_theta, self.critic_target)
+            self.bn = {k: torch.from_numpy(v).to(self.device) for k, v in init.items() if not k.startswith(("m_", "v_"))}
+            self.opts["bn_a"] = optimiser(settings, self.bn["bn_a"], settings.actor_lr)
+            self.opts["bn_c"] = optimiser(settings, self.bn["bn_c"], settings.critic_lr)
+            masks = [held_at_zero(self.actor_table, actor.n_params), held_at_zero(self.critic_table, critic.n_params)]
+            self.zero = [[torch.from_numpy(m).to(self.device) for m in pair] for pair in masks]  # [actor, critic] x [flat, bn]
+
+    def norm(self, net: str, target: bool, train: bool) -> Norm | None:
+        """The batch normalization of network ``net`` (``"a"``, ``"c"``; its target's with ``target``), in training or
+        inference mode (None without ``batch_norm``)."""
+        if not self.batch_norm:
+            return None
+        t = "_t" if target else ""
+        layers = len(self.actor.hidden) if net == "a" else self.critic.join
+        return Norm(self.bn[f"bn_{net}{t}"], self.bn[f"st_{net}{t}"], layers, train, BN_EPS, BN_MOMENTUM)
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None) -> None:
         with FTZ:
@@ -150,29 +189,83 @@ class TorchDDPG(TorchLearners):
 
     def train(self, batch: torch.Tensor) -> None:
         """One DDPG update of every learner on its minibatch ``batch [L, N, width]`` (spec §3).  Each loss is the sum
-        over the learners of each learner's loss, so that each learner's gradient is its own."""
+        over the learners of each learner's loss, so that each learner's gradient is its own.  With ``batch_norm``
+        (Lillicrap et al. 2016 section 7): the targets in inference mode, the critic learning in training mode, the
+        actor learning in training mode through the updated critic in inference mode; the gammas and betas stepped by
+        their network's optimiser, the normalised layers' biases and the inputs' betas held at zero."""
         c, actor, critic = self.s, self.actor, self.critic
         s, a, r, s2, goal = split_rows(batch, actor.n_in, actor.n_out)
         # the target  y = r + gamma Q'(s', mu'(s'))  (times 1 - goal with the terminal mask; TorchLearners.td_target)
-        y = self.td_target(s2, r, goal)
+        y = self.td_target(s2, r, goal, self.norm("a", True, False), self.norm("c", True, False))
         # critic: mean_N (Q(s, a) - y)^2 + l2 (|W2|^2 + |b2|^2)
-        theta = self.critic_theta.detach().requires_grad_()
+        theta, gb = self._learning("critic", "c")
         params = views(theta, critic.shapes)
         W2, b2 = (params[k] for k in critic.penalised)
-        loss = ((critic(params, s, a, GEMM) - y) ** 2).mean(1).sum() + c.critic_l2 * (W2.square().sum() + b2.square().sum())
-        self.critic_opt.step(gradient(loss, theta))
+        q = critic(params, s, a, GEMM, self._learning_norm("c", gb))
+        loss = ((q - y) ** 2).mean(1).sum() + c.critic_l2 * (W2.square().sum() + b2.square().sum())
+        self._step("c", torch.autograd.grad(loss, [theta] + ([gb] if self.batch_norm else [])))
         # actor: ascend mean_N Q(s, mu(s)) through the updated critic (the deterministic policy gradient)
-        theta = self.actor_theta.detach().requires_grad_()
-        a_pi = actor(views(theta, actor.shapes), s, GEMM)
-        q = critic(views(self.critic_theta, critic.shapes), s, a_pi, GEMM)
+        theta, gb = self._learning("actor", "a")
+        a_pi = actor(views(theta, actor.shapes), s, GEMM, self._learning_norm("a", gb))
+        q = critic(views(self.critic_theta, critic.shapes), s, a_pi, GEMM, self.norm("c", False, False))
+        wrt = [theta] + ([gb] if self.batch_norm else [])
         if c.inverting_gradients:  # Hausknecht & Stone: dQ/da scaled by the room left towards the bound it pushes to
             dq_da = gradient(q.sum(), a_pi, retain_graph=True)
             lo, hi = c.invert_bounds
             room = torch.where(dq_da > 0, (hi - a_pi.detach()) / (hi - lo), (a_pi.detach() - lo) / (hi - lo))
-            g = gradient(a_pi, theta, grad_outputs=dq_da * room * (-1.0 / s.shape[1]))
+            grads = torch.autograd.grad(a_pi, wrt, grad_outputs=dq_da * room * (-1.0 / s.shape[1]))
         else:
-            g = gradient(-q.mean(1).sum(), theta)
-        self.actor_opt.step(g)
-        # theta' <- (1 - tau) theta' + tau theta, for both targets
+            grads = torch.autograd.grad(-q.mean(1).sum(), wrt)
+        self._step("a", grads)
+        # theta' <- (1 - tau) theta' + tau theta, for both targets (and their normalizations' gammas, betas, statistics)
         polyak_(self.actor_target, self.actor_theta, c.tau)
         polyak_(self.critic_target, self.critic_theta, c.tau)
+        for k in ("bn_a", "st_a", "bn_c", "st_c") if self.batch_norm else ():
+            polyak_(self.bn[f"{k}_t"], self.bn[k], c.tau)
+
+    def _learning(self, name: str, net: str) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The flat network ``name`` and (with ``batch_norm``) its gammas and betas, as leaves to differentiate."""
+        gb = self.bn[f"bn_{net}"].detach().requires_grad_() if self.batch_norm else None
+        return getattr(self, f"{name}_theta").detach().requires_grad_(), gb
+
+    def _learning_norm(self, net: str, gb: torch.Tensor | None) -> Norm | None:
+        """Network ``net``'s normalization in training mode on the learnt gammas and betas ``gb`` (its running
+        statistics moved)."""
+        norm = self.norm(net, False, True)
+        if norm is not None:
+            norm.bn = gb
+        return norm
+
+    def _step(self, net: str, grads) -> None:
+        """The optimiser steps of network ``net`` (``"a"``, ``"c"``) on its gradients (flat, then ``[gamma | beta]``)."""
+        if self.batch_norm:
+            for g, mask in zip(grads, self.zero[0 if net == "a" else 1]):
+                g[:, mask] = 0.0
+            self.opts[f"bn_{net}"].step(grads[1])
+        self.opts[net].step(grads[0])
+
+    # -- with batch normalization: the folded controllers act, and the normalization's state is the learners' too
+    def controller_theta(self) -> np.ndarray:
+        """``[L, P]`` float32 (numpy, internal layout): the controllers the learners act with, as
+        :meth:`NumbaDDPG.controller_theta` (with ``batch_norm``, folded afresh from the current state)."""
+        theta = self.actor_theta.detach().cpu().numpy()
+        if not self.batch_norm:
+            return theta
+        out = np.empty_like(theta)
+        NK.fold_bn_actor(theta, self.bn["bn_a"].cpu().numpy(), self.bn["st_a"].cpu().numpy(), out, self.actor_table, float(np.float32(BN_EPS)))
+        return out
+
+    @property
+    def policy(self) -> TorchPolicy:
+        """The current actors as a policy (with ``batch_norm``, the folded controllers, refolded now)."""
+        if self.batch_norm:
+            folded = torch.from_numpy(self.controller_theta()).to(self.device)
+            return TorchPolicy(self.actor, views(folded, self.actor.shapes))
+        return self._policy
+
+    @policy.setter
+    def policy(self, value: TorchPolicy) -> None:
+        self._policy = value
+
+    def state_arrays(self) -> dict[str, torch.Tensor]:
+        return {**super().state_arrays(), **self.bn}
