@@ -1,19 +1,16 @@
 """CMA-ES ranked by a critic (issue 20, ``critic_runs``; :mod:`acvsdps.algos.critic_rank`): the critic's update is
-DDPG's critic step towards the search's mean (against torch.nn + autograd + torch.optim.Adam), the candidates'
+DDPG's critic step towards the search's mean (against the torch engine's autograd critic step), the candidates'
 scores are the critic's mean Q(s, mu_x(s)), the candidates run are the critic's best and are told first, the
 transitions recorded are the episodes' steps, and every real interaction is stored and learned from once."""
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import torch
-from plain_ddpg import RefActor, RefCritic, ref_critic
-from test_actor_search import _critic_step
 
 from acvsdps.algos.cmaes.backend import CMAES
 from acvsdps.algos.critic_rank import SCORE_STATES, CriticRanking, ddpg_critic_settings
+from acvsdps.algos.ddpg.engines import TorchDDPG
 from acvsdps.config import make_spec
 from acvsdps.envs.mountaincar import MountainCar
 from acvsdps.numerics import engines
@@ -22,26 +19,23 @@ from acvsdps.numerics.nets import Controller, views
 CONTROLLER = Controller((5, 5), "relu", "tanh")
 
 
-def _ref_critic(ranking: CriticRanking, theta: np.ndarray) -> RefCritic:
-    return ref_critic([p[0] for p in views(torch.from_numpy(theta.copy())[None], ranking.net.shapes)], torch.relu)
+def _readable_critic(rk: CriticRanking, b: int, mean: np.ndarray) -> TorchDDPG:
+    """The torch engine's DDPG learner holding seed ``b``'s critic and the search's mean as its actor (DDPG's paper
+    settings): its ``critic_step`` is the readable form of the ranking's critic update."""
+    d = ddpg_critic_settings()
+    actor = torch.from_numpy(rk._internal(np.asarray(mean)[None]).astype(np.float32))
+    return TorchDDPG(d, CONTROLLER, rk.net, actor, torch.from_numpy(rk.critic[b : b + 1].copy()), capacity=1)
 
 
-def _ref_actor(vec: np.ndarray) -> RefActor:
-    """The controller of a flat vector (the nn.Linear layout: W1, b1, W2, b2, W3, b3, row-major) as a module."""
-    actor = RefActor(5, 5, torch.relu, torch.tanh)
-    v = torch.as_tensor(vec, dtype=torch.float32)
+def _q_of(rk: CriticRanking, critic: np.ndarray, X: np.ndarray, states: torch.Tensor) -> np.ndarray:
+    """mean_m Q(s_m, mu_x(s_m)) of each candidate (flat, nn.Linear layout) under the critic ``critic`` (internal
+    layout): the torch engine's networks (``Controller``, ``Critic``), float32."""
+    actors = CONTROLLER.from_vectors(X)
+    s = states[None].expand(len(X), -1, -1)
+    theta = torch.from_numpy(np.repeat(critic[None], len(X), axis=0))
     with torch.no_grad():
-        i = 0
-        for lin in (actor.l1, actor.l2, actor.l3):
-            for p in (lin.weight, lin.bias):
-                p.copy_(v[i : i + p.numel()].reshape(p.shape))
-                i += p.numel()
-    return actor
-
-
-def _flat_critic(critic: RefCritic) -> torch.Tensor:
-    return torch.cat([critic.l1.weight.T.flatten(), critic.l1.bias, critic.l2.weight.T.flatten(), critic.la.weight.T.flatten(), critic.l2.bias,
-                      critic.l3.weight.T.flatten(), critic.l3.bias]).detach()  # fmt: skip
+        q = rk.net(views(theta, rk.net.shapes), s, CONTROLLER(actors, s, "gemm"), "gemm")
+    return q[:, :, 0].double().mean(1).numpy()
 
 
 def _transitions(gen: torch.Generator, n: int) -> np.ndarray:
@@ -54,9 +48,7 @@ def test_the_critic_learns_as_ddpgs_critic_step_towards_the_searchs_mean():
     rk = CriticRanking([3, 4], CONTROLLER, 0.99, 2, 15)
     d = ddpg_critic_settings()
     b = 1
-    critic = _ref_critic(rk, rk.critic[b])
-    critic_t = copy.deepcopy(critic)
-    opt = torch.optim.Adam(critic.parameters(), lr=d.critic_lr, betas=d.adam_betas, eps=d.adam_eps)
+    readable = _readable_critic(rk, b, np.zeros(CONTROLLER.n_params))
     other = rk.critic[0].copy()
     g = torch.Generator().manual_seed(0)
     stored = np.zeros((0, 7), np.float32)
@@ -68,23 +60,22 @@ def test_the_critic_learns_as_ddpgs_critic_step_towards_the_searchs_mean():
         rk.learn(b, rows, mean)
         stored = np.concatenate([stored, rows])
         idx = twin.integers(0, len(stored), size=(1, T * d.batch_size))[0]
-        actor_t = _ref_actor(mean)
+        readable.actor_target.copy_(torch.from_numpy(rk._internal(mean[None]).astype(np.float32)))
         assert d.gamma == 0.99 and not d.terminal_mask  # the search's discount; DDPG's paper critic: no terminal mask
         for k in range(T):  # DDPG's critic step, its target the mean's action at s'
-            _critic_step(critic, critic_t, actor_t, opt, torch.from_numpy(stored[idx[k * d.batch_size : (k + 1) * d.batch_size]]), d)
-        torch.testing.assert_close(torch.from_numpy(rk.critic[b]), _flat_critic(critic), rtol=1e-5, atol=1e-6)
-        torch.testing.assert_close(torch.from_numpy(rk.critic_t[b]), _flat_critic(critic_t), rtol=1e-5, atol=1e-6)
+            readable.critic_step(torch.from_numpy(stored[idx[k * d.batch_size : (k + 1) * d.batch_size]])[None])
+        torch.testing.assert_close(torch.from_numpy(rk.critic[b]), readable.critic_theta[0], rtol=1e-5, atol=1e-6)
+        torch.testing.assert_close(torch.from_numpy(rk.critic_t[b]), readable.critic_target[0], rtol=1e-5, atol=1e-6)
     assert rk.filled.tolist() == [0, 8] and rk.steps.tolist() == [0, 8]  # one update per stored transition
     np.testing.assert_array_equal(rk.buffers[b][:8], stored)
     np.testing.assert_array_equal(rk.critic[0], other)  # the other seed's critic is its own
 
 
 def _ref_scores(rk: CriticRanking, twin: np.random.Generator, X: np.ndarray, filled: int) -> np.ndarray:
-    """mean_m Q(s_m, mu_x(s_m)) of each candidate over the states the ranking's stream draws next (autograd's modules)."""
+    """mean_m Q(s_m, mu_x(s_m)) of each candidate over the states the ranking's stream draws next (the torch engine's
+    networks)."""
     states = torch.from_numpy(rk.buffers[0][twin.integers(0, filled, size=(1, SCORE_STATES))[0], :2])
-    critic = _ref_critic(rk, rk.critic[0])
-    with torch.no_grad():
-        return np.array([float(critic(states, _ref_actor(x)(states)).double().mean()) for x in X])
+    return _q_of(rk, rk.critic[0], X, states)
 
 
 def test_candidates_are_scored_by_the_critics_mean_q_and_the_best_are_run_and_told_first():

@@ -188,11 +188,18 @@ class TorchDDPG(TorchLearners):
                 self.train(batch)
 
     def train(self, batch: torch.Tensor) -> None:
-        """One DDPG update of every learner on its minibatch ``batch [L, N, width]`` (spec §3).  Each loss is the sum
-        over the learners of each learner's loss, so that each learner's gradient is its own.  With ``batch_norm``
-        (Lillicrap et al. 2016 section 7): the targets in inference mode, the critic learning in training mode, the
-        actor learning in training mode through the updated critic in inference mode; the gammas and betas stepped by
-        their network's optimiser, the normalised layers' biases and the inputs' betas held at zero."""
+        """One DDPG update of every learner on its minibatch ``batch [L, N, width]`` (spec §3): the critic's step, then
+        the actor's through the updated critic.  Each loss is the sum over the learners of each learner's loss, so that
+        each learner's gradient is its own.  With ``batch_norm`` (Lillicrap et al. 2016 section 7): the targets in
+        inference mode, the critic learning in training mode, the actor learning in training mode through the updated
+        critic in inference mode; the gammas and betas stepped by their network's optimiser, the normalised layers'
+        biases and the inputs' betas held at zero."""
+        self.critic_step(batch)
+        self.actor_step(batch)
+
+    def critic_step(self, batch: torch.Tensor) -> None:
+        """The critic's step on ``batch`` and its target's soft update (also the readable form of the critic steps of
+        ``actor_update=cem`` and of CMA-ES's critic ranking, whose target actor is set by their search)."""
         c, actor, critic = self.s, self.actor, self.critic
         s, a, r, s2, goal = split_rows(batch, actor.n_in, actor.n_out)
         # the target  y = r + gamma Q'(s', mu'(s'))  (times 1 - goal with the terminal mask; TorchLearners.td_target)
@@ -204,7 +211,14 @@ class TorchDDPG(TorchLearners):
         q = critic(params, s, a, GEMM, self._learning_norm("c", gb))
         loss = ((q - y) ** 2).mean(1).sum() + c.critic_l2 * (W2.square().sum() + b2.square().sum())
         self._step("c", torch.autograd.grad(loss, [theta] + ([gb] if self.batch_norm else [])))
-        # actor: ascend mean_N Q(s, mu(s)) through the updated critic (the deterministic policy gradient)
+        # theta' <- (1 - tau) theta' + tau theta (and the normalization's gammas, betas and statistics)
+        self._soft_update("critic", "c")
+
+    def actor_step(self, batch: torch.Tensor) -> None:
+        """The actor's step on ``batch``: ascend mean_N Q(s, mu(s)) through the current critic (the deterministic
+        policy gradient), and its target's soft update."""
+        c, actor, critic = self.s, self.actor, self.critic
+        s = split_rows(batch, actor.n_in, actor.n_out)[0]
         theta, gb = self._learning("actor", "a")
         a_pi = actor(views(theta, actor.shapes), s, GEMM, self._learning_norm("a", gb))
         q = critic(views(self.critic_theta, critic.shapes), s, a_pi, GEMM, self.norm("c", False, False))
@@ -217,11 +231,13 @@ class TorchDDPG(TorchLearners):
         else:
             grads = torch.autograd.grad(-q.mean(1).sum(), wrt)
         self._step("a", grads)
-        # theta' <- (1 - tau) theta' + tau theta, for both targets (and their normalizations' gammas, betas, statistics)
-        polyak_(self.actor_target, self.actor_theta, c.tau)
-        polyak_(self.critic_target, self.critic_theta, c.tau)
-        for k in ("bn_a", "st_a", "bn_c", "st_c") if self.batch_norm else ():
-            polyak_(self.bn[f"{k}_t"], self.bn[k], c.tau)
+        self._soft_update("actor", "a")
+
+    def _soft_update(self, name: str, net: str) -> None:
+        """``theta' <- (1 - tau) theta' + tau theta`` for network ``name``'s target (and its normalization's)."""
+        polyak_(getattr(self, f"{name}_target"), getattr(self, f"{name}_theta"), self.s.tau)
+        for k in (f"bn_{net}", f"st_{net}") if self.batch_norm else ():
+            polyak_(self.bn[f"{k}_t"], self.bn[k], self.s.tau)
 
     def _learning(self, name: str, net: str) -> tuple[torch.Tensor, torch.Tensor | None]:
         """The flat network ``name`` and (with ``batch_norm``) its gammas and betas, as leaves to differentiate."""
