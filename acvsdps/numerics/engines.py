@@ -342,23 +342,30 @@ class NumbaLearners:
     def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None, **draws: np.ndarray) -> None:
         """``n_updates`` updates per learner in one call of :attr:`KERNEL`: ``KERNEL(*STATE, steps, n_updates, buffer,
         idx, *DRAWS, *_cfg)``; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]`` (the engine's buffer unless given).
-        The shapes are checked here: a kernel reads its arrays unchecked, and a short draw would be read past its end."""
+        The shapes are checked first (:meth:`checked`)."""
         buf = self.buffer if buffer is None else buffer
+        idx, extra = self.checked(idx, n_updates, draws)
+        with FTZ:
+            self.KERNEL(*(getattr(self, k) for k in self.STATE), self.steps, n_updates, buf, idx, *extra, *self._cfg)
+        self.steps += n_updates
+
+    def checked(self, idx: np.ndarray, n_updates: int, draws: dict[str, np.ndarray]) -> tuple[np.ndarray, list[np.ndarray]]:
+        """The minibatch indices ``[L, n_updates * N]`` (int64) and the :attr:`DRAWS` (each ``[L, n_updates * k * N *
+        act_dim]``, in the kernel's order and dtype) of a kernel's call, their shapes checked: a kernel reads its arrays
+        unchecked, and a short draw would be read past its end.  A wrong shape is one ``ValueError``."""
         idx = np.ascontiguousarray(idx, dtype=np.int64)
         L = self.actor_theta.shape[0]
         if n_updates < 1 or idx.ndim != 2 or idx.shape[0] != L or idx.shape[1] % n_updates or idx.shape[1] == 0:
             raise ValueError(f"minibatch indices of shape {idx.shape} for {n_updates} updates of {L} learners: [L, n_updates * N] wanted")
         if set(draws) != set(self.DRAWS):
             raise ValueError(f"{type(self).__name__}'s update takes the draws {sorted(self.DRAWS)}, got {sorted(draws)}")
-        per_update = idx.shape[1] // n_updates * self.actor.n_out
+        N = idx.shape[1] // n_updates
         extra = [np.ascontiguousarray(draws[k], dtype=dtype) for k, (dtype, _) in self.DRAWS.items()]
         for (k, (_, per)), x in zip(self.DRAWS.items(), extra):
-            if x.shape != (L, n_updates * per * per_update):
-                raise ValueError(f"{k} of shape {x.shape} for {n_updates} updates of {per_update // self.actor.n_out} samples: "
-                                 f"[{L}, {n_updates * per * per_update}] wanted")  # fmt: skip
-        with FTZ:
-            self.KERNEL(*(getattr(self, k) for k in self.STATE), self.steps, n_updates, buf, idx, *extra, *self._cfg)
-        self.steps += n_updates
+            want = (L, n_updates * per * N * self.actor.n_out)
+            if x.shape != want:
+                raise ValueError(f"{k} of shape {x.shape} for {n_updates} updates of {N} samples: [{want[0]}, {want[1]}] wanted")
+        return idx, extra
 
     def hold(self, settings, actor: Controller, critic, capacity: int, nets: dict[str, torch.Tensor], targets: tuple[str, ...]) -> None:
         """The state every numba learner starts with (as :meth:`TorchLearners.hold`): the settings and networks' shapes,

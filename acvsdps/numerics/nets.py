@@ -127,7 +127,9 @@ class Norm:
         L, N, w = x.shape
         U = self.U
         mean, var = self.st[:, u0 : u0 + w], self.st[:, U + u0 : U + u0 + w]
-        rm, rv = mean.reshape(-1).clone(), var.reshape(-1).clone()  # [L w] channels, contiguous (batch_norm moves them in place)
+        rm, rv = mean.reshape(-1), var.reshape(-1)  # [L w] channels
+        if self.train:  # contiguous copies for batch_norm to move in place, written back below
+            rm, rv = rm.clone(), rv.clone()
         y = torch.nn.functional.batch_norm(x.transpose(0, 1).reshape(N, L * w), rm, rv, self.bn[:, u0 : u0 + w].reshape(-1),
                                            self.bn[:, U + u0 : U + u0 + w].reshape(-1), self.train, self.momentum, self.eps)  # fmt: skip
         if self.train:

@@ -52,15 +52,22 @@ def batch_norm_state(actor_table: np.ndarray, critic_table: np.ndarray, *thetas)
     L = thetas[0].shape[0]
     x = {}
     for (net, t), pair in zip((("a", actor_table), ("c", critic_table)), (thetas[:2], thetas[2:])):
+        flat = held_at_zero(t, pair[0].shape[1])[0]
         for theta in pair:
-            for row in t[t[:, NK.T_BN] == 1]:
-                theta[:, row[NK.T_B] : row[NK.T_B] + row[NK.T_OUT]] = 0.0
+            theta[:, flat] = 0.0
         U = NK.table_units(t)
         ones_zeros = np.concatenate([np.ones((L, U), np.float32), np.zeros((L, U), np.float32)], axis=1)
         x[f"bn_{net}"], x[f"bn_{net}_t"] = ones_zeros.copy(), ones_zeros.copy()
         x[f"st_{net}"], x[f"st_{net}_t"] = ones_zeros[:, ::-1].copy(), ones_zeros[:, ::-1].copy()  # [mean 0 | var 1]
         x[f"m_bn_{net}"], x[f"v_bn_{net}"] = np.zeros((L, 2 * U), np.float32), np.zeros((L, 2 * U), np.float32)
     return {k: x[k] for k in BN_STATE}
+
+
+def fold(table: np.ndarray, theta: np.ndarray, bn: np.ndarray, st: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out``: the actors ``theta [L, P]`` with their normalization in inference mode folded into their layers
+    (:func:`acvsdps.numerics.kernels.fold_bn_actor`), the controllers either engine acts with."""
+    NK.fold_bn_actor(theta, bn, st, out, table, float(np.float32(BN_EPS)))
+    return out
 
 
 def held_at_zero(table: np.ndarray, n_params: int) -> tuple[np.ndarray, np.ndarray]:
@@ -116,9 +123,7 @@ class NumbaDDPG(NumbaLearners):
         made afresh at every call, so that it follows every change of the state: updates, restores)."""
         if not self.batch_norm:
             return self.actor_theta
-        x = self.extra_state
-        NK.fold_bn_actor(self.actor_theta, x["bn_a"], x["st_a"], self._folded, self.actor_table, float(np.float32(BN_EPS)))
-        return self._folded
+        return fold(self.actor_table, self.actor_theta, self.extra_state["bn_a"], self.extra_state["st_a"], self._folded)
 
     @property
     def policy(self) -> NumbaPolicy:
@@ -135,7 +140,7 @@ class NumbaDDPG(NumbaLearners):
     def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None) -> None:
         """``n_updates`` full updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``."""
         buf = self.buffer if buffer is None else buffer
-        idx = np.ascontiguousarray(idx, dtype=np.int64)
+        idx = self.checked(idx, n_updates, {})[0]
         with FTZ:
             if self.search is None:
                 K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
@@ -171,16 +176,17 @@ class TorchDDPG(TorchLearners):
             self.opts["bn_a"] = optimiser(settings, self.bn["bn_a"], settings.actor_lr)
             self.opts["bn_c"] = optimiser(settings, self.bn["bn_c"], settings.critic_lr)
             masks = [held_at_zero(self.actor_table, actor.n_params), held_at_zero(self.critic_table, critic.n_params)]
-            self.zero = [[torch.from_numpy(m).to(self.device) for m in pair] for pair in masks]  # [actor, critic] x [flat, bn]
+            self.zero = {net: [torch.from_numpy(m).to(self.device) for m in pair] for net, pair in zip("ac", masks)}  # [flat, bn]
 
-    def norm(self, net: str, target: bool, train: bool) -> Norm | None:
+    def norm(self, net: str, target: bool, train: bool, gb: torch.Tensor | None = None) -> Norm | None:
         """The batch normalization of network ``net`` (``"a"``, ``"c"``; its target's with ``target``), in training or
-        inference mode (None without ``batch_norm``)."""
+        inference mode, on the gammas and betas ``gb`` (the leaves being learnt) or its own (None without
+        ``batch_norm``)."""
         if not self.batch_norm:
             return None
         t = "_t" if target else ""
         layers = len(self.actor.hidden) if net == "a" else self.critic.join
-        return Norm(self.bn[f"bn_{net}{t}"], self.bn[f"st_{net}{t}"], layers, train, BN_EPS, BN_MOMENTUM)
+        return Norm(self.bn[f"bn_{net}{t}"] if gb is None else gb, self.bn[f"st_{net}{t}"], layers, train, BN_EPS, BN_MOMENTUM)
 
     def update(self, idx: np.ndarray, n_updates: int, buffer: torch.Tensor | None = None) -> None:
         with FTZ:
@@ -208,7 +214,7 @@ class TorchDDPG(TorchLearners):
         theta, gb = self._learning("critic", "c")
         params = views(theta, critic.shapes)
         W2, b2 = (params[k] for k in critic.penalised)
-        q = critic(params, s, a, GEMM, self._learning_norm("c", gb))
+        q = critic(params, s, a, GEMM, self.norm("c", False, True, gb))
         loss = ((q - y) ** 2).mean(1).sum() + c.critic_l2 * (W2.square().sum() + b2.square().sum())
         self._step("c", torch.autograd.grad(loss, [theta] + ([gb] if self.batch_norm else [])))
         # theta' <- (1 - tau) theta' + tau theta (and the normalization's gammas, betas and statistics)
@@ -220,7 +226,7 @@ class TorchDDPG(TorchLearners):
         c, actor, critic = self.s, self.actor, self.critic
         s = split_rows(batch, actor.n_in, actor.n_out)[0]
         theta, gb = self._learning("actor", "a")
-        a_pi = actor(views(theta, actor.shapes), s, GEMM, self._learning_norm("a", gb))
+        a_pi = actor(views(theta, actor.shapes), s, GEMM, self.norm("a", False, True, gb))
         q = critic(views(self.critic_theta, critic.shapes), s, a_pi, GEMM, self.norm("c", False, False))
         wrt = [theta] + ([gb] if self.batch_norm else [])
         if c.inverting_gradients:  # Hausknecht & Stone: dQ/da scaled by the room left towards the bound it pushes to
@@ -244,18 +250,10 @@ class TorchDDPG(TorchLearners):
         gb = self.bn[f"bn_{net}"].detach().requires_grad_() if self.batch_norm else None
         return getattr(self, f"{name}_theta").detach().requires_grad_(), gb
 
-    def _learning_norm(self, net: str, gb: torch.Tensor | None) -> Norm | None:
-        """Network ``net``'s normalization in training mode on the learnt gammas and betas ``gb`` (its running
-        statistics moved)."""
-        norm = self.norm(net, False, True)
-        if norm is not None:
-            norm.bn = gb
-        return norm
-
     def _step(self, net: str, grads) -> None:
         """The optimiser steps of network ``net`` (``"a"``, ``"c"``) on its gradients (flat, then ``[gamma | beta]``)."""
         if self.batch_norm:
-            for g, mask in zip(grads, self.zero[0 if net == "a" else 1]):
+            for g, mask in zip(grads, self.zero[net]):
                 g[:, mask] = 0.0
             self.opts[f"bn_{net}"].step(grads[1])
         self.opts[net].step(grads[0])
@@ -267,9 +265,7 @@ class TorchDDPG(TorchLearners):
         theta = self.actor_theta.detach().cpu().numpy()
         if not self.batch_norm:
             return theta
-        out = np.empty_like(theta)
-        NK.fold_bn_actor(theta, self.bn["bn_a"].cpu().numpy(), self.bn["st_a"].cpu().numpy(), out, self.actor_table, float(np.float32(BN_EPS)))
-        return out
+        return fold(self.actor_table, theta, self.bn["bn_a"].cpu().numpy(), self.bn["st_a"].cpu().numpy(), np.empty_like(theta))
 
     @property
     def policy(self) -> TorchPolicy:
