@@ -31,16 +31,21 @@ help:
 	@echo "make bench-stats  are the report's statistics right? 4,000 simulated comparisons per scenario, censored as the paper's grid: the sequential test's false positives (tested against alpha) and power, fixed-n power, the closed form (docs/results/stats; ~5 min)"
 	@echo "make clean      remove the virtualenv and demo outputs"
 
-# What a run needs (the demo, the reproductions): the CPU build of torch first, then the package, no extra
+# What a run needs (the demo, the reproductions): the CPU build of torch first, then the package, no extra.  pip
+# writes no bytecode (--no-compile: its serial byte-compiling of torch's, pandas', scipy's... whole trees took about
+# 35 of the set-up's 70 s here); Python writes it for the modules a run imports, on first import (about 7 s).
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q $(TORCH)
-	$(PY) -m pip install -q -e .
+	$(PY) -m pip install -q --no-compile $(TORCH)
+	$(PY) -m pip install -q --no-compile -e .
 	touch $@
 
-# The test extra (pytest, hypothesis, gymnasium, Stable-Baselines3, Ray, ruff, import-linter): make test and make lint only
+# The test extra (pytest, hypothesis, gymnasium, Stable-Baselines3, Ray, ruff, import-linter): make test and make lint
+# only.  Then the whole environment's bytecode, on every core (compileall -j 0), so that the suite's processes do not
+# each compile the same libraries on first import (torch's one file of Python 3.12 syntax left out).
 $(VENV)/.test-extra: $(VENV)/.installed
-	$(PY) -m pip install -q -e '.[test]'
+	$(PY) -m pip install -q --no-compile -e '.[test]'
+	$(PY) -m compileall -q -j 0 -x 'py312_intrinsics' $(VENV)/lib > /dev/null
 	touch $@
 
 # The set-up compiles nothing: a run compiles (or loads from numba's on-disk cache, acvsdps/__pycache__/numba-<hash>)
@@ -72,11 +77,13 @@ test-slow: $(VENV)/.test-extra compile
 
 # The real thing, smaller: the paper's whole grid (DDPG 1 and 4 minibatches, CMA-ES; 51 and 281 parameters)
 # at the paper's budgets (DDPG 200,000 interactions, CMA-ES 200 generations) on DEMO_SEEDS seeds (5: the
-# fewest the report tests the paper's claims on); ends in a report.  Jobs of at most 3 seeds keep both cores busy
-# to the end (the DDPG x4 20x10 job of 5 seeds alone took 4.7 of the sweep's 5.5 minutes).  About 7 minutes on
-# 2 cores from a fresh clone, set-up and the first compilation of the kernels included.  Re-running resumes.
+# fewest the report tests the paper's claims on); ends in a report.  One job per configuration: a DDPG job's Python
+# step loop (about 20 s of its 200,000 steps) is paid once for all its seeds, and the longest job first (x4 20x10,
+# 215 s) leaves the other core the rest: the sweep 270 s here, against 322 s in jobs of at most 3 seeds
+# (docs/performance.md).  About 6 minutes on 2 cores from a fresh clone, set-up and the first compilation of the
+# kernels included.  Re-running resumes.
 demo: setup
-	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds $(DEMO_SEEDS) --seeds-per-job 3 --out $(DEMO)/runs
+	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds $(DEMO_SEEDS) --out $(DEMO)/runs
 	$(ACV) report $(DEMO)/runs --out $(DEMO)/report
 	@echo "Report: $(DEMO)/report/report.md and $(DEMO)/report/report.html"
 
