@@ -116,13 +116,16 @@ def _make_n(target: str, tmp_path: Path) -> str:
 
 
 def test_the_demos_set_up_installs_no_test_extra_and_compiles_nothing(tmp_path):
-    """make demo installs the CPU torch, then the package without extras, and compiles nothing before its sweep (which
-    compiles DDPG's and CMA-ES's kernels as it runs them); make test installs the test extra and compiles every
-    algorithm's kernels first, in parallel (acvsdps.algos.warm_up, one process per core), then runs the suite."""
+    """make demo installs the CPU torch, then the package without extras, neither byte-compiled by pip, and compiles
+    nothing before its sweep (which compiles DDPG's and CMA-ES's kernels as it runs them); make test installs the test
+    extra, byte-compiles the environment on every core and compiles every algorithm's kernels first, in parallel
+    (acvsdps.algos.warm_up, one process per core), then runs the suite."""
     demo = _make_n("demo", tmp_path)
-    assert "pip install -q torch==" in demo and "pip install -q -e .\n" in demo
-    assert "[test" not in demo and "warm_up" not in demo and "acvsdps sweep" in demo
-    assert demo.index("pip install -q torch==") < demo.index("pip install -q -e .") < demo.index("acvsdps sweep")
+    torch, package = "pip install -q --no-compile torch==", "pip install -q --no-compile -e .\n"
+    assert torch in demo and package in demo
+    assert "[test" not in demo and "warm_up" not in demo and "compileall" not in demo and "acvsdps sweep" in demo
+    assert demo.index(torch) < demo.index(package) < demo.index("acvsdps sweep")
     test = _make_n("test", tmp_path)
-    assert "pip install -q -e '.[test]'" in test and "warm_up(processes=None)" in test
-    assert test.index("pip install -q -e '.[test]'") < test.index("warm_up(processes=None)") < test.index("-m pytest")
+    extra = "pip install -q --no-compile -e '.[test]'"
+    assert extra in test and "compileall -q -j 0" in test and "warm_up(processes=None)" in test
+    assert test.index(extra) < test.index("compileall -q -j 0") < test.index("warm_up(processes=None)") < test.index("-m pytest")
