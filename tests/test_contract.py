@@ -270,24 +270,33 @@ def test_the_registry_and_the_analysis_import_no_numerics():
     assert proc.stdout.strip() == f"{len(algorithms.BUILTIN)} []", proc.stdout  # every built-in algorithm, no numerics
 
 
-@pytest.mark.parametrize("algo, draw, per", [("td3", "noise", 1), ("sac", "eps", 2)])
+@pytest.mark.parametrize("algo, draw, per", [("ddpg", None, 0), ("td3", "noise", 1), ("sac", "eps", 2)])
 def test_a_kernels_draws_and_indices_of_the_wrong_shape_are_refused_before_it_runs(algo, draw, per):
     """A numba kernel reads its arrays unchecked: the family's update checks the minibatch indices and each draw
     (``[L, n_updates * per * N * act_dim]``) first, so a short draw is an error, not numbers read past its end, and
-    the learners' state is left as it was.  The right shapes run."""
+    the learners' state is left as it was.  The right shapes run.  DDPG takes no draw: its indices are checked, and a
+    draw given to it is refused."""
     agent = get_backend(algo)(make_spec(algo, seeds="0-1", budget=1000, batch_size=8))
     fill([agent])
     before = {k: v.copy() for k, v in agent.engine.state_arrays().items()}
     idx = agent.sample_indices(2)  # [2, 2 * 8]
-    good = agent.draws(2 * 8)[draw]
-    assert good.shape == (2, 2 * per * 8)
-    bad = [
-        (dict(idx=idx, draws={draw: good[:, :-1]}), f"{draw} of shape \\(2, {2 * per * 8 - 1}\\)"),
-        (dict(idx=idx, draws={draw: good[:1]}), f"{draw} of shape \\(1, {2 * per * 8}\\)"),
-        (dict(idx=idx, draws={}), "takes the draws"),
-        (dict(idx=idx, draws={draw: good, "extra": good}), "takes the draws"),
-        (dict(idx=idx[:, :15], draws={draw: good}), "minibatch indices of shape \\(2, 15\\)"),
-        (dict(idx=idx[:1], draws={draw: good}), "minibatch indices of shape \\(1, 16\\)"),
+    good = agent.draws(2 * 8)
+    assert sorted(good) == ([] if draw is None else [draw])
+    if draw is not None:
+        assert good[draw].shape == (2, 2 * per * 8)
+        bad = [
+            (dict(idx=idx, draws={draw: good[draw][:, :-1]}), f"{draw} of shape \\(2, {2 * per * 8 - 1}\\)"),
+            (dict(idx=idx, draws={draw: good[draw][:1]}), f"{draw} of shape \\(1, {2 * per * 8}\\)"),
+            (dict(idx=idx, draws={}), "takes the draws"),
+        ]
+    else:
+        bad = []
+    extra = np.zeros((2, 16))
+    bad += [
+        (dict(idx=idx, draws={**good, "extra": extra}), "takes the draws"),
+        (dict(idx=idx[:, :15], draws=good), "minibatch indices of shape \\(2, 15\\)"),
+        (dict(idx=idx[:1], draws=good), "minibatch indices of shape \\(1, 16\\)"),
+        (dict(idx=idx[:, :0], draws=good), "minibatch indices of shape \\(2, 0\\)"),
     ]
     for case, message in bad:
         with pytest.raises(ValueError, match=message):
@@ -295,5 +304,5 @@ def test_a_kernels_draws_and_indices_of_the_wrong_shape_are_refused_before_it_ru
         assert agent.updates == 0
         for k, v in agent.engine.state_arrays().items():
             assert np.array_equal(v, before[k]), k
-    agent.engine.update(idx, 2, **{draw: good})
+    agent.engine.update(idx, 2, **good)
     assert agent.updates == 2 and any(not np.array_equal(v, before[k]) for k, v in agent.engine.state_arrays().items())

@@ -137,10 +137,11 @@ class NumbaDDPG(NumbaLearners):
     def policy(self, value: NumbaPolicy) -> None:
         self._policy = value
 
-    def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None) -> None:
-        """``n_updates`` full updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``."""
+    def update(self, idx: np.ndarray, n_updates: int, buffer: np.ndarray | None = None, **draws: np.ndarray) -> None:
+        """``n_updates`` full updates per learner; minibatch ``k`` is ``buffer[l, idx[l, kN:(k+1)N]]``.  DDPG draws
+        nothing (a draw given is refused, as the family's :meth:`checked` refuses any it does not take)."""
         buf = self.buffer if buffer is None else buffer
-        idx = self.checked(idx, n_updates, {})[0]
+        idx = self.checked(idx, n_updates, draws)[0]
         with FTZ:
             if self.search is None:
                 K.ddpg_update(self.actor_theta, self.critic_theta, self.actor_target, self.critic_target, self.m_a, self.v_a,
