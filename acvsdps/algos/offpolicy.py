@@ -269,7 +269,7 @@ class OffPolicy:
         diverged = np.zeros(self.L, dtype=bool)
 
         any_diverged = False
-        while active.any():
+        while np.count_nonzero(active):  # count_nonzero: one C call (ndarray.any() about 4 us a step, twice)
             mu = self.act(obs)
             flat = mu.ravel()
             if not math.isfinite(flat @ flat):  # a NaN or inf in an actor (a cheap test first): that learner stops here
@@ -281,7 +281,7 @@ class OffPolicy:
                 u = self.warmup_u.take(self.n_act) * 2.0 - 1.0
                 action = u[:, 0] if self.n_act == 1 else u
             obs2, r, term, trunc = env.step(action)
-            self.store(np.concatenate([obs, action.reshape(self.L, -1), r[:, None], obs2, term[:, None]], axis=1))
+            self.store(np.concatenate([obs, action.reshape(self.L, -1), r[:, None], obs2, term[:, None]], axis=1, dtype=np.float32))
             steps += 1
             # the step's updates: after its transition is stored and counted, before its episode's end is handled; with
             # train_freq > 1 only at the counted interactions k * train_freq (SB3 trains after collecting train_freq steps)
@@ -290,7 +290,7 @@ class OffPolicy:
             stats.add(r, mu)
 
             done = term | trunc
-            done_any = bool(done.any())
+            done_any = bool(np.count_nonzero(done))
             if done_any:
                 now = time.perf_counter() - t0
                 for b in np.flatnonzero(done):

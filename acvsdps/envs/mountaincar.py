@@ -60,7 +60,10 @@ def paper_observation(p: np.ndarray, v: np.ndarray) -> np.ndarray:
     """What the controller sees on the paper's car (spec §1): ``(p + 0.5, v * 100/7)``, float64.
     ``p``, ``v`` of one shape ``[...]`` -> ``[..., 2]``."""
     p, v = np.asarray(p, dtype=np.float64), np.asarray(v, dtype=np.float64)
-    return np.stack([p + PAPER_OBS_SHIFT, v * PAPER_OBS_VSCALE], axis=-1)
+    out = np.empty((*p.shape, 2))  # written in place: np.stack's copies were a tenth of a DDPG step's Python
+    np.add(p, PAPER_OBS_SHIFT, out=out[..., 0])
+    np.multiply(v, PAPER_OBS_VSCALE, out=out[..., 1])
+    return out
 
 
 def gym_observation(p: np.ndarray, v: np.ndarray) -> np.ndarray:
