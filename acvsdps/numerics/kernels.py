@@ -226,6 +226,20 @@ def act_value(z, kind):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def act_vector(v, kind):
+    """``v = act(v)`` in place, the activation chosen once for the whole vector (so that its loop vectorises)."""
+    if kind == RELU:
+        for k in range(v.shape[0]):
+            v[k] = v[k] if v[k] > ZERO else ZERO
+    elif kind == SOFTPLUS:
+        for k in range(v.shape[0]):
+            v[k] = softplus(v[k])
+    elif kind == TANH:
+        for k in range(v.shape[0]):
+            v[k] = tanh32(v[k])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def policy_row(th, x, T, buf, y):
     """The noise-free action ``y [da]`` of one actor (table ``T``) for one observation ``x [ds]`` (float32
     arithmetic); ``buf [R]`` holds each layer's activations at its rows (:func:`table_rows`).
@@ -234,31 +248,27 @@ def policy_row(th, x, T, buf, y):
     output at a time over its inputs; the others add one input at a time to all outputs (outputs innermost, so it
     vectorises): the same sums either way."""
     nl = T.shape[0]
-    n_in, n_out, ow, ob, kind, r = T[0, T_IN], T[0, T_OUT], T[0, T_W], T[0, T_B], T[0, T_ACT], T[0, T_ROW]
-    for j in range(n_out):  # the first layer reads the observation
-        z = th[ob + j]
-        for i in range(n_in):
-            z += th[ow + i * n_out + j] * x[i]
-        buf[r + j] = act_value(z, kind)
-    for l in range(1, nl):
+    for l in range(nl):
         n_in, n_out, ow, ob, kind, r = T[l, T_IN], T[l, T_OUT], T[l, T_W], T[l, T_B], T[l, T_ACT], T[l, T_ROW]
-        pr = T[l - 1, T_ROW]
-        if n_out == 1 or l == nl - 1:
+        # views, indexed by loop counters only: an index known to be non-negative needs no wraparound test, and the
+        # loops vectorise (indexing the whole vectors at runtime offsets made the 20x10 rollout 2.1x slower)
+        w, b, out = th[ow : ow + n_in * n_out], th[ob : ob + n_out], buf[r : r + n_out]
+        h = x if l == 0 else buf[T[l - 1, T_ROW] : T[l - 1, T_ROW] + n_in]  # the layer's input
+        if n_out == 1:
             for j in range(n_out):
-                z = th[ob + j]
+                z = b[j]
                 for i in range(n_in):
-                    z += th[ow + i * n_out + j] * buf[pr + i]
-                buf[r + j] = act_value(z, kind)
+                    z += w[i * n_out + j] * h[i]
+                out[j] = act_value(z, kind)
         else:
             for k in range(n_out):
-                buf[r + k] = th[ob + k]
+                out[k] = b[k]
             for i in range(n_in):
-                hi = buf[pr + i]
-                row = ow + i * n_out
+                hi = h[i]
+                row = i * n_out
                 for k in range(n_out):
-                    buf[r + k] += th[row + k] * hi
-            for k in range(n_out):
-                buf[r + k] = act_value(buf[r + k], kind)
+                    out[k] += w[row + k] * hi
+            act_vector(out, kind)
     ro = T[nl - 1, T_ROW]
     for j in range(y.shape[0]):
         y[j] = buf[ro + j]
