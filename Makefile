@@ -17,9 +17,9 @@ unexport PYTHONDONTWRITEBYTECODE
 .PHONY: help setup compile lint test test-slow demo reproduce reproduce-decided reproduce-tasks reproduce-algorithms reproduce-factors bench bench-quick bench-ray bench-stats clean
 
 help:
-	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 7 minutes from a fresh clone, set-up included; the set-up compiles nothing)"
+	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 5 1/2 minutes from a fresh clone, set-up included; the set-up compiles nothing)"
 	@echo "make lint       ruff, the layers' import contracts (import-linter) and the import-cycle check (tests/check_cycles.py); part of make test"
-	@echo "make test       set up with the test extra, compile every kernel, lint and run the default suite (about 5 minutes on 2 cores, set-up excluded; TEST_WORKERS=0: one process)"
+	@echo "make test       set up with the test extra, compile every kernel, lint and run the default suite (about 4 1/2 minutes on 2 cores, set-up excluded; TEST_WORKERS=0: one process)"
 	@echo "make test-slow  the long checks (pytest -m slow): learning, 28 real kill trials, sweeps stopped by signals (about 10 minutes)"
 	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
 	@echo "make reproduce-decided  the paper's grid with seeds added until each claim's comparison is decided (sequential test, 5 seeds a round from 0-4 to at most 30), report into docs/results/decided"
@@ -80,7 +80,7 @@ test-slow: $(VENV)/.test-extra compile
 # fewest the report tests the paper's claims on); ends in a report.  One job per configuration: a DDPG job's Python
 # step loop (about 20 s of its 200,000 steps) is paid once for all its seeds, and the longest job first (x4 20x10,
 # 215 s) leaves the other core the rest: the sweep 270 s here, against 322 s in jobs of at most 3 seeds
-# (docs/performance.md).  About 6 minutes on 2 cores from a fresh clone, set-up and the first compilation of the
+# (docs/performance.md).  About 5 1/2 minutes on 2 cores from a fresh clone, set-up and the first compilation of the
 # kernels included.  Re-running resumes.
 demo: setup
 	$(ACV) sweep --algos ddpg,cmaes --minibatches 1,4 --sizes 5x5,20x10 --seeds $(DEMO_SEEDS) --out $(DEMO)/runs
