@@ -43,10 +43,11 @@ $(VENV)/.installed: pyproject.toml
 # The test extra (pytest, hypothesis, gymnasium, Stable-Baselines3, Ray, ruff, import-linter): make test and make lint
 # only.  Then the whole environment's bytecode, on every core (compileall -j 0), so that the suite's processes do not
 # each compile the same libraries on first import (torch's one file of Python 3.12 syntax left out).  Bytecode is only
-# a cache: a library file this Python cannot compile (pip skips those too) is left to be compiled, or not, on import.
+# a cache: a library file this Python cannot compile (pip skips those too) is left to be compiled, or not, on import;
+# what failed is in its log.
 $(VENV)/.test-extra: $(VENV)/.installed
 	$(PY) -m pip install -q --no-compile -e '.[test]'
-	$(PY) -m compileall -q -j 0 -x 'py312_intrinsics' $(VENV)/lib > /dev/null || echo "compileall: some library files left to compile on import"
+	$(PY) -m compileall -q -j 0 -x 'py312_intrinsics' $(VENV)/lib > $(VENV)/compileall.log || echo "compileall: some library files left to compile on import ($(VENV)/compileall.log)"
 	touch $@
 
 # The set-up compiles nothing: a run compiles (or loads from numba's on-disk cache, acvsdps/__pycache__/numba-<hash>)
