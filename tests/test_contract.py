@@ -282,6 +282,7 @@ def test_a_kernels_draws_and_indices_of_the_wrong_shape_are_refused_before_it_ru
     idx = agent.sample_indices(2)  # [2, 2 * 8]
     good = agent.draws(2 * 8)
     assert sorted(good) == ([] if draw is None else [draw])
+    bad = []
     if draw is not None:
         assert good[draw].shape == (2, 2 * per * 8)
         bad = [
@@ -289,8 +290,6 @@ def test_a_kernels_draws_and_indices_of_the_wrong_shape_are_refused_before_it_ru
             (dict(idx=idx, draws={draw: good[draw][:1]}), f"{draw} of shape \\(1, {2 * per * 8}\\)"),
             (dict(idx=idx, draws={}), "takes the draws"),
         ]
-    else:
-        bad = []
     extra = np.zeros((2, 16))
     bad += [
         (dict(idx=idx, draws={**good, "extra": extra}), "takes the draws"),

@@ -244,22 +244,20 @@ def policy_row(th, x, T, buf, y):
     """The noise-free action ``y [da]`` of one actor (table ``T``) for one observation ``x [ds]`` (float32
     arithmetic); ``buf [R]`` holds each layer's activations at its rows (:func:`table_rows`).
 
-    Each output sums its inputs in order from its bias.  The first layer and a layer of one output accumulate one
-    output at a time over its inputs; the others add one input at a time to all outputs (outputs innermost, so it
-    vectorises): the same sums either way."""
+    Each output sums its inputs in order from its bias.  A layer of one output is a dot over its inputs; the others add
+    one input at a time to all their outputs (outputs innermost, so it vectorises): the same sums either way.  Every
+    array is read through a 1-d view indexed by loop counters: an index known to be non-negative needs no wraparound
+    test, and the loops vectorise (indexing the whole vectors at runtime offsets made the 20x10 rollout 2.1x slower)."""
     nl = T.shape[0]
     for l in range(nl):
         n_in, n_out, ow, ob, kind, r = T[l, T_IN], T[l, T_OUT], T[l, T_W], T[l, T_B], T[l, T_ACT], T[l, T_ROW]
-        # views, indexed by loop counters only: an index known to be non-negative needs no wraparound test, and the
-        # loops vectorise (indexing the whole vectors at runtime offsets made the 20x10 rollout 2.1x slower)
         w, b, out = th[ow : ow + n_in * n_out], th[ob : ob + n_out], buf[r : r + n_out]
         h = x if l == 0 else buf[T[l - 1, T_ROW] : T[l - 1, T_ROW] + n_in]  # the layer's input
         if n_out == 1:
-            for j in range(n_out):
-                z = b[j]
-                for i in range(n_in):
-                    z += w[i * n_out + j] * h[i]
-                out[j] = act_value(z, kind)
+            z = b[0]
+            for i in range(n_in):
+                z += w[i] * h[i]
+            out[0] = act_value(z, kind)
         else:
             for k in range(n_out):
                 out[k] = b[k]
