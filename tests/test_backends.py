@@ -458,3 +458,16 @@ def test_make_es_and_the_memory_measurement_pass_pycma_the_same_options(monkeypa
     assert all(opts["randn"](2, 3).shape == (2, 3) for opts in seen)
     randn = pycma_options(15, False, np.random.default_rng(5))["randn"]  # pycma's N(0, 1) is the generator's
     np.testing.assert_array_equal(randn(2, 3), np.random.default_rng(5).standard_normal((2, 3)))
+
+
+@pytest.mark.parametrize("kw", [dict(size=(5, 5)), dict(size=(20, 10), activation="softplus", output="linear"), dict(size=(8, 7, 6))])
+def test_the_compiled_policy_acts_as_the_torch_controller(kw):
+    """The numba engine's acting kernel (policy_row, as policy_actions and the compiled rollouts run it) against the
+    readable form, the torch Controller: the same actions to float32 rounding, on the paper's car's observations."""
+    ctrl = Controller(kw["size"], kw.get("activation", "relu"), kw.get("output", "tanh"))
+    rng = np.random.default_rng(3)
+    vecs = rng.normal(0, 1.0, (16, ctrl.n_params))
+    obs = np.column_stack([rng.uniform(-0.9, 0.95, 16), rng.uniform(-1, 1, 16)])
+    fast, slow = make_policy("numba", ctrl, vecs)(obs), make_policy("torch", ctrl, vecs)(obs)
+    assert isinstance(make_policy("numba", ctrl, vecs), NumbaPolicy)
+    np.testing.assert_allclose(fast, slow, rtol=1e-5, atol=1e-6)
