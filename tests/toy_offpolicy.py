@@ -22,7 +22,7 @@ from acvsdps.algos.offpolicy import OffPolicy
 from acvsdps.algos.settings import OFFPOLICY_RANGES, OffPolicySettings, offpolicy_entry
 from acvsdps.core import rng as rngs
 from acvsdps.core.ranges import OUTPUT, integer
-from acvsdps.numerics.blocks import BN_OFF, T_IN, T_OUT, batch_scratch, critic_grad, dpg_grad, gather, scratch, td_target
+from acvsdps.numerics.blocks import BN_OFF, T_IN, T_OUT, batch_scratch, critic_grad, dpg_grad, gather, no_norm, scratch, td_target
 from acvsdps.numerics.engines import GEMM, NumbaLearners, TorchLearners, gradient, split_rows
 from acvsdps.numerics.kernels import F32, ONE, ZERO, sgd
 from acvsdps.numerics.nets import Controller, Critic, flatten, views
@@ -61,17 +61,17 @@ def hard_target_update(actor, critic, actor_t, critic_t, m_a, v_a, m_c, v_c, t0,
     A, API, DA, R, Dn, Y = W[0], W[1], W[2], V[0], V[1], V[2]
     Za, Ha, Da = scratch(Ta, N)
     Zc, Hc, Dc = scratch(Tc, N)
-    e0, e1 = np.empty(0, F32), np.empty((0, 0), F32)  # no batch normalization
+    none = no_norm()  # no batch normalization
     gc, ga = np.empty(critic.shape[1], F32), np.empty(actor.shape[1], F32)
     for l in range(actor.shape[0]):
         for k in range(n_updates):
             gather(buffer[l], idx, l, k, N, S, A, R, Dn, S2)
-            td_target(actor_t[l], Ta, critic_t[l], Tc, S2, R, Dn, Y, Za, Ha, Zc, Hc, API, N, F32(gamma), terminal_mask,
-                      e0, e0, e1, e0, e0, e0, e1, e0, BN_OFF, ZERO, ZERO)  # fmt: skip
-            critic_grad(critic[l], Tc, S, A, Y, Zc, Hc, Dc, gc, N, F32(2.0 / N), ZERO, e0, e0, e1, e0, e0, BN_OFF, ZERO, ZERO)
+            td_target(actor_t[l], Ta, critic_t[l], Tc, S2, R, Dn, Y, Za, Ha, Zc, Hc, API, N, F32(gamma), terminal_mask, none, none, BN_OFF, ZERO,
+                      ZERO)  # fmt: skip
+            critic_grad(critic[l], Tc, S, A, Y, Zc, Hc, Dc, gc, N, F32(2.0 / N), ZERO, none, BN_OFF, ZERO, ZERO)
             sgd(critic[l], gc, F32(lr_c))
-            dpg_grad(actor[l], Ta, critic[l], Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, False, -ONE, ONE, F32(-1.0 / N),
-                     e0, e0, e1, e0, e0, e0, e0, e1, e0, BN_OFF, ZERO, ZERO)  # fmt: skip
+            dpg_grad(actor[l], Ta, critic[l], Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, False, -ONE, ONE, F32(-1.0 / N), none, none, BN_OFF,
+                     ZERO, ZERO)  # fmt: skip
             sgd(actor[l], ga, F32(lr_a))
             if (t0 + k + 1) % target_every == 0:  # the different target update: a hard copy
                 actor_t[l, :] = actor[l]

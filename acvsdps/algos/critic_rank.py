@@ -40,7 +40,7 @@ from numba import njit
 
 from acvsdps.core import rng as rngs
 from acvsdps.core.state import StateMismatch
-from acvsdps.numerics.blocks import critic_objective, critic_update, gather, scratch
+from acvsdps.numerics.blocks import critic_objective, critic_update, gather, no_norm, scratch
 from acvsdps.numerics.engines import FTZ, row_width
 from acvsdps.numerics.kernels import F32, T_IN, T_OUT
 from acvsdps.numerics.nets import Controller, Critic, flatten
@@ -66,13 +66,13 @@ def critic_updates(critic, critic_t, m, v, policy, t0, n_updates, buffer, idx, T
     Za, Ha, _ = scratch(Ta, N)
     Zc, Hc, Dc = scratch(Tc, N)
     gc = np.empty(critic.shape[1], F32)
-    e0, e1 = np.empty(0, F32), np.empty((0, 0), F32)  # no batch normalization
+    none, e0 = no_norm(), np.empty(0, F32)  # no batch normalization
     for l in range(L):
         for k in range(n_updates):
             gather(buffer[l], idx, l, k, N, S, A, R, Dn, S2)
-            critic_update(critic[l], critic_t[l], m[l], v[l], policy[l], Ta, Tc, t0 + k + 1, S, A, R, Dn, S2, Y, Za, Ha, Zc, Hc, Dc, API, gc, N,
-                          terminal_mask, gamma, tau, l2, lr, beta1, beta2, eps, use_sgd, e0, e0, e0, e0, e0, e0, e0, e1, e0, e0, e0, e1, e0,
-                          False, F32(0.0), F32(0.0))  # fmt: skip
+            critic_update(critic[l], critic_t[l], m[l], v[l], policy[l], Ta, Tc, t0 + k + 1, (S, A, R, Dn, S2, Y), (Za, Ha, Zc, Hc, Dc, API), gc,
+                          N, terminal_mask, gamma, tau, l2, lr, beta1, beta2, eps, use_sgd, none, (e0, e0), none, none, False, F32(0.0),
+                          F32(0.0))  # fmt: skip
 
 
 def ddpg_critic_settings():

@@ -66,7 +66,20 @@ BN_OFF, BN_TRAIN, BN_EVAL = 0, 1, 2
 @njit(cache=True, inline="always", error_model="numpy")
 def dense(theta, ow, ob, X, xr, n_in, n_out, Z, zr, N):
     """``Z[zr + j, n] = b[j] + sum_i W[i, j] X[xr + i, n]``, the inputs in order."""
-    for j in range(n_out):
+    j0 = 0
+    while j0 + 4 <= n_out:  # four outputs at a time: each input row read once for the four
+        z0, z1, z2, z3 = zr + j0, zr + j0 + 1, zr + j0 + 2, zr + j0 + 3
+        b0, b1, b2, b3 = theta[ob + j0], theta[ob + j0 + 1], theta[ob + j0 + 2], theta[ob + j0 + 3]
+        for n in range(N):
+            Z[z0, n] = b0
+            Z[z1, n] = b1
+            Z[z2, n] = b2
+            Z[z3, n] = b3
+        for i in range(n_in):
+            o = ow + i * n_out + j0
+            axpy4(Z, z0, z1, z2, z3, theta[o], theta[o + 1], theta[o + 2], theta[o + 3], X, xr + i, N, True)
+        j0 += 4
+    for j in range(j0, n_out):
         b = theta[ob + j]
         for n in range(N):
             Z[zr + j, n] = b
@@ -74,6 +87,26 @@ def dense(theta, ow, ob, X, xr, n_in, n_out, Z, zr, N):
             w = theta[ow + i * n_out + j]
             for n in range(N):
                 Z[zr + j, n] += w * X[xr + i, n]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def axpy4(Y, y0, y1, y2, y3, w0, w1, w2, w3, X, xr, N, add):
+    """``Y[y_q, n] += w_q X[xr, n]`` for the four rows ``y_q`` (``Y[y_q, n] = w_q X[xr, n]`` without ``add``): one
+    pass over ``X``'s row for four outputs."""
+    if add:
+        for n in range(N):
+            x = X[xr, n]
+            Y[y0, n] += w0 * x
+            Y[y1, n] += w1 * x
+            Y[y2, n] += w2 * x
+            Y[y3, n] += w3 * x
+    else:
+        for n in range(N):
+            x = X[xr, n]
+            Y[y0, n] = w0 * x
+            Y[y1, n] = w1 * x
+            Y[y2, n] = w2 * x
+            Y[y3, n] = w3 * x
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -144,7 +177,14 @@ def d_act(z, h, kind):
 def back_dense(theta, ow, DZ, zr, n_in, n_out, DX, xr, N, accumulate):
     """``DX[xr + i, n] (+)= sum_j W[i, j] DZ[zr + j, n]``, the outputs in order (from the first term, or added to
     what ``DX`` holds with ``accumulate``)."""
-    for i in range(n_in):
+    i0 = 0
+    while i0 + 4 <= n_in:  # four inputs at a time: each output row read once for the four
+        o0 = ow + i0 * n_out
+        for j in range(n_out):
+            w0, w1, w2, w3 = theta[o0 + j], theta[o0 + n_out + j], theta[o0 + 2 * n_out + j], theta[o0 + 3 * n_out + j]
+            axpy4(DX, xr + i0, xr + i0 + 1, xr + i0 + 2, xr + i0 + 3, w0, w1, w2, w3, DZ, zr + j, N, j > 0 or accumulate)
+        i0 += 4
+    for i in range(i0, n_in):
         for j in range(n_out):
             w = theta[ow + i * n_out + j]
             if j == 0 and not accumulate:
@@ -169,7 +209,20 @@ def grad_dense(g, ow, ob, X, xr, DZ, zr, n_in, n_out, N):
 def grad_action(g, owa, A, DZ, zr, n_out, N):
     """``dWa[j, k] = sum_n A[j, n] DZ[zr + k, n]``, summed sample after sample."""
     for j in range(A.shape[0]):
-        for k in range(n_out):
+        k0 = 0
+        while k0 + 4 <= n_out:  # four sums at once, each sample after sample: four chains of additions in flight
+            r0, r1, r2, r3 = zr + k0, zr + k0 + 1, zr + k0 + 2, zr + k0 + 3
+            s0 = s1 = s2 = s3 = ZERO
+            for n in range(N):
+                a = A[j, n]
+                s0 += a * DZ[r0, n]
+                s1 += a * DZ[r1, n]
+                s2 += a * DZ[r2, n]
+                s3 += a * DZ[r3, n]
+            o = owa + j * n_out + k0
+            g[o], g[o + 1], g[o + 2], g[o + 3] = s0, s1, s2, s3
+            k0 += 4
+        for k in range(k0, n_out):
             s = ZERO
             for n in range(N):
                 s += A[j, n] * DZ[zr + k, n]
@@ -357,11 +410,12 @@ def optimiser_step(th, g, m, v, use_sgd, lr, lr_t, b1c, b2, b2c, bc2_sqrt, eps):
         adam(th, g, m, v, lr_t, b1c, b2, b2c, bc2_sqrt, eps)
 
 
-@njit(cache=True, error_model="numpy")
-def critic_grad(th, T, S, A, Y, Z, H, D, g, N, scale, l2x2, bn, st, XH, INV, gb, bn_mode, bn_eps, bn_m):
+@njit(cache=True, inline="always", error_model="numpy")
+def critic_grad(th, T, S, A, Y, Z, H, D, g, N, scale, l2x2, norm, bn_mode, bn_eps, bn_m):
     """The gradient ``g`` of a critic's ``mean_N (Q(s, a) - y)^2`` (``scale``: its ``dL/dQ = (Q - y) scale``, 2/N;
     SAC's half-MSE 1/N), plus ``l2 (|W2|^2 + |b2|^2)`` on its second layer (``l2x2 = 2 l2``; not the action's
-    weights); the critic in training mode when it has batch normalization."""
+    weights); the critic in training mode when it has batch normalization (``norm``: its :func:`norm` bundle)."""
+    bn, st, XH, INV, gb = norm
     out = T.shape[0] - 1
     forward(th, T, S, A, Z, H, N, out + 1, bn, st, XH, INV, bn_mode, bn_eps, bn_m)
     r = T[out, T_ROW]
@@ -376,13 +430,14 @@ def critic_grad(th, T, S, A, Y, Z, H, D, g, N, scale, l2x2, bn, st, XH, INV, gb,
             g[p] += l2x2 * th[p]
 
 
-@njit(cache=True, error_model="numpy")
-def dpg_grad(tha, Ta, thc, Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, invert, lo, hi, scale,
-             bna, sta, XHa, INVa, gba, bnc, stc, XHc, INVc, bn_mode, bn_eps, bn_m):  # fmt: skip
+@njit(cache=True, inline="always", error_model="numpy")
+def dpg_grad(tha, Ta, thc, Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, invert, lo, hi, scale, norm_a, norm_c, bn_mode, bn_eps, bn_m):
     """The gradient ``ga`` of an actor's ``-mean_N Q(s, mu(s))`` through the critic ``thc`` (the deterministic policy
     gradient; ``scale = -1/N``), ``dQ/da`` scaled with ``invert`` by the room left towards the bound it pushes to
     (Hausknecht & Stone's inverting gradients, bounds ``[lo, hi]``).  With batch normalization the actor in training
-    mode and the critic in inference mode."""
+    mode and the critic in inference mode (``norm_a``, ``norm_c``: their :func:`norm` bundles)."""
+    bna, sta, XHa, INVa, gba = norm_a
+    bnc, stc, XHc, INVc, _ = norm_c
     out = Ta.shape[0] - 1
     da, ro = API.shape[0], Ta[out, T_ROW]
     forward(tha, Ta, S, S, Za, Ha, N, out + 1, bna, sta, XHa, INVa, bn_mode, bn_eps, bn_m)
@@ -403,10 +458,12 @@ def dpg_grad(tha, Ta, thc, Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, invert
     backward(tha, Ta, S, S, Za, Ha, Da, ga, N, out, bna, XHa, INVa, gba, bn_mode == BN_TRAIN)
 
 
-@njit(cache=True, error_model="numpy")
-def td_target(ta, Ta, tc, Tc, S2, R, Dn, Y, Za, Ha, Zc, Hc, API, N, gamma, terminal_mask, bna, sta, XHa, INVa, bnc, stc, XHc, INVc, mode, bn_eps, bn_m):
+@njit(cache=True, inline="always", error_model="numpy")
+def td_target(ta, Ta, tc, Tc, S2, R, Dn, Y, Za, Ha, Zc, Hc, API, N, gamma, terminal_mask, norm_a, norm_c, mode, bn_eps, bn_m):
     """DDPG's target ``Y = r + gamma Q'(s', mu'(s'))`` (times ``1 - done`` with ``terminal_mask``) of the target actor
-    ``ta`` and target critic ``tc`` (in inference mode with batch normalization: ``mode``)."""
+    ``ta`` and target critic ``tc`` (in inference mode with batch normalization: ``mode``; their :func:`norm` bundles)."""
+    bna, sta, XHa, INVa, _ = norm_a
+    bnc, stc, XHc, INVc, _ = norm_c
     da, qa, qc = API.shape[0], Ta[Ta.shape[0] - 1, T_ROW], Tc[Tc.shape[0] - 1, T_ROW]
     forward(ta, Ta, S2, S2, Za, Ha, N, Ta.shape[0], bna, sta, XHa, INVa, mode, bn_eps, bn_m)
     for j in range(da):
@@ -418,26 +475,34 @@ def td_target(ta, Ta, tc, Tc, S2, R, Dn, Y, Za, Ha, Zc, Hc, API, N, gamma, termi
         Y[n] = R[n] + gamma * qn
 
 
-@njit(cache=True, error_model="numpy")
-def critic_update(th_c, tc, m_c, v_c, ta, Ta, Tc, t, S, A, R, Dn, S2, Y, Za, Ha, Zc, Hc, Dc, API, gc, N, terminal_mask, gamma, tau, l2,
-                  lr_c, beta1, beta2, eps, use_sgd, bnc, stc, bnct, stct, mbc, vbc, gbc, XHc, INVc, bnat, stat, XHa, INVa, bn_on, bn_eps, bn_m):  # fmt: skip
+@njit(cache=True, inline="always", error_model="numpy")
+def critic_update(th_c, tc, m_c, v_c, ta, Ta, Tc, t, batch, tapes, gc, N, terminal_mask, gamma, tau, l2, lr_c, beta1, beta2, eps, use_sgd,
+                  norm_c, moments_c, norm_ct, norm_at, bn_on, bn_eps, bn_m):  # fmt: skip
     """DDPG's critic step ``t`` (its Adam step count) on a gathered minibatch: the target of :func:`td_target`
     through the target actor ``ta``, Adam (or SGD) on ``mean_N (Q(s, a) - y)^2 + l2 (|W2|^2 + |b2|^2)``, and the
     soft update of its target ``tc`` (with batch normalization: the critic in training mode, its gammas and betas
-    stepped by the same optimiser, and the target's copies of them and of the running statistics moved too)."""
+    stepped by the same optimiser, and the target's copies of them and of the running statistics moved too).
+    ``batch``: the minibatch ``(S, A, R, Dn, S2, Y)`` (``Y`` written); ``tapes``: ``(Za, Ha, Zc, Hc, Dc, API)``;
+    ``norm_c``, ``norm_ct``, ``norm_at``: the critic's, its target's and the target actor's :func:`norm` bundles,
+    ``moments_c`` the Adam moments of the critic's gammas and betas."""
+    S, A, R, Dn, S2, Y = batch
+    Za, Ha, Zc, Hc, Dc, API = tapes
+    bnc, stc, _, _, gbc = norm_c
+    bnct, stct = norm_ct[0], norm_ct[1]
+    mbc, vbc = moments_c
     f = F32
     lr_ct = f(lr_c / (1.0 - beta1**t))
     bc2_sqrt = f((1.0 - beta2**t) ** 0.5)
     b1c, fb2, b2c, feps, ftau = f(1.0 - beta1), f(beta2), f(1.0 - beta2), f(eps), f(tau)
     infer, train = (BN_EVAL, BN_TRAIN) if bn_on else (BN_OFF, BN_OFF)
-    td_target(ta, Ta, tc, Tc, S2, R, Dn, Y, Za, Ha, Zc, Hc, API, N, f(gamma), terminal_mask, bnat, stat, XHa, INVa, bnct, stct, XHc, INVc, infer, bn_eps, bn_m)
-    critic_grad(th_c, Tc, S, A, Y, Zc, Hc, Dc, gc, N, f(2.0 / N), f(2.0 * l2), bnc, stc, XHc, INVc, gbc, train, bn_eps, bn_m)
+    td_target(ta, Ta, tc, Tc, S2, R, Dn, Y, Za, Ha, Zc, Hc, API, N, f(gamma), terminal_mask, norm_at, norm_ct, infer, bn_eps, bn_m)
+    critic_grad(th_c, Tc, S, A, Y, Zc, Hc, Dc, gc, N, f(2.0 / N), f(2.0 * l2), norm_c, train, bn_eps, bn_m)
     optimiser_step(th_c, gc, m_c, v_c, use_sgd, f(lr_c), lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
+    polyak(tc, th_c, ftau)
     if bn_on:
         optimiser_step(bnc, gbc, mbc, vbc, use_sgd, f(lr_c), lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
-    polyak(tc, th_c, ftau)
-    polyak(bnct, bnc, ftau)
-    polyak(stct, stc, ftau)
+        polyak(bnct, bnc, ftau)
+        polyak(stct, stc, ftau)
 
 
 @njit(cache=True, error_model="numpy")
@@ -487,3 +552,17 @@ def scratch(T, N):
     """Empty tapes ``Z``, ``H``, ``D`` ``[R, N]`` for a network of table ``T``."""
     R = T[T.shape[0] - 1, T_ROW] + T[T.shape[0] - 1, T_OUT]
     return np.empty((R, N), F32), np.empty((R, N), F32), np.empty((R, N), F32)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def norm(bn, st, XH, INV, gb):
+    """A network's batch-normalization bundle, as the steps take it: its ``[gamma | beta]`` ``bn``, running statistics
+    ``st`` (``[mean | var]``), the scratch ``XH`` and ``INV`` of :func:`forward` and the gradient ``gb`` of ``bn``."""
+    return bn, st, XH, INV, gb
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def no_norm():
+    """The :func:`norm` bundle of a network without batch normalization (empty arrays, never read)."""
+    e0 = np.empty(0, F32)
+    return e0, e0, np.empty((0, 0), F32), e0, e0

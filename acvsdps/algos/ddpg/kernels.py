@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from acvsdps.numerics.blocks import BN_OFF, BN_TRAIN, T_IN, T_OUT, batch_scratch, critic_update, dpg_grad, gather, optimiser_step, scratch, table
+from acvsdps.numerics.blocks import BN_OFF, BN_TRAIN, T_IN, T_OUT, batch_scratch, critic_update, dpg_grad, gather, norm, optimiser_step, scratch, table
 from acvsdps.numerics.kernels import F32, polyak
 
 
@@ -68,25 +68,29 @@ def ddpg_update(
 
     for l in range(L):
         th_a, th_c, ta, tc = actor[l], critic[l], actor_t[l], critic_t[l]
+        ma, va, mc, vc = m_a[l], v_a[l], m_c[l], v_c[l]
+        # the batch-normalization bundles of the networks (empty arrays without it)
+        nrm_a, nrm_c = norm(bn_a[l], st_a[l], XHa, INVa, gba), norm(bn_c[l], st_c[l], XHc, INVc, gbc)
+        nrm_at, nrm_ct = norm(bn_at[l], st_at[l], XHa, INVa, gba), norm(bn_ct[l], st_ct[l], XHc, INVc, gbc)
+        moments_bc = (mb_c[l], vb_c[l])
+        batch, tapes = (S, A, R, Dn, S2, Y), (Za, Ha, Zc, Hc, Dc, API)
         for k in range(n_updates):
             t = t0 + k + 1
             gather(buffer[l], idx, l, k, N, S, A, R, Dn, S2)
             # critic step, on y = r + gamma Q'(s', mu'(s')), and its target's soft update
-            critic_update(th_c, tc, m_c[l], v_c[l], ta, Ta, Tc, t, S, A, R, Dn, S2, Y, Za, Ha, Zc, Hc, Dc, API, gc, N, terminal_mask, gamma,
-                          tau, l2, lr_c, beta1, beta2, eps, use_sgd, bn_c[l], st_c[l], bn_ct[l], st_ct[l], mb_c[l], vb_c[l], gbc, XHc, INVc,
-                          bn_at[l], st_at[l], XHa, INVa, bn_on, fbn_eps, fbn_m)  # fmt: skip
+            critic_update(th_c, tc, mc, vc, ta, Ta, Tc, t, batch, tapes, gc, N, terminal_mask, gamma, tau, l2, lr_c, beta1, beta2, eps, use_sgd,
+                          nrm_c, moments_bc, nrm_ct, nrm_at, bn_on, fbn_eps, fbn_m)  # fmt: skip
             if update_actor:  # actor step: ascend Q(s, mu(s)) through the updated critic
                 lr_at = f(lr_a / (1.0 - beta1**t))
                 bc2_sqrt = f((1.0 - beta2**t) ** 0.5)
-                dpg_grad(th_a, Ta, th_c, Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, invert, lo, hi, m_one_over_n,
-                         bn_a[l], st_a[l], XHa, INVa, gba, bn_c[l], st_c[l], XHc, INVc, train, fbn_eps, fbn_m)  # fmt: skip
-                optimiser_step(th_a, ga, m_a[l], v_a[l], use_sgd, flr_a, lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
-                if bn_on:
-                    optimiser_step(bn_a[l], gba, mb_a[l], vb_a[l], use_sgd, flr_a, lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
+                dpg_grad(th_a, Ta, th_c, Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, invert, lo, hi, m_one_over_n, nrm_a, nrm_c, train, fbn_eps,
+                         fbn_m)  # fmt: skip
+                optimiser_step(th_a, ga, ma, va, use_sgd, flr_a, lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
                 polyak(ta, th_a, ftau)
-                polyak(bn_at[l], bn_a[l], ftau)
-                polyak(st_at[l], st_a[l], ftau)
-
+                if bn_on:
+                    optimiser_step(nrm_a[0], gba, mb_a[l], vb_a[l], use_sgd, flr_a, lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
+                    polyak(nrm_at[0], nrm_a[0], ftau)
+                    polyak(nrm_at[1], nrm_a[1], ftau)
 
 def warm_up() -> None:
     """Compile (or load from the on-disk cache) DDPG's update once (the activations, the networks' depths, batch

@@ -43,6 +43,7 @@ from acvsdps.numerics.blocks import (
     forward,
     gather,
     grad_dense,
+    no_norm,
     scratch,
 )  # fmt: skip
 from acvsdps.numerics.kernels import F32, ONE, ZERO, adam, policy_row, polyak, rowsum, softplus, tanh32
@@ -159,6 +160,7 @@ def sac_update(
     Zc, Hc, Dc = scratch(Tc, N)
     TMP = np.empty((1, N), f)
     e0, e1 = np.empty(0, f), np.empty((0, 0), f)  # no batch normalization
+    none = no_norm()
     gc = np.empty(critic.shape[1], f)
     ga = np.empty(actor.shape[1], f)
     gh, gal = np.empty(head.shape[1], f), np.empty(1, f)
@@ -204,8 +206,8 @@ def sac_update(
                     v = v * (ONE - Dn[n])
                 Y[n] = R[n] + fgamma * v
             # critics: 0.5 sum_i mean (Q_i - y)^2, dL/dQ_i = (Q_i - y) / N; one Adam over both
-            critic_grad(th_c1, Tc, S, A, Y, Zc, Hc, Dc, gc1, N, inv_n, ZERO, e0, e0, e1, e0, e0, BN_OFF, ZERO, ZERO)
-            critic_grad(th_c2, Tc, S, A, Y, Zc, Hc, Dc, gc2, N, inv_n, ZERO, e0, e0, e1, e0, e0, BN_OFF, ZERO, ZERO)
+            critic_grad(th_c1, Tc, S, A, Y, Zc, Hc, Dc, gc1, N, inv_n, ZERO, none, BN_OFF, ZERO, ZERO)
+            critic_grad(th_c2, Tc, S, A, Y, Zc, Hc, Dc, gc2, N, inv_n, ZERO, none, BN_OFF, ZERO, ZERO)
             adam(th_c, gc, m_c[l], v_c[l], lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
             # policy: mean(alpha logp(a|s) - min(Q1, Q2)(s, a)) through the updated critics
             forward(th_c1, Tc, S, API, Zc, Hc, N, nc, e0, e0, e1, e0, BN_OFF, ZERO, ZERO)

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from acvsdps.numerics.blocks import BN_OFF, T_IN, T_OUT, T_ROW, batch_scratch, critic_grad, dpg_grad, forward, gather, scratch
+from acvsdps.numerics.blocks import BN_OFF, T_IN, T_OUT, T_ROW, batch_scratch, critic_grad, dpg_grad, forward, gather, no_norm, scratch
 from acvsdps.numerics.kernels import F32, ONE, ZERO, adam, polyak
 
 
@@ -32,6 +32,7 @@ def td3_update(
     Za, Ha, Da = scratch(Ta, N)
     Zc, Hc, Dc = scratch(Tc, N)
     e0, e1 = np.empty(0, f), np.empty((0, 0), f)  # no batch normalization
+    none = no_norm()
     gc = np.empty(critic1.shape[1], f)
     ga = np.empty(actor.shape[1], f)
     fgamma, ftau = f(gamma), f(tau)
@@ -68,7 +69,7 @@ def td3_update(
                 Y[n] = R[n] + fgamma * qn
             # both critics, each on its own MSE (the sum's gradient splits: their parameters are disjoint)
             for th_c, m_c, v_c in ((th_c1, m_c1[l], v_c1[l]), (th_c2, m_c2[l], v_c2[l])):
-                critic_grad(th_c, Tc, S, A, Y, Zc, Hc, Dc, gc, N, two_over_n, ZERO, e0, e0, e1, e0, e0, BN_OFF, ZERO, ZERO)
+                critic_grad(th_c, Tc, S, A, Y, Zc, Hc, Dc, gc, N, two_over_n, ZERO, none, BN_OFF, ZERO, ZERO)
                 adam(th_c, gc, m_c, v_c, lr_ct, b1c, fb2, b2c, bc2_sqrt, feps)
             if u % policy_delay != 0:
                 continue
@@ -76,8 +77,7 @@ def td3_update(
             ta_step = u // policy_delay
             lr_at = f(lr_a / (1.0 - beta1**ta_step))
             bc2a_sqrt = f((1.0 - beta2**ta_step) ** 0.5)
-            dpg_grad(th_a, Ta, th_c1, Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, False, -ONE, ONE, m_one_over_n,
-                     e0, e0, e1, e0, e0, e0, e0, e1, e0, BN_OFF, ZERO, ZERO)  # fmt: skip
+            dpg_grad(th_a, Ta, th_c1, Tc, S, Za, Ha, Da, Zc, Hc, Dc, API, DA, ga, N, False, -ONE, ONE, m_one_over_n, none, none, BN_OFF, ZERO, ZERO)
             adam(th_a, ga, m_a[l], v_a[l], lr_at, b1c, fb2, b2c, bc2a_sqrt, feps)
             # the soft target updates, only on the delayed updates (TD3.py:148-152)
             polyak(tc1, th_c1, ftau)
