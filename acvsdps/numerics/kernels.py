@@ -226,17 +226,18 @@ def act_value(z, kind):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def act_vector(v, kind):
-    """``v = act(v)`` in place, the activation chosen once for the whole vector (so that its loop vectorises)."""
+def act_span(v, r, n, kind):
+    """``v[r:r+n] = act(v[r:r+n])`` in place (unsigned offsets), the activation chosen once for the span."""
     if kind == RELU:
-        for k in range(v.shape[0]):
-            v[k] = v[k] if v[k] > ZERO else ZERO
+        for k in range(n):
+            z = v[r + k]
+            v[r + k] = z if z > ZERO else ZERO
     elif kind == SOFTPLUS:
-        for k in range(v.shape[0]):
-            v[k] = softplus(v[k])
+        for k in range(n):
+            v[r + k] = softplus(v[r + k])
     elif kind == TANH:
-        for k in range(v.shape[0]):
-            v[k] = tanh32(v[k])
+        for k in range(n):
+            v[r + k] = tanh32(v[r + k])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -245,28 +246,31 @@ def policy_row(th, x, T, buf, y):
     arithmetic); ``buf [R]`` holds each layer's activations at its rows (:func:`table_rows`).
 
     Each output sums its inputs in order from its bias.  A layer of one output is a dot over its inputs; the others add
-    one input at a time to all their outputs (outputs innermost, so it vectorises): the same sums either way.  Every
-    array is read through a 1-d view indexed by loop counters: an index known to be non-negative needs no wraparound
-    test, and the loops vectorise (indexing the whole vectors at runtime offsets made the 20x10 rollout 2.1x slower)."""
+    one input at a time to all their outputs (outputs innermost, so it vectorises): the same sums either way.  The
+    offsets are unsigned: numba tests a signed index for a negative value (and adds the length), and those tests
+    kept the loops from vectorising (the 20x10 rollout 2.1x slower); 1-d views avoid them too, but each view counts
+    a reference (the 5x5 rollout 1.6x slower than unsigned offsets)."""
     nl = T.shape[0]
+    u = np.uint64
     for l in range(nl):
-        n_in, n_out, ow, ob, kind, r = T[l, T_IN], T[l, T_OUT], T[l, T_W], T[l, T_B], T[l, T_ACT], T[l, T_ROW]
-        w, b, out = th[ow : ow + n_in * n_out], th[ob : ob + n_out], buf[r : r + n_out]
-        h = x if l == 0 else buf[T[l - 1, T_ROW] : T[l - 1, T_ROW] + n_in]  # the layer's input
+        n_in, n_out, ow, ob, r = u(T[l, T_IN]), u(T[l, T_OUT]), u(T[l, T_W]), u(T[l, T_B]), u(T[l, T_ROW])
+        kind = T[l, T_ACT]
+        hr = u(T[l - 1, T_ROW]) if l > 0 else u(0)
+        first = l == 0
         if n_out == 1:
-            z = b[0]
+            z = th[ob]
             for i in range(n_in):
-                z += w[i] * h[i]
-            out[0] = act_value(z, kind)
+                z += th[ow + i] * (x[i] if first else buf[hr + i])
+            buf[r] = act_value(z, kind)
         else:
             for k in range(n_out):
-                out[k] = b[k]
+                buf[r + k] = th[ob + k]
             for i in range(n_in):
-                hi = h[i]
-                row = i * n_out
+                hi = x[i] if first else buf[hr + i]
+                row = ow + i * n_out
                 for k in range(n_out):
-                    out[k] += w[row + k] * hi
-            act_vector(out, kind)
+                    buf[r + k] += th[row + k] * hi
+            act_span(buf, r, n_out, kind)
     ro = T[nl - 1, T_ROW]
     for j in range(y.shape[0]):
         y[j] = buf[ro + j]
