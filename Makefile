@@ -17,9 +17,9 @@ unexport PYTHONDONTWRITEBYTECODE
 .PHONY: help setup compile lint test test-slow demo reproduce reproduce-decided reproduce-tasks reproduce-algorithms reproduce-factors bench bench-quick bench-ray bench-stats clean
 
 help:
-	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 5 1/2 minutes from a fresh clone, set-up included; the set-up compiles nothing)"
+	@echo "make demo       set up, run the paper's whole grid at the paper's budgets on 5 seeds, report it (about 5 1/2 to 7 minutes from a fresh clone, set-up included; the set-up compiles nothing)"
 	@echo "make lint       ruff, the layers' import contracts (import-linter) and the import-cycle check (tests/check_cycles.py); part of make test"
-	@echo "make test       set up with the test extra, compile every kernel, lint and run the default suite (about 4 1/2 minutes on 2 cores, set-up excluded; TEST_WORKERS=0: one process)"
+	@echo "make test       set up with the test extra, compile every kernel, lint and run the default suite (about 4 to 6 minutes on 2 cores, set-up excluded; TEST_WORKERS=0: one process)"
 	@echo "make test-slow  the long checks (pytest -m slow): learning, 28 real kill trials, sweeps stopped by signals (about 10 minutes)"
 	@echo "make reproduce  the paper's full grid on 10 seeds, figures and report into docs/results (minutes)"
 	@echo "make reproduce-decided  the paper's grid with seeds added until each claim's comparison is decided (sequential test, 5 seeds a round from 0-4 to at most 30), report into docs/results/decided"
