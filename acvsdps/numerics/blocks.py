@@ -411,11 +411,11 @@ def optimiser_step(th, g, m, v, use_sgd, lr, lr_t, b1c, b2, b2c, bc2_sqrt, eps):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def critic_grad(th, T, S, A, Y, Z, H, D, g, N, scale, l2x2, norm, bn_mode, bn_eps, bn_m):
+def critic_grad(th, T, S, A, Y, Z, H, D, g, N, scale, l2x2, norm_c, bn_mode, bn_eps, bn_m):
     """The gradient ``g`` of a critic's ``mean_N (Q(s, a) - y)^2`` (``scale``: its ``dL/dQ = (Q - y) scale``, 2/N;
     SAC's half-MSE 1/N), plus ``l2 (|W2|^2 + |b2|^2)`` on its second layer (``l2x2 = 2 l2``; not the action's
-    weights); the critic in training mode when it has batch normalization (``norm``: its :func:`norm` bundle)."""
-    bn, st, XH, INV, gb = norm
+    weights); the critic in training mode when it has batch normalization (``norm_c``: its :func:`norm` bundle)."""
+    bn, st, XH, INV, gb = norm_c
     out = T.shape[0] - 1
     forward(th, T, S, A, Z, H, N, out + 1, bn, st, XH, INV, bn_mode, bn_eps, bn_m)
     r = T[out, T_ROW]
@@ -488,7 +488,7 @@ def critic_update(th_c, tc, m_c, v_c, ta, Ta, Tc, t, batch, tapes, gc, N, termin
     S, A, R, Dn, S2, Y = batch
     Za, Ha, Zc, Hc, Dc, API = tapes
     bnc, stc, _, _, gbc = norm_c
-    bnct, stct = norm_ct[0], norm_ct[1]
+    bnct, stct, _, _, _ = norm_ct
     mbc, vbc = moments_c
     f = F32
     lr_ct = f(lr_c / (1.0 - beta1**t))

@@ -69,9 +69,10 @@ def ddpg_update(
     for l in range(L):
         th_a, th_c, ta, tc = actor[l], critic[l], actor_t[l], critic_t[l]
         ma, va, mc, vc = m_a[l], v_a[l], m_c[l], v_c[l]
+        bna, sta, bnat, stat = bn_a[l], st_a[l], bn_at[l], st_at[l]
         # the batch-normalization bundles of the networks (empty arrays without it)
-        nrm_a, nrm_c = norm(bn_a[l], st_a[l], XHa, INVa, gba), norm(bn_c[l], st_c[l], XHc, INVc, gbc)
-        nrm_at, nrm_ct = norm(bn_at[l], st_at[l], XHa, INVa, gba), norm(bn_ct[l], st_ct[l], XHc, INVc, gbc)
+        nrm_a, nrm_c = norm(bna, sta, XHa, INVa, gba), norm(bn_c[l], st_c[l], XHc, INVc, gbc)
+        nrm_at, nrm_ct = norm(bnat, stat, XHa, INVa, gba), norm(bn_ct[l], st_ct[l], XHc, INVc, gbc)
         moments_bc = (mb_c[l], vb_c[l])
         batch, tapes = (S, A, R, Dn, S2, Y), (Za, Ha, Zc, Hc, Dc, API)
         for k in range(n_updates):
@@ -88,9 +89,10 @@ def ddpg_update(
                 optimiser_step(th_a, ga, ma, va, use_sgd, flr_a, lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
                 polyak(ta, th_a, ftau)
                 if bn_on:
-                    optimiser_step(nrm_a[0], gba, mb_a[l], vb_a[l], use_sgd, flr_a, lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
-                    polyak(nrm_at[0], nrm_a[0], ftau)
-                    polyak(nrm_at[1], nrm_a[1], ftau)
+                    optimiser_step(bna, gba, mb_a[l], vb_a[l], use_sgd, flr_a, lr_at, b1c, fb2, b2c, bc2_sqrt, feps)
+                    polyak(bnat, bna, ftau)
+                    polyak(stat, sta, ftau)
+
 
 def warm_up() -> None:
     """Compile (or load from the on-disk cache) DDPG's update once (the activations, the networks' depths, batch
