@@ -170,6 +170,25 @@ def test_ddpg_on_a_gymnasium_task_counts_exactly_and_batching_changes_nothing(en
                                   **exact)
 
 
+@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
+def test_episodes_longer_than_a_thousand_steps_fit_the_replay_buffer(algo, tmp_path):
+    """Issue 32 part 4: a run ends at the first episode end after its budget, so a task whose episodes last
+    1,600 steps (BipedalWalker-v3's limit) stores up to budget + 1,599 transitions.  The buffer had budget +
+    1,000 rows (an IndexError at the 1,301st step here); its rows, and the memory estimate, follow the task's
+    time limit now, and a task of shorter episodes keeps the 1,000."""
+    from acvsdps.algos.settings import replay_capacity
+    from acvsdps.core import registry
+
+    long, short = (make_spec(algo, env=f"gym:{e}", seeds="0-1", budget=300) for e in (point_env.ID_LONG, point_env.ID))
+    assert replay_capacity(long) == 300 + 1600 and replay_capacity(short) == 300 + 1000
+    ds, da = env_dims(long.env)
+    assert registry.get(algo).memory(long) - registry.get(algo).memory(short) == 600 * (2 * ds + da + 2) * 4  # float32 rows
+    (r0, r1) = train(long, out=tmp_path, quiet=True)
+    assert r0.env_steps == r1.env_steps == 1600  # one whole episode each, every step stored
+    tr = logs.read_runs(tmp_path).query("phase == 'train'")
+    assert tr["length"].tolist() == [1600, 1600]
+
+
 def test_ddpg_makes_a_gymnasium_tasks_evaluation_environments_once_and_evaluates_as_on_fresh_ones():
     """Issue 18 (left alone before): DDPG built new Gymnasium environments at every evaluation.  They are made
     once now; each evaluation resets every row from its evaluation stream, so the records are those of fresh

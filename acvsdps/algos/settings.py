@@ -12,7 +12,7 @@ from typing import ClassVar
 
 from acvsdps.core.ranges import ACTIVATION, GAMMA, OUTPUT, Check, SettingError, check_ranges, flag, integer, number, one_of, pair, sizes
 from acvsdps.core.registry import Algorithm, Flag, register
-from acvsdps.envs import env_dims
+from acvsdps.envs import env_dims, env_max_steps
 
 #: ``eval_episodes`` (both families): K test episodes of the current policy (the search distribution's
 #: mean), noise-free, from the fixed starts ``reset(seed=0) .. reset(seed=K-1)``
@@ -83,9 +83,12 @@ OFFPOLICY_RANGES: dict[str, Check] = {
 
 
 def replay_capacity(spec) -> int:
-    """The rows of each learner's replay buffer: ``buffer_size``, or fewer when the budget cannot fill it (``budget + 1000``)."""
+    """The rows of each learner's replay buffer: ``buffer_size``, or fewer when the budget cannot fill it.  A run
+    ends at the first episode end at or after its budget, so it stores fewer than ``budget + T`` transitions, ``T``
+    the task's longest episode (:func:`acvsdps.envs.env_max_steps`; 1,000 at least, the rows it always had, so
+    that no run of a shorter task changes)."""
     M = spec.settings.buffer_size
-    return M if spec.budget is None else min(M, spec.budget + 1000)
+    return M if spec.budget is None else min(M, spec.budget + max(1000, env_max_steps(spec.env)))
 
 
 def offpolicy_memory(spec, streams: int, floats: int) -> int:

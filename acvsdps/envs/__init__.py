@@ -39,6 +39,19 @@ def env_dims(env: str) -> tuple[int, int]:
     return 2, 1
 
 
+def env_max_steps(env: str) -> int:
+    """The most transitions an episode of ``env`` can have: its time limit (a Gymnasium task's
+    ``max_episode_steps``, 1,000 where its spec gives none, as :class:`acvsdps.envs.tasks.GymTask` truncates;
+    999 for both mountain cars)."""
+    if is_gym(env):
+        from acvsdps.envs.tasks import DEFAULT_MAX_STEPS, task_info
+
+        return int(task_info(env).max_steps or DEFAULT_MAX_STEPS)
+    from acvsdps.envs.constants import MAX_STEPS
+
+    return MAX_STEPS
+
+
 EnvFactory = Callable[[int], BatchedEnv]
 
 

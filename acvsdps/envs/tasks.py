@@ -29,6 +29,8 @@ import numpy as np
 from acvsdps.core.errors import ConfigError
 
 PREFIX = "gym:"
+#: the time limit of a task whose spec gives none (its episodes are truncated there)
+DEFAULT_MAX_STEPS = 1000
 #: The optional extra that provides each family of tasks (``pip install 'acvsdps[EXTRA]'``).
 EXTRAS = {"box2d": "box2d", "mujoco": "mujoco"}
 
@@ -197,7 +199,7 @@ class GymTask:
         self.info = task_info(name)
         self.name = name
         self.n = int(n)
-        self.max_steps = int(self.info.max_steps or max_steps or 1000)
+        self.max_steps = int(self.info.max_steps or max_steps or DEFAULT_MAX_STEPS)
         self.envs = [_make(self.info.id) for _ in range(self.n)]
         self.obs = np.zeros((self.n, self.info.obs_dim))
         self.t = np.zeros(self.n, dtype=np.int64)

@@ -94,7 +94,7 @@ def check_batch_norm(settings: DDPGSettings) -> None:
 
 
 def ddpg_memory(spec: TrainSpec) -> int:
-    """One DDPG learner: the replay buffer (``min(M, budget + 1000)`` rows of ``2 obs + act + 2`` float32, 7
+    """One DDPG learner: the replay buffer (:func:`acvsdps.algos.settings.replay_capacity` rows of ``2 obs + act + 2`` float32, 7
     on the mountain car), the blocks of its lockstep random streams (8,192 + 8,192 + 65,536 doubles), and
     actor and critic with their targets and Adam moments (8 float32 copies)."""
     s, n = spec.settings, spec.n_params

@@ -106,7 +106,7 @@ def head_n_params(hidden: tuple[int, ...], act_dim: int) -> int:
 
 
 def sac_memory(spec: TrainSpec) -> int:
-    """One SAC learner: the replay buffer (``min(M, budget + 1000)`` rows of ``2 obs + act + 2`` float32), the blocks
+    """One SAC learner: the replay buffer (:func:`acvsdps.algos.settings.replay_capacity` rows of ``2 obs + act + 2`` float32), the blocks
     of its lockstep random streams (noise 8,192, replay 8,192, batch 65,536, warm-up 1,024 and the update's normals
     65,536 doubles, or a step's worth if larger), and policy (controller + log-std head, with two Adam moments: 3 copies)
     and the twin critics (current, target and two Adam moments: 4 copies of two critics)."""
