@@ -114,11 +114,12 @@ def test_sepcmaes_is_cmaes_with_the_diagonal_option_and_uses_the_separable_learn
 # -- CEM -----------------------------------------------------------------------------------------------
 class _RefSepCEM:
     """apourchot/CEM-RL ES.py class sepCEM (lines 438-529, commit 1a45822), ``np.random`` replaced by the seed's
-    generator, scores given as fitness (lower is better: their ``scores *= -1`` of the returns), no print."""
+    generator, scores given as fitness (lower is better: their ``scores *= -1`` of the returns), no print.
+    ``paper``: the CEM-RL paper's variance update instead of line 517's (no ``1 / self.parents``)."""
 
     def __init__(self, num_params, mu_init, rng, sigma_init=1e-3, pop_size=256, damp=1e-3, damp_limit=1e-5, parents=None, antithetic=False,
-                 dot=np.matmul):  # fmt: skip
-        self.num_params, self.rng, self.dot = num_params, rng, dot
+                 dot=np.matmul, paper=False):  # fmt: skip
+        self.num_params, self.rng, self.dot, self.paper = num_params, rng, dot, paper
         self.mu = np.array(mu_init)
         self.sigma = sigma_init
         self.damp = damp
@@ -145,7 +146,10 @@ class _RefSepCEM:
         self.damp = self.damp * self.tau + (1 - self.tau) * self.damp_limit
         self.mu = self.dot(self.weights, solutions[idx_sorted[: self.parents]])
         z = solutions[idx_sorted[: self.parents]] - old_mu
-        self.cov = 1 / self.parents * self.dot(self.weights, z * z) + self.damp * np.ones(self.num_params)
+        if self.paper:  # Pourchot & Sigaud 2019: Sigma = sum_i lambda_i (z_i - mu)(z_i - mu)^T + eps I, diagonal
+            self.cov = self.dot(self.weights, z * z) + self.damp * np.ones(self.num_params)
+        else:
+            self.cov = 1 / self.parents * self.dot(self.weights, z * z) + self.damp * np.ones(self.num_params)
 
 
 def _ordered_dot(w, rows):
@@ -163,15 +167,17 @@ def _same(a, b, exact: bool):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-14)
 
 
-@pytest.mark.parametrize("antithetic", [True, False])
-def test_cem_is_cem_rls_sepcem_on_the_same_draws(antithetic):
-    """Exactly equal to the reference with its sums over the elites in order; to float rounding with its literal ``@``."""
-    spec = make_spec("cem", seeds="0-1", generations=4, sigma_init=0.05, antithetic=antithetic)  # a wider start: the fitness ranks differ
+@pytest.mark.parametrize("antithetic, update", [(True, "code"), (False, "code"), (True, "paper")])
+def test_cem_is_cem_rls_sepcem_on_the_same_draws(antithetic, update):
+    """Exactly equal to the reference with its sums over the elites in order; to float rounding with its literal ``@``.
+    ``update=paper``: the reference with the paper's variance update (issue 32, part 5)."""
+    spec = make_spec("cem", seeds="0-1", generations=4, sigma_init=0.05, antithetic=antithetic, update=update)  # a wider start: the fitness ranks differ
     asked, fit, means, sigmas, records = _run(spec)
     for b, seed in enumerate(spec.seeds):
         x0 = _x0(spec, seed)
         for dot, exact in ((_ordered_dot, True), (np.matmul, False)):
-            ref = _RefSepCEM(len(x0), x0, rngs.generator(seed, "cem"), sigma_init=0.05, pop_size=10, parents=5, antithetic=antithetic, dot=dot)
+            ref = _RefSepCEM(len(x0), x0, rngs.generator(seed, "cem"), sigma_init=0.05, pop_size=10, parents=5, antithetic=antithetic, dot=dot,
+                             paper=update == "paper")  # fmt: skip
             for gen in range(spec.settings.generations):
                 X = ref.ask(10)
                 _same(X, asked[gen][b], exact)
@@ -180,6 +186,26 @@ def test_cem_is_cem_rls_sepcem_on_the_same_draws(antithetic):
                 assert sigmas[gen][b] == pytest.approx(float(np.sqrt(np.mean(ref.cov))), rel=0 if exact else 1e-12)
         assert len(set(np.argsort(fit[g][b])[0] for g in range(4))) > 1 or antithetic  # the elites are not always the same rows
     assert spec.settings.fitness == "undiscounted" and all(r["fitness"] == 100.0 - r["episode_return"] for r in records)
+
+
+def test_cem_paper_update_keeps_k_times_the_codes_variance_and_is_another_configuration():
+    """The two variance updates on the same candidates: the paper's weighted part is exactly ``K`` times the code's
+    (5 by default), so the code's variance collapses to about ``damp`` within a few generations while the paper's
+    does not; ``update=code`` is the configuration CEM always was (its id unchanged), ``paper`` another one."""
+    x0, fit_rng = np.zeros(6), np.random.default_rng(4)
+    code, paper = (CEMStrategy(x0, rngs.generator(1, "cem"), CEMSettings(sigma_init=0.25, update=u)) for u in ("code", "paper"))
+    X = code.ask()
+    np.testing.assert_array_equal(X, paper.ask())
+    f = fit_rng.standard_normal(10)
+    code.tell(X, f), paper.tell(X, f)
+    np.testing.assert_array_equal(code.mu, paper.mu)
+    np.testing.assert_allclose(paper.cov - paper.damp, 5 * (code.cov - code.damp), rtol=1e-12)
+    for _ in range(5):  # the code's variance shrinks towards damp; the paper's stays near the elites' spread
+        for st in (code, paper):
+            Y = st.ask()
+            st.tell(Y, np.array([float(y @ y) for y in Y]))
+    assert code.sigma < 0.05 < 0.1 < paper.sigma
+    assert make_spec("cem").config_id() == make_spec("cem", update="code").config_id() != make_spec("cem", update="paper").config_id()
 
 
 def test_cem_antithetic_pairs_are_mirrored_and_off_they_are_not():
@@ -301,6 +327,7 @@ def test_openaies_weight_decay_is_added_to_the_gradient_adam_takes():
     ("cem", {"popsize": 11}, "--popsize must be even with antithetic sampling"),
     ("cem", {"damp": -1.0}, "damp must be a finite number >= 0"),
     ("cem", {"damp_tau": 1.5}, "damp_tau must be a number in [0, 1]"),
+    ("cem", {"update": "formula"}, "update must be code or paper"),
     ("openaies", {"popsize": 7}, "--popsize must be an even integer >= 2"),
     ("openaies", {"popsize": 0}, "--popsize must be an even integer >= 2"),
     ("openaies", {"noise_stdev": -0.02}, "noise_stdev must be a finite number > 0"),

@@ -38,7 +38,7 @@ def weighted_sum(w: np.ndarray, rows: np.ndarray) -> np.ndarray:
 class CEMStrategy:
     """One seed's sepCEM (a :class:`acvsdps.algos.search.Strategy`); ``s``: CEM's settings
     (:class:`acvsdps.algos.cem.settings.CEMSettings`: popsize, elite_frac, antithetic, sigma_init, damp, damp_tau,
-    damp_limit)."""
+    damp_limit, update)."""
 
     def __init__(self, x0: np.ndarray, rng: np.random.Generator, s):
         self.rng, self.popsize, self.n = rng, s.popsize, len(x0)
@@ -49,6 +49,7 @@ class CEMStrategy:
         self.mu = np.array(x0, dtype=np.float64)  # CEM-RL: mu_init = the actor's initial parameters (es_grad.py:399)
         self.cov = s.sigma_init * np.ones(self.n)  # ES.py:466
         self.damp = float(s.damp)
+        self.shrink = 1 / self.parents if s.update == "code" else 1.0  # CEM-RL's code's extra 1/K, or its paper's formula
 
     def ask(self) -> np.ndarray:
         if self.antithetic:  # ES.py:491-493: the second half is the first half mirrored
@@ -65,7 +66,7 @@ class CEMStrategy:
         self.damp = self.damp * self.tau + (1 - self.tau) * self.damp_limit  # ES.py:513, before the update
         self.mu = weighted_sum(self.weights, X[best])  # ES.py:514
         z = X[best] - old_mu  # ES.py:516
-        self.cov = 1 / self.parents * weighted_sum(self.weights, z * z) + self.damp * np.ones(self.n)  # ES.py:517-518
+        self.cov = self.shrink * weighted_sum(self.weights, z * z) + self.damp * np.ones(self.n)  # ES.py:517-518 (paper: no 1/K)
 
     @property
     def mean(self) -> np.ndarray:

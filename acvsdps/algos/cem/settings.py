@@ -17,7 +17,7 @@ from typing import ClassVar
 from acvsdps.algos.cem_strategy import elites  # noqa: F401  (the strategy's rule; re-exported)
 from acvsdps.algos.settings import SEARCH_RANGES, SearchSettings
 from acvsdps.config import TrainSpec
-from acvsdps.core.ranges import Check, SettingError, flag, integer, number
+from acvsdps.core.ranges import Check, SettingError, flag, integer, number, one_of
 
 DEFAULT_CEM_GENERATIONS = 200  # the search family's (CMA-ES's, spec §4); CEM-RL runs to an interaction budget (es_grad.py:336)
 
@@ -31,7 +31,12 @@ CEM_RANGES: dict[str, Check] = {
     "damp_limit": (number(0), "a finite number >= 0 (the variance the added noise decays to)"),
     "damp_tau": (number(0, 1), "a number in [0, 1] (the added noise's decay per generation)"),
     "antithetic": (flag, "true or false (mirrored sampling: the second half of the population is the first's mirror)"),
+    "update": (one_of("code", "paper"), "code or paper (the variance update: CEM-RL's code, with an extra 1/K, or its paper's formula)"),
 }
+
+#: ``update`` at CEM-RL's code, the only update before it existed: left out of a configuration's hash there, so that
+#: runs published before keep their ids
+CEM_NEUTRAL = {"update": "code"}
 
 
 @dataclass(frozen=True)
@@ -41,7 +46,8 @@ class CEMSettings(SearchSettings):
     Per generation (``ES.py`` 487-522): ``x_k = mu + eps_k * sqrt(cov)``; the ``K = floor(elite_frac * popsize)``
     best ``x_(i)`` give ``mu' = sum_i lambda_i x_(i)`` with ``lambda_i ~ log((K + 1) / i)`` normalised,
     ``damp <- damp_tau damp + (1 - damp_tau) damp_limit`` and
-    ``cov' = (1 / K) sum_i lambda_i (x_(i) - mu)^2 + damp`` (elementwise; ``mu`` the mean before the update)."""
+    ``cov' = (1 / K) sum_i lambda_i (x_(i) - mu)^2 + damp`` (elementwise; ``mu`` the mean before the update), or with
+    ``update = "paper"`` the CEM-RL paper's ``cov' = sum_i lambda_i (x_(i) - mu)^2 + damp``."""
 
     RANGES: ClassVar[dict[str, Check]] = CEM_RANGES
 
@@ -60,6 +66,10 @@ class CEMSettings(SearchSettings):
     antithetic: bool = True
     """Mirrored sampling: ``eps`` of the second half of the population is minus the first half's (ES.py:491-493;
     es_grad.py:400 turns it on for an even population, as the default 10).  Needs an even ``popsize``."""
+    update: str = "code"
+    """The variance update: ``code``, CEM-RL's code (ES.py:517-518), ``cov' = (1/K) sum_i lambda_i z_i^2 + damp``;
+    ``paper``, the CEM-RL paper's formula without the ``1/K`` (the weights sum to 1 already).  The code's shrinks the
+    variance about ``K`` times (5 by default) per generation more, down to about ``damp`` within a few generations."""
     generations: int = DEFAULT_CEM_GENERATIONS
     """Stop after this many generations (or at the interaction budget, whichever comes first)."""
 
