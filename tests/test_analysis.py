@@ -677,6 +677,22 @@ def test_policy_map_sees_what_the_env_observes(env_name):
         A.policy_map(meta)
 
 
+@pytest.mark.parametrize("later", [None, "tanh", "relu"])
+def test_a_runs_policy_has_its_later_layers_activation(later):
+    """A run's ``later_activation`` (issue 32: SB3's relu in every hidden layer) is the policy the analysis draws;
+    a run logged before the setting existed has the paper's tanh there."""
+    from acvsdps.core import controller
+
+    params = np.random.default_rng(2).normal(size=controller.n_params((4, 6, 3)))
+    settings = {"activation": "relu", "actor_output": "tanh", **({"later_activation": later} if later else {})}
+    meta = {"config": {"hidden": [4, 6, 3], "env": "mountaincar", "settings": settings}, "final_params": params.tolist()}
+    p, v, a = A.policy_map(meta, n_pos=5, n_vel=3)
+    obs = np.array([[p[1] + 0.5, v[2] * 100 / 7]])  # the paper's car observes (p + 0.5, 100 v / 7)
+    want = controller.forward(params, (4, 6, 3), obs, "relu", "tanh", later=later or "tanh")[0]
+    other = controller.forward(params, (4, 6, 3), obs, "relu", "tanh", later="tanh" if later == "relu" else "relu")[0]
+    assert a[2, 1] == pytest.approx(want, rel=1e-12) and abs(want - other) > 1e-3
+
+
 def _bang_bang_params():
     """A 5x5 controller that outputs ~sign(v) (+1 at v = 0), which reaches the goal (spec §1)."""
     W1 = np.zeros((5, 2))

@@ -283,6 +283,7 @@ NAN, INF = float("nan"), float("inf")
 BAD_SETTINGS: dict[str, dict[str, list]] = {
     "ddpg": {
         "activation": ["sigmoid", "tanh", "", 1],
+        "later_activation": ["sigmoid", "linear", "Relu", None],
         "actor_output": ["relu", "softplus", None],
         "inverting_gradients": [1, "true", None],
         "invert_bounds": [(1.2, -1.2), (1.0, 1.0), (-1.2,), (-1.2, 0.0, 1.2), (NAN, 1.2), (-INF, 1.2), [-1.2, 1.2], (True, 2.0)],
@@ -322,6 +323,7 @@ BAD_SETTINGS: dict[str, dict[str, list]] = {
         "gamma": [1.5, -1.0, NAN],
         "generations": [0, -2, 1.0, True],
         "activation": ["tanh", "linear"],
+        "later_activation": ["linear", "gelu"],
         "actor_output": ["softplus", "relu"],
         "diagonal": [1, "false", None],
         "episodes_per_candidate": [0, -1, 2.0, True],

@@ -28,8 +28,9 @@ CONFIGS = [
     dict(protocol="paper", size="8x6x4", critic_hidden=(16, 8, 4)),
     dict(protocol="original", size="16", critic_hidden=(12,), critic_action="input"),
     dict(protocol="paper", env="gym:AcvsdpsPoint-v0", size="8x6", critic_hidden=(16, 8, 4), critic_action="input", terminal_mask=True),
+    dict(protocol="paper", size="8x6", critic_hidden=(16, 8), critic_action="input", later_activation="relu"),  # SB3's: relu in every layer
 ]
-IDS = ["paper", "paper-20x10-mask", "original", "paper-point", "original-point-mask", "3-layers", "1-layer-input", "point-input-mask"]
+IDS = ["paper", "paper-20x10-mask", "original", "paper-point", "original-point-mask", "3-layers", "1-layer-input", "point-input-mask", "sb3-relu"]
 
 
 @pytest.mark.parametrize("optimizer", ["adam", "sgd"])

@@ -58,16 +58,18 @@ def test_the_one_counter_and_layout_are_the_real_arrays(hidden):
         controller.unpack(np.zeros(n + 1), hidden)
 
 
-@pytest.mark.parametrize("hidden", [(5, 5), (20, 10), (3, 7)])
+@pytest.mark.parametrize("hidden, later", [((5, 5), "tanh"), ((20, 10), "tanh"), ((3, 7), "tanh"), ((5, 5), "relu"), ((4, 6, 3), "relu"),
+                                           ((4, 6, 3), "softplus")])  # fmt: skip
 @pytest.mark.parametrize("activation", ["relu", "softplus"])
 @pytest.mark.parametrize("output", ["tanh", "linear"])
-def test_numpy_forward_equals_torch_controller_and_numba_policy(hidden, activation, output):
+def test_numpy_forward_equals_torch_controller_and_numba_policy(hidden, later, activation, output):
     """controller.forward (float64) against the torch Controller and the numba policy (both float32):
     equal to float32 rounding, rtol 1e-4 / atol 1e-5 (the inputs and weights are O(1), pre-activations
-    up to O(10), so float32 arithmetic is good to about 1e-6 relative)."""
+    up to O(10), so float32 arithmetic is good to about 1e-6 relative).  ``later``: the hidden layers after
+    the first (the paper's tanh; Stable-Baselines3's relu)."""
     from acvsdps.numerics.engines import make_policy
 
-    ctrl = Controller(hidden, activation, output)
+    ctrl = Controller(hidden, activation, output, later=later)
     rng = np.random.default_rng(1)
     vecs = rng.normal(scale=1.5, size=(4, ctrl.n_params)).astype(np.float32).astype(np.float64)  # exact in float32
     obs = rng.normal(scale=2.0, size=(50, 2)).astype(np.float32).astype(np.float64)
@@ -75,7 +77,7 @@ def test_numpy_forward_equals_torch_controller_and_numba_policy(hidden, activati
         want = ctrl(ctrl.from_vectors(vecs), torch.as_tensor(np.broadcast_to(obs, (4, 50, 2)).copy(), dtype=torch.float32))[..., 0].numpy()
     numba = make_policy("numba", ctrl, np.repeat(vecs, 50, axis=0))(np.tile(obs, (4, 1))).reshape(4, 50)
     for k in range(4):
-        got = controller.forward(vecs[k], hidden, obs, activation, output)
+        got = controller.forward(vecs[k], hidden, obs, activation, output, later=later)
         assert got.dtype == np.float64 and got.shape == (50,)
         np.testing.assert_allclose(got, want[k], rtol=1e-4, atol=1e-5)
         np.testing.assert_allclose(got, numba[k], rtol=1e-4, atol=1e-5)

@@ -72,8 +72,9 @@ def test_four_updates_in_one_call_equal_four_updates():
 
 def test_the_fields_networks_three_layers_and_the_critics_on_concat_s_a():
     """The policy's trunk of three hidden layers (its log-std head on the last), critics of three with the action at
-    their input (Stable-Baselines3's ``ContinuousCritic``, the paper's SAC critic)."""
-    check_train_steps(dict(size="8x6x4", critic_hidden=(16, 8, 4), critic_action="input"), batch_size=32, minibatches=2, calls=2)
+    their input (Stable-Baselines3's ``ContinuousCritic``, the paper's SAC critic), relu in every layer (SB3's)."""
+    check_train_steps(dict(size="8x6x4", critic_hidden=(16, 8, 4), critic_action="input", later_activation="relu"), batch_size=32, minibatches=2,
+                      calls=2)  # fmt: skip
 
 
 def test_two_actions_batch_61_clipped_log_std_softplus_and_sparse_target_updates():

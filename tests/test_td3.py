@@ -82,7 +82,7 @@ CONFIGS = [
     dict(),
     dict(env="gym:AcvsdpsPoint-v0", activation="softplus", actor_output="linear", terminal_mask=False, policy_noise=0.9, noise_clip=0.6, size="20x10",
          out_bias=0.6),
-    dict(size="8x6x4", critic_hidden=(16, 8, 4), critic_action="input"),  # the field's critic, Q(concat(s, a)), three layers
+    dict(size="8x6x4", critic_hidden=(16, 8, 4), critic_action="input", later_activation="relu"),  # the field's networks: Q(concat(s, a)), relu throughout
 ]
 IDS = ["paper", "point-2-actions", "3-layers-input"]
 

@@ -112,8 +112,8 @@ class TorchHardTarget(TorchLearners):
 class HardTargetDDPG(OffPolicy):
     def make_learners(self, n_obs: int, n_act: int, capacity: int):
         s = self.s
-        self.actor = Controller(self.spec.hidden, s.activation, s.actor_output, n_obs, n_act)
-        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act, s.critic_action)
+        self.actor = Controller(self.spec.hidden, s.activation, s.actor_output, n_obs, n_act, later=s.later_activation)
+        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act, s.critic_action, later=s.later_activation)
         gens = [rngs.torch_generator(seed, "init") for seed in self.seeds]
         actor_theta, critic_theta = flatten(self.actor.init(gens)), flatten(self.critic.init(gens))
         return self.learners(NumbaHardTarget, TorchHardTarget, s, self.actor, self.critic, actor_theta, critic_theta, capacity)

@@ -104,7 +104,8 @@ class Search:
         # obs_dim -> h1 -> h2 -> act_dim: 2 -> h1 -> h2 -> 1 on the mountain car, a task's own on gym:<ID>
         # the controller settings are optional for a plug-in (read with the MLP's defaults when it has none)
         kind, basis, steps = (getattr(self.s, k, d) for k, d in (("controller", "mlp"), ("basis", 10), ("dmp_steps", 200)))
-        self.controller = make_controller(kind, spec.hidden, self.s.activation, self.s.actor_output, *env_dims(spec.env), basis=basis, steps=steps)
+        self.controller = make_controller(kind, spec.hidden, self.s.activation, self.s.actor_output, *env_dims(spec.env), basis=basis, steps=steps,
+                                          later=self.s.later_activation)
         self.rngs = [rngs.generator(seed, self.stream) for seed in self.seeds]
         self.strategies: list[Strategy] = []
         for seed, g in zip(self.seeds, self.rngs):

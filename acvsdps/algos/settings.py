@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from acvsdps.core.ranges import ACTIVATION, GAMMA, OUTPUT, Check, SettingError, check_ranges, flag, integer, number, one_of, pair, sizes
+from acvsdps.core.ranges import ACTIVATION, GAMMA, LATER_ACTIVATION, OUTPUT, Check, SettingError, check_ranges, flag, integer, number, one_of, pair, sizes
 from acvsdps.core.registry import Algorithm, Flag, register
 from acvsdps.envs import env_dims, env_max_steps
 
@@ -28,7 +28,8 @@ EVAL_EPISODES: Check = (integer(0), "an integer >= 0 (test episodes from fixed s
 #: interactions per learner; Stable-Baselines3's ``train_freq``); ``replay`` - once the buffer is full, each new
 #: sample overwrites a uniformly random slot among the last M - F (``random``, spec §3) or the oldest of them
 #: (``fifo``, a ring over slots F..M-1; with F = 0 SB3's replay buffer).  An algorithm without the fields reads these.
-OFFPOLICY_NEUTRAL = {"train_freq": 1, "replay": "random"}
+#: ``later_activation`` (issue 32) - the hidden layers after the first: tanh, the paper's.
+OFFPOLICY_NEUTRAL = {"train_freq": 1, "replay": "random", "later_activation": "tanh"}
 
 
 #: The critic of every actor-critic (DDPG, TD3, SAC): its hidden sizes, any number of layers, and where the action
@@ -73,6 +74,7 @@ OFFPOLICY_RANGES: dict[str, Check] = {
     "random_steps": RANDOM_STEPS,
     "terminal_mask": (flag, "true or false (stop bootstrapping at terminations)"),
     "activation": ACTIVATION,
+    "later_activation": LATER_ACTIVATION,
     "actor_lr": (number(0, lo_open=True), "a finite number > 0 (the actor's Adam learning rate)"),
     "critic_lr": (number(0, lo_open=True), "a finite number > 0 (the critic's Adam learning rate)"),
     "adam_betas": (pair(number(0, 1, hi_open=True)), "two numbers b1,b2 in [0, 1) (Adam's moment decays)"),
@@ -120,7 +122,7 @@ CONTROLLER_RANGES: dict[str, Check] = {
     "basis": (integer(1), "a positive integer (the DMP's Gaussian basis functions per action)"),
     "dmp_steps": (integer(1), "a positive integer (the environment steps the DMP's movement lasts; then it holds its goal)"),
 }
-CONTROLLER_NEUTRAL = {"controller": "mlp", "basis": 10, "dmp_steps": 200}
+CONTROLLER_NEUTRAL = {"controller": "mlp", "basis": 10, "dmp_steps": 200, "later_activation": "tanh"}
 
 
 #: The ranges of the family's settings (an algorithm's table of ranges includes these).
@@ -129,6 +131,7 @@ SEARCH_RANGES: dict[str, Check] = {
     "gamma": GAMMA,
     "generations": (integer(1), "a positive integer (the number of generations)"),
     "activation": ACTIVATION,
+    "later_activation": LATER_ACTIVATION,
     "actor_output": OUTPUT,
     "episodes_per_candidate": (integer(1), "at least 1, an integer (noise-free episodes per candidate)"),
     "eval_episodes": EVAL_EPISODES,
@@ -179,7 +182,10 @@ class OffPolicySettings:
     """``y = r + gamma (1 - d) Q'`` with d the replay row's termination; the paper and its code bootstrap (false).
     Truncations are never terminal."""
     activation: str = "relu"
-    """Hidden-layer-1 activation of actor and critic (paper: relu; original: softplus).  Layer 2 is tanh."""
+    """Hidden-layer-1 activation of actor and critic (paper: relu; original: softplus)."""
+    later_activation: str = "tanh"
+    """The activation of actor's and critic's hidden layers after the first (the paper's: tanh; Stable-Baselines3's
+    and the zoo's: relu, every hidden layer)."""
     actor_lr: float = 0.01
     """The actor's Adam learning rate (paper 0.01; original 0.005)."""
     critic_lr: float = 0.005
@@ -218,6 +224,8 @@ class SearchSettings:
     """Stop after this many generations (or at the interaction budget, whichever comes first)."""
     activation: str = "relu"
     """Controller hidden-layer-1 activation (paper relu, original softplus)."""
+    later_activation: str = "tanh"
+    """The controller's hidden layers after the first (the paper's: tanh; Stable-Baselines3's: relu)."""
     actor_output: str = "tanh"
     """Controller output (paper tanh, original linear)."""
     episodes_per_candidate: int = 1

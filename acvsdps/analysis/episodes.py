@@ -475,8 +475,9 @@ def chosen_by_run(df: pd.DataFrame, episodes: str = "paper", x: str = "env_steps
         yield r, (g if g is not None and len(g) else None)
 
 
-def meta_policy(meta: dict[str, Any], which: str = "final") -> tuple[np.ndarray, tuple[int, int], str, str, str]:
-    """A run's policy from its metadata: ``(params, hidden, activation, output, env)``; ``which``: final or best.
+def meta_policy(meta: dict[str, Any], which: str = "final") -> tuple[np.ndarray, tuple[int, int], str, str, str, str]:
+    """A run's policy from its metadata: ``(params, hidden, activation, output, env, later)``; ``which``: final or best;
+    ``later`` the activation of the MLP's hidden layers after the first (tanh for a run logged before it existed).
     ``hidden`` describes the controller (:func:`acvsdps.core.controller.describe`: the MLP's hidden sizes,
     ``("linear",)`` or ``("dmp", K, steps)``); :func:`acvsdps.core.controller.policy` acts with it."""
     c = meta["config"]
@@ -490,4 +491,4 @@ def meta_policy(meta: dict[str, Any], which: str = "final") -> tuple[np.ndarray,
     if params.size != need:
         name = controller.kind_label(kind, c["hidden"], s.get("basis", 10))
         raise AnalysisError(f"run {meta.get('path', '?')}: {which}_params has {params.size} entries, a {name} controller needs {need}")
-    return params, hidden, s.get("activation", "relu"), s.get("actor_output", "tanh"), c.get("env", "mountaincar")
+    return params, hidden, s.get("activation", "relu"), s.get("actor_output", "tanh"), c.get("env", "mountaincar"), s.get("later_activation", "tanh")

@@ -64,7 +64,7 @@ def start_grid(env: str = "mountaincar", n_pos: int = N_POS, n_vel: int = N_VEL)
 
 def grid_episodes(
     params: np.ndarray, hidden: tuple[int, int], p0: np.ndarray, v0: np.ndarray, activation: str = "relu",
-    output: str = "tanh", env: str = "mountaincar", max_steps: int = MAX_STEPS,
+    output: str = "tanh", env: str = "mountaincar", max_steps: int = MAX_STEPS, later: str = "tanh",
 ) -> dict[str, np.ndarray]:
     """One noise-free episode of each policy from each start state: ``params [L, n_params]`` (flat,
     nn.Linear layout), starts ``(p0 [S], v0 [S])`` -> ``length [L, S]`` and ``reached_goal [L, S]``."""
@@ -73,7 +73,7 @@ def grid_episodes(
     L, S = params.shape[0], p0.size
     e = make_env(env, L * S, max_steps=max_steps)
 
-    act = controller.policy(params, hidden, activation, output)
+    act = controller.policy(params, hidden, activation, output, later=later)
 
     def policy(obs: np.ndarray) -> np.ndarray:  # row l * S + s: policy l from start s
         return act(obs.reshape(L, S, 2)).reshape(L * S)
@@ -100,22 +100,22 @@ def summarize(length: np.ndarray, reached_goal: np.ndarray) -> dict[str, np.ndar
 
 
 def _policy_of(meta: dict[str, Any]) -> tuple[tuple, np.ndarray] | None:
-    """``((hidden, activation, output, env), params)`` of a complete run's final policy, or None."""
+    """``((hidden, activation, output, env, later), params)`` of a complete run's final policy, or None."""
     if not meta.get("complete", False):
         return None
     try:
-        params, hidden, act, out, env = meta_policy(meta, "final")
+        params, hidden, act, out, env, later = meta_policy(meta, "final")
     except (AnalysisError, KeyError, TypeError):  # no final parameters, or not of the controller's size
         return None
-    return (hidden, act, out, env), params
+    return (hidden, act, out, env, later), params
 
 
 def policy_on_grid(meta: dict[str, Any], n_pos: int = N_POS, n_vel: int = N_VEL, max_steps: int = MAX_STEPS) -> dict[str, np.ndarray]:
     """One run's final policy from every start of :func:`start_grid` (for Fig. 1): ``p, v, length,
     reached_goal``, each ``[n_pos * n_vel]``.  AnalysisError when the run has no usable final parameters."""
-    params, hidden, act, out, env = meta_policy(meta, "final")
+    params, hidden, act, out, env, later = meta_policy(meta, "final")
     p0, v0 = start_grid(env, n_pos, n_vel)
-    ep = grid_episodes(params[None], hidden, p0, v0, act, out, env, max_steps)
+    ep = grid_episodes(params[None], hidden, p0, v0, act, out, env, max_steps, later)
     return {"p": p0, "v": v0, "length": ep["length"][0], "reached_goal": ep["reached_goal"][0]}
 
 
@@ -141,11 +141,11 @@ def policy_generalization(
             continue
         groups.setdefault(got[0], []).append((m, got[1]))
     rows = []
-    for (hidden, act, out, env), members in groups.items():
+    for (hidden, act, out, env, later), members in groups.items():
         p0, v0 = start_grid(env, n_pos, n_vel)
         for k in range(0, len(members), _CHUNK):
             chunk = members[k : k + _CHUNK]
-            ep = grid_episodes(np.stack([x for _, x in chunk]), hidden, p0, v0, act, out, env, max_steps)
+            ep = grid_episodes(np.stack([x for _, x in chunk]), hidden, p0, v0, act, out, env, max_steps, later)
             s = summarize(ep["length"], ep["reached_goal"])
             for i, (m, _) in enumerate(chunk):
                 c = m["config"]

@@ -28,13 +28,13 @@ def policy_map(
     observation (:data:`acvsdps.envs.mountaincar.OBSERVATIONS`, what its ``observe()`` returns) and the NumPy
     controller (:func:`acvsdps.core.controller.policy`).  An open-loop controller (a DMP) has no such map:
     ``action`` is None."""
-    params, hidden, act, out, env = meta_policy(meta, which)
+    params, hidden, act, out, env, later = meta_policy(meta, which)
     p = np.linspace(*positions, n_pos)
     v = np.linspace(*velocities, n_vel)
     if controller.open_loop(hidden):
         return p, v, None
     P, V = np.meshgrid(p, v)
-    a = controller.policy(params, hidden, act, out)(OBSERVATIONS[env](P.ravel(), V.ravel())).reshape(n_vel, n_pos)
+    a = controller.policy(params, hidden, act, out, later=later)(OBSERVATIONS[env](P.ravel(), V.ravel())).reshape(n_vel, n_pos)
     return p, v, a
 
 
@@ -44,12 +44,12 @@ def policy_trajectory(meta: dict[str, Any], which: str = "final", max_steps: int
 
     Returns one row per state visited: ``t, p, v, action`` (action taken there; NaN at the last state)
     and the attrs ``reached_goal`` and ``length``."""
-    params, hidden, act, out, env_name = meta_policy(meta, which)
+    params, hidden, act, out, env_name, later = meta_policy(meta, which)
     env = make_env(env_name, 1, max_steps=max_steps)
     env.reset(None, PAPER_START[0])
     ps, vs, acts = [float(env.p[0])], [float(env.v[0])], []
     goal = False
-    policy = controller.policy(params, hidden, act, out)
+    policy = controller.policy(params, hidden, act, out, later=later)
     while True:
         a = policy(env.observe())
         _, _, term, trunc = env.step(a)

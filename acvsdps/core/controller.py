@@ -357,11 +357,12 @@ def open_loop(desc: Sequence) -> bool:
     return bool(desc) and desc[0] == "dmp"
 
 
-def policy(params: Any, desc: Sequence, activation: str = "relu", output: str = "tanh", n_in: int = 2, n_out: int = 1):
+def policy(params: Any, desc: Sequence, activation: str = "relu", output: str = "tanh", n_in: int = 2, n_out: int = 1, later: str = "tanh"):
     """The controller as a function of the observations, float64, for one batch of episodes that start
     together: ``act(obs [..., N, n_in]) -> [..., N]`` (``[..., N, n_out]`` with several actions), one call per
     step from the episode's first (a DMP counts the calls: it is open-loop and ignores ``obs`` but for its
-    shape).  ``params [..., P]`` as :func:`forward`; ``desc`` what :func:`describe` gave."""
+    shape).  ``params [..., P]`` as :func:`forward`; ``desc`` what :func:`describe` gave; ``later``: the MLP's
+    hidden layers after the first."""
     import numpy as np
 
     if desc and desc[0] == "linear":
@@ -376,4 +377,4 @@ def policy(params: Any, desc: Sequence, activation: str = "relu", output: str = 
             return y[..., 0] if n_out == 1 else y
 
         return act
-    return lambda obs: forward(params, desc, obs, activation, output, n_in, n_out)
+    return lambda obs: forward(params, desc, obs, activation, output, n_in, n_out, later)

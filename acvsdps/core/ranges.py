@@ -74,6 +74,7 @@ def sizes(item: Callable[[Any], bool]) -> Callable[[Any], bool]:
 
 ACTIVATION: Check = (one_of("relu", "softplus"), "relu or softplus (hidden layer 1's activation)")
 OUTPUT: Check = (one_of("tanh", "linear"), "tanh or linear (the controller's output)")
+LATER_ACTIVATION: Check = (one_of("tanh", "relu", "softplus"), "tanh, relu or softplus (the activation of the hidden layers after the first)")
 GAMMA: Check = (number(0, 1), "a number in [0, 1] (the discount factor)")
 
 

@@ -285,11 +285,11 @@ class FlatController:
 
 
 def make_controller(kind: str, hidden: tuple[int, int], activation: str = "relu", output: str = "tanh", n_in: int = 2,
-                    n_out: int = 1, basis: int = 10, steps: int = 200) -> Controller | FlatController:  # fmt: skip
-    """The controller of ``kind`` (:data:`acvsdps.core.controller.KINDS`): the MLP of ``hidden`` sizes, or a
-    :class:`FlatController`."""
+                    n_out: int = 1, basis: int = 10, steps: int = 200, later: str = "tanh") -> Controller | FlatController:  # fmt: skip
+    """The controller of ``kind`` (:data:`acvsdps.core.controller.KINDS`): the MLP of ``hidden`` sizes (hidden
+    activations ``activation`` then ``later``), or a :class:`FlatController`."""
     if kind == "mlp":
-        return Controller(hidden, activation, output, n_in, n_out)
+        return Controller(hidden, activation, output, n_in, n_out, later)
     return FlatController(kind, activation, output, n_in, n_out, basis, steps)
 
 

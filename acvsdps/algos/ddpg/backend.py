@@ -38,8 +38,8 @@ class DDPG(OffPolicy):
 
     def make_learners(self, n_obs: int, n_act: int, capacity: int):
         s, spec = self.s, self.spec
-        self.actor = Controller(spec.hidden, s.activation, s.actor_output, n_obs, n_act)
-        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act, s.critic_action)
+        self.actor = Controller(spec.hidden, s.activation, s.actor_output, n_obs, n_act, later=s.later_activation)
+        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act, s.critic_action, later=s.later_activation)
         gens = [rngs.torch_generator(seed, "init") for seed in self.seeds]
         # actor first, then critic, from each seed's init stream; each network is one flat [L, P] tensor
         actor_theta = flatten(self.actor.init(gens))

@@ -60,8 +60,8 @@ class SAC(OffPolicy):
     def make_learners(self, n_obs: int, n_act: int, capacity: int) -> NumbaSAC | TorchSAC:
         s, spec = self.s, self.spec
         # the noise-free policy: the controller preset with its tanh output; the update reads its output pre-squash
-        self.actor = Controller(spec.hidden, s.activation, "tanh", n_obs, n_act)
-        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act, s.critic_action)
+        self.actor = Controller(spec.hidden, s.activation, "tanh", n_obs, n_act, later=s.later_activation)
+        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act, s.critic_action, later=s.later_activation)
         gens = [rngs.torch_generator(seed, "init") for seed in self.seeds]
         # from each seed's init stream: policy (trunk + mean head), log-std head, critic 1, critic 2
         actor_theta = flatten(self.actor.init(gens))

@@ -40,8 +40,8 @@ class TD3(OffPolicy):
 
     def make_learners(self, n_obs: int, n_act: int, capacity: int):
         s, spec = self.s, self.spec
-        self.actor = Controller(spec.hidden, s.activation, s.actor_output, n_obs, n_act)
-        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act, s.critic_action)
+        self.actor = Controller(spec.hidden, s.activation, s.actor_output, n_obs, n_act, later=s.later_activation)
+        self.critic = Critic(s.critic_hidden, s.activation, n_obs, n_act, s.critic_action, later=s.later_activation)
         gens = [rngs.torch_generator(seed, "init") for seed in self.seeds]
         # from each seed's init stream: the actor first (the same actor a DDPG learner of the seed starts from),
         # then critic 1, then critic 2 (critic 1 is the critic a DDPG learner of the seed starts from)
