@@ -131,19 +131,24 @@ reproduce-tasks: $(VENV)/.mujoco
 # settings (--preset zoo) on Pendulum-v1 and MountainCarContinuous-v0 at the zoo's budgets (ARS on Pendulum:
 # 500,000 of its 2,000,000); ARS V1 and V2-t on MuJoCo's Swimmer-v5 (5 seeds, 1,000,000 interactions, the zoo's
 # half).  Every run tests its policy on the same 10 fixed starts (--eval-episodes 10), at --eval-every points and
-# at its end (not counted); one report per group, beside the zoo's published numbers.
+# at its end (not counted); one report per group, beside the zoo's published numbers.  The zoo runs are the zoo's
+# hyperparameters on the tool's networks (5x5 controllers, the paper's 20x10 critic, tanh second layers: what
+# --preset zoo gave before it gave the zoo's networks too; ZOO_TOOL_NETS keeps them, so that these configurations
+# are the committed ones); ARS's step size is the zoo's learning_rate as the tool read it then.
 ALGO_RUNS ?= docs/results/algorithms
 ALGO_SEEDS ?= 0-9
 SWIMMER_SEEDS ?= 0-4
 OFFPOLICY := ddpg,td3,sac
 SEARCHES := cmaes,sepcmaes,cem,ars,openaies
 TESTS := --eval-episodes 10
+ZOO_TOOL_NETS := --sizes 5x5 --set critic_hidden=20,10 --set critic_action=hidden --set later_activation=tanh
+ZOO_TOOL_ARS := --sizes 5x5 --set step_size=0.018 --set later_activation=tanh
 reproduce-algorithms: setup $(VENV)/.mujoco
 	$(ACV) sweep --algos $(OFFPOLICY) --envs mountaincar,gymnasium --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 10000 $(TESTS) --out $(ALGO_RUNS)/defaults/runs
 	$(ACV) sweep --algos $(SEARCHES) --envs mountaincar,gymnasium --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 50000 $(TESTS) --out $(ALGO_RUNS)/defaults/runs
-	$(ACV) sweep --algos $(OFFPOLICY) --envs gym:Pendulum-v1 --preset zoo --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 2000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
-	$(ACV) sweep --algos $(OFFPOLICY) --envs gym:MountainCarContinuous-v0 --preset zoo --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 10000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
-	$(ACV) sweep --algos ars --envs gym:Pendulum-v1,gym:MountainCarContinuous-v0 --preset zoo --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 25000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
+	$(ACV) sweep --algos $(OFFPOLICY) --envs gym:Pendulum-v1 --preset zoo $(ZOO_TOOL_NETS) --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 2000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
+	$(ACV) sweep --algos $(OFFPOLICY) --envs gym:MountainCarContinuous-v0 --preset zoo $(ZOO_TOOL_NETS) --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 10000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
+	$(ACV) sweep --algos ars --envs gym:Pendulum-v1,gym:MountainCarContinuous-v0 --preset zoo $(ZOO_TOOL_ARS) --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 25000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
 	$(ACV) sweep --algos ars --envs gym:Swimmer-v5 --set version=v1,v2t --controller mlp,linear --generations 500 --seeds $(SWIMMER_SEEDS) --eval-every 50000 $(TESTS) --out $(ALGO_RUNS)/swimmer/runs
 	$(ACV) report $(ALGO_RUNS)/defaults/runs --study none --out $(ALGO_RUNS)/defaults
 	$(ACV) report $(ALGO_RUNS)/zoo/runs --study none --out $(ALGO_RUNS)/zoo

@@ -4,10 +4,13 @@ their source, translated into an algorithm's settings by the algorithm itself.
 ``zoo``: rl-baselines3-zoo's tuned hyperparameters (``acvsdps/data/zoo.toml``: the zoo's YAML entries, its
 repository and commit, and Stable-Baselines3's defaults under them) for the algorithms whose registry entry
 names a translation (:attr:`acvsdps.core.registry.Algorithm.presets`) and the tasks the zoo has them for.
-A preset for an algorithm or a task it does not cover is a one-line refusal.  What cannot be applied (the
-zoo's network sizes: acvsdps keeps its controller presets and critic) is stated in the preset's ``notes``,
-never silently changed.  Precedence: a preset's settings < a settings file (``--config``) < ``--set`` and
-the shortcut options; its budget (the zoo's ``n_timesteps``) applies when ``--budget`` does not give one.
+A preset for an algorithm or a task it does not cover is a one-line refusal.  The zoo's networks come with it:
+its ``net_arch`` as the actor's hidden sizes (the ``--size`` it gives, :attr:`Preset.size`) and the critic's, relu
+in every hidden layer, the critic on ``concat(s, a)``.  What cannot be applied (the networks' initialisation, a
+fixed ``ent_coef``, gSDE...) is stated in the preset's ``notes``, never silently changed.  Precedence: a preset's
+settings < a settings file (``--config``) < ``--set`` and the shortcut options; its size applies when ``--size``
+(``--sizes``) gives none, its budget (the zoo's ``n_timesteps``) when ``--budget`` gives none.  The note a command
+writes (:meth:`Preset.note`) lists, after what cannot be applied, every value the command line changed.
 """
 
 from __future__ import annotations
@@ -42,8 +45,9 @@ _META = ("file", "line", "merged_from")
 
 @dataclass(frozen=True)
 class Preset:
-    """One preset for one algorithm on one task: its settings, its budget (None: none given) and what it
-    does not apply (``notes``), with its source."""
+    """One preset for one algorithm on one task: its settings, its budget (None: none given), the actor's hidden
+    sizes (``400x300``; None: the preset gives none, as a linear policy) and what it does not apply (``notes``),
+    with its source."""
 
     name: str
     algo: str
@@ -52,11 +56,42 @@ class Preset:
     budget: int | None
     notes: tuple[str, ...]
     source: str
+    size: str | None = None
 
-    def note(self) -> str:
-        """One line for stderr: what the preset is and what it does not apply."""
-        said = "; ".join((*self.notes, *([f"budget {self.budget:,} interactions (its n_timesteps) unless --budget gives one"] if self.budget else [])))
+    def changed(self, spec) -> list[str]:
+        """What ``spec`` (made with this preset under the command line's options) has that the preset does not:
+        ``gamma 0.97 (the zoo: 0.98)``, ``size 5x5 (the zoo: 400x300)``, ``budget 400 (the zoo: 20,000)``."""
+        from acvsdps.config import size_name
+
+        out = []
+        if self.size is not None and size_name(spec.hidden) != self.size and spec.controller == "mlp":
+            out.append(f"size {size_name(spec.hidden)} (the zoo: {self.size})")
+        for k, v in self.settings.items():
+            got = getattr(spec.settings, k, None)
+            if _norm(got) != _norm(v):
+                out.append(f"{k} {_show(got)} (the zoo: {_show(v)})")
+        if self.budget is not None and spec.budget != self.budget:
+            out.append(f"budget {spec.budget:,} (the zoo: {self.budget:,})" if spec.budget is not None else f"no budget (the zoo: {self.budget:,})")
+        return out
+
+    def note(self, spec=None) -> str:
+        """One line for stderr: what the preset is, what it does not apply and, given the ``spec`` a command made with
+        it, what the command line changed (nothing is said of what it did not change)."""
+        told = list(self.notes)
+        if spec is None and self.budget:
+            told.append(f"budget {self.budget:,} interactions (its n_timesteps) unless --budget gives one")
+        if spec is not None and (changed := self.changed(spec)):
+            told.append("changed here: " + ", ".join(changed))
+        said = "; ".join(told)
         return f"--preset {self.name} for {self.algo} on {self.env} ({self.source})" + (f": {said}" if said else "")
+
+
+def _norm(v: Any) -> Any:
+    return tuple(v) if isinstance(v, list) else v
+
+
+def _show(v: Any) -> str:
+    return ",".join(map(str, v)) if isinstance(v, (tuple, list)) else str(v)
 
 
 @cache
@@ -89,9 +124,9 @@ def preset(name: str, algo: str, env: str) -> Preset:
     raw = tasks[task]
     hp = {**data["defaults"][algo], **{k: v for k, v in raw.items() if k not in _META}}
     mod, fn = entry.presets[name].split(":")
-    settings, budget, notes = getattr(importlib.import_module(mod), fn)(hp)
+    settings, budget, notes, size = getattr(importlib.import_module(mod), fn)(hp)
     src = data["source"]
     where = f"{raw['file']}:{raw['line']}" + (f", merged from {raw['merged_from']}" if "merged_from" in raw else "")
     if task != env.removeprefix("gym:"):
         notes = [f"the zoo's {task} entry", *notes]
-    return Preset(name, algo, env, settings, budget, tuple(notes), f"rl-baselines3-zoo {src['commit'][:7]} {where}")
+    return Preset(name, algo, env, settings, budget, tuple(notes), f"rl-baselines3-zoo {src['commit'][:7]} {where}", size)

@@ -37,8 +37,12 @@ def test_ddpg_on_pendulum_is_the_zoos_entry_over_sb3s_defaults():
     assert (s["batch_size"], s["tau"], s["minibatches"], s["critic_l2"]) == (256, 0.005, 1, 0.0)
     assert s["sigma_schedule"] is False and s["clip_actions"] is True and s["terminal_mask"] is True
     assert p.budget == 20_000 and "hyperparams/ddpg.yml:22" in p.source and "22e3ff2" in p.source
-    assert any("net_arch=[400, 300]" in n for n in p.notes)  # the sizes it does not apply, said
-    make_spec("ddpg", env="gym:Pendulum-v1", **s)  # every value within DDPG's ranges
+    # the zoo's networks (issue 32): net_arch [400, 300] for the actor (the --size it gives) and the critic, relu in every
+    # hidden layer, the critic on concat(s, a) (SB3's ContinuousCritic); what stays the tool's is said
+    assert p.size == "400x300" and (s["critic_hidden"], s["critic_action"], s["activation"], s["later_activation"]) == ((400, 300), "input", "relu", "relu")
+    assert any(n.startswith("initialisation: the tool's") for n in p.notes) and not any("net_arch" in n for n in p.notes)
+    spec = make_spec("ddpg", env="gym:Pendulum-v1", size=p.size, budget=p.budget, **s)  # every value within DDPG's ranges
+    assert spec.hidden == (400, 300) and spec.n_params == 3 * 400 + 400 + 401 * 300 + 301 and p.changed(spec) == []
 
 
 def test_ornstein_uhlenbeck_noise_is_the_ar1_process_sb3_steps():
@@ -61,13 +65,17 @@ def test_td3_sac_and_ars_translate_the_zoo_as_sb3_runs_it():
     assert presets.preset("zoo", "sac", "gym:Pendulum-v1").settings["init_alpha"] == 1.0  # "auto": SB3's 1.0
     ars = presets.preset("zoo", "ars", "gym:Swimmer-v5")  # hyperparams/ars.yml:119 (the zoo's Swimmer-v4): linear policy, no normalisation
     a = ars.settings
-    assert (a["version"], a["directions"], a["top"], a["step_size"], a["noise"], a["shift"]) == ("v1t", 1, 1, 0.02, 0.01, 0.0)
+    # sb3-contrib's step divides by the ddof-1 std of the 2 n_top kept returns, this tool's by the ddof-0 one: the same
+    # step is learning_rate * sqrt((2b - 1) / 2b), 0.02 / sqrt(2) at n_top = 1
+    assert (a["version"], a["directions"], a["top"], a["noise"], a["shift"]) == ("v1t", 1, 1, 0.01, 0.0)
+    assert a["step_size"] == pytest.approx(0.02 / np.sqrt(2), rel=1e-15)
     assert ars.budget == 2_000_000 and a["generations"] >= ars.budget // 2  # the budget ends the run
-    assert a["controller"] == "linear"  # its LinearPolicy: --controller linear (issue 20's controllers)
+    assert a["controller"] == "linear" and a["actor_output"] == "linear" and ars.size is None  # its LinearPolicy: --controller linear, clipped
     assert "LinearPolicy" in " ".join(ars.notes) and "zero_policy" in " ".join(ars.notes)
     pend = presets.preset("zoo", "ars", "gym:Pendulum-v1").settings  # norm_obs: V2-t; n_delta 4, n_top 1
-    assert (pend["version"], pend["directions"], pend["top"], pend["noise"], pend["step_size"]) == ("v2t", 4, 1, 0.1, 0.018)
-    assert "controller" not in pend  # an MlpPolicy of net_arch [16]: the controller preset, said in the notes
+    assert (pend["version"], pend["directions"], pend["top"], pend["noise"]) == ("v2t", 4, 1, 0.1) and pend["step_size"] == pytest.approx(0.018 / np.sqrt(2))
+    mlp = presets.preset("zoo", "ars", "gym:Pendulum-v1")  # an MlpPolicy of net_arch [16]: one hidden layer of 16, relu, tanh out
+    assert "controller" not in pend and mlp.size == "16" and (pend["activation"], pend["actor_output"]) == ("relu", "tanh")
 
 
 @pytest.mark.parametrize("algo", ["ddpg", "td3", "sac", "ars"])
@@ -105,12 +113,31 @@ def test_train_with_the_preset_says_what_it_does_not_apply_and_the_command_line_
     assert main([*argv, "--budget", "400", "--out", str(out), "-q"]) == 0
     err = capsys.readouterr().err
     assert err.startswith("acvsdps: note: --preset zoo for ddpg on gym:Pendulum-v1 (rl-baselines3-zoo 22e3ff2 hyperparams/ddpg.yml:22)")
-    assert "net_arch=[400, 300]" in err and "budget 20,000 interactions (its n_timesteps) unless --budget gives one" in err
+    # exactly what the command line changed, after what the preset cannot apply
+    assert err.count("acvsdps: note:") == 1 and err.rstrip().endswith(
+        "changed here: gamma 0.97 (the zoo: 0.98), batch_size 32 (the zoo: 256), budget 400 (the zoo: 20,000)"), err
     (meta,) = logs.read_run_metas(out)
     c = meta["config"]
-    assert c["budget"] == 400  # --budget over the zoo's n_timesteps
+    assert c["budget"] == 400 and c["hidden"] == [400, 300]  # --budget over the zoo's n_timesteps; the zoo's actor
+    assert c["settings"]["critic_hidden"] == [400, 300] and c["settings"]["critic_action"] == "input" and c["settings"]["later_activation"] == "relu"
     assert c["settings"]["gamma"] == 0.97 and c["settings"]["batch_size"] == 32  # the file over the preset, --set over both
     assert c["settings"]["buffer_size"] == 200_000 and c["settings"]["noise_theta"] == 0.0  # the preset's
+
+
+def test_the_preset_says_nothing_changed_when_nothing_did_and_size_overrides_its_networks(capsys):
+    """Without options over it the note lists only what the preset cannot apply; ``--size`` and ``--set critic_hidden``
+    win over the zoo's networks and are said (the zoo's critic is no longer "20x10 by default")."""
+    from acvsdps.cli.common import _preset, _say_presets
+
+    p = presets.preset("zoo", "td3", "gym:Pendulum-v1")
+    same = make_spec("td3", env="gym:Pendulum-v1", size=p.size, budget=p.budget, **p.settings)
+    _say_presets([p], [same, same])  # one line per distinct note
+    err = capsys.readouterr().err
+    assert "changed here" not in err and "initialisation: the tool's" in err and err.count("\n") == 1, err
+    other = make_spec("td3", env="gym:Pendulum-v1", size="64x64", budget=p.budget, **{**p.settings, "critic_hidden": (256, 256)})
+    assert p.changed(other) == ["size 64x64 (the zoo: 400x300)", "critic_hidden 256,256 (the zoo: 400,300)"]
+    assert [q.size for q in _preset("zoo", ["td3", "sac"], ["gym:Pendulum-v1"])] == ["400x300", "256x256"]
+    assert presets.preset("zoo", "sac", "gym:MountainCarContinuous-v0").size == "64x64"  # its policy_kwargs' net_arch
 
 
 def test_sweep_with_the_preset_gives_each_algorithm_its_budget(tmp_path, monkeypatch, capsys):
@@ -123,8 +150,10 @@ def test_sweep_with_the_preset_gives_each_algorithm_its_budget(tmp_path, monkeyp
     assert sorted((s.env, s.budget, s.settings.noise_theta) for s in seen) == [
         ("gym:MountainCarContinuous-v0", 300_000, pytest.approx(0.9985)), ("gym:Pendulum-v1", 20_000, 0.0)]  # fmt: skip
     assert capsys.readouterr().err.count("acvsdps: note: --preset zoo") == 2
-    assert main([*argv[:-2], "--budget", "ddpg=5000", "--seeds", "0", "--out", str(tmp_path / "o"), "-q"]) == 0
-    assert {s.budget for s in seen[2:]} == {5000}
+    assert {s.hidden for s in seen} == {(400, 300)}  # no --sizes: the zoo's actor
+    assert main([*argv[:-2], "--budget", "ddpg=5000", "--seeds", "0", "--sizes", "5x5", "--out", str(tmp_path / "o"), "-q"]) == 0
+    assert {s.budget for s in seen[2:]} == {5000} and {s.hidden for s in seen[2:]} == {(5, 5)}
+    assert "changed here: size 5x5 (the zoo: 400x300), budget 5,000 (the zoo: 20,000)" in capsys.readouterr().err
 
 
 def test_the_zoos_exploration_constant_clipped_and_uniform_at_first():

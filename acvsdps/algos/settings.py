@@ -272,10 +272,33 @@ class PycmaSettings(SearchSettings):
 
 
 # -- presets: rl-baselines3-zoo's hyperparameters (acvsdps/presets.py, --preset zoo) ---------------------
-def sb3_offpolicy(hp: dict, net: str) -> tuple[dict, int | None, list[str]]:
+def sb3_net_arch(hp: dict) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """The actor's and the critic's hidden sizes of an SB3 entry ``hp``: its ``policy_kwargs``' ``net_arch`` (a list for
+    both, or ``dict(pi=[...], qf=[...])``), else the algorithm's default ``net_arch``."""
+    import re
+
+    kw = str(hp.get("policy_kwargs", ""))
+
+    def sizes(text: str) -> tuple[int, ...]:
+        return tuple(int(x) for x in text.replace(" ", "").split(",") if x)
+
+    if m := re.search(r"net_arch\s*=\s*\[([^\]]*)\]", kw):
+        return sizes(m[1]), sizes(m[1])
+    if "net_arch" in kw and (pi := re.search(r"pi\s*=\s*\[([^\]]*)\]", kw)) and (qf := re.search(r"qf\s*=\s*\[([^\]]*)\]", kw)):
+        return sizes(pi[1]), sizes(qf[1])
+    if "net_arch" in kw:
+        raise ValueError(f"policy_kwargs {kw!r}: a net_arch this tool cannot read")
+    arch = tuple(int(x) for x in hp["net_arch"])
+    return arch, arch
+
+
+def sb3_offpolicy(hp: dict) -> tuple[dict, int | None, list[str], str]:
     """The settings of the family that a Stable-Baselines3 off-policy algorithm's hyperparameters ``hp``
-    (the zoo's entry over SB3's defaults) give, the budget (``n_timesteps``) and what is not applied.
-    ``net``: how acvsdps's networks differ, for the note.
+    (the zoo's entry over SB3's defaults) give, the budget (``n_timesteps``), what is not applied, and the actor's
+    hidden sizes (``400x300``; the ``--size`` a preset gives).  SB3's networks: its ``net_arch`` for actor and critic
+    (:func:`sb3_net_arch`), relu in every hidden layer (``later_activation``), the critic on ``concat(s, a)``
+    (``critic_action=input``, SB3's ``ContinuousCritic``); their initialisation stays the tool's (PyTorch's
+    default in SB3: the output layers U(+-1/sqrt(fan_in)), here U(+-3e-4), as the paper's).
 
     SB3 trains ``gradient_steps`` times every ``train_freq`` steps: one update per step at 1 and 1, else
     the same number of updates per interaction, spread evenly (``minibatches = gradient_steps /
@@ -295,7 +318,9 @@ def sb3_offpolicy(hp: dict, net: str) -> tuple[dict, int | None, list[str]]:
         "sigma_schedule": False,
         "clip_actions": True,
     }
-    notes = [f"networks: {net}, not the zoo's {hp.get('policy_kwargs') or 'net_arch=' + str(hp.get('net_arch'))}"]
+    actor, critic = sb3_net_arch(hp)
+    out.update(critic_hidden=critic, critic_action="input", activation="relu", later_activation="relu")
+    notes = ["initialisation: the tool's (output layers U(+-3e-4); SB3's PyTorch default U(+-1/sqrt(fan_in)))"]
     freq, steps = int(hp["train_freq"]), int(hp["gradient_steps"])
     if steps % freq:
         raise ValueError(f"train_freq {freq} and gradient_steps {steps}: not a whole number of updates per step")
@@ -311,7 +336,7 @@ def sb3_offpolicy(hp: dict, net: str) -> tuple[dict, int | None, list[str]]:
     elif kind is not None:
         raise ValueError(f"noise_type {kind!r}")
     budget = int(float(hp["n_timesteps"])) if "n_timesteps" in hp else None
-    return out, budget, notes
+    return out, budget, notes, "x".join(map(str, actor))
 
 
 # -- the families' shortcut options, declared once (each algorithm's entry takes them; one CLI option each) --

@@ -90,22 +90,29 @@ def _given(shortcuts: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in shortcuts.items() if v is not None and not (k in _SWITCHES and v is False)}
 
 
-PRESET_HELP = ("zoo: rl-baselines3-zoo's tuned hyperparameters for the algorithm on the task (DDPG, TD3, SAC, ARS on "
-               "gym:MountainCarContinuous-v0, gym:Pendulum-v1, gym:Swimmer-v5), and its n_timesteps as the budget unless --budget gives one; "
-               "what it cannot apply (the zoo's network sizes) is said on stderr. --config and --set win over it (docs/usage.md).")
+PRESET_HELP = ("zoo: rl-baselines3-zoo's tuned configuration for the algorithm on the task (DDPG, TD3, SAC, ARS on "
+               "gym:MountainCarContinuous-v0, gym:Pendulum-v1, gym:Swimmer-v5): its hyperparameters, its networks (the actor's sizes "
+               "unless --size gives them, the critic's, relu, the critic on concat(s, a)) and its n_timesteps as the budget unless --budget "
+               "gives one; what it cannot apply, and what the command line changed, is said on stderr. --config and --set win over it "
+               "(docs/usage.md).")
 
 
 def _preset(name: str | None, algos: list[str], envs: list[str]) -> list:
-    """The presets of every algorithm on every task of a command (refused, one line, where there is none), each
-    said on stderr with what it does not apply."""
+    """The presets of every algorithm on every task of a command (refused, one line, where there is none)."""
     if name is None:
         return []
     from acvsdps.presets import preset
 
-    out = [preset(name, a, e) for e in dict.fromkeys(envs) for a in dict.fromkeys(algos)]
-    for p in out:
-        print(f"acvsdps: note: {p.note()}", file=sys.stderr)
-    return out
+    return [preset(name, a, e) for e in dict.fromkeys(envs) for a in dict.fromkeys(algos)]
+
+
+def _say_presets(presets: list, specs: list) -> None:
+    """Each configuration's preset on stderr (:meth:`acvsdps.presets.Preset.note`): what it does not apply and what
+    the command line changed; one line per distinct note."""
+    by = {(p.algo, p.env): p for p in presets}
+    said = [by[s.algo, s.env].note(s) for s in specs if (s.algo, s.env) in by]
+    for line in dict.fromkeys(said):
+        print(f"acvsdps: note: {line}", file=sys.stderr)
 
 
 def _preset_labels(presets: list) -> dict[str, str]:

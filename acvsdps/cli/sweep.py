@@ -8,6 +8,7 @@ from typing import Any, Optional
 
 import typer
 
+from acvsdps.cli import common as C
 from acvsdps.cli.common import CONFIG_HELP, PRESET_HELP, WRITE_ERRNOS, _default_budgets, _given, _preset, _preset_labels, _shortcuts, write_error
 from acvsdps.cli.settings import naming_set, parse_set
 from acvsdps.config import DEFAULT_CHECKPOINT_EVERY, check_memory
@@ -33,7 +34,8 @@ STUDY_HELP = ("Run a study's own grid instead of one given by --algos, --sizes a
 def sweep(
     ctx: typer.Context,
     algos: str = typer.Option("ddpg,cmaes", "--algos", help="Comma list of algorithms."),
-    sizes: str = typer.Option("5x5", "--sizes", help="Comma list of controller sizes, e.g. 5x5,20x10."),
+    sizes: Optional[str] = typer.Option(None, "--sizes", help="Comma list of controller sizes, e.g. 5x5,20x10. [default: 5x5; with --preset zoo each "
+                                        "algorithm's zoo size]", show_default=False),
     seeds: str = typer.Option("0-9", "--seeds", "-s", help="Seeds of every configuration: N, A-B or a list; run together as one batched job."),
     budget: Optional[str] = typer.Option(None, "--budget", "-b", help=f"Interactions per seed: one number for every algorithm, or algo=N pairs such as ddpg=200000,cmaes=500000 (CMA-ES ends at the first generation boundary at or after it). [default: {_default_budgets(notes=False)}]"),
     protocol: str = typer.Option("paper", "--protocol", help="paper or original, for the whole grid."),
@@ -80,6 +82,7 @@ def sweep(
         with naming_set(set_, {**_preset_labels(pre), **file.labels}):
             specs = expand_grid(algos, sizes, seeds, protocol=protocol, env=env, engine=engine, device=device, budget=budget,
                                 settings=settings, algo_settings={a: file.for_algo(a) for a in file.algos()} if config else None, preset=preset, **given)  # fmt: skip
+        C._say_presets(pre, specs)
     if not until_decided:
         for value, flag in ((max_seeds, "--max-seeds"), (seeds_step, "--seeds-step"), (compare, "--compare"), (family, "--family")):
             if value is not None:

@@ -9,6 +9,7 @@ from typing import Any, Optional
 
 import typer
 
+from acvsdps.cli import common as C
 from acvsdps.cli.common import CONFIG_HELP, PRESET_HELP, WRITE_ERRNOS, _algo_names, _default_budgets, _given, _preset, _preset_labels, _shortcuts, write_error
 from acvsdps.cli.settings import naming_set, parse_set, set_items
 from acvsdps.config import DEFAULT_CHECKPOINT_EVERY, check_memory, make_spec, with_options
@@ -26,7 +27,8 @@ Examples:
 @_shortcuts("train", after="budget")
 def train(
     algo: str = typer.Option("ddpg", "--algo", "-a", help=f"Algorithm backend (acvsdps.core.registry): {_algo_names()}."),
-    size: str = typer.Option("5x5", "--size", help="Controller hidden sizes: 5x5 (51 parameters), 20x10 (281) or any AxB."),
+    size: Optional[str] = typer.Option(None, "--size", help="Controller hidden sizes: 5x5 (51 parameters), 20x10 (281) or any AxB (AxBxC...: more layers). "
+                                       "[default: 5x5; with --preset zoo the zoo's]", show_default=False),
     seeds: str = typer.Option("0", "--seeds", "--seed", "-s", help="Seeds run together as independent learners: N, A-B, or a list such as 0-3,7."),
     budget: Optional[int] = typer.Option(
         None,
@@ -60,8 +62,10 @@ def train(
     if pre:
         settings = {**pre[0].settings, **settings}
         budget = pre[0].budget if budget is None else budget
+        size = pre[0].size if size is None else size
     with naming_set(set_, {**_preset_labels(pre), **file.labels}):
-        spec = make_spec(algo, size=size, protocol=protocol, env=env, seeds=seeds, budget=budget, engine=engine, device=device, **settings)
+        spec = make_spec(algo, size="5x5" if size is None else size, protocol=protocol, env=env, seeds=seeds, budget=budget, engine=engine, device=device, **settings)
+    C._say_presets(pre, [spec])
     if threads < 1:
         raise ConfigError(f"--threads must be at least 1, got {threads}")
     check_memory(spec)  # the runner checks it too; here a refusal comes before torch is imported (2.5 s)

@@ -53,7 +53,7 @@ def parse_budgets(text: str | int | None, algos: list[str]) -> dict[str, int]:
 
 def expand_grid(
     algos: str = "ddpg,cmaes",
-    sizes: str = "5x5",
+    sizes: str | None = "5x5",
     seeds: str = "0",
     protocol: str = "paper",
     env: str = "mountaincar",
@@ -79,7 +79,8 @@ def expand_grid(
     ``generations=50``, ``diagonal=True``; None: not given) are settings by name.  ``algo_settings``: settings of
     one algorithm each (a settings file's ``[ALGO]`` tables), under those of ``settings`` and ``shortcuts``.
     ``preset``: a named preset (:mod:`acvsdps.presets`) for each algorithm on each task, under all of those,
-    its budget where ``budget`` gives none for the algorithm."""
+    its budget where ``budget`` gives none for the algorithm, its size where ``sizes`` is None (``5x5`` where it
+    gives none, or without a preset)."""
     algo_list = _split(algos, "algos", "ddpg,cmaes")
     for a in algo_list:
         if a not in names():
@@ -107,7 +108,7 @@ def expand_grid(
             who = displays(owners(name)) or "no algorithm"
             missing = ", ".join(a.name for a in owners(name)) or name
             raise ConfigError(f"{setting_flag(name)} applies to {who} only, and --algos {algos!r} has no {missing}")
-    size_list = _split(sizes, "sizes", "5x5,20x10")
+    size_list = None if sizes is None else _split(sizes, "sizes", "5x5,20x10")
     env_list = _split(env, "envs", "mountaincar,gym:Pendulum-v1")
     seed_list = parse_seeds(seeds)
     specs = []
@@ -117,16 +118,18 @@ def expand_grid(
             mine = {k: v for k, v in given.items() if k in {f.name for f in dataclasses.fields(entry.settings)}}
             mine = {**(algo_settings or {}).get(a, {}), **mine}
             budget_a = budgets.get(a)
+            sizes_a = size_list or ["5x5"]
             if preset is not None:
                 from acvsdps.presets import preset as get_preset
 
                 pre = get_preset(preset, a, e)
                 mine = {**pre.settings, **mine}
                 budget_a = pre.budget if budget_a is None else budget_a
+                sizes_a = size_list or [pre.size or "5x5"]
             axis_names = [k for k in entry.grid_settings if k in mine] + [k for k, v in mine.items() if isinstance(v, Axis) and k not in entry.grid_settings]
             axes = [[(k, v) for v in _grid_values(k, mine.pop(k))] for k in axis_names]
             seen: set[tuple] = set()
-            for size in dict.fromkeys(size_list):
+            for size in dict.fromkeys(sizes_a):
                 for combo in itertools.product(*axes):
                     job = {**mine, **dict(combo)}
                     kind = job.get("controller", "mlp")

@@ -92,28 +92,47 @@ def ars_cost(spec: TrainSpec) -> float:
     return spec.settings.generations * len(spec.seeds) * 2 * spec.settings.directions * spec.settings.episodes_per_candidate * 200.0
 
 
-def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str]]:
+def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str], str | None]:
     """ARS's settings from rl-baselines3-zoo's hyperparameters ``hp`` (the zoo's entry over sb3-contrib's ARS
-    defaults): ``n_delta`` directions, the top ``n_top`` (none: all), ``learning_rate`` the step size,
-    ``delta_std`` the noise, V2-t with the zoo's observation normalisation (``norm_obs``) and V1-t without,
-    ``alive_bonus_offset`` as the reward shift (sb3-contrib adds it to every reward, the paper subtracts its
-    shift), one episode per candidate; the budget (``n_timesteps``) ends the run, not a number of generations.
-    Its ``LinearPolicy`` is ``--controller linear``; not applied, and said: an MLP of its ``net_arch`` (the controller
-    preset instead) and ``zero_policy``."""
+    defaults): ``n_delta`` directions, the top ``n_top`` (none: all), ``delta_std`` the noise, V2-t with the zoo's
+    observation normalisation (``norm_obs``) and V1-t without, ``alive_bonus_offset`` as the reward shift (sb3-contrib
+    adds it to every reward, the paper subtracts its shift), one episode per candidate; the budget (``n_timesteps``)
+    ends the run, not a number of generations.
+
+    The step: sb3-contrib divides ``learning_rate`` by ``n_top`` times the standard deviation of the ``2 n_top`` kept
+    returns with ``ddof=1`` (and adds 1e-6), the paper's code (and this tool) with ``ddof=0``; so the step size here is
+    ``learning_rate * sqrt((2b - 1) / (2b))``, ``b`` the directions kept, the same step (``learning_rate / sqrt(2)`` at
+    ``n_top=1``).  The policy: its ``LinearPolicy`` is ``--controller linear`` with a linear output (clipped to the
+    bounds, as sb3-contrib clips); its ``MlpPolicy`` the controller of its ``net_arch`` (relu, a tanh output, as
+    sb3-contrib's ``ARSPolicy``), whose sizes are the ``--size`` this gives.  Not applied, and said: ``zero_policy``
+    and the linear policy's missing bias."""
     directions = int(hp["n_delta"])
     top = hp.get("n_top")
     norm = "norm_obs=True" in str(hp.get("normalize", ""))
     budget = int(float(hp["n_timesteps"]))
+    kept = directions if top is None else int(top)
     s = {
-        "directions": directions, "top": None if top is None else int(top), "step_size": float(hp["learning_rate"]),
+        "directions": directions, "top": None if top is None else int(top), "step_size": sb3_step_size(float(hp["learning_rate"]), kept),
         "noise": float(hp["delta_std"]), "version": "v2t" if norm else "v1t", "shift": -float(hp.get("alive_bonus_offset", 0)),
         "episodes_per_candidate": int(hp.get("n_eval_episodes", 1)), "fitness": "undiscounted", "generations": budget,
     }  # fmt: skip
+    size = None
     if hp.get("policy") == "LinearPolicy":  # the paper's policy class: --controller linear (with a bias; decision 64)
-        s["controller"] = "linear"
+        s.update(controller="linear", actor_output="linear")
         notes = ["policy: the linear controller (W x + b: the zoo's LinearPolicy has no bias)"]
     else:
-        notes = [f"policy: the controller preset (--size), not the zoo's {hp.get('policy_kwargs') or hp.get('policy')}"]
+        from acvsdps.algos.settings import sb3_net_arch
+
+        size = "x".join(map(str, sb3_net_arch({"net_arch": [64, 64], **hp})[0]))  # sb3-contrib's ARSPolicy: [64, 64] by default
+        s.update(activation="relu", later_activation="relu", actor_output="tanh")
+        notes = ["initialisation: the tool's (output layer U(+-3e-4); sb3-contrib's PyTorch default)"]
     if hp.get("zero_policy", True):
         notes.append("zero_policy not applied (the search starts from the controller's initialisation, each parameter U(+-3e-4) on the linear one)")
-    return s, budget, notes
+    return s, budget, notes, size
+
+
+def sb3_step_size(learning_rate: float, kept: int) -> float:
+    """The step size that equals sb3-contrib's ``learning_rate`` with ``kept`` directions: its ``ddof=1`` standard
+    deviation of the ``2 kept`` returns is ``sqrt(2 kept / (2 kept - 1))`` times the ``ddof=0`` one this tool divides by."""
+    m = 2 * int(kept)
+    return learning_rate * ((m - 1) / m) ** 0.5

@@ -118,14 +118,14 @@ def ddpg_settings(protocol: str = "paper", **overrides) -> DDPGSettings:
     return get("ddpg").make_settings(protocol, overrides)
 
 
-def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str]]:
+def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str], str]:
     """DDPG's settings from rl-baselines3-zoo's hyperparameters ``hp`` (the zoo's entry over SB3's DDPG
     defaults; :func:`acvsdps.algos.settings.sb3_offpolicy` for the family's): one learning rate for actor
     and critic, no L2 on the critic, no inverting gradients (SB3's DDPG is TD3 with one critic, no delay and
-    no target smoothing).  The paper's protocol's other choices stay (relu, tanh output)."""
+    no target smoothing), and SB3's networks; the actor's output tanh, as SB3's."""
     from acvsdps.algos.settings import sb3_offpolicy
 
-    s, budget, notes = sb3_offpolicy(hp, "the controller preset (--size) and acvsdps's critic (critic_hidden, 20x10 by default)")
+    s, budget, notes, size = sb3_offpolicy(hp)
     lr = float(hp["learning_rate"])
     s.update(actor_lr=lr, critic_lr=lr, tau=float(hp["tau"]), critic_l2=0.0, inverting_gradients=False)
-    return s, budget, notes
+    return s, budget, notes, size

@@ -123,7 +123,7 @@ def sac_cost(spec: TrainSpec) -> float:
     return (spec.budget or 0) * len(spec.seeds) * (8.0 + s.minibatches * per_update / s.train_freq)
 
 
-def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str]]:
+def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str], str]:
     """SAC's settings from rl-baselines3-zoo's hyperparameters ``hp`` (the zoo's entry over SB3's SAC
     defaults; :func:`acvsdps.algos.settings.sb3_offpolicy` for the family's): one learning rate for the
     policy, the critics and the temperature (SB3's), its ``ent_coef`` as the initial temperature
@@ -132,7 +132,7 @@ def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str]]:
     ``log_std_init``."""
     from acvsdps.algos.settings import sb3_offpolicy
 
-    s, budget, notes = sb3_offpolicy(hp, "the controller preset (--size) with a log-std head, and acvsdps's critic (critic_hidden, 20x10) twice")
+    s, budget, notes, size = sb3_offpolicy(hp)  # the policy's trunk of the zoo's sizes, its mean and log-std heads on the last
     for k in ("sigma_schedule", "clip_actions"):  # SAC's exploration is its policy's sample
         del s[k]
     s.update(noise_theta=0.0, noise_scale=0.0)
@@ -151,4 +151,4 @@ def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str]]:
     kw = str(hp.get("policy_kwargs", ""))
     if "log_std_init" in kw:
         notes.append("log_std_init not applied (the log-std head starts as the tool's initialisation)")
-    return s, budget, notes
+    return s, budget, notes, size

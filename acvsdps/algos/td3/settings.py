@@ -88,16 +88,16 @@ def td3_cost(spec: TrainSpec) -> float:
     return (spec.budget or 0) * len(spec.seeds) * (4.0 + spec.minibatches * per_update / s.train_freq)
 
 
-def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str]]:
+def zoo_settings(hp: dict) -> tuple[dict, int | None, list[str], str]:
     """TD3's settings from rl-baselines3-zoo's hyperparameters ``hp`` (the zoo's entry over SB3's TD3
     defaults; :func:`acvsdps.algos.settings.sb3_offpolicy` for the family's): one learning rate for actor and
     critics, SB3's delay and target smoothing.  TD3's noise is constant and its action clipped already (its
     ``explore``), as SB3's."""
     from acvsdps.algos.settings import sb3_offpolicy
 
-    s, budget, notes = sb3_offpolicy(hp, "the controller preset (--size) and acvsdps's critic (critic_hidden, 20x10 by default) twice")
+    s, budget, notes, size = sb3_offpolicy(hp)
     del s["sigma_schedule"], s["clip_actions"]  # TD3 has neither: constant noise, clipped (SB3's)
     lr = float(hp["learning_rate"])
     s.update(actor_lr=lr, critic_lr=lr, tau=float(hp["tau"]), policy_delay=int(hp["policy_delay"]),
              policy_noise=float(hp["target_policy_noise"]), noise_clip=float(hp["target_noise_clip"]))  # fmt: skip
-    return s, budget, notes
+    return s, budget, notes, size
