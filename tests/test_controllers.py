@@ -169,6 +169,9 @@ def test_train_plot_and_report_with_a_dmp_and_a_linear_controller(tmp_path):
     assert r.exit_code == 0, r.output
     text = (tmp_path / "rep" / "report.md").read_text()
     assert "CMA-ES dmp6" in text and "CMA-ES linear" in text
+    lines = text.splitlines()
+    assert any(l.startswith("| CMA-ES dmp6 |") and "| DMP / tanh |" in l for l in lines)  # the configurations: no hidden layers to show
+    assert any(l.startswith("| CMA-ES linear |") and "| linear / tanh |" in l for l in lines) and "activations / output" in text
     import matplotlib
 
     matplotlib.use("Agg")

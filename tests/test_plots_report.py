@@ -293,3 +293,33 @@ def test_a_long_legend_makes_the_figure_taller_instead_of_squeezing_the_axes():
     assert heights[14] > 2.0 and abs(heights[14] - heights[2]) < 0.5, heights  # the axes keep about their height
     assert not plots._spread_ends([SimpleNamespace(end=200_000.0), SimpleNamespace(end=700_000.0)])  # the paper's grid: linear
     assert plots._spread_ends([SimpleNamespace(end=200_000.0), SimpleNamespace(end=1_400_000.0)])  # the ladder: log
+
+
+def test_the_configuration_table_says_each_controllers_activations_and_what_ends_its_runs():
+    """Issue 32 part 7: a linear controller or a DMP has no hidden activations to show (the table said relu / tanh for
+    them), the zoo's relu MLP shows relu in every layer, and the zoo's ARS (2,000,000 generations and as many
+    interactions) shows only the budget that ends its runs."""
+    from acvsdps.report.render import budget_label, network_label
+
+    assert network_label({"activation": "relu", "actor_output": "tanh"}, [5, 5]) == "relu, tanh / tanh"  # the paper's
+    assert network_label({"activation": "relu", "later_activation": "relu"}, [400, 300]) == "relu, relu / tanh"  # the zoo's
+    assert network_label({"activation": "softplus", "actor_output": "linear"}, [16]) == "softplus / linear"
+    assert network_label({"controller": "linear", "actor_output": "linear", "activation": "relu"}, [5, 5]) == "linear / linear"
+    assert network_label({"controller": "dmp", "actor_output": "tanh"}, [5, 5]) == "DMP / tanh"
+    assert budget_label(200, None) == "200 generations" and budget_label(None, 200_000) == "200,000 interactions"
+    assert budget_label(200, 500_000) == "200 generations or 500,000 interactions"
+    assert budget_label(2_000_000, 2_000_000) == "2,000,000 interactions" and budget_label(None, None) == "-"
+
+
+def test_captions_name_the_episodes_of_every_algorithm_of_the_figure():
+    """Issue 32 part 7: the caption's "episodes (paper)" named only DDPG and CMA-ES whatever the figure held; it names
+    each algorithm of the runs by what the view takes of its logs (its registry entry's episode kind)."""
+    from acvsdps.analysis.options import Options, episodes_words
+
+    assert episodes_words("paper", ["ddpg", "td3", "sac", "cmaes", "ars"]) == (
+        "DDPG, TD3, SAC: training episodes (with exploration noise); CMA-ES, ARS: noise-free episode of the distribution mean after each generation")
+    assert episodes_words("train", ["td3", "cem"]) == "TD3: training episodes (with exploration noise); CEM: candidate episodes (every counted one)"
+    assert episodes_words("paper", ["not-an-algorithm"]).startswith("DDPG: training episodes")  # unknown: the generic words
+    o = Options()
+    assert o.episodes_text(["sac"]) == "episodes (paper): SAC: training episodes (with exploration noise)"
+    assert "OpenAI-ES: noise-free episode of the distribution mean" in o.describe(algos=["openaies"])[0]

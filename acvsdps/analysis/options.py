@@ -41,6 +41,34 @@ EPISODE_DESCRIPTIONS = {
             "(reached the goal: all K did)",
 }
 
+#: What each kind of logged episode is, in words (:meth:`acvsdps.core.registry.Algorithm.episode_kind` of a view).
+KIND_WORDS = {
+    "train": "training episodes (with exploration noise)",
+    "eval": "noise-free evaluation episodes (only if --eval-every was set)",
+    "candidates": "candidate episodes (every counted one)",
+    "mean": "noise-free episode of the distribution mean after each generation",
+    "test": EPISODE_DESCRIPTIONS["test"],
+}
+
+
+def episodes_words(view: str, algos) -> str:
+    """What episode view ``view`` takes of each algorithm among ``algos`` (registry names), grouped by what it takes:
+    ``DDPG, TD3: training episodes (with exploration noise); CMA-ES, ARS: noise-free episode of the distribution mean
+    after each generation``.  Algorithms the registry does not know are left out; none known: the generic words."""
+    from acvsdps.core import registry
+
+    groups: dict[str, list[str]] = {}
+    for a in dict.fromkeys(algos):
+        try:
+            entry = registry.get(a)
+        except Exception:  # noqa: BLE001 - an unknown algorithm's runs: said generically below
+            continue
+        groups.setdefault(entry.episode_kind(view), []).append(entry.display)
+    if not groups:
+        return EPISODE_DESCRIPTIONS[view]
+    return "; ".join(f"{', '.join(names)}: {KIND_WORDS[kind]}" for kind, names in groups.items())
+
+
 STATS = ("mean", "median", "iqm")
 STAT_NAMES = {"mean": "mean", "median": "median", "iqm": "IQM (25% trimmed mean)"}
 METRICS = {"length": "time per episode (steps)", "episode_return": "reward per episode"}
@@ -281,15 +309,16 @@ class Options:
         return (f"{st.describe(short=True)} ok (on the paper's cars: <= {st.threshold:g} steps; on a Gymnasium task: its return at "
                 f"or above the task's threshold), over >= {st.need} episodes to the end")
 
-    def describe(self, by_return: bool = False) -> list[str]:
+    def describe(self, by_return: bool = False, algos=None) -> list[str]:
         """The options in words, one line each (the report's "Analysis options"); ``by_return``: a Gymnasium
-        task is among the runs, whose episodes succeed by their return (:meth:`stay_words`)."""
+        task is among the runs, whose episodes succeed by their return (:meth:`stay_words`); ``algos``: the runs'
+        algorithms, whose episodes the view's words name (:func:`episodes_words`)."""
         pooled = f" (window {self.window} episodes)" if self.view == "pooled" else ""
         first = ("first chosen episode that succeeds (on the paper's cars: reaches the goal; on a Gymnasium task: its return reaches "
                  "the task's threshold)" if by_return else "first chosen episode reaching the goal")
         within = "" if by_return else " (within the threshold)"
         return [
-            f"episodes: {self.episodes} - {EPISODE_DESCRIPTIONS[self.episodes]}",
+            f"episodes: {self.episodes} - {EPISODE_DESCRIPTIONS[self.episodes] if algos is None else episodes_words(self.episodes, algos)}",
             f"curve statistic: {STAT_NAMES[self.stat]}, {int(self.confidence * 100)}% percentile bootstrap over runs, "
             f"{self.n_resamples} resamples, seed {self.boot_seed}; view: {self.view}{pooled}",
             f"sample complexity: first success = {first}; stay = first episode{within} "
@@ -313,5 +342,7 @@ class Options:
             return f"time to stay <= {self.stay.threshold:g} steps"
         return "time to first success"
 
-    def episodes_text(self) -> str:
-        return f"episodes ({self.episodes}): {EPISODE_DESCRIPTIONS[self.episodes]}"
+    def episodes_text(self, algos=None) -> str:
+        """The episode view in a figure's caption: what it takes of each of ``algos`` (the figure's algorithms; None:
+        the generic words, DDPG's and CMA-ES's)."""
+        return f"episodes ({self.episodes}): {EPISODE_DESCRIPTIONS[self.episodes] if algos is None else episodes_words(self.episodes, algos)}"

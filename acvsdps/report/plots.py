@@ -85,6 +85,11 @@ def _band_text(o: A.Options) -> str:
             + ("; faint: single runs" if o.show_runs else ""))
 
 
+def _algos(res: R.Results) -> list[str]:
+    """The algorithms of the results' runs, in the configurations' order (whose episodes a caption names)."""
+    return list(dict.fromkeys(res.runs["algo"])) if "algo" in res.runs else []
+
+
 def _footer(fig: Figure, lines: list[str]) -> None:
     """The figure's own caption under the axes, wrapped to the figure's width."""
     import textwrap
@@ -220,7 +225,7 @@ def _draw_curves(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[s
         if panel.title:
             ax.set_title(panel.title, fontsize=10)
     fig.suptitle(fig_data.title, fontsize=11)
-    lines = [_band_text(o), o.episodes_text()]
+    lines = [_band_text(o), o.episodes_text(_algos(res))]
     if any(getattr(p, "episodes", None) == "test" for p in fig_data.panels):
         lines.append(f"test return: {A.EPISODE_DESCRIPTIONS['test']}; not counted, at each evaluation point and at each run's end")
     lines.append("n = runs per configuration: " + (_n_text(res, fig_data.present) or "none"))
@@ -249,7 +254,7 @@ def _draw_km(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]
     end = "last interaction" if o.x == "interactions" else "end (its last record's time)"
     lines = [f"step: Kaplan-Meier estimate (runs that never got there are right-censored at their {end}, ticks |); "
              "band: 95% pointwise CI (Greenwood, log-log)", f"stays: from the first episode of the final stretch with {res.options.stay_words(res.by_return)}",
-             o.episodes_text(), "n = runs per configuration: " + (_n_text(res, fig_data.present) or "none")]
+             o.episodes_text(_algos(res)), "n = runs per configuration: " + (_n_text(res, fig_data.present) or "none")]
     fig.suptitle(fig_data.title, fontsize=11)
     return fig, lines + _time_text(o) + _missing_text(fig_data.missing)
 
@@ -271,7 +276,8 @@ def _draw_outcomes(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list
     fig, axes = _figure(1, width=8.0, height=3.2 + 0.22 * max(1, sum(max(n, 1.2) for n in lines)))
     plot_outcomes(counts, ax=axes[0])
     fig.suptitle(fig_data.title, fontsize=11)
-    return fig, [f"labels from the chosen episodes; learned = {res.options.stay_words(res.by_return)} (docs/analysis.md)", res.options.episodes_text()]
+    return fig, [f"labels from the chosen episodes; learned = {res.options.stay_words(res.by_return)} (docs/analysis.md)",
+                 res.options.episodes_text(_algos(res))]
 
 
 def _draw_profiles(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]:
@@ -317,7 +323,7 @@ def _draw_aggregate(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, lis
                  "the summary (docs/analysis.md 'Across tasks'); line: IQM over the runs of every task with a score at x",
                  f"band: {int(round(o.confidence * 100))}% stratified percentile bootstrap ({o.n_resamples} resamples of runs within each task); "
                  f"solid where all n runs have data, dashed where only >= {int(o.min_frac * 100)}% do (runs stop at their end)",
-                 f"tasks: {tasks}", o.episodes_text()] + across.left_out
+                 f"tasks: {tasks}", o.episodes_text(_algos(res))] + across.left_out
 
 
 def _draw_ladder(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]:
@@ -336,7 +342,7 @@ def _draw_ladder(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[s
              "dotted line at each one's median",
              f"dot: Kaplan-Meier median of the rung's runs (censored at their end); bar: {int(round(o.confidence * 100))}% percentile-bootstrap CI "
              f"({o.n_resamples} resamples of runs), an arrow where it is unbounded; open triangle '> N': median not reached, it lies beyond N",
-             o.episodes_text(), "n = runs per rung: " + (_n_text(res, fig_data.present) or "none")]
+             o.episodes_text(_algos(res)), "n = runs per rung: " + (_n_text(res, fig_data.present) or "none")]
     return fig, lines + _missing_text(fig_data.missing)
 
 

@@ -95,18 +95,38 @@ def _setup_table(res: R.Results) -> pd.DataFrame:
         m = meta_by_cfg.get(cfg, {})
         c = m.get("config", {})
         s = c.get("settings", {}) or {}
-        ends = ([f"{s['generations']} generations"] if "generations" in s else []) + ([f"{c['budget']:,} interactions"] if c.get("budget") else [])
-        budget = " or ".join(ends) or "-"  # CMA-ES: its generations (or a budget); DDPG: its budget
+        budget = budget_label(s.get("generations"), c.get("budget"))
         wrow = wall[wall["config_id"] == cfg]
         rows.append({
             "configuration": label, "algo": r["algo"].iloc[0], "protocol": r["protocol"].iloc[0], "env": r["env"].iloc[0],
-            "parameters": int(r["n_params"].iloc[0]), "activation / output": f"{s.get('activation', '?')} / {s.get('actor_output', '?')}",
+            "parameters": int(r["n_params"].iloc[0]), "activations / output": network_label(s, c.get("hidden") or []),
             "budget": budget, "seeds": format_seeds([int(x) for x in r["seed"]]), "runs": len(r),
             "interactions per run": f"{r['end'].min():,}-{r['end'].max():,}" if r["end"].min() != r["end"].max() else f"{r['end'].min():,}",
             "diverged": sum(1 for m in metas if m.get("config_id") == cfg and m.get("complete") and m.get("status") == "diverged"),
             "wall time": _dur(float(wrow["wall_time_s"].sum())) if len(wrow) else "-", "cfg": cfg,
         })
     return pd.DataFrame(rows)
+
+
+def budget_label(generations: int | None, budget: int | None) -> str:
+    """What ends a configuration's runs: ``200 generations`` (a search), ``200,000 interactions`` (DDPG), ``200
+    generations or 500,000 interactions`` (both given).  Generations at least the budget are left out: a generation
+    spends at least one interaction, so the budget ends the run first (the zoo's ARS: 2,000,000 of each)."""
+    if generations is not None and budget and generations >= budget:
+        generations = None
+    ends = ([f"{generations:,} generations"] if generations is not None else []) + ([f"{budget:,} interactions"] if budget else [])
+    return " or ".join(ends) or "-"
+
+
+def network_label(s: dict[str, Any], hidden: list[int]) -> str:
+    """A controller's activations and output as the configuration table says them: ``relu, tanh / tanh`` (the paper's
+    MLP: its first hidden layer, then the others), ``relu / tanh`` (one hidden layer), ``linear / tanh`` (``W x + b``),
+    ``DMP / tanh`` (an open-loop movement primitive); SAC's squash is its tanh output."""
+    kind, out = s.get("controller", "mlp"), s.get("actor_output", "tanh")
+    if kind != "mlp":
+        return f"{'linear' if kind == 'linear' else 'DMP'} / {out}"
+    acts = s.get("activation", "relu") + (f", {s.get('later_activation', 'tanh')}" if len(hidden) > 1 else "")
+    return f"{acts} / {out}"
 
 
 def success_table(res: R.Results) -> pd.DataFrame:
@@ -345,7 +365,7 @@ def render(res: R.Results, runs_dir: str | Path, out_dir: Path) -> None:
     B.append(("h3", "Package versions"))
     B.append(("table", _versions_table(metas)))
     B.append(("h3", "Analysis options"))
-    B.append(("ul", o.describe(res.by_return) + [f"study: {study.name} ({study.title})" if study is not None else
+    B.append(("ul", o.describe(res.by_return, list(dict.fromkeys(res.runs["algo"]))) + [f"study: {study.name} ({study.title})" if study is not None else
                                     "study: none (no study's grid among these runs, or --study none): no claims are tested"]))
     B.append(("h2", "Figures"))
     for info in infos:
