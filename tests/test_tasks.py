@@ -548,3 +548,24 @@ def test_trains_summary_counts_success_by_the_tasks_return(tmp_path):
     assert s.first_goal_env_steps == (int(ok["env_steps"].iloc[0]) if len(ok) else None)
     assert s.recent_success == pytest.approx(float((tr["episode_return"].tail(20) >= -200.0).mean()))
     assert s.last_length == pytest.approx(float(tr["episode_return"].iloc[-1]))  # the last return, shown as such
+
+
+def test_a_curve_figure_of_budgets_far_apart_has_a_log_x_axis():
+    """Issue 32 part 7: with the zoo's Pendulum budgets (20,000 for the off-policy runs, 2,000,000 for ARS) a linear x axis
+    squeezed the short runs against 0; runs ending more than 30 times apart get a log axis, runs of one budget keep the
+    linear one (and --log-x still gives it always)."""
+    from acvsdps import analysis as A
+    from acvsdps.report import plots
+
+    def xscale(lengths_b, log_x=False):
+        a = [_episodes("gym:Pendulum-v1", [-1200 + 50 * k for k in range(11)], seed=s) for s in range(3)]
+        b = [_episodes("gym:Pendulum-v1", [-1200 + 40 * k for k in range(11)], lengths=lengths_b, seed=s).assign(cfg="d", algo="ars")
+             for s in range(3)]  # fmt: skip
+        res = R.compute((pd.concat(a + b, ignore_index=True), []), A.Options(n_resamples=20, log_x=log_x))
+        (curves,) = [f for f in res.figures if f.spec.kind == "curves"]
+        fig, _ = plots.render(curves, res)
+        return {ax.get_xscale() for ax in fig.axes if ax.get_xlabel()}
+
+    assert xscale([200] * 11) == {"linear"}  # both end at 2,200
+    assert xscale([20_000] * 11) == {"log"}  # 2,200 and 220,000: 100 times apart
+    assert xscale([200] * 11, log_x=True) == {"log"}

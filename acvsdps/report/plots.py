@@ -16,7 +16,7 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -219,6 +219,8 @@ def _draw_policies(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list
 
 def _draw_curves(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]:
     o = res.options
+    if not o.log_x and o.x == "interactions" and _spread_runs(res, [lab for p in fig_data.panels for lab in p.labels]):
+        o = replace(o, log_x=True)  # budgets 100x apart (the zoo's Pendulum: 20,000 and 2,000,000): the short runs get room
     fig, axes = _figure(len(fig_data.panels))
     for ax, panel in zip(axes, fig_data.panels):
         _curves_panel(ax, panel, o, res.colors, res.success_of_labels(panel.labels))
@@ -263,6 +265,16 @@ def _draw_km(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]
 #: is drawn on a log axis even without ``--log-x``: on a linear one the short runs' curves would be squeezed
 #: into its first few per cent (the factor ladder: DDPG's 200,000 beside CMA-ES linear's 1.4 million).
 SPREAD_ENDS = 5.0
+#: A curve figure's x axis is logarithmic when its runs' ends differ more than this many times (``--log-x`` always).
+SPREAD_CURVES = 30.0
+
+
+def _spread_runs(res: R.Results, labels: Sequence[str]) -> bool:
+    """Whether the runs of ``labels`` end more than :data:`SPREAD_CURVES` times apart (their last counted interactions)."""
+    runs = res.runs[res.runs["label"].isin(list(labels))] if "label" in res.runs else res.runs
+    ends = runs["end"].to_numpy(float) if "end" in runs else np.array([])
+    ends = ends[np.isfinite(ends) & (ends > 0)]
+    return bool(len(ends)) and ends.max() / ends.min() > SPREAD_CURVES
 
 
 def _spread_ends(curves: Sequence[A.KMCurve]) -> bool:
