@@ -569,3 +569,26 @@ def test_a_curve_figure_of_budgets_far_apart_has_a_log_x_axis():
     assert xscale([200] * 11) == {"linear"}  # both end at 2,200
     assert xscale([20_000] * 11) == {"log"}  # 2,200 and 220,000: 100 times apart
     assert xscale([200] * 11, log_x=True) == {"log"}
+
+
+@pytest.mark.parametrize("n_configs", [3, 7])
+def test_a_kaplan_meier_figure_of_many_configurations_has_one_legend_for_both_panels(n_configs):
+    """Issue 32 part 7: with the factor ladder's 14 rungs each panel's legend took two thirds of it.  Beyond 6
+    configurations one legend above both panels names each configuration once with its counts in (a) and (b);
+    up to 6, each panel keeps its own."""
+    from acvsdps import analysis as A
+    from acvsdps.report import plots
+
+    df = pd.concat([_episodes("gym:Pendulum-v1", [-1200 + (40 + 5 * c) * k for k in range(21)], seed=s).assign(cfg=f"c{c}", algo="ars")
+                    .assign(**({"size": f"{c + 1}x5"})) for c in range(n_configs) for s in range(3)], ignore_index=True)  # fmt: skip
+    res = R.compute((df, []), A.Options(n_resamples=20))
+    (km,) = [f for f in res.figures if f.spec.kind == "km"]
+    fig, lines = plots.render(km, res)
+    panel_legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+    if n_configs == 3:
+        assert len(panel_legends) == 2 and not fig.legends
+    else:
+        (leg,) = fig.legends
+        texts = [t.get_text() for t in leg.get_texts()]
+        assert not panel_legends and len(texts) == n_configs and all(", b: " in t and t.endswith(" reached)") for t in texts)
+        assert leg.get_title().get_text() == km.title and any(l.startswith("legend: each configuration's runs") for l in lines)

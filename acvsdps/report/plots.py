@@ -257,8 +257,45 @@ def _draw_km(fig_data: R.FigureData, res: R.Results) -> tuple[Figure, list[str]]
     lines = [f"step: Kaplan-Meier estimate (runs that never got there are right-censored at their {end}, ticks |); "
              "band: 95% pointwise CI (Greenwood, log-log)", f"stays: from the first episode of the final stretch with {res.options.stay_words(res.by_return)}",
              o.episodes_text(_algos(res)), "n = runs per configuration: " + (_n_text(res, fig_data.present) or "none")]
-    fig.suptitle(fig_data.title, fontsize=11)
+    if len(first) > SHARED_LEGEND:
+        _shared_km_legend(fig, axes, first, stay, fig_data.title)
+        lines.append("legend: each configuration's runs that got there in (a) and in (b), of its n")
+    else:
+        fig.suptitle(fig_data.title, fontsize=11)
     return fig, lines + _time_text(o) + _missing_text(fig_data.missing)
+
+
+#: A Kaplan-Meier figure of more configurations than this has one legend for both panels, across the figure's width
+#: (each panel's own took two thirds of its height with the factor ladder's 14 rungs).
+SHARED_LEGEND = 6
+
+
+def _shared_km_legend(fig: Figure, axes: Sequence[Axes], first: Sequence[A.KMCurve], stay: Sequence[A.KMCurve], title: str) -> None:
+    """One legend above both panels of a Kaplan-Meier figure, titled with the figure's title: each configuration once,
+    with how many of its runs got there in each panel, in as many columns as fit the figure's width; the figure grows
+    by its rows."""
+    import matplotlib.patches as mpatches
+
+    handles = dict(zip(*reversed(axes[0].get_legend_handles_labels())))
+    stays = {c.label: c for c in stay}
+    labels, lines = [], []
+    for c in first:
+        b = stays.get(c.label)
+        labels.append(f"{c.label} (a: {c.n_reached}/{c.n}, b: {b.n_reached}/{b.n} reached)" if b is not None else f"{c.label} (a: {c.n_reached}/{c.n})")
+        lines.append(handles.get(f"{c.label} ({c.n_reached}/{c.n} reached)", mpatches.Patch(visible=False)))
+    for ax in axes:
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+    avail = fig.get_figwidth() * 72 / (8 * 0.55)  # legend characters across the figure at 8 pt
+    ncol = 1
+    for n in range(min(len(labels), 4), 1, -1):  # the most columns whose widest entries fit (a legend fills column by column)
+        rows = math.ceil(len(labels) / n)
+        if sum(max(len(t) for t in labels[k : k + rows]) + 6 for k in range(0, len(labels), rows)) <= avail:
+            ncol = n
+            break
+    rows = math.ceil(len(labels) / ncol)
+    fig.set_figheight(fig.get_figheight() + rows * LEGEND_ROW_IN)
+    fig.legend(lines, labels, loc="outside upper center", ncol=ncol, fontsize=8, frameon=False, title=title, title_fontsize=11)
 
 
 #: A Kaplan-Meier figure whose configurations' runs end this many times apart (the latest end over the earliest)
