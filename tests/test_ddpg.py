@@ -56,6 +56,30 @@ def test_the_numba_update_equals_the_torch_engines_autograd_update(kw, device, o
     assert not np.array_equal(fast.engine.actor_theta[0], fast.engine.actor_theta[1])  # each learner its own
 
 
+def test_layers_of_64x64_weights_run_on_blas_and_equal_the_autograd_update():
+    """The zoo's 64x64 networks: their 64 x 64 layers run as GEMMs on BLAS (``blocks.GEMM_MIN``), the others in the
+    fixed-order loops; the gradients equal the torch engine's autograd ones to float32 rounding, compared through plain
+    SGD steps (linear in the gradient; Adam's ``m / sqrt(v)`` turns a rounding difference of a gradient that is about
+    zero into a step of either sign, which the other configurations' Adam comparisons leave to the fixed-order sums).
+    And a learner's GEMMs are its own: a seed does the same alone as beside others, bit for bit."""
+    from acvsdps.numerics import blocks
+
+    kw = dict(size="64x64", critic_hidden=(64, 64), critic_action="input", later_activation="relu", budget=1000, optimizer="sgd")
+    assert 64 * 64 >= blocks.GEMM_MIN > 20 * 10  # the paper's largest layer stays in the loops
+    torch.manual_seed(0)
+    fast, readable = twins(DDPG, "ddpg", seeds="0-2", **kw)
+    alone = DDPG(make_spec("ddpg", engine="numba", seeds="2", **kw))
+    width = 2 * fast.actor.n_in + fast.actor.n_out + 2
+    for _step in range(5):
+        batch = torch.randn(3, 64, width)
+        fast.update(batch)
+        readable.update(batch)
+        alone.update(batch[2:])
+        assert_same_state(fast, readable)
+    for k, v in alone.engine.state_arrays().items():
+        np.testing.assert_array_equal(np.asarray(v)[0], np.asarray(fast.engine.state_arrays()[k])[2], err_msg=k)
+
+
 # -- several updates per call, and minibatch sizes that are not multiples of the kernels' eight lanes --
 def check_train_steps(kw: dict, batch_size: int, minibatches: int, calls: int = 2, optimizer: str = "adam") -> None:
     """``calls`` environment steps' worth of updates (``DDPG.train_step``: ``minibatches`` full updates in ONE
@@ -437,7 +461,7 @@ def test_the_ladders_settings_are_settings_and_neutral_at_their_defaults():
     assert make_spec("ddpg", budget=300, optimizer="adam", train_freq=1, replay="random").config_id() == base.config_id()
     d = base.config_dict()  # the hash without the settings added after runs were published (at their neutral values)
     for k in ("random_steps", "sigma_schedule", "clip_actions", "eval_episodes", "optimizer", "train_freq", "replay", "actor_update", "actor_popsize",
-              "batch_norm", "critic_action"):
+              "batch_norm", "critic_action", "later_activation"):
         del d["settings"][k]
     assert base.config_id() == hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:10]
     others = [make_spec("ddpg", budget=300, **kw).config_id() for kw in (dict(optimizer="sgd"), dict(train_freq=64), dict(replay="fifo"))]

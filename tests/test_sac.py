@@ -77,6 +77,13 @@ def test_the_fields_networks_three_layers_and_the_critics_on_concat_s_a():
                       calls=2)  # fmt: skip
 
 
+def test_the_zoos_64x64_networks_whose_large_layers_run_on_blas():
+    """SAC at the zoo's MountainCarContinuous sizes (64x64 policy trunk and critics on ``concat(s, a)``, relu): their
+    64 x 64 layers run as GEMMs (``blocks.GEMM_MIN``), the others in the fixed-order loops."""
+    check_train_steps(dict(size="64x64", critic_hidden=(64, 64), critic_action="input", later_activation="relu"), batch_size=64, minibatches=1,
+                      calls=2)  # fmt: skip
+
+
 def test_two_actions_batch_61_clipped_log_std_softplus_and_sparse_target_updates():
     """Three observations, two actions (tests/point_env.py), 20x10, a batch of 61 (not a multiple of the kernels'
     eight lanes), softplus, no terminal mask, a target update every other update, log-std bounds the initial

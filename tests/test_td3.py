@@ -83,8 +83,9 @@ CONFIGS = [
     dict(env="gym:AcvsdpsPoint-v0", activation="softplus", actor_output="linear", terminal_mask=False, policy_noise=0.9, noise_clip=0.6, size="20x10",
          out_bias=0.6),
     dict(size="8x6x4", critic_hidden=(16, 8, 4), critic_action="input", later_activation="relu"),  # the field's networks: Q(concat(s, a)), relu throughout
+    dict(size="64x64", critic_hidden=(64, 64), critic_action="input", later_activation="relu"),  # layers of 64x64 weights: BLAS's GEMM
 ]
-IDS = ["paper", "point-2-actions", "3-layers-input"]
+IDS = ["paper", "point-2-actions", "3-layers-input", "64x64-gemm"]
 
 
 GPU = pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device here: the torch engine's GPU path is tested where one is present")

@@ -105,7 +105,7 @@ class Search:
         # the controller settings are optional for a plug-in (read with the MLP's defaults when it has none)
         kind, basis, steps = (getattr(self.s, k, d) for k, d in (("controller", "mlp"), ("basis", 10), ("dmp_steps", 200)))
         self.controller = make_controller(kind, spec.hidden, self.s.activation, self.s.actor_output, *env_dims(spec.env), basis=basis, steps=steps,
-                                          later=self.s.later_activation)
+                                          later=getattr(self.s, "later_activation", "tanh"))  # a plug-in's settings may predate it
         self.rngs = [rngs.generator(seed, self.stream) for seed in self.seeds]
         self.strategies: list[Strategy] = []
         for seed, g in zip(self.seeds, self.rngs):

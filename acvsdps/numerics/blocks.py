@@ -60,12 +60,25 @@ from acvsdps.numerics.kernels import (  # noqa: F401  (T_*, table: re-exported, 
 
 # batch normalization's modes (the ``mode`` argument of :func:`forward`)
 BN_OFF, BN_TRAIN, BN_EVAL = 0, 1, 2
+#: A layer of at least this many weights (``n_in * n_out``: 64x64 and up; the paper's largest is 20 x 10) runs its
+#: products as matrix products on BLAS (``np.dot``: sgemm) instead of the fixed-order loops: at the field's sizes the
+#: loops reach about a fifth of a core's FMA peak, BLAS most of it.  A learner's GEMMs have its own shapes, so a seed
+#: still does the same alone or beside others on one machine; across CPUs the sums are BLAS's (docs/design.md).
+GEMM_MIN = 4096
 
 
 # -- elementwise pieces on the tapes' rows ----------------------------------------------------------
 @njit(cache=True, inline="always", error_model="numpy")
 def dense(theta, ow, ob, X, xr, n_in, n_out, Z, zr, N):
-    """``Z[zr + j, n] = b[j] + sum_i W[i, j] X[xr + i, n]``, the inputs in order."""
+    """``Z[zr + j, n] = b[j] + sum_i W[i, j] X[xr + i, n]``, the inputs in order (a large layer: ``W^T X`` on BLAS,
+    then the bias; :data:`GEMM_MIN`)."""
+    if n_in * n_out >= GEMM_MIN and X.shape[1] == N == Z.shape[1]:  # whole rows: contiguous blocks for BLAS
+        Z[zr : zr + n_out] = np.dot(theta[ow : ow + n_in * n_out].reshape((n_in, n_out)).T, X[xr : xr + n_in])
+        for j in range(n_out):
+            b = theta[ob + j]
+            for n in range(N):
+                Z[zr + j, n] += b
+        return
     j0 = 0
     while j0 + 4 <= n_out:  # four outputs at a time: each input row read once for the four
         z0, z1, z2, z3 = zr + j0, zr + j0 + 1, zr + j0 + 2, zr + j0 + 3
@@ -176,7 +189,14 @@ def d_act(z, h, kind):
 @njit(cache=True, inline="always", error_model="numpy")
 def back_dense(theta, ow, DZ, zr, n_in, n_out, DX, xr, N, accumulate):
     """``DX[xr + i, n] (+)= sum_j W[i, j] DZ[zr + j, n]``, the outputs in order (from the first term, or added to
-    what ``DX`` holds with ``accumulate``)."""
+    what ``DX`` holds with ``accumulate``; a large layer: ``W DZ`` on BLAS)."""
+    if n_in * n_out >= GEMM_MIN and DZ.shape[1] == N == DX.shape[1]:
+        P = np.dot(theta[ow : ow + n_in * n_out].reshape((n_in, n_out)), DZ[zr : zr + n_out])
+        if accumulate:
+            DX[xr : xr + n_in] += P
+        else:
+            DX[xr : xr + n_in] = P
+        return
     i0 = 0
     while i0 + 4 <= n_in:  # four inputs at a time: each output row read once for the four
         o0 = ow + i0 * n_out
@@ -197,7 +217,13 @@ def back_dense(theta, ow, DZ, zr, n_in, n_out, DX, xr, N, accumulate):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def grad_dense(g, ow, ob, X, xr, DZ, zr, n_in, n_out, N):
-    """``dW[i, j] = sum_n X[xr + i, n] DZ[zr + j, n]``; ``db[j] = sum_n DZ[zr + j, n]`` (the fixed-order sums)."""
+    """``dW[i, j] = sum_n X[xr + i, n] DZ[zr + j, n]``; ``db[j] = sum_n DZ[zr + j, n]`` (the fixed-order sums; a large
+    layer's ``dW``: ``X DZ^T`` on BLAS)."""
+    if n_in * n_out >= GEMM_MIN and X.shape[1] == N == DZ.shape[1]:
+        g[ow : ow + n_in * n_out] = np.dot(X[xr : xr + n_in], DZ[zr : zr + n_out].T).ravel()
+        for j in range(n_out):
+            g[ob + j] = rowsum(DZ, zr + j, N)
+        return
     for i in range(n_in):
         for j in range(n_out):
             g[ow + i * n_out + j] = dot(X, xr + i, DZ, zr + j, N)
