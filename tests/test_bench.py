@@ -451,6 +451,7 @@ def test_diagonal_setting_and_its_validation(capsys):
     del d["settings"]["eval_episodes"], d["settings"]["eval_every"]  # and these (issue 19), at their neutral 0
     del d["settings"]["controller"], d["settings"]["basis"], d["settings"]["dmp_steps"]  # and the controller's (issues 19-20): mlp, 10, 200
     del d["settings"]["critic_runs"], d["settings"]["ranker"]  # and the critic rungs' (issue 20): 0, critic
+    del d["settings"]["later_activation"]  # and the later hidden layers' activation (issue 32): tanh
     import hashlib
 
     assert a.config_id() == hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:10]
