@@ -73,7 +73,7 @@ def dense(theta, ow, ob, X, xr, n_in, n_out, Z, zr, N):
     """``Z[zr + j, n] = b[j] + sum_i W[i, j] X[xr + i, n]``, the inputs in order (a large layer: ``W^T X`` on BLAS,
     then the bias; :data:`GEMM_MIN`)."""
     if n_in * n_out >= GEMM_MIN and X.shape[1] == N == Z.shape[1]:  # whole rows: contiguous blocks for BLAS
-        Z[zr : zr + n_out] = np.dot(theta[ow : ow + n_in * n_out].reshape((n_in, n_out)).T, X[xr : xr + n_in])
+        np.dot(theta[ow : ow + n_in * n_out].reshape((n_in, n_out)).T, X[xr : xr + n_in], Z[zr : zr + n_out])  # into the tape's rows
         for j in range(n_out):
             b = theta[ob + j]
             for n in range(N):
@@ -191,11 +191,11 @@ def back_dense(theta, ow, DZ, zr, n_in, n_out, DX, xr, N, accumulate):
     """``DX[xr + i, n] (+)= sum_j W[i, j] DZ[zr + j, n]``, the outputs in order (from the first term, or added to
     what ``DX`` holds with ``accumulate``; a large layer: ``W DZ`` on BLAS)."""
     if n_in * n_out >= GEMM_MIN and DZ.shape[1] == N == DX.shape[1]:
-        P = np.dot(theta[ow : ow + n_in * n_out].reshape((n_in, n_out)), DZ[zr : zr + n_out])
+        W = theta[ow : ow + n_in * n_out].reshape((n_in, n_out))
         if accumulate:
-            DX[xr : xr + n_in] += P
+            DX[xr : xr + n_in] += np.dot(W, DZ[zr : zr + n_out])
         else:
-            DX[xr : xr + n_in] = P
+            np.dot(W, DZ[zr : zr + n_out], DX[xr : xr + n_in])  # into the tape's rows (never the rows it reads)
         return
     i0 = 0
     while i0 + 4 <= n_in:  # four inputs at a time: each output row read once for the four
@@ -220,7 +220,7 @@ def grad_dense(g, ow, ob, X, xr, DZ, zr, n_in, n_out, N):
     """``dW[i, j] = sum_n X[xr + i, n] DZ[zr + j, n]``; ``db[j] = sum_n DZ[zr + j, n]`` (the fixed-order sums; a large
     layer's ``dW``: ``X DZ^T`` on BLAS)."""
     if n_in * n_out >= GEMM_MIN and X.shape[1] == N == DZ.shape[1]:
-        g[ow : ow + n_in * n_out] = np.dot(X[xr : xr + n_in], DZ[zr : zr + n_out].T).ravel()
+        np.dot(X[xr : xr + n_in], DZ[zr : zr + n_out].T, g[ow : ow + n_in * n_out].reshape((n_in, n_out)))  # into g's weights
         for j in range(n_out):
             g[ob + j] = rowsum(DZ, zr + j, N)
         return
