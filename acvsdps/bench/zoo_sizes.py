@@ -19,8 +19,11 @@ for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_
 
 
 def rate(step: Callable[[], None], n: int, rounds: int = 5) -> float:
-    """Calls of ``step`` per CPU second: the median of ``rounds`` rounds of ``n`` calls, after one call."""
-    step()
+    """Calls of ``step`` per CPU second: the median of ``rounds`` rounds of ``n`` calls, after at least 2 s of calls (the
+    first configuration measured in a process ran up to 1.6x slower after a single warm-up call)."""
+    t0 = time.process_time()
+    while time.process_time() - t0 < 2.0:
+        step()
     per = []
     for _ in range(rounds):
         t = time.process_time()
