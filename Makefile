@@ -134,7 +134,8 @@ reproduce-tasks: $(VENV)/.mujoco
 # at its end (not counted); one report per group, beside the zoo's published numbers.  The zoo runs are the zoo's
 # hyperparameters on the tool's networks (5x5 controllers, the paper's 20x10 critic, tanh second layers: what
 # --preset zoo gave before it gave the zoo's networks too; ZOO_TOOL_NETS keeps them, so that these configurations
-# are the committed ones); ARS's step size is the zoo's learning_rate as the tool read it then.
+# are the committed ones); ARS's step size is the zoo's learning_rate as the tool read it then.  zoo-nets: the zoo's
+# whole configuration, its networks included (400x300 DDPG and TD3, 256x256 SAC), on Pendulum-v1 (about 40 minutes).
 ALGO_RUNS ?= docs/results/algorithms
 ALGO_SEEDS ?= 0-9
 SWIMMER_SEEDS ?= 0-4
@@ -149,9 +150,11 @@ reproduce-algorithms: setup $(VENV)/.mujoco
 	$(ACV) sweep --algos $(OFFPOLICY) --envs gym:Pendulum-v1 --preset zoo $(ZOO_TOOL_NETS) --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 2000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
 	$(ACV) sweep --algos $(OFFPOLICY) --envs gym:MountainCarContinuous-v0 --preset zoo $(ZOO_TOOL_NETS) --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 10000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
 	$(ACV) sweep --algos ars --envs gym:Pendulum-v1,gym:MountainCarContinuous-v0 --preset zoo $(ZOO_TOOL_ARS) --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 25000 $(TESTS) --out $(ALGO_RUNS)/zoo/runs
+	$(ACV) sweep --algos $(OFFPOLICY) --envs gym:Pendulum-v1 --preset zoo --seeds $(ALGO_SEEDS) --seeds-per-job 5 --eval-every 2000 $(TESTS) --out $(ALGO_RUNS)/zoo-nets/runs
 	$(ACV) sweep --algos ars --envs gym:Swimmer-v5 --set version=v1,v2t --controller mlp,linear --generations 500 --seeds $(SWIMMER_SEEDS) --eval-every 50000 $(TESTS) --out $(ALGO_RUNS)/swimmer/runs
 	$(ACV) report $(ALGO_RUNS)/defaults/runs --study none --out $(ALGO_RUNS)/defaults
 	$(ACV) report $(ALGO_RUNS)/zoo/runs --study none --out $(ALGO_RUNS)/zoo
+	$(ACV) report $(ALGO_RUNS)/zoo-nets/runs --study none --out $(ALGO_RUNS)/zoo-nets
 	$(ACV) report $(ALGO_RUNS)/swimmer/runs --study none --out $(ALGO_RUNS)/swimmer
 
 # What explains DDPG's advantage? (issue 20; docs/factors.md)  The factor ladder, the study factors: each rung (CMA-ES on
