@@ -23,6 +23,8 @@ from acvsdps.envs import check_env, env_dims
 
 #: Network-size presets (spec §2).  Any ``AxB`` string is accepted as well.
 SIZE_PRESETS: dict[str, tuple[int, int]] = {"5x5": (5, 5), "20x10": (20, 10)}
+#: The controller size when neither ``--size`` nor a preset gives one.
+DEFAULT_SIZE = "5x5"
 
 ENGINES = ("numba", "torch")  # acvsdps.numerics.engines: the numeric kernels (the algorithm is the same)
 DEVICES = ("cpu", "cuda")
@@ -250,7 +252,7 @@ def with_options(given: dict[str, Any], options: dict[str, Any], typed: dict[str
 
 def make_spec(
     algo: str,
-    size: str = "5x5",
+    size: str = DEFAULT_SIZE,
     protocol: str = "paper",
     env: str = "mountaincar",
     seeds: str | list[int] = "0",

@@ -61,7 +61,7 @@ def episodes_words(view: str, algos) -> str:
     for a in dict.fromkeys(algos):
         try:
             entry = registry.get(a)
-        except Exception:  # noqa: BLE001 - an unknown algorithm's runs: said generically below
+        except ConfigError:  # an unknown algorithm's runs: said generically below
             continue
         groups.setdefault(entry.episode_kind(view), []).append(entry.display)
     if not groups:

@@ -12,7 +12,7 @@ import typer
 from acvsdps.cli import common as C
 from acvsdps.cli.common import CONFIG_HELP, PRESET_HELP, WRITE_ERRNOS, _algo_names, _default_budgets, _given, _preset, _preset_labels, _shortcuts, write_error
 from acvsdps.cli.settings import naming_set, parse_set, set_items
-from acvsdps.config import DEFAULT_CHECKPOINT_EVERY, check_memory, make_spec, with_options
+from acvsdps.config import DEFAULT_CHECKPOINT_EVERY, DEFAULT_SIZE, check_memory, make_spec, with_options
 from acvsdps.core.errors import ConfigError
 
 TRAIN_EPILOG = """\b
@@ -64,7 +64,7 @@ def train(
         budget = pre[0].budget if budget is None else budget
         size = pre[0].size if size is None else size
     with naming_set(set_, {**_preset_labels(pre), **file.labels}):
-        spec = make_spec(algo, size="5x5" if size is None else size, protocol=protocol, env=env, seeds=seeds, budget=budget, engine=engine, device=device, **settings)
+        spec = make_spec(algo, size=DEFAULT_SIZE if size is None else size, protocol=protocol, env=env, seeds=seeds, budget=budget, engine=engine, device=device, **settings)
     C._say_presets(pre, [spec])
     if threads < 1:
         raise ConfigError(f"--threads must be at least 1, got {threads}")

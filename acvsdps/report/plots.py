@@ -103,6 +103,8 @@ def _footer(fig: Figure, lines: list[str]) -> None:
 #: a longer legend makes the figure taller by its other rows, so that it never squeezes the axes (the factor
 #: ladder's 14 configurations, one per row, used to leave the axes a sliver).
 LEGEND_ROW_IN, LEGEND_ROOM = 0.17, 4
+#: Legend characters per inch at 8 pt (a character about 0.55 em wide)
+LEGEND_CHARS_PER_IN = 72 / (8 * 0.55)
 
 
 def _legends_above(fig: Figure, axes: Sequence[Axes]) -> None:
@@ -112,7 +114,7 @@ def _legends_above(fig: Figure, axes: Sequence[Axes]) -> None:
     figure taller by the rest: the axes keep their height however many entries there are."""
     import matplotlib.patches as mpatches
 
-    per_in = 72 / (8 * 0.55)  # legend characters per inch at 8 pt
+    per_in = LEGEND_CHARS_PER_IN
     avail = fig.get_figwidth() / max(1, len(axes)) * per_in
     found = []
     for ax in axes:
@@ -286,7 +288,7 @@ def _shared_km_legend(fig: Figure, axes: Sequence[Axes], first: Sequence[A.KMCur
     for ax in axes:
         if ax.get_legend() is not None:
             ax.get_legend().remove()
-    avail = fig.get_figwidth() * 72 / (8 * 0.55)  # legend characters across the figure at 8 pt
+    avail = fig.get_figwidth() * LEGEND_CHARS_PER_IN
     ncol = 1
     for n in range(min(len(labels), 4), 1, -1):  # the most columns whose widest entries fit (a legend fills column by column)
         rows = math.ceil(len(labels) / n)

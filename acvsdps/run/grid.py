@@ -9,7 +9,7 @@ import itertools
 from dataclasses import dataclass
 from typing import Any
 
-from acvsdps.config import TrainSpec, format_seeds, make_spec, parse_seeds, with_options
+from acvsdps.config import DEFAULT_SIZE, TrainSpec, format_seeds, make_spec, parse_seeds, with_options
 from acvsdps.core.errors import ConfigError
 from acvsdps.core.registry import displays, flags, names, owners, setting_flag
 from acvsdps.core.registry import get as get_algorithm
@@ -118,14 +118,14 @@ def expand_grid(
             mine = {k: v for k, v in given.items() if k in {f.name for f in dataclasses.fields(entry.settings)}}
             mine = {**(algo_settings or {}).get(a, {}), **mine}
             budget_a = budgets.get(a)
-            sizes_a = size_list or ["5x5"]
+            sizes_a = size_list or [DEFAULT_SIZE]
             if preset is not None:
                 from acvsdps.presets import preset as get_preset
 
                 pre = get_preset(preset, a, e)
                 mine = {**pre.settings, **mine}
                 budget_a = pre.budget if budget_a is None else budget_a
-                sizes_a = size_list or [pre.size or "5x5"]
+                sizes_a = size_list or [pre.size or DEFAULT_SIZE]
             axis_names = [k for k in entry.grid_settings if k in mine] + [k for k, v in mine.items() if isinstance(v, Axis) and k not in entry.grid_settings]
             axes = [[(k, v) for v in _grid_values(k, mine.pop(k))] for k in axis_names]
             seen: set[tuple] = set()
